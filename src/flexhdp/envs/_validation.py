@@ -1,0 +1,121 @@
+"""Parameter and input checks shared by the environments.
+
+Every message follows one format, "The '<name>' parameter of <owner> must be <expected>. Got <value>
+instead.", so that a user can find the offending argument without reading the source.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "check_bool",
+    "check_choice",
+    "check_int",
+    "check_real",
+    "check_vector",
+    "reject_unknown",
+]
+
+
+def _fail(name: str, owner: str, expected: str, value: Any) -> str:
+    return f"The '{name}' parameter of {owner} must be {expected}. Got {value!r} instead."
+
+
+def check_real(
+    value: Any,
+    name: str,
+    owner: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_inclusive: bool = False,
+    high_inclusive: bool = True,
+) -> float:
+    """Return ``value`` as a finite float inside the given open/closed interval, or raise."""
+    bounds = []
+    if low is not None:
+        bounds.append(f"{'>=' if low_inclusive else '>'} {low:g}")
+    if high is not None:
+        bounds.append(f"{'<=' if high_inclusive else '<'} {high:g}")
+    expected = "a finite float" + (" " + " and ".join(bounds) if bounds else "")
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(_fail(name, owner, expected, value))
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(_fail(name, owner, expected, value))
+    if low is not None and (x < low or (x == low and not low_inclusive)):
+        raise ValueError(_fail(name, owner, expected, value))
+    if high is not None and (x > high or (x == high and not high_inclusive)):
+        raise ValueError(_fail(name, owner, expected, value))
+    return x
+
+
+def check_int(value: Any, name: str, owner: str, *, low: int) -> int:
+    """Return ``value`` as an int >= ``low``, or raise."""
+    expected = f"an int >= {low}"
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(_fail(name, owner, expected, value))
+    if value < low:
+        raise ValueError(_fail(name, owner, expected, value))
+    return int(value)
+
+
+def check_bool(value: Any, name: str, owner: str) -> bool:
+    """Return ``value`` if it is a bool, or raise ``TypeError``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(_fail(name, owner, "a bool", value))
+    return bool(value)
+
+
+def check_choice(value: Any, name: str, owner: str, choices: Iterable[str]) -> str:
+    """Return ``value`` if it is one of ``choices``, or raise ``ValueError``."""
+    options = tuple(choices)
+    expected = "one of " + ", ".join(repr(c) for c in options)
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(_fail(name, owner, expected, value))
+    return value
+
+
+def check_vector(
+    value: Any,
+    name: str,
+    owner: str,
+    *,
+    size: int | None = None,
+    nonnegative: bool = False,
+) -> NDArray[np.float64]:
+    """Return ``value`` as a new finite float64 array of shape ``(size,)``, or raise.
+
+    ``size=None`` accepts any non-empty 1-D array.
+    """
+    shape = f"({size},)" if size is not None else "(n,) with n >= 1"
+    expected = f"a finite float array of shape {shape}" + (
+        " with entries >= 0" if nonnegative else ""
+    )
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(_fail(name, owner, expected, value)) from None
+    bad_shape = arr.ndim != 1 or arr.size == 0 or (size is not None and arr.shape != (size,))
+    if bad_shape or not np.all(np.isfinite(arr)):
+        raise ValueError(_fail(name, owner, expected, value))
+    if nonnegative and np.any(arr < 0.0):
+        raise ValueError(_fail(name, owner, expected, value))
+    return arr
+
+
+def reject_unknown(kwargs: dict[str, Any], owner: str, known: Iterable[str]) -> None:
+    """Raise ``TypeError`` naming the first unknown keyword argument and listing the known ones."""
+    valid = sorted(known)
+    for key in kwargs:
+        if key not in valid:
+            raise TypeError(
+                f"{owner} got an unexpected keyword argument '{key}'. "
+                f"Valid arguments are: {', '.join(valid)}."
+            )
