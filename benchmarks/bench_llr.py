@@ -1,0 +1,160 @@
+"""LLR query and insert-then-query latency against the paper's way of doing it ([P] Sec. III.E).
+
+The reference stores the samples in numpy arrays, rebuilds a scipy ``cKDTree`` on the keys after
+every insertion (as [P] and its code do) and fits eq. 10 with ``np.linalg.pinv``. Both run in
+the same process on the same data, one thread each, and must give the same predictions (checked).
+
+Usage::
+
+    python benchmarks/bench_llr.py            # the full table (about 15 s)
+    python benchmarks/bench_llr.py --quick    # three rows
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core for both implementations
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.spatial import cKDTree  # noqa: E402
+
+from flexhdp.llr import LLR  # noqa: E402
+
+
+class ReferenceLLR:
+    """The paper's LLR: arrays + a KD-tree rebuilt after each insertion + the pinv fit of eq. 10."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, scales: np.ndarray, k: int) -> None:
+        self.x = x.copy()
+        self.y = y.copy()
+        self.scales = scales
+        self.k = k
+        self.tree = cKDTree(self.x / self.scales)
+
+    def insert(self, x: np.ndarray, y: np.ndarray) -> None:
+        self.x = np.vstack([self.x, x])
+        self.y = np.vstack([self.y, y])
+        self.tree = cKDTree(self.x / self.scales)
+
+    def query(self, xq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        _, idx = self.tree.query(xq / self.scales, k=self.k)
+        a = np.vstack([self.x[idx].T, np.ones(self.k)])
+        beta = self.y[idx].T @ a.T @ np.linalg.pinv(a @ a.T)
+        return beta @ np.append(xq, 1.0), beta[:, :-1], idx
+
+
+def _interleaved(
+    fn_a: Callable[[int], object],
+    fn_b: Callable[[int], object],
+    size_a: int,
+    size_b: int,
+    rounds: int,
+) -> tuple[float, float]:
+    """Mean seconds per call of ``fn_a`` and ``fn_b``, each over its fastest chunk.
+
+    Chunks of the two alternate (round r calls ``fn_a(i)`` for i in ``[r size_a, (r+1) size_a)``,
+    then the same for ``fn_b``), so both see the same background load on a shared machine.
+    """
+    best_a = best_b = np.inf
+    for r in range(rounds):
+        t0 = time.perf_counter()
+        for i in range(r * size_a, (r + 1) * size_a):
+            fn_a(i)
+        t1 = time.perf_counter()
+        for i in range(r * size_b, (r + 1) * size_b):
+            fn_b(i)
+        t2 = time.perf_counter()
+        best_a = min(best_a, (t1 - t0) / size_a)
+        best_b = min(best_b, (t2 - t1) / size_b)
+    return best_a, best_b
+
+
+def bench_row(n: int, n_in: int, k: int, rng: np.random.Generator) -> dict[str, float]:
+    """Time one configuration; assert both implementations agree."""
+    n_out = 2
+    scales = rng.uniform(0.5, 6.0, n_in)
+    x = rng.normal(size=(n, n_in)) * scales
+    a = rng.normal(size=(n_out, n_in))
+    y = x @ a.T + 0.1 * np.sin(x).sum(axis=1, keepdims=True)
+    ours = LLR(n_in, n_out, k=k, capacity=n, scales=scales)
+    for xi, yi in zip(x, y, strict=True):
+        ours.insert(xi, yi)
+    ref = ReferenceLLR(x, y, scales, k)
+
+    n_q = 2000
+    xq = rng.normal(size=(n_q, n_in)) * scales
+    for i in range(50):  # agreement, and warm-up of both paths
+        q = ours.query(xq[i])
+        v, jac, idx = ref.query(xq[i])
+        assert set(q.indices.tolist()) == set(np.asarray(idx).tolist())
+        np.testing.assert_allclose(q.value, v, rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(q.jacobian, jac, rtol=1e-6, atol=1e-8)
+    t_ours_q, t_ref_q = _interleaved(
+        lambda i: ours.query(xq[i % n_q]), lambda i: ref.query(xq[i % n_q]), 500, 100, 8
+    )
+
+    # insert-then-query: one new sample, then a query (N grows by one per cycle). Chunks of the
+    # two alternate; ours runs longer chunks so that the caches the reference's tree rebuild
+    # evicts do not dominate its figure.
+    rounds, size_ours, size_ref = 4, 60, 15
+    x_ours = rng.normal(size=(rounds * size_ours, n_in)) * scales
+    x_ref = rng.normal(size=(rounds * size_ref, n_in)) * scales
+    y_ours, y_ref = x_ours @ a.T, x_ref @ a.T
+
+    def cycle_ours(i: int) -> None:
+        ours.insert(x_ours[i], y_ours[i])
+        ours.query(xq[i])
+
+    def cycle_ref(i: int) -> None:
+        ref.insert(x_ref[i], y_ref[i])
+        ref.query(xq[i])
+
+    t_ours_c, t_ref_c = _interleaved(cycle_ours, cycle_ref, size_ours, size_ref, rounds)
+    # the same insertions in our LLR give the reference's predictions
+    check = LLR(n_in, n_out, k=k, capacity=n, scales=scales)
+    for xi, yi in zip(ref.x, ref.y, strict=True):
+        assert check.insert(xi, yi)
+    for i in range(20):
+        q = check.query(xq[-1 - i])
+        v, _, _ = ref.query(xq[-1 - i])
+        np.testing.assert_allclose(q.value, v, rtol=1e-7, atol=1e-9)
+    return {"q_ours": t_ours_q, "q_ref": t_ref_q, "c_ours": t_ours_c, "c_ref": t_ref_c}
+
+
+def main() -> None:
+    """Print the latency table (microseconds) with the reference/ours ratios."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="three rows only")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    if args.quick:
+        rows = [(1000, 2, 9), (6600, 4, 21), (9500, 4, 30)]
+    else:
+        rows = [(n, d, k) for n in (1000, 6600, 9500) for d in (2, 4, 6) for k in (9, 30)]
+    print("LLR latency, one thread; ours vs the reference (cKDTree rebuilt per insert + pinv)")
+    head = (
+        f"{'N':>5} {'n_in':>4} {'k':>3} | {'query ours':>11} {'query ref':>10} {'ratio':>6} |"
+        f" {'cycle ours':>11} {'cycle ref':>10} {'ratio':>6}"
+    )
+    print(head)
+    print("-" * len(head))
+    for n, d, k in rows:
+        r = bench_row(n, d, k, rng)
+        print(
+            f"{n:>5} {d:>4} {k:>3} | {r['q_ours'] * 1e6:>9.1f}us {r['q_ref'] * 1e6:>8.1f}us"
+            f" {r['q_ref'] / r['q_ours']:>5.1f}x | {r['c_ours'] * 1e6:>9.1f}us"
+            f" {r['c_ref'] * 1e6:>8.1f}us {r['c_ref'] / r['c_ours']:>5.0f}x",
+            flush=True,
+        )
+    print("targets: query < 50 us at N=9500, n_in=4, k=30; cycle >= 30x faster than the reference")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,8 @@
+"""Flexible Local Linear Regression function approximators ([P] Sec. III.A, III.D, III.E, IV).
+
+``LLR`` is the memory-based approximator with kNN affine fits; ``LLRQuery`` is a query's result.
+"""
+
+from flexhdp.llr.approximator import LLR, LLRQuery
+
+__all__ = ["LLR", "LLRQuery"]

@@ -1,0 +1,195 @@
+"""The LLR sample store: preallocated arrays of keys, inputs, outputs, ages, traces.
+
+The memory of [P] Sec. III.A and III.D.
+
+A sample is ``p = (key, x, y, age, [trace])`` with ``key = x / scales``. The keys
+are kept column-wise, shape (n_features, capacity), because the brute-force neighbour search makes
+one contiguous pass per feature; the physical inputs are kept row-wise, shape (capacity,
+n_features), because the fit gathers k rows. Keeping both avoids the rounding of ``key * scale``:
+the regression sees exactly the inputs that were inserted.
+
+Insertion is O(1) into spare slots; when the slots run out every array doubles (amortised O(1)),
+so the store may hold more than the nominal capacity between purges. Removal compacts the arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexhdp.llr import kernels
+
+__all__ = ["SampleMemory"]
+
+_MIN_SLOTS = 16
+
+
+class SampleMemory:
+    """Growable arrays holding the samples of one LLR.
+
+    Parameters
+    ----------
+    n_features : int
+        Number of input features (base inputs and derived terms).
+    n_outputs : int
+        Number of outputs.
+    scales : ndarray, shape (n_features,)
+        Key divisors, ``key = x / scales``.
+    traces : bool
+        Whether samples carry eligibility traces.
+    slots : int
+        Initial number of preallocated sample slots.
+
+    Attributes
+    ----------
+    keys_t : ndarray, shape (n_features, slots)
+    x : ndarray, shape (slots, n_features)
+        Physical inputs.
+    y : ndarray, shape (slots, n_outputs)
+    ages : ndarray, shape (slots,)
+        Seconds since the sample was last used as a neighbour.
+    traces : ndarray, shape (slots,)
+        Eligibility traces (all zero when traces are disabled).
+    live : ndarray, shape (slots,), int64
+        ``live[:n_live]`` lists the samples whose trace was set since the last clear; only those
+        are touched by the trace decay and update.
+    is_live : ndarray, shape (slots,), bool
+    count : int
+        Number of stored samples N; slots ``count:`` are free.
+    d2 : ndarray, shape (KNN_BLOCK,)
+        Scratch space of the neighbour search.
+    """
+
+    def __init__(
+        self, n_features: int, n_outputs: int, scales: np.ndarray, traces: bool, slots: int
+    ) -> None:
+        self.scales = np.array(scales, dtype=np.float64)
+        self.has_traces = bool(traces)
+        self.count = 0
+        self.n_live = 0
+        self._allocate(n_features, n_outputs, max(int(slots), _MIN_SLOTS))
+
+    def _allocate(self, n_features: int, n_outputs: int, slots: int) -> None:
+        self.keys_t = np.zeros((n_features, slots))
+        self.x = np.zeros((slots, n_features))
+        self.y = np.zeros((slots, n_outputs))
+        self.ages = np.zeros(slots)
+        self.traces = np.zeros(slots)
+        self.live = np.zeros(slots, dtype=np.int64)
+        self.is_live = np.zeros(slots, dtype=bool)
+        self.d2 = np.empty(kernels.KNN_BLOCK)
+
+    @property
+    def slots(self) -> int:
+        """Number of allocated sample slots."""
+        return int(self.ages.shape[0])
+
+    @property
+    def n_features(self) -> int:
+        """Number of input features."""
+        return int(self.x.shape[1])
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of outputs."""
+        return int(self.y.shape[1])
+
+    def reserve_one(self) -> None:
+        """Make sure slot ``count`` exists, doubling every array when full."""
+        if self.count < self.slots:
+            return
+        n = self.count
+        new = max(2 * self.slots, _MIN_SLOTS)
+        old = (self.keys_t, self.x, self.y, self.ages, self.traces, self.live, self.is_live)
+        self._allocate(self.n_features, self.n_outputs, new)
+        self.keys_t[:, :n] = old[0][:, :n]
+        self.x[:n] = old[1][:n]
+        self.y[:n] = old[2][:n]
+        self.ages[:n] = old[3][:n]
+        self.traces[:n] = old[4][:n]
+        self.live[: self.n_live] = old[5][: self.n_live]
+        self.is_live[:n] = old[6][:n]
+
+    def load(
+        self,
+        x: np.ndarray,
+        y: np.ndarray,
+        ages: np.ndarray,
+        traces: np.ndarray | None,
+        scales: np.ndarray,
+        min_slots: int,
+    ) -> None:
+        """Replace the whole content (used by compaction and the structural changes).
+
+        Parameters
+        ----------
+        x : ndarray, shape (N, n_features)
+            Physical inputs; the keys are recomputed as ``x / scales``.
+        y : ndarray, shape (N, n_outputs)
+        ages : ndarray, shape (N,)
+        traces : ndarray, shape (N,) or None
+            None means all zero.
+        scales : ndarray, shape (n_features,)
+        min_slots : int
+            Allocate at least this many slots.
+        """
+        n = int(x.shape[0])
+        self.scales = np.array(scales, dtype=np.float64)
+        self._allocate(int(x.shape[1]), int(y.shape[1]), max(n + 1, int(min_slots), _MIN_SLOTS))
+        self.count = n
+        self.x[:n] = x
+        self.keys_t[:, :n] = (x / self.scales).T
+        self.y[:n] = y
+        self.ages[:n] = ages
+        if traces is not None and self.has_traces:
+            self.traces[:n] = traces
+        self._rebuild_live()
+
+    def keep(self, keep_idx: np.ndarray) -> None:
+        """Keep only the samples ``keep_idx`` (ascending), in that order; compacts in place."""
+        n = int(keep_idx.shape[0])
+        self.x[:n] = self.x[keep_idx]
+        self.keys_t[:, :n] = self.keys_t[:, keep_idx]
+        self.y[:n] = self.y[keep_idx]
+        self.ages[:n] = self.ages[keep_idx]
+        self.traces[:n] = self.traces[keep_idx]
+        self.traces[n:] = 0.0
+        self.count = n
+        self._rebuild_live()
+
+    def _rebuild_live(self) -> None:
+        self.is_live[:] = False
+        nz = np.flatnonzero(self.traces[: self.count])
+        self.n_live = int(nz.shape[0])
+        self.live[: self.n_live] = nz
+        self.is_live[nz] = True
+
+    def clear_traces(self) -> None:
+        """Set every trace to zero and empty the live list."""
+        live = self.live[: self.n_live]
+        self.traces[live] = 0.0
+        self.is_live[live] = False
+        self.n_live = 0
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of (x, y, ages, traces) of the stored samples."""
+        n = self.count
+        return (
+            self.x[:n].copy(),
+            self.y[:n].copy(),
+            self.ages[:n].copy(),
+            self.traces[:n].copy(),
+        )
+
+    def insert_slot(self) -> None:
+        """Account for the sample just written at slot ``count`` by a kernel."""
+        self.count += 1
+
+    def set_traces(self, idx: np.ndarray, value: float) -> bool:
+        """``traces[idx] = value``; False (nothing changed) if an index is out of range."""
+        n = kernels.set_live(
+            self.traces, self.is_live, self.live, self.n_live, self.count, idx, value
+        )
+        if n < 0:
+            return False
+        self.n_live = n
+        return True
