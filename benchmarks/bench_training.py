@@ -1,0 +1,196 @@
+"""Training-step speed of LLR-MLAC with the paper's phase-2 memory sizes.
+
+Memories are pre-filled to 9,500 (actor) / 9,500 (critic) / 6,500 (plant model) samples over the
+phase-2 variables (s = [z, zdot, theta, thetadot], a = [a1, a2]; k = 25 / 30 / 27), with
+plausible hover-region samples: the plant-model targets are true increments of the plant. Then
+full episodes of the hover task run through the same calls as ``flexhdp.training.train``
+(act, explore, env.step, learn), each step timed, with the end-of-episode purge timed apart.
+
+Targets: >= 5,000 steps/s on one core (200 us per step) and a 99th-percentile step < 1 ms,
+against the 20 ms control budget of 50 Hz.
+
+    .venv/bin/python benchmarks/bench_training.py [--episodes 20] [--seed 0] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import flexhdp.envs  # noqa: F401 - registers the env ids
+from flexhdp.config import apply_overrides, load_config
+from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.task import TaskSpec
+
+SIZES = {"actor": 9500, "critic": 9500, "model": 6500}
+BUDGET_S = 0.02
+TARGET_STEP_S = 200e-6
+TARGET_P99_S = 1e-3
+
+
+def _hover_state(rng: np.random.Generator) -> np.ndarray:
+    return np.array(
+        [
+            0.0,
+            rng.uniform(-11.0, -8.0),
+            rng.normal(0.0, 0.3),
+            rng.normal(0.0, 1.0),
+            rng.normal(0.0, 0.1),
+            rng.normal(0.0, 0.7),
+        ]
+    )
+
+
+def filled_agent(seed: int) -> tuple[MLACAgent, gym.Env, TaskSpec]:
+    """A phase-2 agent (FFA k values, capacities) with memories full at 9500 / 9500 / 6500."""
+    cfg = apply_overrides(
+        load_config("paper-ffa"),
+        [
+            "agent.actor.k=25",
+            "agent.critic.k=30",
+            "agent.model.k=27",
+            "agent.actor.capacity=9500",
+            "agent.critic.capacity=9500",
+            "agent.model.capacity=6500",
+            "agent.max_age=inf",  # keep the memories full for the whole measurement
+            "curriculum.phases=[]",
+            'curriculum.states=["z", "zdot", "theta", "thetadot"]',
+            'curriculum.actions=["a1", "a2"]',
+        ],
+    )
+    env = gym.make(cfg.env.id, disable_env_checker=True)
+    task = TaskSpec.from_env(env)
+    rng = np.random.default_rng(seed)
+    agent = MLACAgent(task, cfg.agent, cfg.curriculum.states, cfg.curriculum.actions, rng)
+    assert task.transition is not None
+    s_idx, a_idx = agent.state_indices, agent.action_indices
+    while len(agent.actor) < SIZES["actor"]:
+        s = _hover_state(rng)[s_idx]
+        agent.actor.add(s, [rng.uniform(-0.3, 0.3), rng.normal(0.0, 0.03)])
+    while len(agent.critic) < SIZES["critic"]:
+        s = _hover_state(rng)[s_idx]
+        agent.critic.add(s, [-5.0 * (s[0] + 10.0) ** 2 - rng.uniform(0.0, 50.0)])
+    while len(agent.model) < SIZES["model"]:
+        s = _hover_state(rng)
+        a = np.array([rng.uniform(-1.0, 1.0), rng.uniform(-0.3, 0.3)])
+        ds = task.transition(s, a) - s
+        agent.model.insert(np.array([s[3], s[5], a[0], a[1]]), ds[s_idx])
+    for mem in agent.memories().values():
+        # spread ages so that the purge has something to weigh and nothing exceeds 45 s
+        mem.age(1.0)
+    del a_idx
+    return agent, env, task
+
+
+def run(episodes: int, seed: int) -> dict[str, float]:
+    agent, env, _ = filled_agent(seed)
+    rng = np.random.default_rng(seed + 1)
+    agent.exploration_interval = 3
+    # warm-up: compile every kernel on the path once
+    s_t, _ = env.reset(seed=seed)
+    for t in range(5):
+        a_t = agent.act(s_t)
+        a_exec = agent.explore(a_t, t)
+        s_tp1, *_ = env.step(a_exec)
+        agent.learn(s_t, a_t, a_exec, s_tp1)
+        s_t = s_tp1
+    agent.purge(rng)
+    times: list[float] = []
+    purges: list[float] = []
+    clock = time.perf_counter
+    for _ in range(episodes):
+        agent.start_episode()
+        s_t, _ = env.reset()
+        t = 0
+        while True:
+            t0 = clock()
+            a_t = agent.act(s_t)
+            a_exec = agent.explore(a_t, t)
+            s_tp1, _, terminated, truncated, _ = env.step(a_exec)
+            agent.learn(s_t, a_t, a_exec, s_tp1)
+            times.append(clock() - t0)
+            t += 1
+            if terminated or truncated:
+                break
+            s_t = s_tp1
+        t0 = clock()
+        agent.purge(rng)
+        purges.append(clock() - t0)
+    arr = np.array(times)
+    # Reference measured in the same run: the four LLR queries a step cannot avoid (actor at
+    # s_t, critic at s_t and at s_hat', plant model at (rates, a_t)), on the same memories.
+    s = np.array([-9.5, 0.1, 0.02, 0.1])
+    x = np.array([0.1, 0.1, 0.05, 0.0])
+    n_ref = 2000
+    t0 = clock()
+    for _ in range(n_ref):
+        agent.actor.query_unchecked(s)
+        agent.critic.query_unchecked(s)
+        agent.model.query_unchecked(x)
+        agent.critic.query_unchecked(s)
+    queries_s = (clock() - t0) / n_ref
+    return {
+        "steps": float(arr.size),
+        "steps_per_s": float(arr.size / arr.sum()),
+        "mean_s": float(arr.mean()),
+        "p50_s": float(np.percentile(arr, 50)),
+        "p99_s": float(np.percentile(arr, 99)),
+        "max_s": float(arr.max()),
+        "purge_mean_s": float(np.mean(purges)),
+        "queries_s": float(queries_s),
+        "actor_n": float(len(agent.actor)),
+        "critic_n": float(len(agent.critic)),
+        "model_n": float(len(agent.model)),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="independent runs; the fastest is reported"
+    )
+    args = parser.parse_args()
+    # Like timeit, report the fastest of a few runs: on a shared machine the slower ones measure
+    # other processes' load (preemptions of ~4 ms), not the step.
+    runs = [run(args.episodes, args.seed + 10 * i) for i in range(args.repeats)]
+    r = min(runs, key=lambda x: x["mean_s"])
+    us = 1e6
+    print(
+        f"MLAC training step, memories {SIZES['actor']}/{SIZES['critic']}/{SIZES['model']} "
+        f"(after purges: {r['actor_n']:.0f}/{r['critic_n']:.0f}/{r['model_n']:.0f}), "
+        f"{r['steps']:.0f} steps"
+    )
+    print(f"{'metric':<22}{'value':>14}{'target':>14}{'vs 20 ms budget':>18}")
+    rows = [
+        (
+            "steps per second",
+            f"{r['steps_per_s']:.0f}",
+            ">= 5000",
+            f"{BUDGET_S / r['mean_s']:.0f}x",
+        ),
+        ("mean step [us]", f"{r['mean_s'] * us:.1f}", "<= 200", f"{r['mean_s'] / BUDGET_S:.2%}"),
+        ("p50 step [us]", f"{r['p50_s'] * us:.1f}", "", f"{r['p50_s'] / BUDGET_S:.2%}"),
+        ("p99 step [us]", f"{r['p99_s'] * us:.1f}", "< 1000", f"{r['p99_s'] / BUDGET_S:.2%}"),
+        ("max step [us]", f"{r['max_s'] * us:.1f}", "", f"{r['max_s'] / BUDGET_S:.2%}"),
+        ("purge per episode [ms]", f"{r['purge_mean_s'] * 1e3:.2f}", "", ""),
+        (
+            "4 LLR queries [us]",
+            f"{r['queries_s'] * us:.1f}",
+            "",
+            f"{r['queries_s'] / BUDGET_S:.2%}",
+        ),
+        ("step / 4 queries", f"{r['mean_s'] / r['queries_s']:.2f}x", "", ""),
+    ]
+    for name, value, target, ratio in rows:
+        print(f"{name:<22}{value:>14}{target:>14}{ratio:>18}")
+    ok = r["mean_s"] <= TARGET_STEP_S and r["p99_s"] < TARGET_P99_S
+    print("targets met" if ok else "targets NOT met")
+
+
+if __name__ == "__main__":
+    main()

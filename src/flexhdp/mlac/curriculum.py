@@ -1,0 +1,189 @@
+"""The flexible curriculum: phases that change the agent's variable set between episodes.
+
+Paper Section IV (state and action space expansion of the LLR memories), Section IV.B (positions
+come with their rates; the plant model is emptied because its samples are ground truth; a hold
+lets the plant model recover before the actor learns again) and Section V.C (the FFA schedule).
+A phase is data (:class:`flexhdp.config.PhaseConfig`); applying it before its first episode runs,
+in the order of the original code (spec mlac_llr.md section 5.3):
+
+a. set k, capacities and tolerances of the phase;
+b. for each change in order: set its capacities, add or remove the variable in all three
+   memories (emptying the plant model where asked), purge all memories;
+c. clear the critic's traces (the insertion thresholds follow n_inputs inside the LLR).
+
+From its start episode on, the phase's exploration interval j holds, and the first
+``hold_episodes`` episodes of the phase are run with the policy held.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexhdp.config import CurriculumConfig, PhaseConfig, VariableChange
+from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.task import TaskSpec
+
+__all__ = ["Curriculum"]
+
+
+class Curriculum:
+    """Schedule of phases over the episodes of one trial.
+
+    Parameters
+    ----------
+    config : CurriculumConfig
+        Initial variables, initial exploration interval and the phases.
+
+    Notes
+    -----
+    Episodes are numbered from 1. The initial variable set is phase 1; ``config.phases[i]`` is
+    phase i + 2.
+    """
+
+    def __init__(self, config: CurriculumConfig) -> None:
+        self.config = config
+        self._starts = {ph.start_episode: ph for ph in config.phases}
+
+    @property
+    def states(self) -> tuple[str, ...]:
+        """Active states in the first episode."""
+        return self.config.states
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        """Active actions in the first episode."""
+        return self.config.actions
+
+    def validate(self, task: TaskSpec) -> None:
+        """Check the curriculum against a task before training starts.
+
+        Raises
+        ------
+        ValueError
+            If a phase references a variable the task lacks, or leaves a position without its
+            rate (Section IV.B). The message names the phase and the field. (Variables added
+            twice and k above a capacity are rejected when the configuration is built.)
+        """
+        states, actions = list(self.config.states), list(self.config.actions)
+        _check_names("The initial phase (curriculum.states)", states, task.state_names, "state")
+        _check_names("The initial phase (curriculum.actions)", actions, task.action_names, "action")
+        _check_rates("The initial phase (curriculum.states)", states, task)
+        for i, ph in enumerate(self.config.phases):
+            where = f"Phase '{ph.name}' (curriculum.phases[{i}])"
+            for j, ch in enumerate(ph.changes):
+                cwhere = f"{where}, change {j} ('variable')"
+                if ch.op.endswith("_state"):
+                    _check_names(cwhere, [ch.variable], task.state_names, "state")
+                    _apply_name(states, ch)
+                else:
+                    _check_names(cwhere, [ch.variable], task.action_names, "action")
+                    _apply_name(actions, ch)
+            _check_rates(where, states, task)
+
+    def phase_number(self, episode: int) -> int:
+        """Phase (1 = the initial variable set) in which 1-based ``episode`` runs."""
+        number = 1
+        for i, ph in enumerate(self.config.phases):
+            if episode >= ph.start_episode:
+                number = i + 2
+        return number
+
+    def exploration_interval(self, episode: int) -> int:
+        """Exploration interval j in force during ``episode``."""
+        j = self.config.exploration_interval
+        for ph in self.config.phases:
+            if episode >= ph.start_episode and ph.exploration_interval is not None:
+                j = ph.exploration_interval
+        return j
+
+    def holds(self, episode: int) -> bool:
+        """Whether the policy is held during ``episode`` (the first hold_episodes of a phase)."""
+        return any(
+            ph.start_episode <= episode < ph.start_episode + ph.hold_episodes
+            for ph in self.config.phases
+        )
+
+    def starts_phase(self, episode: int) -> bool:
+        """Whether a phase begins with ``episode``."""
+        return episode in self._starts
+
+    def apply_phase(self, agent: MLACAgent, episode: int, rng: np.random.Generator) -> None:
+        """Apply the phase that begins with ``episode`` to ``agent`` (steps a-c of the module)."""
+        apply_phase(agent, self._starts[episode], rng)
+
+
+def apply_phase(agent: MLACAgent, phase: PhaseConfig, rng: np.random.Generator) -> None:
+    """Apply one phase to an agent: k, capacities, tolerances, then each change and a purge."""
+    memories = agent.memories()
+    for name, k in phase.k.items():
+        memories[name].k = k
+    for name, cap in phase.capacity.items():
+        memories[name].capacity = cap
+    for name, tol in phase.tolerance.items():
+        if name == "model":
+            agent.eps_pm = tol
+        else:
+            memories[name].tolerance = tol
+    for change in phase.changes:
+        for name, cap in change.capacity.items():
+            memories[name].capacity = cap
+        apply_change(agent, change, rng)
+        if change.purge:
+            agent.purge(rng)
+    agent.critic.clear_traces()
+
+
+def apply_change(agent: MLACAgent, change: VariableChange, rng: np.random.Generator) -> None:
+    """Add or remove one state or action variable in all three memories (Section IV.A)."""
+    if change.op == "add_state":
+        agent.add_state(
+            change.variable,
+            method=change.method or "clone",
+            mean=change.mean,
+            std=change.std,
+            n_clones=change.n_clones,
+            empty_model=change.empty_model,
+            rng=rng,
+        )
+    elif change.op == "add_action":
+        agent.add_action(
+            change.variable,
+            method=change.method or "gauss",
+            mean=change.mean,
+            std=change.std,
+            empty_model=change.empty_model,
+            rng=rng,
+        )
+    elif change.op == "remove_state":
+        agent.remove_state(change.variable, empty_model=change.empty_model)
+    elif change.op == "remove_action":
+        agent.remove_action(change.variable, empty_model=change.empty_model)
+    else:  # pragma: no cover - rejected by the configuration
+        raise ValueError(f"Unknown change op {change.op!r}.")
+
+
+def _apply_name(active: list[str], ch: VariableChange) -> None:
+    if ch.op.startswith("add"):
+        active.append(ch.variable)
+    elif ch.variable in active:
+        active.remove(ch.variable)
+
+
+def _check_names(where: str, names: list[str], known: tuple[str, ...], kind: str) -> None:
+    for name in names:
+        if name not in known:
+            raise ValueError(
+                f"{where}: the {kind} {name!r} does not exist in the environment (its {kind}s: "
+                f"{', '.join(known)})."
+            )
+
+
+def _check_rates(where: str, states: list[str], task: TaskSpec) -> None:
+    for name in states:
+        rate = task.rate_of.get(name)
+        if rate is not None and rate not in states:
+            raise ValueError(
+                f"{where}: the position {name!r} is active without its rate {rate!r}; Section IV.B "
+                "requires positions to come with their rates (the policy gradient reaches the "
+                "actor only through rates)."
+            )

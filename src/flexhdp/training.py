@@ -1,0 +1,250 @@
+"""One training trial of (flexible) LLR-MLAC, in the order of the paper's Algorithm 1.
+
+:func:`train` runs the episodes of one trial for a given agent, environment and curriculum;
+:func:`run_trial` builds all three from an :class:`~flexhdp.config.ExperimentConfig` and a seed
+and is the single entry point of the experiment runner and the tuner. A trial is a pure function
+of (config, seed): every random number comes from Generators derived from the seed.
+
+Episode numbers are 1-based (as in the paper); the arrays of :class:`TrialResult` are indexed
+from 0, so ``returns[i]`` is episode ``i + 1``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from flexhdp.config import ExperimentConfig
+from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.curriculum import Curriculum
+from flexhdp.mlac.task import TaskSpec
+
+__all__ = ["TrialResult", "make_env", "run_trial", "train"]
+
+
+@dataclass(frozen=True, eq=False)
+class TrialResult:
+    """Per-episode record of one trial.
+
+    Attributes
+    ----------
+    returns : ndarray, shape (episodes,)
+        Episode return: sum of rho(s_t, a_t) over the visited steps, with the unperturbed policy
+        action a_t (spec mlac_llr.md section 4).
+    steps : ndarray of int, shape (episodes,)
+        Steps learned from in each episode. An episode that leaves the state bounds ends after
+        the step taken at the out-of-bounds state (as in the original code), when the task has
+        pure dynamics; otherwise at the transition that left the bounds.
+    memory_sizes : dict of str to ndarray of int, shape (episodes,)
+        Sizes of the "actor", "critic" and "model" memories after the end-of-episode purge.
+    wall_time : ndarray, shape (episodes,)
+        Wall-clock time of each episode [s], including its curriculum changes and purge.
+    phase : ndarray of int, shape (episodes,)
+        Curriculum phase of each episode (1 = the initial variable set).
+    trajectories : dict of int to dict of str to ndarray
+        For each recorded 1-based episode: "states" (T + 1, n_s), "actions" (T, n_a) executed
+        (with exploration), "policy_actions" (T, n_a) unperturbed, all over the full state and
+        action vectors.
+    state_names, action_names : tuple of str
+        Names of the full state and action vectors.
+    """
+
+    returns: NDArray[np.float64]
+    steps: NDArray[np.int64]
+    memory_sizes: dict[str, NDArray[np.int64]]
+    wall_time: NDArray[np.float64]
+    phase: NDArray[np.int64]
+    trajectories: dict[int, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
+    state_names: tuple[str, ...] = ()
+    action_names: tuple[str, ...] = ()
+
+
+def train(
+    agent: MLACAgent,
+    env: gym.Env[Any, Any],
+    curriculum: Curriculum,
+    episodes: int,
+    rng: np.random.Generator,
+    *,
+    record_episodes: Iterable[int] = (),
+    env_seed: int | None = None,
+) -> TrialResult:
+    """Train ``agent`` on ``env`` for ``episodes`` episodes following ``curriculum``.
+
+    Parameters
+    ----------
+    agent : MLACAgent
+        The agent, built over the curriculum's initial variables.
+    env : gymnasium.Env
+        The environment (Box spaces); must be the one ``agent.task`` describes.
+    curriculum : Curriculum
+        Phases of the variable set; validated against ``agent.task`` here.
+    episodes : int
+        Number of episodes (>= 1).
+    rng : numpy.random.Generator
+        Source of the expansion draws and the purges.
+    record_episodes : iterable of int
+        1-based episodes whose trajectories are kept.
+    env_seed : int, optional
+        Seed of the first ``env.reset`` (later resets continue the env's own stream).
+
+    Returns
+    -------
+    TrialResult
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
+        raise ValueError(
+            f"The 'episodes' parameter of train must be an int >= 1. Got {episodes!r} instead."
+        )
+    curriculum.validate(agent.task)
+    record = {int(e) for e in record_episodes}
+    terminal_step = agent.task.transition is not None
+    returns = np.zeros(episodes)
+    steps = np.zeros(episodes, dtype=np.int64)
+    sizes = {name: np.zeros(episodes, dtype=np.int64) for name in ("actor", "critic", "model")}
+    wall = np.zeros(episodes)
+    phase = np.zeros(episodes, dtype=np.int64)
+    trajectories: dict[int, dict[str, NDArray[np.float64]]] = {}
+
+    for episode in range(1, episodes + 1):
+        started = time.perf_counter()
+        # Algorithm 1 l.3-7: expand the function approximators at a phase boundary, then purge.
+        if curriculum.starts_phase(episode):
+            curriculum.apply_phase(agent, episode, rng)
+        agent.set_hold(curriculum.holds(episode))
+        agent.exploration_interval = curriculum.exploration_interval(episode)
+        # l.8-10: t = 0, z_0 = 0, choose s_0.
+        agent.start_episode()
+        s_t, _ = env.reset(seed=env_seed if episode == 1 else None)
+        s_t = np.asarray(s_t, dtype=np.float64)
+        keep = episode in record
+        visited, executed, policy = [s_t], [], []
+        episode_return = 0.0
+        t = 0
+        while True:
+            a_t = agent.act(s_t)  # l.12: a_t = pi(s_t)
+            a_exec = agent.explore(a_t, t)  # l.27: perturb every j-th step
+            s_tp1, _, terminated, truncated, _ = env.step(a_exec)  # l.28: transition
+            s_tp1 = np.asarray(s_tp1, dtype=np.float64)
+            # l.13-26: TD error, critic, plant model and actor updates, ageing, trace decay
+            r_tp1 = agent.learn(s_t, a_t, a_exec, s_tp1)
+            episode_return += r_tp1
+            t += 1
+            if keep:
+                visited.append(s_tp1)
+                executed.append(a_exec)
+                policy.append(a_t)
+            if truncated and not terminated:
+                break
+            if terminated:
+                # The original code learns from the out-of-bounds state too and counts its
+                # reward before it ends the episode (spec 4.13). That last step has no executed
+                # transition, so it needs the pure dynamics.
+                if terminal_step:
+                    a_t = agent.act(s_tp1)
+                    s_end = agent.task.transition(s_tp1, a_t)  # type: ignore[misc]
+                    episode_return += agent.learn(s_tp1, a_t, a_t, s_end)
+                    t += 1
+                    if keep:
+                        visited.append(s_end)
+                        executed.append(a_t)
+                        policy.append(a_t)
+                break
+            s_t = s_tp1
+        # end of episode: purge all memories (max age, then eq. 15)
+        agent.purge(rng)
+        returns[episode - 1] = episode_return
+        steps[episode - 1] = t
+        for name, mem in agent.memories().items():
+            sizes[name][episode - 1] = len(mem)
+        phase[episode - 1] = curriculum.phase_number(episode)
+        if keep:
+            trajectories[episode] = {
+                "states": np.array(visited),
+                "actions": np.array(executed),
+                "policy_actions": np.array(policy),
+            }
+        wall[episode - 1] = time.perf_counter() - started
+
+    return TrialResult(
+        returns=returns,
+        steps=steps,
+        memory_sizes=sizes,
+        wall_time=wall,
+        phase=phase,
+        trajectories=trajectories,
+        state_names=tuple(agent.task.state_names),
+        action_names=tuple(agent.task.action_names),
+    )
+
+
+def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
+    """``gymnasium.make`` of the configured env id with its kwargs (registers flexhdp's envs)."""
+    import flexhdp.envs  # noqa: F401 - registers the flexhdp ids
+
+    return gym.make(config.env.id, disable_env_checker=True, **config.env.kwargs)
+
+
+def _child(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
+    # Children derived from the spawn key rather than seed.spawn(), which would advance the
+    # SeedSequence's counter and make a second call with the same object differ.
+    return np.random.SeedSequence(
+        entropy=seed.entropy, spawn_key=(*seed.spawn_key, i), pool_size=seed.pool_size
+    )
+
+
+def run_trial(
+    config: ExperimentConfig,
+    seed: np.random.SeedSequence,
+    *,
+    record_episodes: Iterable[int] | None = None,
+) -> TrialResult:
+    """Run one trial of ``config``: build env, agent and curriculum, then :func:`train`.
+
+    A pure function of (config, seed): the agent's Generator (random initial actions,
+    exploration), the trial's Generator (expansions, purges) and the env's reset seed are all
+    derived from ``seed``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+    seed : numpy.random.SeedSequence
+        The trial's seed.
+    record_episodes : iterable of int, optional
+        1-based episodes to record; ``config.record_episodes`` when None.
+
+    Returns
+    -------
+    TrialResult
+    """
+    if not isinstance(seed, np.random.SeedSequence):
+        raise TypeError(
+            "The 'seed' parameter of run_trial must be a numpy.random.SeedSequence. "
+            f"Got {seed!r} instead."
+        )
+    env = make_env(config)
+    try:
+        task = TaskSpec.from_env(env)
+        curriculum = Curriculum(config.curriculum)
+        curriculum.validate(task)
+        agent_rng = np.random.default_rng(_child(seed, 0))
+        train_rng = np.random.default_rng(_child(seed, 1))
+        env_seed = int(_child(seed, 2).generate_state(1)[0])
+        agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
+        return train(
+            agent,
+            env,
+            curriculum,
+            config.episodes,
+            train_rng,
+            record_episodes=config.record_episodes if record_episodes is None else record_episodes,
+            env_seed=env_seed,
+        )
+    finally:
+        env.close()

@@ -1,0 +1,165 @@
+"""The curriculum: schedule, validation against the env, and the FFA expansion (spec 5.3)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import flexhdp.envs  # noqa: F401 - registers the env ids
+from flexhdp.config import PhaseConfig, VariableChange, apply_overrides, load_config
+from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.curriculum import Curriculum
+from flexhdp.mlac.task import TaskSpec
+
+
+@pytest.fixture(scope="module")
+def quad_task() -> TaskSpec:
+    return TaskSpec.from_env(gym.make("flexhdp/Quadrotor2D-v0"))
+
+
+def test_ffa_schedule() -> None:
+    cur = Curriculum(load_config("paper-ffa").curriculum)
+    assert [cur.exploration_interval(e) for e in (1, 75, 76, 150)] == [2, 2, 3, 3]
+    assert [cur.holds(e) for e in (75, 76, 77, 78, 79)] == [False, True, True, True, False]
+    assert [cur.phase_number(e) for e in (1, 75, 76, 150)] == [1, 1, 2, 2]
+    assert cur.starts_phase(76) and not cur.starts_phase(75)
+    sfa = Curriculum(load_config("paper-sfa").curriculum)
+    assert sfa.states == ("z", "zdot", "theta", "thetadot")
+    assert sfa.actions == ("a1", "a2")
+    assert not any(sfa.holds(e) for e in range(1, 151))
+
+
+def _with_phase(changes: tuple[VariableChange, ...], states: tuple[str, ...] = ("z", "zdot")):
+    cfg = load_config("paper-ffa")
+    phase = PhaseConfig(name="grow", start_episode=10, changes=changes)
+    cur = dataclasses.replace(cfg.curriculum, states=states, phases=(phase,))
+    return Curriculum(cur)
+
+
+def test_validation_against_env(quad_task: TaskSpec) -> None:
+    Curriculum(load_config("paper-ffa").curriculum).validate(quad_task)
+    Curriculum(load_config("paper-sfa").curriculum).validate(quad_task)
+    with pytest.raises(ValueError, match=r"Phase 'grow'.*'variable'.*'psi' does not exist"):
+        _with_phase((VariableChange(op="add_state", variable="psi"),)).validate(quad_task)
+    with pytest.raises(ValueError, match=r"Phase 'grow'.*'a3' does not exist"):
+        _with_phase((VariableChange(op="add_action", variable="a3"),)).validate(quad_task)
+    # a position without its rate (Section IV.B)
+    with pytest.raises(ValueError, match=r"Phase 'grow'.*'theta' is active without its rate"):
+        _with_phase((VariableChange(op="add_state", variable="theta"),)).validate(quad_task)
+    with pytest.raises(ValueError, match=r"initial phase.*'z' is active without its rate"):
+        _with_phase((), states=("z",)).validate(quad_task)
+    # removing a rate whose position stays
+    with pytest.raises(ValueError, match=r"Phase 'grow'.*'z' is active without its rate 'zdot'"):
+        _with_phase((VariableChange(op="remove_state", variable="zdot"),)).validate(quad_task)
+
+
+def _phase1_agent(task: TaskSpec, n: int, rng: np.random.Generator) -> MLACAgent:
+    cfg = load_config("paper-ffa")
+    agent = MLACAgent(task, cfg.agent, ["z", "zdot"], ["a1"], rng)
+    for _ in range(n):
+        s = np.array([rng.uniform(-11, -8), rng.uniform(-3, 3)])
+        assert agent.actor.add(s, [rng.uniform(-1, 1)])
+        assert agent.critic.add(s, [rng.uniform(-100, 0)])
+    for _ in range(200):
+        agent.model.insert(rng.uniform(-2, 2, 2), rng.normal(0, 0.05, 2))
+    for mem in agent.memories().values():
+        mem.age(3.0)
+    agent.critic.set_traces(np.arange(10), 1.0)
+    return agent
+
+
+def test_ffa_expansion_of_all_three_memories(quad_task: TaskSpec) -> None:
+    rng = np.random.default_rng(7)
+    n = 400
+    agent = _phase1_agent(quad_task, n, rng)
+    old_actor = agent.actor.inputs.copy(), agent.actor.outputs.copy()
+    old_critic = agent.critic.inputs.copy(), agent.critic.outputs.copy()
+    cur = Curriculum(load_config("paper-ffa").curriculum)
+    cur.apply_phase(agent, 76, rng)
+
+    # variable sets and index arrays (data, not phase branches)
+    assert agent.states == ("z", "zdot", "theta", "thetadot")
+    assert agent.actions == ("a1", "a2")
+    np.testing.assert_array_equal(agent.state_indices, [1, 3, 4, 5])
+    np.testing.assert_array_equal(agent.action_indices, [0, 1])
+    assert agent.actor.input_names == agent.critic.input_names == agent.states
+    assert agent.actor.output_names == ("a1", "a2")
+    # the plant model: emptied, (rates, actions) -> increments of every active state
+    assert len(agent.model) == 0
+    assert agent.model.input_names == ("zdot", "thetadot", "a1", "a2")
+    assert agent.model.output_names == agent.states
+    # phase-2 k and capacities, thresholds for n_in = 4
+    assert (agent.actor.k, agent.critic.k, agent.model.k) == (25, 30, 27)
+    assert (agent.actor.capacity, agent.critic.capacity, agent.model.capacity) == (
+        9500,
+        9500,
+        6500,
+    )
+    assert agent.actor.effective_tolerance == pytest.approx(2.088474e-3 * 2.0)
+    # every sample became 9 (theta x3, then thetadot x3), keeping key, value and age
+    for mem, (x_old, y_old) in ((agent.actor, old_actor), (agent.critic, old_critic)):
+        assert len(mem) == 9 * n
+        np.testing.assert_allclose(mem.ages, 3.0)
+        for i in range(n):
+            rows = np.flatnonzero(np.all(mem.inputs[:, :2] == x_old[i], axis=1))
+            assert rows.shape[0] == 9
+            np.testing.assert_array_equal(mem.outputs[rows, 0], y_old[i, 0])
+            assert np.unique(mem.inputs[rows, 2]).shape[0] == 3  # 3 theta draws
+            assert np.unique(mem.inputs[rows, 3]).shape[0] == 9  # 3 thetadot draws per theta
+            if mem is agent.actor:
+                # a2 was drawn once per parent, before the cloning
+                assert np.unique(mem.outputs[rows, 1]).shape[0] == 1
+    assert np.std(agent.actor.inputs[:, 2]) == pytest.approx(0.106011, rel=0.1)
+    assert np.std(agent.actor.inputs[:, 3]) == pytest.approx(0.761986, rel=0.1)
+    assert np.std(agent.actor.outputs[:, 1]) == pytest.approx(1 / 30, rel=0.15)
+    assert not agent.critic.traces.any()
+    # and the expanded agent steps
+    s_t = np.array([0.0, -9.0, 0.0, 0.0, 0.01, 0.0])
+    a_t = agent.act(s_t)
+    assert a_t.shape == (2,) and abs(a_t[1]) <= 0.3
+    agent.learn(s_t, a_t, a_t, quad_task.transition(s_t, a_t))  # type: ignore[misc]
+    assert len(agent.model) == 1
+
+
+def test_intermediate_purge_uses_the_change_capacity(quad_task: TaskSpec) -> None:
+    # 1000 samples -> x3 = 3000 fits the intermediate cap; 1200 -> 3600 is purged to 3000,
+    # then x3 -> 9000 (< 9500)
+    rng = np.random.default_rng(8)
+    agent = _phase1_agent(quad_task, 1200, rng)
+    cur = Curriculum(load_config("paper-ffa").curriculum)
+    cur.apply_phase(agent, 76, rng)
+    assert len(agent.actor) == len(agent.critic) == 9000
+
+
+def test_keep_model_with_zero_values(quad_task: TaskSpec) -> None:
+    rng = np.random.default_rng(9)
+    agent = _phase1_agent(quad_task, 50, rng)
+    x_old = agent.model.inputs.copy()
+    change = VariableChange(op="add_action", variable="a2", method="zero", empty_model=False)
+    cfg = apply_overrides(load_config("paper-ffa"), [])
+    cur = Curriculum(
+        dataclasses.replace(
+            cfg.curriculum, phases=(PhaseConfig(name="a2", start_episode=3, changes=(change,)),)
+        )
+    )
+    cur.apply_phase(agent, 3, rng)
+    assert len(agent.model) == 200
+    np.testing.assert_array_equal(agent.model.inputs[:, :2], x_old)
+    np.testing.assert_array_equal(agent.model.inputs[:, 2], 0.0)
+    np.testing.assert_array_equal(agent.actor.outputs[:, 1], 0.0)
+
+
+def test_remove_and_re_add_action(quad_task: TaskSpec) -> None:
+    rng = np.random.default_rng(10)
+    cfg = load_config("paper-sfa")
+    agent = MLACAgent(quad_task, cfg.agent, cfg.curriculum.states, cfg.curriculum.actions, rng)
+    agent.remove_action("a2")
+    assert agent.actions == ("a1",)
+    assert agent.model.input_names == ("zdot", "thetadot", "a1")
+    a_t = agent.act(np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0]))
+    assert a_t[1] == 0.0  # inactive actions are sent as 0
+    with pytest.raises(ValueError, match="already active"):
+        agent.add_action("a1", rng=rng)
