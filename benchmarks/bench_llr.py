@@ -3,6 +3,8 @@
 The reference stores the samples in numpy arrays, rebuilds a scipy ``cKDTree`` on the keys after
 every insertion (as [P] and its code do) and fits eq. 10 with ``np.linalg.pinv``. Both run in
 the same process on the same data, one thread each, and must give the same predictions (checked).
+A second table times the per-step bookkeeping calls of a memory against the bare numpy operation
+each performs.
 
 Usage::
 
@@ -127,6 +129,53 @@ def bench_row(n: int, n_in: int, k: int, rng: np.random.Generator) -> dict[str, 
     return {"q_ours": t_ours_q, "q_ref": t_ref_q, "c_ours": t_ours_c, "c_ref": t_ref_c}
 
 
+def bench_step_calls(rng: np.random.Generator, n: int = 9500, n_in: int = 4, k: int = 30) -> None:
+    """Per-call cost of the bookkeeping an MLAC step does on a memory, against the bare numpy
+    operation each call performs (no validation), measured alternately in the same run."""
+    scales = rng.uniform(0.5, 6.0, n_in)
+    x = rng.normal(size=(n, n_in)) * scales
+    llr = LLR(n_in, 1, k=k, capacity=n, scales=scales, traces=True)
+    for xi in x:
+        llr.insert(xi, [0.0])
+    xq = rng.normal(size=n_in) * scales
+    q = llr.query(xq)
+    idx = q.indices
+    y = np.zeros((n, 1))
+    ages = np.zeros(n)
+    traces = np.zeros(n)
+    traces[idx] = 0.5
+    live = np.flatnonzero(traces)
+    step = np.float64(1e-9)
+    delta = np.array([1e-9])
+
+    def update_by_traces_np(_i: int) -> None:
+        y[live, 0] += step * traces[live]
+
+    def decay_np(_i: int) -> None:
+        traces[live] *= 1.0
+
+    # decay by 1.0 so that repeated calls do not run into subnormal traces
+    calls: list[tuple[str, Callable[[int], object], Callable[[int], object]]] = [
+        ("age(dt)", lambda _i: llr.age(0.02), lambda _i: ages.__iadd__(0.02)),
+        ("reset_age(idx)", lambda _i: llr.reset_age(idx), lambda _i: ages.__setitem__(idx, 0.0)),
+        (
+            "set_traces(idx)",
+            lambda _i: llr.set_traces(idx, 1.0),
+            lambda _i: traces.__setitem__(idx, 1.0),
+        ),
+        ("decay_traces(f)", lambda _i: llr.decay_traces(1.0), decay_np),
+        ("update_by_traces(s)", lambda _i: llr.update_by_traces(step), update_by_traces_np),
+        ("update(idx, d)", lambda _i: llr.update(idx, delta), lambda _i: np.add.at(y, idx, delta)),
+    ]
+    print(f"\nstep calls on N={n}, n_in={n_in}, k={k} (bare: the numpy operation, unvalidated)")
+    print(f"{'call':<22}{'ours':>10}{'bare':>10}")
+    for name, ours, bare in calls:
+        t_ours, t_bare = _interleaved(ours, bare, 2000, 2000, 5)
+        print(f"{name:<22}{t_ours * 1e6:>8.2f}us{t_bare * 1e6:>8.2f}us")
+    t_add, _ = _interleaved(lambda _i: llr.add(xq, delta, query=q), lambda _i: None, 2000, 1, 5)
+    print(f"{'add(x, y, query)':<22}{t_add * 1e6:>8.2f}us{'-':>10}")
+
+
 def main() -> None:
     """Print the latency table (microseconds) with the reference/ours ratios."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -154,6 +203,7 @@ def main() -> None:
             flush=True,
         )
     print("targets: query < 50 us at N=9500, n_in=4, k=30; cycle >= 30x faster than the reference")
+    bench_step_calls(rng)
 
 
 if __name__ == "__main__":

@@ -242,3 +242,35 @@ def test_ridge_fit_equals_formula() -> None:
     beta = pinv_fit(x[q.indices], y[q.indices], ridge=1e-3)
     np.testing.assert_allclose(q.jacobian, beta[:, :2], rtol=1e-9)
     np.testing.assert_allclose(q.value, beta @ np.append(xq, 1.0), rtol=1e-9)
+
+
+@SETTINGS
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_in=st.integers(1, 6),
+    n=st.integers(1, 700),
+    k=st.integers(1, 40),
+    grid=st.booleans(),
+)
+def test_search_equals_lexicographic_oracle_bit_for_bit(
+    seed: int, n_in: int, n: int, k: int, grid: bool
+) -> None:
+    # The k smallest (squared distance, index) pairs, nearest first, with the squared distance
+    # summed over the features in order: exactly what the kernel must return, rounding included.
+    # A grid of integer keys makes many exact ties; n crosses several search blocks.
+    rng = np.random.default_rng(seed)
+    scales = rng.uniform(0.5, 4.0, n_in)
+    keys = rng.integers(-2, 3, size=(n, n_in)).astype(float) if grid else rng.normal(size=(n, n_in))
+    llr = LLR(n_in, 1, k=k, capacity=max(k, n), scales=scales, fewer_than_k="fit")
+    for key in keys:
+        llr.insert(key * scales, [0.0])
+    stored = llr.keys
+    xq = (stored[rng.integers(len(llr))] + (0.0 if grid else rng.normal(0.0, 0.1, n_in))) * scales
+    q_key = xq / scales  # as the LLR computes it
+    d2 = (stored[:, 0] - q_key[0]) ** 2
+    for j in range(1, n_in):
+        d2 = d2 + (stored[:, j] - q_key[j]) ** 2
+    order = np.lexsort((np.arange(len(llr)), d2))[: min(k, len(llr))]
+    idx, dist = llr.neighbours(xq)
+    np.testing.assert_array_equal(idx, order)
+    np.testing.assert_array_equal(dist, np.sqrt(d2[order]))

@@ -109,3 +109,96 @@ def test_methods_reject_bad_input_and_leave_memory_unchanged() -> None:
         with pytest.raises(exc, match=match):
             call()
         assert_same(before, snapshot(llr))
+
+
+def _array_cases(llr: LLR) -> list[tuple[type[Exception], str, Any]]:
+    # the argument types of a training step (C-contiguous float64 / int64 arrays, numpy
+    # scalars), which take the shortest validation path
+    n = len(llr)
+    idx = np.array([0, 1], dtype=np.int64)
+    f64 = np.float64
+    return [
+        (
+            ValueError,
+            "'x' parameter of LLR.query must be finite",
+            lambda: llr.query(np.array([np.nan, 0.0])),
+        ),
+        (
+            ValueError,
+            r"'x' parameter of LLR.query must be an array of shape \(2,\)",
+            lambda: llr.query(np.zeros(3)),
+        ),
+        (
+            ValueError,
+            "'y' parameter of LLR.add must be finite",
+            lambda: llr.add(np.array([9.0, 9.0]), np.array([np.inf])),
+        ),
+        (
+            ValueError,
+            "'y' parameter of LLR.add must be an array",
+            lambda: llr.add(np.array([9.0, 9.0]), np.zeros(2)),
+        ),
+        (
+            ValueError,
+            "'indices' parameter of LLR.update",
+            lambda: llr.update(np.array([0, n], dtype=np.int64), np.ones(1)),
+        ),
+        # a non-finite delta is reported before a bad index
+        (
+            ValueError,
+            "'delta' parameter of LLR.update must be finite",
+            lambda: llr.update(np.array([n], dtype=np.int64), np.array([np.nan])),
+        ),
+        (ValueError, "'delta'", lambda: llr.update(idx, np.array([[1.0], [np.inf]]))),
+        (
+            ValueError,
+            "'indices' parameter of LLR.reset_age",
+            lambda: llr.reset_age(np.array([-1], dtype=np.int64)),
+        ),
+        (
+            ValueError,
+            "'indices' parameter of LLR.set_traces",
+            lambda: llr.set_traces(np.array([n], dtype=np.int64), 1.0),
+        ),
+        (ValueError, "'value'", lambda: llr.set_traces(idx, f64(np.inf))),
+        (TypeError, "'value'", lambda: llr.set_traces(idx, True)),
+        (ValueError, "'factor'", lambda: llr.decay_traces(f64(np.nan))),
+        (
+            ValueError,
+            "'step' parameter of LLR.update_by_traces",
+            lambda: llr.update_by_traces(f64(np.nan)),
+        ),
+        (ValueError, "'step'", lambda: llr.update_by_traces(np.inf)),
+        (ValueError, "'step'", lambda: llr.update_by_traces(np.array([np.nan]))),
+        (ValueError, "'dt' parameter of LLR.age", lambda: llr.age(f64(-1.0))),
+        (ValueError, "'dt'", lambda: llr.age(np.inf)),
+        (TypeError, "'dt'", lambda: llr.age(True)),
+    ]
+
+
+def test_step_argument_types_rejected_and_memory_unchanged() -> None:
+    llr = filled(np.random.default_rng(1), 2, 1, 8, k=3)
+    llr.set_traces([1, 2], 0.5)
+    llr.age(1.0)
+    for exc, match, call in _array_cases(llr):
+        before = snapshot(llr)
+        with pytest.raises(exc, match=match):
+            call()
+        assert_same(before, snapshot(llr))
+
+
+def test_scalar_and_vector_steps_agree_bit_for_bit() -> None:
+    bounds = [[-0.5, 0.5], [-np.inf, np.inf], [0.0, 2.0]]
+    a = filled(np.random.default_rng(2), 2, 3, 12, k=3, output_bounds=bounds)
+    b = filled(np.random.default_rng(2), 2, 3, 12, k=3, output_bounds=bounds)
+    for llr in (a, b):
+        llr.set_traces(np.array([0, 3, 5], dtype=np.int64), 1.0)
+        llr.decay_traces(0.37)
+        llr.set_traces([7], 0.9)
+    before = a.outputs.copy()
+    step = np.float64(0.1234567)
+    a.update_by_traces(step)
+    b.update_by_traces(np.full(3, step))
+    np.testing.assert_array_equal(a.outputs, b.outputs)
+    changed = np.flatnonzero((a.outputs != before).any(axis=1))
+    assert set(changed.tolist()) <= {0, 3, 5, 7} and changed.size >= 3

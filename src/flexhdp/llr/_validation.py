@@ -5,6 +5,7 @@ Example: "The 'k' parameter of LLR must be an int >= 1. Got 0 instead."
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Sequence
 from typing import Any
@@ -20,6 +21,9 @@ __all__ = [
     "check_real",
     "fail",
 ]
+
+# Exact types accepted by check_real without the numbers.Real lookup (bool is not among them).
+_FAST_REALS = (float, int, np.float64)
 
 
 def fail(
@@ -56,18 +60,33 @@ def check_real(
     allow_inf: bool = False,
 ) -> float:
     """A real number, finite unless ``allow_inf``, ``>= minimum`` (``> minimum`` if ``strict``)."""
+    # This runs on every per-step call of an LLR, so the common types skip the ABC check and the
+    # message is only built on failure.
+    if type(value) not in _FAST_REALS and (
+        isinstance(value, bool) or not isinstance(value, numbers.Real)
+    ):
+        _fail_real(param, owner, minimum, strict, allow_inf, value, TypeError)
+    v = float(value)
+    if math.isnan(v) or (not allow_inf and math.isinf(v)):
+        _fail_real(param, owner, minimum, strict, allow_inf, value, ValueError)
+    if minimum is not None and (v < minimum or (strict and v == minimum)):
+        _fail_real(param, owner, minimum, strict, allow_inf, value, ValueError)
+    return v
+
+
+def _fail_real(
+    param: str,
+    owner: str,
+    minimum: float | None,
+    strict: bool,
+    allow_inf: bool,
+    value: Any,
+    exc: type[Exception],
+) -> None:
     bound = ""
     if minimum is not None:
         bound = f" {'>' if strict else '>='} {minimum}"
-    expected = f"a {'' if allow_inf else 'finite '}real number{bound}"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        fail(param, owner, expected, value, TypeError)
-    v = float(value)
-    if np.isnan(v) or (not allow_inf and not np.isfinite(v)):
-        fail(param, owner, expected, value)
-    if minimum is not None and (v < minimum or (strict and v == minimum)):
-        fail(param, owner, expected, value)
-    return v
+    fail(param, owner, f"a {'' if allow_inf else 'finite '}real number{bound}", value, exc)
 
 
 def check_array(

@@ -44,6 +44,17 @@ _SLACK = 512
 # Placeholders passed to the insertion kernel when no query is reused (never written).
 _NO_INDICES = np.empty(0, dtype=np.int64)
 _NO_DISTANCES = np.empty(0)
+_F64 = np.dtype(np.float64)
+_I64 = np.dtype(np.int64)
+_FLOATS = (float, np.float64)
+
+
+def _as_float64(value: Any) -> np.ndarray:
+    """``np.ascontiguousarray(value, dtype=float64)``, returning the usual argument (a
+    C-contiguous float64 array) at once: the per-step calls of an agent pass those."""
+    if type(value) is np.ndarray and value.dtype is _F64 and value.flags.c_contiguous:
+        return value
+    return np.ascontiguousarray(value, dtype=np.float64)
 
 
 class LLRQuery(NamedTuple):
@@ -70,6 +81,9 @@ class LLRQuery(NamedTuple):
     indices: np.ndarray
     distances: np.ndarray
     fitted: bool
+
+
+_new_tuple = tuple.__new__
 
 
 class _Derived(NamedTuple):
@@ -177,6 +191,7 @@ class LLR:
         self._output_names = names_out
         self._derived: tuple[_Derived, ...] = ()
         self._mem = SampleMemory(n_in, n_out, w, bool(traces), capacity + _SLACK)
+        self._step = np.empty(1)  # a scalar step of update_by_traces, as the kernel takes it
         self._refresh_derived()
 
     # ------------------------------------------------------------------ validation
@@ -226,7 +241,7 @@ class LLR:
         )
 
     def _x(self, x: Any, method: str) -> np.ndarray:
-        arr = np.ascontiguousarray(x, dtype=np.float64)
+        arr = _as_float64(x)
         if arr.shape != (len(self._input_names),):
             fail(
                 "x",
@@ -237,7 +252,7 @@ class LLR:
         return arr
 
     def _y(self, y: Any, method: str) -> np.ndarray:
-        arr = np.ascontiguousarray(y, dtype=np.float64)
+        arr = _as_float64(y)
         if arr.shape != (len(self._output_names),):
             fail(
                 "y",
@@ -248,6 +263,14 @@ class LLR:
         return arr
 
     def _indices(self, indices: Any, method: str) -> np.ndarray:
+        # the usual argument, the indices of a query as returned, is taken as it is
+        if (
+            type(indices) is np.ndarray
+            and indices.dtype is _I64
+            and indices.ndim == 1
+            and indices.flags.c_contiguous
+        ):
+            return indices
         idx = np.asarray(indices)
         if idx.ndim == 0:
             idx = idx.reshape(1)
@@ -443,16 +466,18 @@ class LLR:
         kk = min(self._k, mem.count)
         value = np.empty(mem.y.shape[1])
         jac = np.empty((value.shape[0], xq.shape[0]))
-        idx = np.empty(kk, dtype=np.int64)
+        idx = np.empty(kk, np.int64)
         dist = np.empty(kk)
         status = kernels.knn_fit(
             mem.keys_t, mem.x, mem.y, mem.count, xq, *self._static, mem.d2, value, jac, idx, dist
         )
-        if status == -1:
-            fail("x", "LLR.query", "finite", xq)
-        if status == -2:
+        if status < 0:
+            if status == -1:
+                fail("x", "LLR.query", "finite", xq)
             fail("x", "LLR.query", f"an array of shape ({self.n_inputs},)", f"shape {xq.shape}")
-        return LLRQuery(value, jac, idx, dist, status == 1)
+        # tuple.__new__ skips the generated keyword-argument __new__ of the NamedTuple (a few
+        # tenths of a microsecond on every query)
+        return _new_tuple(LLRQuery, (value, jac, idx, dist, status == 1))
 
     def neighbours(self, x: Any) -> tuple[np.ndarray, np.ndarray]:
         """The k nearest samples of ``x`` without a fit.
@@ -482,7 +507,7 @@ class LLR:
         xq = self._x(x, method)
         yq = self._y(y, method)
         mem = self._mem
-        if mem.count >= mem.slots:
+        if mem.count >= mem.ages.shape[0]:  # no free slot
             mem.reserve_one()
         if query is None:
             have = False
@@ -492,8 +517,10 @@ class LLR:
             if not isinstance(query, LLRQuery):
                 fail("query", f"LLR.{method}", "an LLRQuery or None", query, TypeError)
             have = True
-            q_idx = np.ascontiguousarray(query.indices, dtype=np.int64)
-            q_dist = np.ascontiguousarray(query.distances, dtype=np.float64)
+            q_idx = query.indices
+            if not (type(q_idx) is np.ndarray and q_idx.dtype is _I64 and q_idx.flags.c_contiguous):
+                q_idx = np.ascontiguousarray(q_idx, dtype=np.int64)
+            q_dist = _as_float64(query.distances)
         status = kernels.try_insert(
             mem.keys_t,
             mem.x,
@@ -569,16 +596,18 @@ class LLR:
             Increment for every listed sample, or one row per index.
         """
         idx = self._indices(indices, "update")
-        m = self.n_outputs
-        d = np.asarray(delta, dtype=np.float64)
+        m = len(self._output_names)
+        d = np.asarray(delta, dtype=np.float64)  # keeps a scalar 0-d, so that it is rejected
         if d.shape == (m,):
             d = d.reshape(1, m)
         elif d.shape != (idx.shape[0], m):
             fail("delta", "LLR.update", f"an array of shape ({m},) or ({idx.shape[0]}, {m})", d)
-        if not np.isfinite(d).all():
-            fail("delta", "LLR.update", "finite", d)
         d = np.ascontiguousarray(d)
-        if not kernels.add_rows_clip(self._mem.y, len(self), idx, d, self._lo, self._hi):
+        # the kernel checks that delta is finite, then the indices, before changing anything
+        status = kernels.add_rows_clip(self._mem.y, self._mem.count, idx, d, self._lo, self._hi)
+        if status == -1:
+            fail("delta", "LLR.update", "finite", d)
+        if status == 0:
             self._bad_index(idx, "update")
 
     def _need_traces(self, method: str) -> None:
@@ -587,17 +616,20 @@ class LLR:
 
     def set_traces(self, indices: Any, value: float = 1.0) -> None:
         """``traces[indices] = value`` (replacing traces, [P] III.B)."""
-        self._need_traces("set_traces")
+        mem = self._mem
+        if not mem.has_traces:
+            self._need_traces("set_traces")
         v = check_real(value, "value", "LLR.set_traces")
         idx = self._indices(indices, "set_traces")
-        if not self._mem.set_traces(idx, v):
+        if not mem.set_traces(idx, v):
             self._bad_index(idx, "set_traces")
 
     def decay_traces(self, factor: float) -> None:
         """``traces *= factor`` (z <- gamma lambda z once per step)."""
-        self._need_traces("decay_traces")
-        f = check_real(factor, "factor", "LLR.decay_traces", minimum=0.0)
         mem = self._mem
+        if not mem.has_traces:
+            self._need_traces("decay_traces")
+        f = check_real(factor, "factor", "LLR.decay_traces", minimum=0.0)
         kernels.decay_live(mem.traces, mem.live, mem.n_live, f)
 
     def clear_traces(self) -> None:
@@ -612,27 +644,36 @@ class LLR:
         ----------
         step : float or array_like, shape (n_outputs,)
         """
-        self._need_traces("update_by_traces")
-        m = self.n_outputs
-        s = np.asarray(step, dtype=np.float64)
-        if s.shape == ():
-            s = np.full(m, float(s))
-        if s.shape != (m,) or not np.isfinite(s).all():
-            fail("step", "LLR.update_by_traces", f"a finite scalar or shape ({m},)", step)
         mem = self._mem
-        kernels.update_live(mem.y, mem.traces, mem.live, mem.n_live, s, self._lo, self._hi)
+        if not mem.has_traces:
+            self._need_traces("update_by_traces")
+        m = len(self._output_names)
+        if type(step) in _FLOATS:
+            # a scalar step goes to the kernel as a 1-element array, one step for every output
+            s = self._step
+            s[0] = step
+        else:
+            s = np.asarray(step, dtype=np.float64)
+            if s.shape == ():
+                s = np.full(1, float(s))
+            elif s.shape != (m,):
+                fail("step", "LLR.update_by_traces", f"a finite scalar or shape ({m},)", step)
+            s = np.ascontiguousarray(s)
+        if not kernels.update_live(mem.y, mem.traces, mem.live, mem.n_live, s, self._lo, self._hi):
+            fail("step", "LLR.update_by_traces", f"a finite scalar or shape ({m},)", step)
 
     # ------------------------------------------------------------------ ages and purge
     def reset_age(self, indices: Any) -> None:
         """Set the age of the samples ``indices`` to 0 (they were used as neighbours)."""
         idx = self._indices(indices, "reset_age")
-        if not kernels.reset_ages(self._mem.ages, len(self), idx):
+        if not kernels.reset_ages(self._mem.ages, self._mem.count, idx):
             self._bad_index(idx, "reset_age")
 
     def age(self, dt: float) -> None:
         """Every sample ages by ``dt`` seconds."""
         d = check_real(dt, "dt", "LLR.age", minimum=0.0)
-        self._mem.ages[: len(self)] += d
+        mem = self._mem
+        kernels.add_scalar(mem.ages, mem.count, d)
 
     def purge(self, rng: np.random.Generator, max_age: float = math.inf) -> int:
         """End-of-episode purge ([P] Sec. III.D, eq. 15).

@@ -31,6 +31,7 @@ __all__ = [
     "KNN_BLOCK",
     "PINV_RCOND",
     "add_rows_clip",
+    "add_scalar",
     "affine_fit",
     "decay_live",
     "features",
@@ -52,6 +53,49 @@ _EPS = 2.220446049250313e-16
 _JACOBI_MAX_SWEEPS = 60
 #: Samples per block of the neighbour search (the scratch array needs this many entries).
 KNN_BLOCK = 256
+
+
+@numba.njit(cache=True)
+def _block_d2(keys_t: np.ndarray, start: int, nb: int, q_key: np.ndarray, d2: np.ndarray) -> None:
+    """``d2[:nb]``: squared key distances of samples ``start : start + nb`` to ``q_key``.
+
+    The sum runs over the features in order, ``((u_0^2 + u_1^2) + u_2^2) + ...``. Each pass over
+    ``d2`` adds two features, which halves the loads and stores of ``d2`` without changing the
+    order of the additions (so the distances, and ties between them, stay the same).
+    """
+    n_feat = keys_t.shape[0]
+    if n_feat == 1:
+        q0 = q_key[0]
+        row = keys_t[0, start : start + nb]
+        for t in range(nb):
+            u = row[t] - q0
+            d2[t] = u * u
+        return
+    qa = q_key[0]
+    qb = q_key[1]
+    ra = keys_t[0, start : start + nb]
+    rb = keys_t[1, start : start + nb]
+    for t in range(nb):
+        u = ra[t] - qa
+        v = rb[t] - qb
+        d2[t] = u * u + v * v
+    j = 2
+    while j + 1 < n_feat:
+        qa = q_key[j]
+        qb = q_key[j + 1]
+        ra = keys_t[j, start : start + nb]
+        rb = keys_t[j + 1, start : start + nb]
+        for t in range(nb):
+            u = ra[t] - qa
+            v = rb[t] - qb
+            d2[t] = (d2[t] + u * u) + v * v
+        j += 2
+    if j < n_feat:
+        qa = q_key[j]
+        ra = keys_t[j, start : start + nb]
+        for t in range(nb):
+            u = ra[t] - qa
+            d2[t] += u * u
 
 
 @numba.njit(cache=True)
@@ -89,24 +133,16 @@ def knn(
     int
         The number of neighbours found, ``min(k, count)``.
     """
-    n_feat = keys_t.shape[0]
     m = 0
     worst = np.inf
     # Blocks keep the squared distances in L1 and let a vectorised count skip blocks with no
     # candidate; the result is the same as one full pass.
     for start in range(0, count, KNN_BLOCK):
         nb = min(KNN_BLOCK, count - start)
-        q0 = q_key[0]
-        row = keys_t[0, start : start + nb]
-        for t in range(nb):
-            u = row[t] - q0
-            d2[t] = u * u
-        for j in range(1, n_feat):
-            qj = q_key[j]
-            row = keys_t[j, start : start + nb]
-            for t in range(nb):
-                u = row[t] - qj
-                d2[t] += u * u
+        _block_d2(keys_t, start, nb, q_key, d2)
+        # hits bounds the insertions this block can make: once that many are made, the rest of
+        # the block is at or beyond the worst (which only decreases) and is skipped
+        hits = nb
         if m == k:
             hits = 0
             for t in range(nb):
@@ -131,6 +167,9 @@ def knn(
             idx_out[pos] = start + t
             if m == k:
                 worst = dist_out[k - 1]
+            hits -= 1
+            if hits == 0:
+                break
     for i in range(m):
         dist_out[i] = np.sqrt(dist_out[i])
     return m
@@ -563,25 +602,29 @@ def find_duplicate(keys_t: np.ndarray, count: int, q_key: np.ndarray) -> int:
 @numba.njit(cache=True)
 def add_rows_clip(
     y: np.ndarray, count: int, idx: np.ndarray, delta: np.ndarray, lo: np.ndarray, hi: np.ndarray
-) -> bool:
+) -> int:
     """``y[idx[r]] += delta[r]`` (delta (len, m), or (1, m) broadcast), then clip.
 
-    Returns False, changing nothing, if an index is out of range.
-
-    Indices are checked before anything changes. A repeated index gets every one of its increments.
+    Returns 1, or, changing nothing, -1 if ``delta`` is not finite and 0 if an index is out of
+    range (checked in that order, before anything changes). A repeated index gets every one of
+    its increments.
     """
     n = idx.shape[0]
     m = y.shape[1]
+    for r in range(delta.shape[0]):
+        for j in range(m):
+            if not np.isfinite(delta[r, j]):
+                return -1
     for r in range(n):
         if idx[r] < 0 or idx[r] >= count:
-            return False
+            return 0
     bcast = delta.shape[0] == 1
     for r in range(n):
         s = idx[r]
         dr = 0 if bcast else r
         for j in range(m):
             y[s, j] = min(max(y[s, j] + delta[dr, j], lo[j]), hi[j])
-    return True
+    return 1
 
 
 @numba.njit(cache=True)
@@ -601,16 +644,32 @@ def update_live(
     step: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
-) -> None:
-    """``y[p] += step * trace[p]`` for every sample with a live trace, then clip ([P] eq. 13)."""
+) -> bool:
+    """``y[p] += step * trace[p]`` for every sample with a live trace, then clip ([P] eq. 13).
+
+    ``step`` has shape (n_outputs,) or (1,) (one step for every output). Returns False, changing
+    nothing, if it is not finite.
+    """
     m = y.shape[1]
+    for j in range(step.shape[0]):
+        if not np.isfinite(step[j]):
+            return False
+    bcast = step.shape[0] == 1
     for r in range(n_live):
         s = live[r]
         z = traces[s]
         if z == 0.0:
             continue
         for j in range(m):
-            y[s, j] = min(max(y[s, j] + step[j] * z, lo[j]), hi[j])
+            y[s, j] = min(max(y[s, j] + step[0 if bcast else j] * z, lo[j]), hi[j])
+    return True
+
+
+@numba.njit(cache=True)
+def add_scalar(a: np.ndarray, count: int, value: float) -> None:
+    """``a[:count] += value`` (every sample ages by dt)."""
+    for i in range(count):
+        a[i] += value
 
 
 @numba.njit(cache=True)
