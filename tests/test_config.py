@@ -95,6 +95,30 @@ def test_ffa_values_table_2_and_order() -> None:
     assert (thetadot.std, thetadot.n_clones) == (0.761986, 3)
     assert thetadot.capacity == {"actor": 9500, "critic": 9500, "model": 6500}
     assert all(c.empty_model and c.purge for c in ph.changes)
+    # the Table 2 spreads are applied in key units, as the original draws them
+    assert (a2.key_space, theta.key_space, thetadot.key_space) == (False, True, True)
+
+
+def test_paper_presets_replicate_the_original_implementation() -> None:
+    # docs/fidelity.md: the paper presets replicate the original's pitch fold and its
+    # state-bound saturation of the plant model; the plain env and AgentConfig keep the paper
+    # text (unwrapped pitch, unsaturated model).
+    bounds = {"z": (-25.0, 0.0), "xdot": (-15.0, 15.0), "zdot": (-15.0, 15.0)}
+    for name in ("paper-sfa", "paper-ffa"):
+        cfg = load_config(name)
+        assert cfg.env.kwargs == {"pitch": "folded"}
+        assert cfg.agent.model_bounds == bounds
+    assert load_config("pendulum").agent.model_bounds == {}
+
+
+def test_model_bounds_and_key_space_errors() -> None:
+    cfg = load_config("paper-ffa")
+    with pytest.raises(ValueError, match=r"'agent.model_bounds.z' parameter must be a pair"):
+        apply_overrides(cfg, ["agent.model_bounds.z=[0.0, -25.0]"])
+    with pytest.raises(ValueError, match=r"'agent.model_bounds.z' parameter must be a list of 2"):
+        apply_overrides(cfg, ["agent.model_bounds.z=[0.0]"])
+    with pytest.raises(ValueError, match=r"'key_space' applies to add_state only"):
+        apply_overrides(cfg, ["curriculum.phases.0.changes.0.key_space=true"])
 
 
 def test_pendulum_values() -> None:

@@ -147,6 +147,14 @@ class AgentConfig:
         jump of one period. Empty for the quadrotor, whose pitch is not wrapped.
     ridge : float
         Ridge regularisation of the local fits (0: plain pseudo-inverse as in the paper).
+    model_bounds : dict of str to (float, float)
+        Saturation [low, high] of the plant model's predicted increment, by state name (states
+        not named are unbounded). The original implementation saturates the increment to the
+        *state* bounds of each state (z in [-25, 0] m, so every predicted descent dz > 0 becomes
+        0; xdot and zdot in [-15, 15] m/s), because its LLR clips every prediction to the bounds
+        of the output variables. Only the prediction is saturated (the next-state estimate, the
+        TD target and the insertion error use it); stored samples and the Jacobian are not.
+        Empty (no saturation) is the paper's text; see docs/fidelity.md.
     """
 
     gamma: float
@@ -168,6 +176,7 @@ class AgentConfig:
     model_inputs: str = "rates"
     periodic: dict[str, float] = field(default_factory=dict)
     ridge: float = 0.0
+    model_bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def memory(self, name: str) -> MemoryConfig:
         """The :class:`MemoryConfig` of memory ``name`` ("actor", "critic" or "model")."""
@@ -191,7 +200,13 @@ class VariableChange:
         "gauss" draws one value per sample, "zero" sets it to 0. A new action output of the
         actor uses "gauss" or "zero".
     mean, std : float
-        Parameters of the Gaussian for "clone" and "gauss", in the variable's SI unit.
+        Parameters of the Gaussian for "clone" and "gauss", in the variable's SI unit (or in key
+        units with ``key_space``).
+    key_space : bool
+        States only: ``mean`` and ``std`` are in key space (key = x / w, w the variable's scale),
+        as the original implementation draws the new key column directly; the physical spread is
+        then ``std * w`` (Table 2's sigma_theta 0.106 is 0.244 rad with w = 2.3018). False: in
+        the SI unit (the paper's text). See docs/fidelity.md.
     n_clones : int
         Copies per sample for "clone".
     capacity : dict of str to int
@@ -210,6 +225,7 @@ class VariableChange:
     mean: float = 0.0
     std: float = 1.0
     n_clones: int = 3
+    key_space: bool = False
     capacity: dict[str, int] = field(default_factory=dict)
     empty_model: bool = True
     purge: bool = True
@@ -371,6 +387,9 @@ def _validate(cfg: ExperimentConfig) -> None:
         _check_float(f"agent.scales.{name}", w, "a float > 0", w > 0.0)
     for name, period in a.periodic.items():
         _check_float(f"agent.periodic.{name}", period, "a float > 0", period > 0.0)
+    for name, (lo, hi) in a.model_bounds.items():
+        if math.isnan(lo) or math.isnan(hi) or not lo < hi:
+            _fail(f"agent.model_bounds.{name}", "a pair [low, high] with low < high", [lo, hi])
     for mem in MEMORY_NAMES:
         m = a.memory(mem)
         _check_int(f"agent.{mem}.k", m.k, 1)
@@ -463,6 +482,11 @@ def _validate_change(where: str, ch: VariableChange, states: list[str], actions:
         active.remove(ch.variable)
     if ch.n_clones < 1:
         raise ValueError(f"{where}: 'n_clones' must be an int >= 1. Got {ch.n_clones} instead.")
+    if ch.key_space and ch.op != "add_state":
+        raise ValueError(
+            f"{where}: 'key_space' applies to add_state only (the spread of a new input); "
+            f"got it on {ch.op}."
+        )
     if not (math.isfinite(ch.std) and ch.std >= 0.0):
         raise ValueError(f"{where}: 'std' must be a float >= 0. Got {ch.std} instead.")
     if not math.isfinite(ch.mean):

@@ -351,3 +351,34 @@ def test_periodic_state_increments_are_wrapped() -> None:
             ["u"],
             np.random.default_rng(0),
         )
+
+
+def test_model_bounds_saturate_the_predicted_increment_only() -> None:
+    # The original's quirk: the predicted increment is clipped to the state bounds (p <= 0 here,
+    # like z in [-25, 0]); the stored targets and the Jacobian are not.
+    s_up = np.array([0.3, 0.2, 0.7])  # v > 0: the true increment dp = 0.02 is positive
+    plain = filled_agent()
+    bounded = filled_agent(model_bounds={"p": (-np.inf, 0.0)})
+    a = np.array([0.04])
+    np.testing.assert_allclose(plain.predict_next(s_up, a), [0.32, 0.204], atol=1e-12)
+    np.testing.assert_allclose(bounded.predict_next(s_up, a), [0.3, 0.204], atol=1e-12)
+    # a negative increment is inside the bounds: unchanged
+    np.testing.assert_allclose(bounded.predict_next(S_T, a), plain.predict_next(S_T, a))
+    # the saturated prediction errs by 0.02 against the exact plant, so the sample is inserted
+    # (the exact, unsaturated model inserts nothing), with the raw increment as its target
+    for agent, n in ((plain, 4), (bounded, 5)):
+        a_t = agent.act(s_up)
+        agent.learn(s_up, a_t, a_t, double_integrator(s_up, a_t))
+        assert len(agent.model) == n
+    np.testing.assert_allclose(bounded.model.outputs[-1], [DT * 0.2, DT * a_t[0]], atol=1e-12)
+    # bounds on v saturate dv = 0.004 to 0.001, but the gradient keeps d delta / d u = 0.1
+    tight = filled_agent(model_bounds={"v": (-0.001, 0.001)})
+    assert tight.predict_next(S_T, a)[1] == pytest.approx(-0.2 + 0.001, abs=1e-12)
+    np.testing.assert_allclose(
+        tight.policy_gradient(S_T, a), filled_agent().policy_gradient(S_T, a), atol=1e-12
+    )
+
+
+def test_model_bounds_name_a_state() -> None:
+    with pytest.raises(ValueError, match=r"'agent.model_bounds' parameter .* 'q'"):
+        filled_agent(model_bounds={"q": (0.0, 1.0)})

@@ -11,7 +11,7 @@ import pytest
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import PhaseConfig, VariableChange, apply_overrides, load_config
 from flexhdp.mlac.agent import MLACAgent
-from flexhdp.mlac.curriculum import Curriculum
+from flexhdp.mlac.curriculum import Curriculum, apply_change
 from flexhdp.mlac.task import TaskSpec
 
 
@@ -112,8 +112,9 @@ def test_ffa_expansion_of_all_three_memories(quad_task: TaskSpec) -> None:
             if mem is agent.actor:
                 # a2 was drawn once per parent, before the cloning
                 assert np.unique(mem.outputs[rows, 1]).shape[0] == 1
-    assert np.std(agent.actor.inputs[:, 2]) == pytest.approx(0.106011, rel=0.1)
-    assert np.std(agent.actor.inputs[:, 3]) == pytest.approx(0.761986, rel=0.1)
+    # key_space: the Table 2 spreads are in key units (x / w), as the original draws them
+    assert np.std(agent.actor.inputs[:, 2]) == pytest.approx(0.106011 * 2.301822, rel=0.1)
+    assert np.std(agent.actor.inputs[:, 3]) == pytest.approx(0.761986 * 6.357142, rel=0.1)
     assert np.std(agent.actor.outputs[:, 1]) == pytest.approx(1 / 30, rel=0.15)
     assert not agent.critic.traces.any()
     # and the expanded agent steps
@@ -163,3 +164,19 @@ def test_remove_and_re_add_action(quad_task: TaskSpec) -> None:
     assert a_t[1] == 0.0  # inactive actions are sent as 0
     with pytest.raises(ValueError, match="already active"):
         agent.add_action("a1", rng=rng)
+
+
+@pytest.mark.parametrize("key_space", [False, True])
+def test_clone_spread_in_units_or_key_space(quad_task: TaskSpec, key_space: bool) -> None:
+    # The original draws the new key column x / w ~ N(0, std^2); the paper text reads the
+    # spread in the variable's unit. theta has w = 2.301822.
+    rng = np.random.default_rng(11)
+    agent = _phase1_agent(quad_task, 300, rng)
+    agent.add_action("a2", rng=rng)
+    change = VariableChange(
+        op="add_state", variable="theta", method="clone", std=0.2, key_space=key_space
+    )
+    apply_change(agent, change, rng)
+    expected = 0.2 * (2.301822 if key_space else 1.0)
+    assert np.std(agent.actor.inputs[:, 2]) == pytest.approx(expected, rel=0.08)
+    assert np.std(agent.critic.inputs[:, 2]) == pytest.approx(expected, rel=0.08)

@@ -7,8 +7,14 @@ in the x-z plane of a north-east-down frame. The code is shaped like Gymnasium's
 frozen parameter dataclass, and the environment class only holds the episode state.
 
 Conventions: state s = [x, z, xdot, zdot, theta, thetadot] in m, m/s, rad, rad/s; z points down
-(altitude is -z); theta is positive nose-up and kept unwrapped. Action a = (a1, a2): a1 collective,
-a2 differential front/rear, both scaled by kappa [RPM] around the lift-off speed.
+(altitude is -z); theta is positive nose-up. Action a = (a1, a2): a1 collective, a2 differential
+front/rear, both scaled by kappa [RPM] around the lift-off speed.
+
+Pitch representation (``QuadrotorParams.pitch``): "unwrapped" keeps theta as a plain angle (the
+default; the physical rigid body). "folded" replicates the original implementation, which stores
+the attitude as a quaternion and reads the pitch back with arcsin(2 q0 q2): after every step theta
+becomes arcsin(sin(theta)), so it folds back at +-pi/2 and the vehicle can never pitch past the
+vertical (its thrust never points down). See docs/fidelity.md.
 """
 
 from __future__ import annotations
@@ -93,11 +99,11 @@ CL_SCALE = 0.1
 # Layout of the packed parameter array the compiled kernels read (QuadrotorParams.as_array()).
 P_G, P_RHO, P_MASS, P_ARM, P_IYY, P_KT = 0, 1, 2, 3, 4, 5
 P_OMEGA_LO, P_KAPPA, P_OMEGA_MIN, P_OMEGA_MAX = 6, 7, 8, 9
-P_BETA, P_MBF, P_AREA, P_EDGE, P_FLAP, P_DT, P_RK4 = 10, 11, 12, 13, 14, 15, 16
-N_PACKED = 17
+P_BETA, P_MBF, P_AREA, P_EDGE, P_FLAP, P_DT, P_RK4, P_FOLD = 10, 11, 12, 13, 14, 15, 16, 17
+N_PACKED = 18
 # The environment appends its action Box to the packed parameters for its transition kernels.
-P_A_LOW, P_A_HIGH = 17, 19
-N_TASK_PACKED = 21
+P_A_LOW, P_A_HIGH = 18, 20
+N_TASK_PACKED = 22
 
 _OWNER = "QuadrotorParams"
 
@@ -140,6 +146,11 @@ class QuadrotorParams:
         Control step [s] (50 Hz); the action is held over the step.
     integrator : {"euler", "rk4"}, default "euler"
         One forward-Euler step (the paper's) or one classical Runge-Kutta step per control step.
+    pitch : {"unwrapped", "folded"}, default "unwrapped"
+        How theta is represented after each step. "unwrapped": a plain angle (the rigid body).
+        "folded": theta <- arcsin(sin(theta)) after each step, as the original implementation's
+        quaternion round trip does; theta then stays in [-pi/2, pi/2] and reflects at the
+        vertical, while the pitch rate keeps its sign.
     """
 
     gravity: float = 9.80665
@@ -158,8 +169,10 @@ class QuadrotorParams:
     blade_flapping: bool = True
     dt: float = 0.02
     integrator: str = "euler"
+    pitch: str = "unwrapped"
 
     INTEGRATORS: ClassVar[tuple[str, ...]] = ("euler", "rk4")
+    PITCH_MODES: ClassVar[tuple[str, ...]] = ("unwrapped", "folded")
 
     def __post_init__(self) -> None:
         positive = (
@@ -189,6 +202,7 @@ class QuadrotorParams:
             self, "blade_flapping", check_bool(self.blade_flapping, "blade_flapping", _OWNER)
         )
         check_choice(self.integrator, "integrator", _OWNER, self.INTEGRATORS)
+        check_choice(self.pitch, "pitch", _OWNER, self.PITCH_MODES)
         w_lo = self.omega_lift_off
         if not lo < w_lo < hi:
             raise ValueError(
@@ -246,11 +260,12 @@ class QuadrotorParams:
         p[P_FLAP] = 1.0 if self.blade_flapping else 0.0
         p[P_DT] = self.dt
         p[P_RK4] = 1.0 if self.integrator == "rk4" else 0.0
+        p[P_FOLD] = 1.0 if self.pitch == "folded" else 0.0
         p.setflags(write=False)
         return p
 
     def as_array(self) -> NDArray[np.float64]:
-        """Parameters packed for the compiled kernels, shape (17,), read-only and cached.
+        """Parameters packed for the compiled kernels, shape (18,), read-only and cached.
 
         The layout is given by the module constants ``P_*``; derived quantities (k_T, omega_lo,
         kappa) are stored, flags are 0.0/1.0, angles are in radians.
@@ -386,10 +401,19 @@ def _derivative_at(
 def derivative_kernel(
     s: NDArray[np.float64], a: NDArray[np.float64], p: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Compiled ds/dt, shape (6,), for state (6,), action (2,) and packed parameters (17,)."""
+    """Compiled ds/dt, shape (6,), for state (6,), action (2,) and packed parameters (18,)."""
     w1, w2, w3, w4 = _mix(a[0], a[1], p)
     out = np.empty(6)
     _derivative_at(s, w1, w2, w3, w4, p, out)
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _fold_pitch(out: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
+    # The original reads theta back from its attitude quaternion with arcsin(2 q0 q2), which
+    # equals arcsin(sin(theta)): past +-pi/2 the pitch reflects instead of going on.
+    if p[P_FOLD] != 0.0:
+        out[4] = math.asin(math.sin(out[4]))
     return out
 
 
@@ -406,7 +430,7 @@ def _step_into(
     if p[P_RK4] == 0.0:
         for i in range(6):
             out[i] = s[i] + dt * k1[i]
-        return out
+        return _fold_pitch(out, p)
     k2 = np.empty(6)
     k3 = np.empty(6)
     k4 = np.empty(6)
@@ -422,14 +446,14 @@ def _step_into(
     _derivative_at(tmp, w1, w2, w3, w4, p, k4)
     for i in range(6):
         out[i] = s[i] + dt * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) / 6.0
-    return out
+    return _fold_pitch(out, p)
 
 
 @numba.njit(cache=True)
 def step_kernel(
     s: NDArray[np.float64], a: NDArray[np.float64], p: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Compiled next state, shape (6,), after one control step p[P_DT] (pitch unwrapped)."""
+    """Compiled next state, shape (6,), after one control step p[P_DT] (pitch per p[P_FOLD])."""
     return _step_into(s, a, p)
 
 
@@ -462,8 +486,8 @@ def transition_kernel(
         State.
     a : ndarray, shape (2,)
         Action, clipped to the Box stored in ``tp``.
-    tp : ndarray, shape (21,)
-        Packed plant parameters (17,) followed by the action Box low (2,) and high (2,).
+    tp : ndarray, shape (22,)
+        Packed plant parameters (18,) followed by the action Box low (2,) and high (2,).
 
     Returns
     -------
@@ -519,7 +543,7 @@ def rotor_speeds(
     ----------
     a : array_like, shape (2,)
         Action (a1, a2), dimensionless; not clipped to the Box here (only the rotors saturate).
-    params : QuadrotorParams or ndarray, shape (17,)
+    params : QuadrotorParams or ndarray, shape (18,)
         Plant parameters or their ``as_array()``.
 
     Returns
@@ -541,7 +565,7 @@ def derivative(
         State [x, z, xdot, zdot, theta, thetadot] in m, m/s, rad, rad/s.
     a : array_like, shape (2,)
         Action (a1, a2); rotor speeds saturate, the action itself is not clipped.
-    params : QuadrotorParams or ndarray, shape (17,)
+    params : QuadrotorParams or ndarray, shape (18,)
         Plant parameters or their ``as_array()``.
 
     Returns
@@ -557,7 +581,8 @@ def step(
 ) -> NDArray[np.float64]:
     """Next state after one control step ``params.dt`` by ``params.integrator`` (spec §7).
 
-    The action is held over the step; theta is not wrapped.
+    The action is held over the step; theta is folded to [-pi/2, pi/2] only with
+    ``params.pitch == "folded"``.
 
     Parameters
     ----------
@@ -565,7 +590,7 @@ def step(
         State.
     a : array_like, shape (2,)
         Action (not clipped; rotor speeds saturate).
-    params : QuadrotorParams or ndarray, shape (17,)
+    params : QuadrotorParams or ndarray, shape (18,)
         Plant parameters or their ``as_array()``.
 
     Returns
@@ -636,7 +661,7 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     | 1   | z: down position (altitude is -z) | m | [-25, 0] |
     | 2   | xdot: north velocity | m/s | [-15, 15] |
     | 3   | zdot: down velocity | m/s | [-15, 15] |
-    | 4   | theta: pitch, nose-up positive, not wrapped | rad | - |
+    | 4   | theta: pitch, nose-up positive (unwrapped, or in [-pi/2, pi/2] when folded) | rad | - |
     | 5   | thetadot: pitch rate | rad/s | - |
 
     ## Rewards
@@ -666,10 +691,11 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     import gymnasium as gym
     import flexhdp.envs
     env = gym.make("flexhdp/Quadrotor2D-v0", integrator="rk4", blade_flapping=False)
+    env = gym.make("flexhdp/Quadrotor2D-v0", pitch="folded")  # the original's pitch fold
     ```
 
     - ``params`` (QuadrotorParams, optional): the plant; defaults to ``QuadrotorParams()``.
-    - any field of :class:`QuadrotorParams` as a keyword (``dt``, ``integrator``,
+    - any field of :class:`QuadrotorParams` as a keyword (``dt``, ``integrator``, ``pitch``,
       ``blade_flapping``, ``mass``, ...), overriding ``params``.
     - ``initial_state`` (array (6,), default ``[0, -9, 0, 0, 0, 0]``).
     - ``random_start`` (bool, default False) and ``start_std`` (array (6,) >= 0, default

@@ -7,6 +7,8 @@ One control step, in the order of the original code (spec mlac_llr.md section 4)
 3.  The learning transition: s'_true = Plant(s_t, a_t) (counterfactual) or the executed one.
 4.  V_t = critic(s_t); replacing traces z(p) = 1 on K_cr (set in 9); reset their ages.
 5.  s_hat' = s_t + model(rates(s_t), a_t), G = d delta / d a (eq. 14); reset the ages of K_pm.
+    The predicted increment is saturated to ``config.model_bounds`` (the original's state-bound
+    quirk, off by default).
 6.  V', dV/ds at s_hat'.
 7.  delta = r_{t+1} + gamma V' - V_t (eq. 5), with V' at s_hat' (code) or at s'_true (paper text).
 8.  Plant-model insertion iff ||s_hat' - s'_true||^2 > eps_pm or the model holds fewer than k.
@@ -106,6 +108,8 @@ class MLACAgent:
             self._check_name(name, task.action_names, "actions")
         for name in config.periodic:
             self._check_name(name, task.state_names, "agent.periodic")
+        for name in config.model_bounds:
+            self._check_name(name, task.state_names, "agent.model_bounds")
         self._states = states
         self._actions = actions
         self.actor = LLR(
@@ -230,6 +234,18 @@ class MLACAgent:
         )
         self._p_len = np.array([periodic[self._states[i]] for i in self._p_idx])
         self._p_low = np.array([-0.5 * periodic[self._states[i]] for i in self._p_idx])
+        bounds = self.config.model_bounds
+        inf = np.inf
+        self._pm_bounded = any(n in bounds for n in self._states)
+        self._pm_lo = np.array([bounds.get(n, (-inf, inf))[0] for n in self._states])
+        self._pm_hi = np.array([bounds.get(n, (-inf, inf))[1] for n in self._states])
+
+    def _increment(self, value: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The plant model's predicted increment, saturated to ``config.model_bounds``."""
+        if self._pm_bounded:
+            # np.minimum/np.maximum: np.clip costs several microseconds on tiny arrays
+            return np.maximum(np.minimum(value, self._pm_hi), self._pm_lo)
+        return value
 
     def _wrap_diff(self, d: NDArray[np.float64]) -> NDArray[np.float64]:
         """Differences of periodic states (angles) wrapped to [-period/2, period/2)."""
@@ -472,9 +488,9 @@ class MLACAgent:
         # 5. plant model at (s_t, a_t): s_hat' and d s_hat' / d a (eq. 14)
         q_pm = self.model.query_unchecked(x_pm)
         self.model.reset_age(q_pm.indices)
-        s_hat = self._wrap(s + q_pm.value)
+        s_hat = self._wrap(s + self._increment(q_pm.value))
         q_l = q_pm if x_l is x_pm else self.model.query_unchecked(x_l)
-        s_hat_l = s_hat if x_l is x_pm else self._wrap(s + q_l.value)
+        s_hat_l = s_hat if x_l is x_pm else self._wrap(s + self._increment(q_l.value))
         # 6. critic at the predicted next state (no age reset)
         if learn_actor or learn_critic:
             q_next = self.critic.query_unchecked(s_hat)
@@ -506,7 +522,8 @@ class MLACAgent:
             if self._paper_order:
                 q_pm2 = self.model.query_unchecked(x_pm)
                 g_model = q_pm2.jacobian[:, self._n_m :]
-                g_value = self.critic.query_unchecked(self._wrap(s + q_pm2.value)).jacobian[0]
+                s_hat2 = self._wrap(s + self._increment(q_pm2.value))
+                g_value = self.critic.query_unchecked(s_hat2).jacobian[0]
             else:
                 g_model = q_pm.jacobian[:, self._n_m :]
                 g_value = q_next.jacobian[0]
@@ -536,7 +553,7 @@ class MLACAgent:
         a_full = self._zero_action.copy()
         a_full[self._a_idx] = a
         q_pm = self.model.query(self._model_input(s_t, a))
-        s_hat = self._wrap(s_t[self._s_idx] + q_pm.value)
+        s_hat = self._wrap(s_t[self._s_idx] + self._increment(q_pm.value))
         g_value = self.critic.query(s_hat).jacobian[0]
         return self._reward_gradient(s_t, a_full) + self.gamma * (
             g_value @ q_pm.jacobian[:, self._n_m :]
@@ -544,7 +561,8 @@ class MLACAgent:
 
     def predict_next(self, s_t: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
         """Plant-model prediction s_hat' over the active states (full ``s_t``, active ``a``)."""
-        return self._wrap(s_t[self._s_idx] + self.model.query(self._model_input(s_t, a)).value)
+        delta = self._increment(self.model.query(self._model_input(s_t, a)).value)
+        return self._wrap(s_t[self._s_idx] + delta)
 
     def value(self, s_t: NDArray[np.float64]) -> float:
         """The critic's V over the active states of the full state ``s_t``."""

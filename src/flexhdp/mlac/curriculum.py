@@ -136,11 +136,14 @@ def apply_phase(agent: MLACAgent, phase: PhaseConfig, rng: np.random.Generator) 
 def apply_change(agent: MLACAgent, change: VariableChange, rng: np.random.Generator) -> None:
     """Add or remove one state or action variable in all three memories (Section IV.A)."""
     if change.op == "add_state":
+        # key_space: the original draws the new key column x / w directly, so its spread in
+        # the variable's unit is std * w
+        w = agent.config.scales.get(change.variable, 1.0) if change.key_space else 1.0
         agent.add_state(
             change.variable,
             method=change.method or "clone",
-            mean=change.mean,
-            std=change.std,
+            mean=change.mean * w,
+            std=change.std * w,
             n_clones=change.n_clones,
             empty_model=change.empty_model,
             rng=rng,
