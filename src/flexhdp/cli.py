@@ -1,0 +1,456 @@
+"""The ``flexhdp`` command line: reproduce the paper's study, run experiments, plot, report.
+
+Sub-commands (``flexhdp <command> --help`` for each)::
+
+    flexhdp reproduce     both paper presets (Helmer et al. 2018, Section VI), figures, report
+    flexhdp experiment    any preset(s) or TOML file(s), with --set key=value overrides
+    flexhdp train         one trial; prints the per-episode returns
+    flexhdp plot          the figures of a results directory
+    flexhdp report        the report of a results directory
+
+Exit codes: 0 success; 1 some trials failed (the others finished and were written); 2 bad
+input (unknown preset or key, wrong value type, a results directory holding another study):
+nothing was written.
+
+Each sub-command is one ``_add_<name>(subparsers)`` function that declares its parser and sets
+``func`` to the function that runs it; :data:`COMMANDS` lists them in help order.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from flexhdp.config import ExperimentConfig
+
+__all__ = ["COMMANDS", "InputError", "build_parser", "main"]
+
+#: Presets run by ``flexhdp reproduce``: the static (Figure 6) and flexible (Figure 7) agents.
+PAPER_PRESETS = ("paper-sfa", "paper-ffa")
+#: Default trials of ``flexhdp reproduce``: the paper's 64 (about 5-10 min on 2 cores).
+REPRODUCE_TRIALS = 64
+DEFAULT_OUT = Path("results")
+
+
+class InputError(Exception):
+    """Bad command-line input; reported without a traceback, exit code 2."""
+
+
+# --------------------------------------------------------------------------------------------
+# shared options and helpers
+# --------------------------------------------------------------------------------------------
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an int >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an int >= 1, got {value}")
+    return value
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-zero int, got {text!r}") from None
+    if value == 0:
+        raise argparse.ArgumentTypeError("must be a non-zero int (-1: all cores), got 0")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an int >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an int >= 0, got {value}")
+    return value
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration value, e.g. --set agent.alpha_actor=0.2 "
+        "--set agent.actor.capacity=500 (dotted keys, TOML values; repeatable; applies to "
+        "every agent)",
+    )
+    p.add_argument(
+        "--episodes", type=_positive_int, help="episodes per trial (default: the config's)"
+    )
+    p.add_argument("--seed", type=_seed, help="root seed (default: the config's)")
+
+
+def _add_run_options(p: argparse.ArgumentParser, *, default_trials: str) -> None:
+    p.add_argument(
+        "--trials", type=_positive_int, help=f"trials per agent (default: {default_trials})"
+    )
+    p.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=-1,
+        help="parallel workers; -1 = all cores (default), 1 = in this process",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a dask.distributed cluster, e.g. tcp://10.0.0.1:8786 (needs flexhdp[dask])",
+    )
+    p.add_argument(
+        "--retry-failed", action="store_true", help="run again trials that failed in an earlier run"
+    )
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=-1000.0,
+        help="the report gives the first episode whose median return reaches this (default -1000)",
+    )
+    p.add_argument(
+        "--no-report",
+        action="store_true",
+        help="only run the trials and write the result files (no figures, no report)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+
+
+def _load(names: Sequence[str], overrides: Sequence[str], episodes: int | None) -> dict[str, Any]:
+    """Load and override configurations; every error becomes an :class:`InputError`."""
+    from flexhdp.config import apply_overrides, load_config
+
+    configs: dict[str, ExperimentConfig] = {}
+    for name in names:
+        try:
+            cfg = load_config(name)
+            extra = [*overrides, f"episodes={episodes}"] if episodes is not None else overrides
+            cfg = apply_overrides(cfg, extra)
+        except (ValueError, TypeError) as exc:
+            raise InputError(str(exc)) from exc
+        if cfg.name in configs:
+            raise InputError(
+                f"Two configurations are named {cfg.name!r}; give each a distinct 'name' "
+                "(e.g. --set name=...) or pass it once."
+            )
+        configs[cfg.name] = cfg
+    return configs
+
+
+def _run(
+    args: argparse.Namespace,
+    configs: dict[str, Any],
+    out: Path,
+    trials: int,
+    seed: int,
+) -> int:
+    from flexhdp.experiment import StudyMismatchError, run_study
+    from flexhdp.plotting import plot_study
+    from flexhdp.report import compute_bounds, write_report
+
+    backend = "dask" if args.scheduler else "loky"
+    try:
+        summary = run_study(
+            configs,
+            out,
+            trials=trials,
+            root_seed=seed,
+            n_jobs=args.jobs,
+            backend=backend,
+            scheduler=args.scheduler,
+            progress=not args.quiet,
+            retry_failed=args.retry_failed,
+        )
+    except (StudyMismatchError, ValueError, TypeError) as exc:
+        raise InputError(str(exc)) from exc
+    _say(
+        args,
+        f"{summary.n_run} trial(s) run, {summary.n_reused} reused, in {summary.wall_time:.1f} s",
+    )
+    if args.no_report:
+        return summary.exit_code
+    _say(args, "reference returns (do nothing, PD, optimal control) ...")
+    compute_bounds(out)
+    _say(args, "figures ...")
+    plot_study(out)
+    _say(args, "report ...")
+    report = write_report(out, threshold=args.threshold)
+    _print_headline(out, args.threshold)
+    print(f"report: {report}")
+    if summary.failures:
+        print(f"{len(summary.failures)} trial(s) failed:", file=sys.stderr)
+        for f in summary.failures:
+            print(f"  {f.agent} trial {f.trial}: {f.error_type}: {f.message}", file=sys.stderr)
+    return summary.exit_code
+
+
+def _say(args: argparse.Namespace, text: str) -> None:
+    if not args.quiet:
+        print(text, file=sys.stderr)
+
+
+def _print_headline(out: Path, threshold: float) -> None:
+    from flexhdp.report import format_return, summarize
+
+    for s in summarize(out, threshold=threshold):
+        paper = "" if s.paper_final_median is None else f" (paper {s.paper_final_median:.0f})"
+        print(
+            f"{s.agent}: final-episode median {format_return(s.final_median)} "
+            f"[{format_return(s.final_low)}, {format_return(s.final_high)}]{paper} "
+            f"over {s.trials} trials"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# sub-commands
+# --------------------------------------------------------------------------------------------
+def _add_reproduce(sub: Any) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="the paper's study: SFA and FFA agents, Figures 6-9, report",
+        description="Run the paper's study (Helmer et al. 2018, Section VI): the static (SFA) "
+        "and flexible (FFA) agents of Tables 1-2, each for --trials trials of 150 episodes; "
+        "then draw Figures 6-9 and write report.md with the paper's numbers, the do-nothing "
+        "return and the optimal-control bound. Interrupted runs resume where they stopped when "
+        "the same command is run again.",
+    )
+    _add_config_options(p)
+    _add_run_options(p, default_trials=str(REPRODUCE_TRIALS))
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT / "reproduce",
+        help="results directory (default: results/reproduce)",
+    )
+    p.set_defaults(func=_cmd_reproduce)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    configs = _load(PAPER_PRESETS, args.overrides, args.episodes)
+    seed = args.seed if args.seed is not None else configs[PAPER_PRESETS[0]].seed
+    return _run(args, configs, args.out, args.trials or REPRODUCE_TRIALS, seed)
+
+
+def _add_experiment(sub: Any) -> None:
+    p = sub.add_parser(
+        "experiment",
+        help="a study of any preset(s) or TOML file(s)",
+        description="Run trials of one or more agents, given as preset names "
+        "(paper-sfa, paper-ffa, pendulum) or TOML files, into a results directory; then draw "
+        "the figures and write the report.",
+    )
+    p.add_argument("configs", nargs="+", metavar="CONFIG", help="preset name or TOML file")
+    _add_config_options(p)
+    _add_run_options(p, default_trials="the config's")
+    p.add_argument("--out", type=Path, help="results directory (default: results/<name>)")
+    p.set_defaults(func=_cmd_experiment)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    configs = _load(args.configs, args.overrides, args.episodes)
+    first = next(iter(configs.values()))
+    trials = args.trials or max(c.trials for c in configs.values())
+    seed = args.seed if args.seed is not None else first.seed
+    out = args.out or DEFAULT_OUT / "-".join(configs)
+    return _run(args, configs, out, trials, seed)
+
+
+def _add_train(sub: Any) -> None:
+    p = sub.add_parser(
+        "train",
+        help="one trial; prints the per-episode returns",
+        description="Train one agent for one trial (trial 0 of the root seed) and print each "
+        "episode's return, steps, phase and memory sizes; the results directory gets the same "
+        "files as a study.",
+    )
+    p.add_argument("config", metavar="CONFIG", help="preset name or TOML file")
+    _add_config_options(p)
+    p.add_argument("--out", type=Path, help="results directory (default: results/train-<name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from flexhdp import results as _results
+    from flexhdp.experiment import StudyMismatchError, run_study
+
+    configs = _load([args.config], args.overrides, args.episodes)
+    name, cfg = next(iter(configs.items()))
+    out = args.out or DEFAULT_OUT / f"train-{name}"
+    seed = args.seed if args.seed is not None else cfg.seed
+    try:
+        summary = run_study(
+            configs, out, trials=1, root_seed=seed, n_jobs=1, progress=not args.quiet
+        )
+    except (StudyMismatchError, ValueError, TypeError) as exc:
+        raise InputError(str(exc)) from exc
+    if summary.failures:
+        f = summary.failures[0]
+        print(f"trial failed: {f.error_type}: {f.message}", file=sys.stderr)
+        return 1
+    rec = _results.read_trial(_results.trial_path(out, name, 0))
+    print(
+        f"{'episode':>7} {'return':>12} {'steps':>5} {'phase':>5} "
+        f"{'actor':>6} {'critic':>6} {'model':>6} {'time_s':>7}"
+    )
+    for e in range(rec.n_episodes):
+        m = rec.memory_sizes
+        print(
+            f"{e + 1:7d} {rec.returns[e]:12.1f} {rec.steps[e]:5d} {rec.phase[e]:5d} "
+            f"{m['actor'][e]:6d} {m['critic'][e]:6d} {m['model'][e]:6d} {rec.wall_time[e]:7.3f}"
+        )
+    print(f"results: {out}")
+    return 0
+
+
+def _add_plot(sub: Any) -> None:
+    p = sub.add_parser(
+        "plot",
+        help="figures of a results directory",
+        description="Draw the learning curves (Figures 6-7), the flight's motion (Figure 8) and "
+        "time histories (Figure 9) from the files of a results directory, into its figures/.",
+    )
+    p.add_argument("results", type=Path, metavar="RESULTS_DIR")
+    p.add_argument(
+        "--ylim",
+        type=float,
+        nargs=2,
+        metavar=("LOW", "HIGH"),
+        default=(-12000.0, 0.0),
+        help="y-range of the learning curves (default: the paper's -12000 0)",
+    )
+    p.add_argument("--auto-ylim", action="store_true", help="fit the y-range to the data")
+    p.add_argument(
+        "--formats", default="png,pdf", help="comma-separated: png, pdf, svg (default png,pdf)"
+    )
+    p.set_defaults(func=_cmd_plot)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from flexhdp.plotting import plot_study
+
+    _require_results(args.results)
+    formats = [f.strip() for f in args.formats.split(",") if f.strip()]
+    bad = [f for f in formats if f not in ("png", "pdf", "svg")]
+    if bad or not formats:
+        raise InputError(f"--formats must list png, pdf or svg. Got {args.formats!r} instead.")
+    ylim = None if args.auto_ylim else tuple(args.ylim)
+    for path in plot_study(args.results, ylim=ylim, formats=formats):
+        print(path)
+    return 0
+
+
+def _add_report(sub: Any) -> None:
+    p = sub.add_parser(
+        "report",
+        help="report of a results directory",
+        description="Write report.md (and summary.json) of a results directory: the headline "
+        "numbers per agent next to the paper's, the do-nothing return and the optimal-control "
+        "bound (computed once and cached in bounds.json).",
+    )
+    p.add_argument("results", type=Path, metavar="RESULTS_DIR")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=-1000.0,
+        help="report the first episode at which the median return reaches this (default -1000)",
+    )
+    p.add_argument(
+        "--no-bounds", action="store_true", help="skip the reference returns (no optimisation)"
+    )
+    p.set_defaults(func=_cmd_report)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from flexhdp.report import write_report
+
+    _require_results(args.results)
+    path = write_report(args.results, threshold=args.threshold, bounds=not args.no_bounds)
+    _print_headline(args.results, args.threshold)
+    print(f"report: {path}")
+    return 0
+
+
+def _require_results(path: Path) -> None:
+    from flexhdp import results as _results
+
+    for name in (_results.CONFIG, _results.CURVES):
+        if not (path / name).is_file():
+            raise InputError(f"'{path}' is not a results directory: {name} is missing.")
+
+
+def _add_tune(sub: Any) -> None:
+    from flexhdp.tuning import command
+
+    p = sub.add_parser(
+        "tune",
+        help="Bayesian optimisation of the learning parameters (GP + expected improvement)",
+        description=command.DESCRIPTION,
+    )
+    command.add_arguments(p)
+    p.set_defaults(func=command.run)
+
+
+#: The sub-commands in help order; each adds its parser to the subparsers object.
+COMMANDS: list[Callable[[Any], None]] = [
+    _add_reproduce,
+    _add_experiment,
+    _add_train,
+    _add_plot,
+    _add_report,
+    _add_tune,
+]
+
+
+# --------------------------------------------------------------------------------------------
+# entry point
+# --------------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The ``flexhdp`` argument parser with every sub-command of :data:`COMMANDS`."""
+    from flexhdp import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="flexhdp",
+        description="Flexible model-based RL (Helmer et al., AIAA 2018): reproduce the paper's "
+        "quadrotor study, run and tune experiments, plot and report results.",
+        epilog="Exit codes: 0 ok, 1 some trials failed, 2 bad input (nothing written).",
+    )
+    parser.add_argument("--version", action="version", version=f"flexhdp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for add in COMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``flexhdp`` command line; returns the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except InputError as exc:
+        print(f"flexhdp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"flexhdp {args.command}: interrupted; finished trials are kept, run the same "
+            "command again to resume.",
+            file=sys.stderr,
+        )
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

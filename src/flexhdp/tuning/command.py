@@ -1,0 +1,278 @@
+"""The ``flexhdp tune`` sub-command: its options and what it runs (paper Section V.C).
+
+``flexhdp.cli`` registers the sub-command with :func:`add_arguments` and calls :func:`run`;
+everything specific to tuning lives here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from flexhdp.config import ExperimentConfig
+    from flexhdp.tuning.space import SearchSpace
+
+__all__ = ["DESCRIPTION", "add_arguments", "run"]
+
+DEFAULT_EVALUATIONS = 30
+DEFAULT_INITIAL = 5
+DEFAULT_TRIALS = 4
+
+DESCRIPTION = (
+    "Tune the learning parameters of a preset or TOML configuration by Bayesian optimisation "
+    "(Gaussian process, expected improvement; paper Section V.C). Each evaluation trains "
+    "--trials trials on the same seeds, in parallel; the objective is by default the median "
+    "over trials of the mean return over the last 20 episodes. The run writes history.jsonl "
+    "after every evaluation and resumes from it when the same command is run again; it exports "
+    "the best parameters as best.toml (a full preset for `flexhdp experiment`), summary.md and "
+    "convergence.png. With --protocol fair --agents A B, both agents are tuned with the same "
+    "objective, budget and seeds and compared in comparison.md."
+)
+
+
+def _int_at_least(minimum: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an int >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an int >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-zero int, got {text!r}") from None
+    if value == 0:
+        raise argparse.ArgumentTypeError("must be a non-zero int (-1: all cores), got 0")
+    return value
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Declare the options of ``flexhdp tune`` on parser ``p``."""
+    p.add_argument(
+        "config",
+        nargs="?",
+        metavar="CONFIG",
+        help="preset name (paper-sfa, paper-ffa, ...) or TOML file; omit with --agents",
+    )
+    p.add_argument(
+        "--space",
+        action="append",
+        metavar="SPACE",
+        help="search-space TOML file or preset name; repeat once per agent with --agents "
+        "(default: the preset's space in flexhdp/presets/spaces/)",
+    )
+    p.add_argument(
+        "--evaluations",
+        type=_int_at_least(1),
+        default=DEFAULT_EVALUATIONS,
+        help=f"total evaluations per agent, incl. start and random ones (default "
+        f"{DEFAULT_EVALUATIONS}); raise it to extend a finished run",
+    )
+    p.add_argument(
+        "--initial",
+        type=_int_at_least(0),
+        default=DEFAULT_INITIAL,
+        help=f"random evaluations before expected improvement (default {DEFAULT_INITIAL})",
+    )
+    p.add_argument(
+        "--trials",
+        type=_int_at_least(1),
+        default=DEFAULT_TRIALS,
+        help=f"training trials per evaluation, on the same seeds for every candidate "
+        f"(default {DEFAULT_TRIALS})",
+    )
+    p.add_argument(
+        "--episodes", type=_int_at_least(1), help="episodes per trial (default: the config's)"
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration value (dotted key, TOML value; repeatable)",
+    )
+    p.add_argument(
+        "--objective",
+        default="return",
+        metavar="SPEC",
+        help="'return' (default) or 'abs_error:z=-10' (the original code's |z| error), with "
+        "options ',window=20,trial_statistic=mean,statistic=median'",
+    )
+    p.add_argument(
+        "--xi", type=float, default=0.01, help="expected-improvement margin (default 0.01)"
+    )
+    p.add_argument(
+        "--no-start",
+        action="store_true",
+        help="do not evaluate the configuration's own values first",
+    )
+    p.add_argument(
+        "--protocol",
+        choices=("single", "fair"),
+        default="single",
+        help="'fair': tune every --agents agent with the same goal, budget and seeds",
+    )
+    p.add_argument("--agents", nargs="+", metavar="CONFIG", help="agents of --protocol fair")
+    p.add_argument(
+        "--jobs", type=_jobs, default=-1, help="parallel workers; -1 = all cores (default)"
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the trials on a dask.distributed cluster (needs flexhdp[dask])",
+    )
+    p.add_argument("--out", type=Path, help="output directory (default: results/tune-<name>)")
+    p.add_argument(
+        "--seed",
+        type=_int_at_least(0),
+        help="root seed of the trial seeds and the proposals (default: the config's)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _input_error(message: str) -> Exception:
+    from flexhdp.cli import InputError
+
+    return InputError(message)
+
+
+def _load(name: str, overrides: list[str], episodes: int | None) -> tuple[Any, Any]:
+    """(evaluated config, export base): the export keeps the preset's own episode count."""
+    from flexhdp.config import apply_overrides, load_config
+
+    try:
+        base = apply_overrides(load_config(name), overrides)
+        evaluated = apply_overrides(base, [f"episodes={episodes}"]) if episodes else base
+    except (ValueError, TypeError) as exc:
+        raise _input_error(str(exc)) from exc
+    return evaluated, base
+
+
+def _space(name: str, config: ExperimentConfig, given: str | None) -> SearchSpace:
+    from flexhdp.tuning.space import default_space, load_space
+
+    try:
+        if given is not None:
+            space = load_space(given)
+        else:
+            candidates = [name, config.name, config.name.removesuffix("-tuned")]
+            for candidate in candidates[:-1]:
+                try:
+                    space = default_space(candidate)
+                    break
+                except FileNotFoundError:
+                    continue
+            else:
+                # An exported best.toml is named "<preset>-tuned": fall back to the preset's.
+                space = default_space(candidates[-1])
+        space.validate_for(config)
+    except (ValueError, TypeError, FileNotFoundError, KeyError) as exc:
+        raise _input_error(str(exc)) from exc
+    return space
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``flexhdp tune``; returns 0, or 1 when every evaluation failed.
+
+    Raises
+    ------
+    flexhdp.cli.InputError
+        On bad input, before any training.
+    """
+    from flexhdp.tuning.objective import ObjectiveSpec
+    from flexhdp.tuning.protocol import AgentSetup, tune_fair
+    from flexhdp.tuning.tuner import tune_config
+
+    if args.protocol == "fair":
+        if args.config is not None:
+            raise _input_error("--protocol fair takes the agents from --agents, not CONFIG.")
+        names = list(args.agents or [])
+        if len(names) < 2:
+            raise _input_error(
+                "--protocol fair needs at least two --agents, e.g. --agents paper-sfa paper-ffa."
+            )
+    else:
+        if args.agents:
+            raise _input_error("--agents needs --protocol fair.")
+        if args.config is None:
+            raise _input_error("give a CONFIG (preset name or TOML file) to tune.")
+        names = [args.config]
+    spaces_given = list(args.space or [])
+    if spaces_given and len(spaces_given) != len(names):
+        raise _input_error(
+            f"--space must give one search space per agent ({len(names)}). "
+            f"Got {len(spaces_given)} instead."
+        )
+    try:
+        objective = ObjectiveSpec.parse(args.objective)
+    except (ValueError, TypeError) as exc:
+        raise _input_error(str(exc)) from exc
+    if args.xi < 0:
+        raise _input_error(f"--xi must be a float >= 0. Got {args.xi} instead.")
+
+    setups: dict[str, AgentSetup] = {}
+    for i, name in enumerate(names):
+        evaluated, base = _load(name, args.overrides, args.episodes)
+        space = _space(name, evaluated, spaces_given[i] if spaces_given else None)
+        if evaluated.name in setups:
+            raise _input_error(f"Two agents are named {evaluated.name!r}.")
+        setups[evaluated.name] = AgentSetup(evaluated, space, base)
+    first = next(iter(setups.values())).config
+    seed = args.seed if args.seed is not None else int(first.seed)
+    backend = "dask" if args.scheduler else "loky"
+    out = args.out or Path("results") / ("tune-" + "-".join(setups))
+
+    def log(line: str) -> None:
+        if not args.quiet:
+            print(line, file=sys.stderr, flush=True)
+
+    common: dict[str, Any] = {
+        "objective": objective,
+        "evaluations": args.evaluations,
+        "initial": args.initial,
+        "trials": args.trials,
+        "seed": seed,
+        "use_start": not args.no_start,
+        "xi": args.xi,
+        "n_jobs": args.jobs,
+        "backend": backend,
+        "scheduler": args.scheduler,
+        "log": log,
+    }
+    try:
+        if args.protocol == "fair":
+            results = tune_fair(setups, out, **common)
+        else:
+            name, setup = next(iter(setups.items()))
+            results = {
+                name: tune_config(
+                    setup.config, setup.space, out, export_config=setup.export_config, **common
+                )
+            }
+    except (ValueError, TypeError) as exc:
+        # Mismatching history, bad space: raised before the first trial of the affected agent.
+        raise _input_error(str(exc)) from exc
+    for name, result in results.items():
+        where = result.out_dir if args.protocol == "single" else out / name
+        if result.best is None:
+            print(f"{name}: every evaluation failed; see {where}/history.jsonl")
+            continue
+        print(
+            f"{name}: best objective {result.best.objective:.6g} at evaluation "
+            f"#{result.best.index} of {len(result.records)} "
+            f"({result.new_evaluations} new); preset: {where}/best.toml"
+        )
+    if args.protocol == "fair":
+        print(f"comparison: {out}/comparison.md")
+    return 0 if all(r.best is not None for r in results.values()) else 1

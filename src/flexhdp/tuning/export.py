@@ -1,0 +1,202 @@
+"""Files a tuning run leaves behind: the best preset, the space used and the summaries.
+
+The best parameters are written as a *full* configuration TOML (``best.toml``), so that
+``flexhdp experiment`` and :func:`flexhdp.config.load_config` take it like any preset. All files
+are written to a temporary sibling and renamed into place.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import tomli_w
+
+from flexhdp.tuning.history import EvaluationRecord
+from flexhdp.tuning.objective import ObjectiveSpec
+from flexhdp.tuning.space import SearchSpace, Value
+
+if TYPE_CHECKING:
+    from flexhdp.config import ExperimentConfig
+    from flexhdp.tuning.tuner import TuningResult
+
+__all__ = ["best_config", "write_best_preset", "write_comparison", "write_space", "write_summary"]
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and an atomic rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}-", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def best_config(
+    base: ExperimentConfig, space: SearchSpace, params: Mapping[str, Value]
+) -> ExperimentConfig:
+    """``base`` with the tuned assignment applied."""
+    return space.apply(base, params)
+
+
+def write_best_preset(
+    base: ExperimentConfig, space: SearchSpace, best: EvaluationRecord, path: Path
+) -> None:
+    """Write ``base`` with ``best.params`` applied as a full preset TOML.
+
+    The preset's ``name`` becomes ``<base name>-tuned`` when the configuration has a name.
+    """
+    from flexhdp.config import config_to_dict
+
+    config = best_config(base, space, best.params)
+    data: dict[str, Any] = config_to_dict(config)
+    if isinstance(data.get("name"), str):
+        data["name"] = f"{data['name']}-tuned"
+    header = (
+        f"# Tuned by Bayesian optimisation (evaluation #{best.index}, objective "
+        f"{best.objective:.6g}).\n# Tuned values:\n"
+        + "".join(f"#   {k} = {_fmt(v)}\n" for k, v in best.params.items())
+    )
+    atomic_write_text(path, header + tomli_w.dumps(data))
+
+
+def write_space(space: SearchSpace, path: Path) -> None:
+    """Write the search space used (reloadable with :func:`flexhdp.tuning.load_space`)."""
+    data = space.to_dict()
+    if not data["description"]:
+        del data["description"]
+    atomic_write_text(path, tomli_w.dumps(data))
+
+
+def _fmt(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _current(config: ExperimentConfig, space: SearchSpace) -> dict[str, str]:
+    """The configuration's own value of each parameter, as text ('mixed' if keys differ)."""
+    from flexhdp.config import config_to_dict
+    from flexhdp.tuning.space import _lookup
+
+    data = config_to_dict(config)
+    out = {}
+    for p in space.parameters:
+        values = [_lookup(data, key) for key in p.keys]
+        texts = {_fmt(v) for v in values}
+        out[p.name] = texts.pop() if len(texts) == 1 else "mixed"
+    return out
+
+
+def _objective_text(value: float) -> str:
+    return f"{value:.6g}" if math.isfinite(value) else "failed"
+
+
+def summary_lines(
+    result: TuningResult,
+    space: SearchSpace,
+    objective: ObjectiveSpec,
+    config: ExperimentConfig,
+    *,
+    trials: int,
+) -> list[str]:
+    """Markdown lines describing one tuning run."""
+    records = result.records
+    n_failed = sum(1 for r in records if not math.isfinite(r.objective))
+    wall = sum(r.wall_time for r in records)
+    lines = [
+        f"- configuration: `{getattr(config, 'name', '?')}`, {config.episodes} episodes per trial",
+        f"- objective: {objective.describe()}",
+        f"- budget: {len(records)} evaluations x {trials} trials x {config.episodes} episodes "
+        f"({n_failed} failed evaluations); evaluation wall time {wall:.0f} s",
+    ]
+    start = next((r for r in records if r.source == "start"), None)
+    if start is not None:
+        lines.append(
+            f"- starting point (the configuration's values): {_objective_text(start.objective)}"
+        )
+    elif space.values_in(config) is None:
+        lines.append("- starting point: not evaluated (the configuration lies outside the space)")
+    best = result.best
+    if best is None:
+        lines.append("- best: none (every evaluation failed)")
+        return lines
+    lines.append(
+        f"- best: {_objective_text(best.objective)} at evaluation #{best.index} ({best.source})"
+    )
+    lines += ["", "| parameter | configuration | best found | range |", "|---|---|---|---|"]
+    current = _current(config, space)
+    for p in space.parameters:
+        scale = ", log" if p.log else ""
+        lines.append(
+            f"| {p.name} | {current[p.name]} | {_fmt(best.params[p.name])} | "
+            f"[{_fmt(p.low)}, {_fmt(p.high)}]{scale} |"
+        )
+    return lines
+
+
+def write_summary(
+    path: Path,
+    result: TuningResult,
+    space: SearchSpace,
+    objective: ObjectiveSpec,
+    config: ExperimentConfig,
+    *,
+    trials: int,
+) -> None:
+    """Write ``summary.md`` of one tuning run."""
+    title = f"# Tuning summary: {getattr(config, 'name', '?')}"
+    body = summary_lines(result, space, objective, config, trials=trials)
+    atomic_write_text(path, "\n".join([title, "", *body]) + "\n")
+
+
+def write_comparison(
+    path: Path,
+    runs: Sequence[tuple[str, TuningResult, SearchSpace, ExperimentConfig]],
+    objective: ObjectiveSpec,
+    *,
+    trials: int,
+    seed: int,
+) -> str:
+    """Write the side-by-side markdown of the fair protocol and return its text.
+
+    One table compares the agents' best objectives; one table per agent lists its tuned values
+    against the configuration's own.
+    """
+    lines = [
+        "# Fair tuning comparison",
+        "",
+        "Both agents were tuned with the same objective, evaluation budget, trial seeds and "
+        "proposal seed (paper Section V.C).",
+        "",
+        f"- objective: {objective.describe()}",
+        f"- seed: {seed}, trials per evaluation: {trials}",
+        "",
+        "| agent | evaluations | start | best | best at |",
+        "|---|---|---|---|---|",
+    ]
+    for name, result, _space, _config in runs:
+        start = next((r for r in result.records if r.source == "start"), None)
+        best = result.best
+        lines.append(
+            f"| {name} | {len(result.records)} | "
+            f"{_objective_text(start.objective) if start else '-'} | "
+            f"{_objective_text(best.objective) if best else 'failed'} | "
+            f"{'#' + str(best.index) if best else '-'} |"
+        )
+    for name, result, space, config in runs:
+        lines += ["", f"## {name}", ""]
+        lines += summary_lines(result, space, objective, config, trials=trials)
+    text = "\n".join(lines) + "\n"
+    atomic_write_text(path, text)
+    return text

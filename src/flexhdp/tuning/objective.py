@@ -1,0 +1,260 @@
+"""The tuning objective: one number per candidate from a few training trials (paper Section V.C).
+
+The paper optimised both agents "using the same goal". By default that goal is the median over
+the trials of the mean episode return over the last 20 episodes, maximised. The author's own
+set-up minimised the cumulative ``|z - z_desired|`` over the last 20 episodes instead; the
+``"abs_error"`` metric reproduces it from recorded trajectories (see :class:`ObjectiveSpec`).
+
+A failed trial (an exception inside training, or a non-finite return) scores ``-inf``. The
+statistic over trials propagates it: the mean of any set with a failure is ``-inf``; the median
+stays finite while fewer than half of the trials failed. An evaluation whose objective is not
+finite is registered with the optimiser as the worst finite objective seen so far (see
+:mod:`flexhdp.tuning.optimiser`), so a crash makes a candidate look bad without distorting the
+Gaussian process with an arbitrary penalty.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from flexhdp.training import TrialResult
+
+__all__ = ["EvaluationOutcome", "ObjectiveSpec"]
+
+_METRICS = ("return", "abs_error")
+_STATISTICS = ("mean", "median")
+
+
+@dataclass(frozen=True)
+class ObjectiveSpec:
+    """How the trials of one candidate are turned into one maximised number.
+
+    Parameters
+    ----------
+    metric : {"return", "abs_error"}
+        ``"return"``: the episode return (sum of rho(s_t, a_t), spec §4).
+        ``"abs_error"``: minus the cumulative ``|s_t[state] - target|`` over the visited
+        states of an episode (the author's BO objective with ``state="z"``); needs the window's
+        trajectories, which the tuner asks training to record.
+    window : int
+        Number of last episodes scored (20 in the paper's and the author's set-up).
+    trial_statistic : {"mean", "median"}
+        Statistic over the window's episodes of one trial.
+    statistic : {"median", "mean"}
+        Statistic over the trials of one evaluation.
+    state : str
+        State variable of the ``"abs_error"`` metric.
+    target : float
+        Desired value of ``state`` [SI unit of the state], e.g. -10.0 m for the quadrotor's z.
+    """
+
+    metric: str = "return"
+    window: int = 20
+    trial_statistic: str = "mean"
+    statistic: str = "median"
+    state: str = "z"
+    target: float = -10.0
+
+    def __post_init__(self) -> None:
+        if self.metric not in _METRICS:
+            raise ValueError(
+                f"The 'metric' parameter of ObjectiveSpec must be one of {list(_METRICS)}. "
+                f"Got {self.metric!r} instead."
+            )
+        if not isinstance(self.window, int) or isinstance(self.window, bool) or self.window < 1:
+            raise ValueError(
+                f"The 'window' parameter of ObjectiveSpec must be an int >= 1. "
+                f"Got {self.window!r} instead."
+            )
+        for field in ("trial_statistic", "statistic"):
+            if getattr(self, field) not in _STATISTICS:
+                raise ValueError(
+                    f"The '{field}' parameter of ObjectiveSpec must be one of {list(_STATISTICS)}. "
+                    f"Got {getattr(self, field)!r} instead."
+                )
+        if not isinstance(self.state, str) or not self.state:
+            raise TypeError(
+                f"The 'state' parameter of ObjectiveSpec must be a state name (str). "
+                f"Got {self.state!r} instead."
+            )
+        if not isinstance(self.target, int | float) or not math.isfinite(self.target):
+            raise ValueError(
+                f"The 'target' parameter of ObjectiveSpec must be a finite float. "
+                f"Got {self.target!r} instead."
+            )
+        object.__setattr__(self, "target", float(self.target))
+
+    # -- (de)serialisation -----------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable form, part of the history's fingerprint."""
+        out: dict[str, Any] = {
+            "metric": self.metric,
+            "window": self.window,
+            "trial_statistic": self.trial_statistic,
+            "statistic": self.statistic,
+        }
+        if self.metric == "abs_error":
+            out.update(state=self.state, target=self.target)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ObjectiveSpec:
+        """Inverse of :meth:`to_dict`."""
+        return cls(**dict(data))
+
+    @classmethod
+    def parse(cls, text: str) -> ObjectiveSpec:
+        """Parse the command-line form ``"metric[:state=target],key=value,..."``.
+
+        Examples: ``"return"``, ``"return,window=10,statistic=mean"``,
+        ``"abs_error:z=-10,window=20"``.
+        """
+        head, *rest = [part.strip() for part in text.split(",")]
+        kwargs: dict[str, Any] = {}
+        metric, _, state_part = head.partition(":")
+        kwargs["metric"] = metric
+        if state_part:
+            state, eq, target = state_part.partition("=")
+            kwargs["state"] = state
+            if eq:
+                kwargs["target"] = _number(target, "target")
+        for item in rest:
+            key, eq, value = item.partition("=")
+            if not eq or key not in {"window", "trial_statistic", "statistic", "state", "target"}:
+                raise ValueError(
+                    f"The objective option {item!r} must be one of window=INT, "
+                    f"trial_statistic=mean|median, statistic=mean|median, state=NAME, "
+                    f"target=FLOAT."
+                )
+            if key == "window":
+                try:
+                    kwargs[key] = int(value)
+                except ValueError:
+                    raise ValueError(
+                        f"The 'window' objective option must be an int >= 1. Got {value!r} instead."
+                    ) from None
+            elif key == "target":
+                kwargs[key] = _number(value, key)
+            else:
+                kwargs[key] = value
+        return cls(**kwargs)
+
+    def describe(self) -> str:
+        """One line for summaries, e.g. 'median over trials of the mean return, last 20 ep.'."""
+        what = (
+            "return"
+            if self.metric == "return"
+            else f"-sum |{self.state} - ({self.target:g})| per episode"
+        )
+        return (
+            f"{self.statistic} over trials of the {self.trial_statistic} {what} "
+            f"over the last {self.window} episodes (maximised)"
+        )
+
+    # -- scoring ---------------------------------------------------------------------------
+
+    def record_episodes(self, episodes: int) -> tuple[int, ...]:
+        """1-based episodes whose trajectories the metric needs in a trial of ``episodes``."""
+        if self.metric != "abs_error":
+            return ()
+        return tuple(range(max(1, episodes - self.window + 1), episodes + 1))
+
+    def episode_scores(self, result: TrialResult) -> np.ndarray:
+        """Per-episode scores of the window, shape (min(window, episodes),); larger is better."""
+        returns = np.asarray(result.returns, dtype=np.float64)
+        n = returns.shape[0]
+        if self.metric == "return":
+            return returns[max(0, n - self.window) :]
+        # TrialResult.trajectories is keyed by 1-based episode numbers.
+        episodes = range(max(1, n - self.window + 1), n + 1)
+        names = tuple(result.state_names)
+        if self.state not in names:
+            raise ValueError(
+                f"The objective state {self.state!r} is not a state of this task; "
+                f"states are {list(names)}."
+            )
+        column = names.index(self.state)
+        scores = []
+        for episode in episodes:
+            trajectory = result.trajectories.get(episode)
+            if trajectory is None:
+                raise ValueError(
+                    f"The 'abs_error' objective needs the trajectory of episode {episode}, "
+                    "which the trial did not record."
+                )
+            # states holds s_0..s_T; the reward counts s_0..s_{T-1}, so does the error.
+            states = np.asarray(trajectory["states"], dtype=np.float64)[:-1, column]
+            scores.append(-float(np.abs(states - self.target).sum()))
+        return np.asarray(scores, dtype=np.float64)
+
+    def trial_score(self, result: TrialResult) -> float:
+        """The ``trial_statistic`` of :meth:`episode_scores`; ``-inf`` if any is not finite."""
+        scores = self.episode_scores(result)
+        if scores.size == 0 or not np.all(np.isfinite(scores)):
+            return -math.inf
+        return float(_statistic(self.trial_statistic, scores))
+
+    def combine(self, trial_scores: Sequence[float]) -> float:
+        """The ``statistic`` over trials; failed trials enter as ``-inf``."""
+        values = np.asarray(trial_scores, dtype=np.float64)
+        if values.size == 0:
+            raise ValueError("The objective needs at least one trial score. Got none.")
+        values = np.where(np.isnan(values), -np.inf, values)
+        if self.statistic == "mean" and np.any(np.isinf(values)):
+            return -math.inf
+        # Sorting handles -inf exactly, where np.median would average -inf with a number.
+        ordered = np.sort(values)
+        m = ordered.size
+        if self.statistic == "median":
+            lo, hi = ordered[(m - 1) // 2], ordered[m // 2]
+            if np.isinf(lo) or np.isinf(hi):
+                return -math.inf
+            return float(0.5 * (lo + hi))
+        return float(ordered.mean())
+
+
+def _statistic(name: str, values: np.ndarray) -> float:
+    return float(np.median(values) if name == "median" else np.mean(values))
+
+
+def _number(text: str, name: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(
+            f"The '{name}' objective option must be a float. Got {text!r} instead."
+        ) from None
+
+
+@dataclass(frozen=True)
+class EvaluationOutcome:
+    """The result of evaluating one candidate.
+
+    Parameters
+    ----------
+    objective : float
+        The maximised objective; ``-inf`` when the evaluation failed as a whole.
+    trial_scores : tuple of float
+        Per-trial scores (``-inf`` for a failed trial), in trial order.
+    failures : tuple of str
+        One message per failed trial, ``"trial <i>: <error>"``.
+    """
+
+    objective: float
+    trial_scores: tuple[float, ...] = ()
+    failures: tuple[str, ...] = ()
+
+    @classmethod
+    def from_value(cls, value: float) -> EvaluationOutcome:
+        """Outcome of a plain objective function returning one number (NaN counts as failure)."""
+        v = float(value)
+        if math.isnan(v):
+            return cls(-math.inf, (-math.inf,), ("objective returned NaN",))
+        return cls(v, (v,), ())

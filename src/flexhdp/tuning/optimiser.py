@@ -1,0 +1,164 @@
+"""Gaussian-process expected-improvement proposals (paper Section V.C), via ``bayes_opt``.
+
+The paper tuned both agents with scikit-optimize's ``gp_minimize`` and the expected-improvement
+acquisition. scikit-optimize's original repository is archived, so the Gaussian process and the
+acquisition come from the maintained ``bayesian-optimization`` package (``bayes_opt``,
+``acquisition.ExpectedImprovement``), which also handles integer parameters. The kernel mirrors
+``gp_minimize``'s default: a constant times an anisotropic Matern-5/2 kernel (one length scale
+per search coordinate, initialised to that coordinate's range) plus a white-noise term, because
+the trial-averaged objective of a stochastic learner is noisy in its parameters.
+
+Every proposal is a *pure function* of the registered history, the tuning seed and the index of
+the evaluation: a fresh optimiser is built for each proposal, the history is registered into it,
+and its random state is derived from ``SeedSequence(seed, spawn_key=(1, index))``. A tuning run
+that is killed and started again therefore proposes exactly what an uninterrupted run would have.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
+from flexhdp.tuning.space import SearchSpace, Value
+
+__all__ = ["optimiser_random_state", "propose_expected_improvement", "propose_random"]
+
+#: spawn_key stream of the optimiser's random states (the trial seeds use stream 0).
+OPTIMISER_STREAM = 1
+#: Attempts to replace a proposal that repeats an evaluated point before accepting the repeat.
+_MAX_REDRAWS = 20
+
+
+def optimiser_random_state(seed: int, index: int) -> np.random.RandomState:
+    """The random state of proposal ``index`` of a tuning run with root ``seed``.
+
+    ``bayes_opt`` and scikit-learn's Gaussian process take a legacy ``RandomState``; it is built
+    on an MT19937 bit generator seeded from a child ``SeedSequence``, so proposals stay
+    independent of the trials' streams and of each other.
+    """
+    sequence = np.random.SeedSequence(seed, spawn_key=(OPTIMISER_STREAM, index))
+    return np.random.RandomState(np.random.MT19937(sequence))
+
+
+def _pbounds(space: SearchSpace) -> dict[str, tuple[float, float] | tuple[int, int, type]]:
+    out: dict[str, tuple[float, float] | tuple[int, int, type]] = {}
+    for p in space.parameters:
+        if p.is_library_int:
+            out[p.name] = (int(p.low), int(p.high), int)
+        else:
+            lo, hi = p.bounds
+            out[p.name] = (lo, hi)
+    return out
+
+
+def _build(space: SearchSpace, random_state: np.random.RandomState, xi: float) -> Any:
+    from bayes_opt import BayesianOptimization, acquisition
+    from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+    with warnings.catch_warnings():
+        # bayes_opt flags integer parameters as experimental; they are documented and tested.
+        warnings.simplefilter("ignore", UserWarning)
+        optimizer = BayesianOptimization(
+            f=None,
+            pbounds=_pbounds(space),
+            acquisition_function=acquisition.ExpectedImprovement(xi=xi),
+            random_state=random_state,
+            verbose=0,
+            allow_duplicate_points=False,
+        )
+    ranges = np.diff(space.bounds, axis=1)[:, 0]
+    kernel = ConstantKernel(1.0, (1e-2, 1e3)) * Matern(
+        length_scale=ranges,
+        length_scale_bounds=np.column_stack([1e-2 * ranges, 1e2 * ranges]),
+        nu=2.5,
+    ) + WhiteKernel(noise_level=1e-2, noise_level_bounds=(1e-6, 1e1))
+    # gp_minimize restarts the hyper-parameter fit twice; bayes_opt's default is 5.
+    optimizer.set_gp_params(kernel=kernel, n_restarts_optimizer=2)
+    return optimizer
+
+
+def _library_params(space: SearchSpace, x: NDArray[np.float64]) -> dict[str, float]:
+    return {name: float(u) for name, u in zip(space.names, x, strict=True)}
+
+
+def propose_random(space: SearchSpace, random_state: np.random.RandomState) -> dict[str, Value]:
+    """A uniform random point in search coordinates (log-uniform for log parameters)."""
+    optimizer = _build(space, random_state, xi=0.0)
+    point = optimizer.random_sample(1)[0]
+    x = np.array([float(point[name]) for name in space.names])
+    return space.from_coordinates(x)
+
+
+def _key(space: SearchSpace, params: Mapping[str, Value]) -> tuple[float, ...]:
+    return tuple(space.to_coordinates(params).tolist())
+
+
+def propose_expected_improvement(
+    space: SearchSpace,
+    observed: Sequence[Mapping[str, Value]],
+    objectives: Sequence[float],
+    random_state: np.random.RandomState,
+    *,
+    xi: float = 0.01,
+) -> dict[str, Value]:
+    """The maximiser of expected improvement given the evaluated points.
+
+    Parameters
+    ----------
+    space : SearchSpace
+        The search space.
+    observed : sequence of dict
+        Evaluated assignments ``{name: value}``, in evaluation order.
+    objectives : sequence of float
+        Their maximised objectives; non-finite values (failed evaluations) are registered as
+        the worst finite objective. Repeated points are registered once (the first).
+    random_state : numpy.random.RandomState
+        Drives the GP hyper-parameter restarts and the acquisition search.
+    xi : float
+        Expected-improvement margin, in objective units (``bayes_opt``'s ``xi``).
+
+    Returns
+    -------
+    dict
+        The proposal. If it repeats an evaluated point, a random point is drawn instead (up to
+        20 times), since the objective with a fixed seed set would only give the same value.
+    """
+    if len(observed) != len(objectives):
+        raise ValueError(
+            f"The 'objectives' must have one value per observed point ({len(observed)}). "
+            f"Got {len(objectives)} instead."
+        )
+    finite = [v for v in objectives if math.isfinite(v)]
+    if not finite:
+        return propose_random(space, random_state)
+    worst = min(finite)
+    optimizer = _build(space, random_state, xi=xi)
+    seen: set[tuple[float, ...]] = set()
+    for params, value in zip(observed, objectives, strict=True):
+        key = _key(space, params)
+        if key in seen:
+            continue
+        seen.add(key)
+        target = value if math.isfinite(value) else worst
+        with warnings.catch_warnings():
+            # Coordinates of clipped log values may sit an ulp outside the bounds.
+            warnings.simplefilter("ignore")
+            optimizer.register(params=_library_params(space, np.asarray(key)), target=target)
+    with warnings.catch_warnings(), threadpool_limits(limits=1):
+        # scikit-learn warns when a length scale reaches its bound; the fit is still usable.
+        # One BLAS thread: the matrices are tiny, so threads only contend (2-3x slower on a
+        # busy machine), and a fixed thread count keeps the proposals bit-reproducible.
+        warnings.simplefilter("ignore")
+        suggestion = optimizer.suggest()
+    proposal = space.from_coordinates(np.array([float(suggestion[n]) for n in space.names]))
+    for _ in range(_MAX_REDRAWS):
+        if _key(space, proposal) not in seen:
+            break
+        proposal = propose_random(space, random_state)
+    return proposal

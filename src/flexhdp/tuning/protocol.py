@@ -1,0 +1,151 @@
+"""The fair tuning protocol of paper Section V.C: several agents, one goal, one budget.
+
+"The fairest way to go about this, is to optimize the learning parameters of both agents
+separately using the same goal and the same set of candidate parameters." :func:`tune_fair`
+tunes each agent in its own sub-directory with the same objective, the same number of
+evaluations and random initial points, the same trials per evaluation on the same seeds, the
+same proposal seed and the same episode count, then writes ``comparison.md`` (side by side)
+and ``convergence.png`` (both curves).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from flexhdp.tuning.history import TuningHistory
+from flexhdp.tuning.objective import ObjectiveSpec
+from flexhdp.tuning.space import SearchSpace
+from flexhdp.tuning.tuner import HISTORY_FILE, TuningResult, tune_config, tuning_settings
+
+if TYPE_CHECKING:
+    from flexhdp.config import ExperimentConfig
+
+__all__ = ["AgentSetup", "tune_fair"]
+
+COMPARISON_FILE = "comparison.md"
+CONVERGENCE_FILE = "convergence.png"
+
+
+@dataclass(frozen=True)
+class AgentSetup:
+    """One agent of the fair protocol.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The configuration evaluated during tuning.
+    space : SearchSpace
+        Its search space.
+    export_config : ExperimentConfig, optional
+        Base of its exported ``best.toml`` (default ``config``).
+    """
+
+    config: ExperimentConfig
+    space: SearchSpace
+    export_config: ExperimentConfig | None = None
+
+
+def tune_fair(
+    agents: Mapping[str, AgentSetup],
+    out_dir: str | Path,
+    *,
+    objective: ObjectiveSpec | None = None,
+    evaluations: int = 30,
+    initial: int = 5,
+    trials: int = 4,
+    seed: int = 0,
+    use_start: bool = True,
+    xi: float = 0.01,
+    n_jobs: int = -1,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, TuningResult]:
+    """Tune every agent with the same goal, budget and seeds; report them side by side.
+
+    Parameters
+    ----------
+    agents : dict of name -> AgentSetup
+        At least two agents; names become sub-directories of ``out_dir``.
+    out_dir : str or Path
+        Output directory.
+    objective, evaluations, initial, trials, seed, use_start, xi, n_jobs, backend, scheduler
+        Shared by all agents; see :func:`flexhdp.tuning.tune_config`.
+    log : callable, optional
+        Receives progress lines.
+
+    Returns
+    -------
+    dict of name -> TuningResult
+
+    Raises
+    ------
+    ValueError
+        If fewer than two agents are given or their episode counts differ (the window of the
+        objective would then measure different stages of learning).
+    """
+    if len(agents) < 2:
+        raise ValueError(
+            f"The fair protocol needs at least two agents. Got {list(agents)} instead."
+        )
+    episodes = {name: int(setup.config.episodes) for name, setup in agents.items()}
+    if len(set(episodes.values())) != 1:
+        raise ValueError(
+            f"The fair protocol needs the same episode count for every agent. Got {episodes}; "
+            "set it with --episodes."
+        )
+    objective = objective if objective is not None else ObjectiveSpec()
+    out = Path(out_dir)
+    # Validate every space and every existing history before the first trial of any agent.
+    for name, setup in agents.items():
+        settings = tuning_settings(
+            setup.config,
+            setup.space,
+            objective,
+            trials=trials,
+            seed=seed,
+            initial=initial,
+            use_start=use_start,
+            xi=xi,
+        )
+        TuningHistory.check(out / name / HISTORY_FILE, settings)
+    results: dict[str, TuningResult] = {}
+    for name, setup in agents.items():
+        if log is not None:
+            log(f"== tuning {name} ==")
+        results[name] = tune_config(
+            setup.config,
+            setup.space,
+            out / name,
+            objective=objective,
+            evaluations=evaluations,
+            initial=initial,
+            trials=trials,
+            seed=seed,
+            use_start=use_start,
+            xi=xi,
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler=scheduler,
+            export_config=setup.export_config,
+            log=log,
+        )
+    from flexhdp.tuning.convergence import plot_convergence
+    from flexhdp.tuning.export import write_comparison
+
+    plot_convergence(
+        {name: out / name / HISTORY_FILE for name in agents},
+        out / CONVERGENCE_FILE,
+        title="Fair tuning: best objective per agent",
+    )
+    write_comparison(
+        out / COMPARISON_FILE,
+        [(name, results[name], agents[name].space, agents[name].config) for name in agents],
+        objective,
+        trials=trials,
+        seed=seed,
+    )
+    return results

@@ -1,0 +1,466 @@
+"""The tuning loop: propose, evaluate, record, resume (paper Section V.C).
+
+:func:`tune` runs Bayesian optimisation of any objective over a :class:`SearchSpace`:
+
+1. evaluation 0 is the starting point (the preset's own values) when one is given;
+2. the next ``initial`` evaluations are uniform random points of the space;
+3. every further one maximises expected improvement under a Gaussian process fitted to all
+   evaluations so far (:mod:`flexhdp.tuning.optimiser`).
+
+After every evaluation the history file is rewritten atomically, so a killed run started again
+with the same settings continues where it stopped and proposes what the uninterrupted run would
+have proposed (the proposals are pure functions of the history, the seed and the index).
+
+:func:`tune_config` is the training objective: each candidate configuration is trained for the
+same ``trials`` seeds (derived from the tuning seed, identical for every candidate and for every
+agent tuned with that seed) through the experiment runner's parallel executor
+:func:`flexhdp.experiment.map_trials`, so a Dask cluster speeds tuning up as well.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from flexhdp.tuning.history import EvaluationRecord, TuningHistory
+from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
+from flexhdp.tuning.optimiser import (
+    optimiser_random_state,
+    propose_expected_improvement,
+    propose_random,
+)
+from flexhdp.tuning.space import SearchSpace, Value
+
+if TYPE_CHECKING:
+    from flexhdp.config import ExperimentConfig
+
+__all__ = [
+    "TRIAL_STREAM",
+    "TuningResult",
+    "evaluation_seeds",
+    "propose",
+    "tune",
+    "tune_config",
+    "tune_function",
+    "tuning_settings",
+]
+
+#: spawn_key stream of the trial seeds (the optimiser uses stream 1).
+TRIAL_STREAM = 0
+
+HISTORY_FILE = "history.jsonl"
+BEST_PRESET_FILE = "best.toml"
+CONVERGENCE_FILE = "convergence.png"
+SUMMARY_FILE = "summary.md"
+SPACE_FILE = "space.toml"
+
+Evaluator = Callable[[dict[str, Value], int], EvaluationOutcome]
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """What a tuning run produced.
+
+    Parameters
+    ----------
+    records : tuple of EvaluationRecord
+        All evaluations in the history, old and new.
+    best : EvaluationRecord or None
+        The best finite evaluation.
+    new_evaluations : int
+        Evaluations run by this call (0 when the history was already complete).
+    out_dir : Path or None
+        The output directory, when the run wrote one.
+    """
+
+    records: tuple[EvaluationRecord, ...]
+    best: EvaluationRecord | None
+    new_evaluations: int
+    out_dir: Path | None = None
+
+    @property
+    def best_curve(self) -> np.ndarray:
+        """Best objective so far after each evaluation, shape (n_evaluations,)."""
+        values = np.array([r.objective for r in self.records], dtype=np.float64)
+        return np.maximum.accumulate(values) if values.size else values
+
+
+def evaluation_seeds(seed: int, trials: int) -> list[np.random.SeedSequence]:
+    """The trial seeds shared by every candidate of a tuning run with root ``seed``.
+
+    Trial ``j`` gets ``SeedSequence(seed, spawn_key=(0, j))``: independent of the candidate,
+    of the agent and of the number of evaluations, so two candidates (or two agents under the
+    fair protocol) are always compared on the same seeds.
+    """
+    _check_count("trials", trials, 1)
+    return [np.random.SeedSequence(seed, spawn_key=(TRIAL_STREAM, j)) for j in range(trials)]
+
+
+def _check_count(name: str, value: object, minimum: int) -> int:
+    if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < minimum:
+        raise ValueError(f"The '{name}' parameter must be an int >= {minimum}. Got {value!r}.")
+    return int(value)
+
+
+def propose(
+    space: SearchSpace,
+    records: tuple[EvaluationRecord, ...] | list[EvaluationRecord],
+    index: int,
+    *,
+    seed: int,
+    initial: int,
+    start: Mapping[str, Value] | None,
+    xi: float,
+) -> tuple[dict[str, Value], str]:
+    """The candidate of evaluation ``index`` and how it was proposed.
+
+    Returns
+    -------
+    params : dict
+        The assignment.
+    source : {"start", "random", "expected-improvement"}
+    """
+    n_start = 0 if start is None else 1
+    if index < n_start:
+        return space.check_params(dict(start or {})), "start"
+    rs = optimiser_random_state(seed, index)
+    if index < n_start + initial:
+        return propose_random(space, rs), "random"
+    params = propose_expected_improvement(
+        space,
+        [r.params for r in records[:index]],
+        [r.objective for r in records[:index]],
+        rs,
+        xi=xi,
+    )
+    return params, "expected-improvement"
+
+
+def tune(
+    evaluate: Evaluator,
+    space: SearchSpace,
+    history: TuningHistory,
+    *,
+    evaluations: int,
+    initial: int = 5,
+    seed: int = 0,
+    start: Mapping[str, Value] | None = None,
+    xi: float = 0.01,
+    on_evaluation: Callable[[EvaluationRecord, TuningHistory], None] | None = None,
+) -> TuningResult:
+    """Run (or continue) Bayesian optimisation until the history has ``evaluations`` entries.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(params, index) -> EvaluationOutcome``; an exception it raises is recorded as
+        a failed evaluation (objective ``-inf``), not propagated.
+    space : SearchSpace
+        Where to search.
+    history : TuningHistory
+        The history to continue; records already in it are not evaluated again.
+    evaluations : int
+        Total budget, including the starting point and the random initial points.
+    initial : int
+        Number of uniform random points before expected improvement takes over.
+    seed : int
+        Root seed of the proposals.
+    start : dict, optional
+        Evaluate this assignment first (the preset's own values).
+    xi : float
+        Expected-improvement margin in objective units.
+    on_evaluation : callable, optional
+        Called after each new evaluation has been written.
+
+    Returns
+    -------
+    TuningResult
+    """
+    _check_count("evaluations", evaluations, 1)
+    _check_count("initial", initial, 0)
+    _check_count("seed", seed, 0)
+    if not isinstance(xi, int | float) or not math.isfinite(xi) or xi < 0:
+        raise ValueError(f"The 'xi' parameter must be a float >= 0. Got {xi!r} instead.")
+    for record in history.records:
+        space.check_params(record.params)
+    new = 0
+    while len(history) < evaluations:
+        index = len(history)
+        params, source = propose(
+            space, history.records, index, seed=seed, initial=initial, start=start, xi=xi
+        )
+        t0 = time.perf_counter()
+        try:
+            outcome = evaluate(dict(params), index)
+        except Exception as exc:  # a crash of one candidate must not end the run
+            outcome = EvaluationOutcome(-math.inf, (), (f"{type(exc).__name__}: {exc}",))
+        record = EvaluationRecord(
+            index=index,
+            source=source,
+            params=dict(params),
+            objective=float(outcome.objective),
+            trial_scores=tuple(outcome.trial_scores),
+            failures=tuple(outcome.failures),
+            wall_time=time.perf_counter() - t0,
+        )
+        history.append(record)
+        new += 1
+        if on_evaluation is not None:
+            on_evaluation(record, history)
+    return TuningResult(history.records, history.best(), new, history.path.parent)
+
+
+def tune_function(
+    function: Callable[[dict[str, Value]], float],
+    space: SearchSpace,
+    out_dir: str | Path,
+    *,
+    evaluations: int,
+    initial: int = 5,
+    seed: int = 0,
+    start: Mapping[str, Value] | None = None,
+    xi: float = 0.01,
+    name: str | None = None,
+) -> TuningResult:
+    """Maximise a plain function ``function(params) -> float`` (NaN or an exception = failure).
+
+    The history goes to ``out_dir/history.jsonl``; its fingerprint holds the space, the seed,
+    the proposal settings and ``name`` (default: the function's qualified name), which
+    identifies the objective when a run is resumed.
+    """
+    label = name if name is not None else getattr(function, "__qualname__", repr(function))
+    settings = {
+        "space": space.to_dict(),
+        "objective": {"function": label},
+        "seed": seed,
+        "initial": initial,
+        "start": dict(start) if start is not None else None,
+        "xi": xi,
+    }
+    history = TuningHistory(Path(out_dir) / HISTORY_FILE, settings)
+    return tune(
+        lambda params, _index: EvaluationOutcome.from_value(function(params)),
+        space,
+        history,
+        evaluations=evaluations,
+        initial=initial,
+        seed=seed,
+        start=start,
+        xi=xi,
+    )
+
+
+def make_training_evaluator(
+    config: ExperimentConfig,
+    space: SearchSpace,
+    objective: ObjectiveSpec,
+    seeds: list[np.random.SeedSequence],
+    *,
+    n_jobs: int = -1,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    trial_fn: Callable[..., Any] | None = None,
+) -> Evaluator:
+    """An evaluator that trains ``len(seeds)`` trials of each candidate in parallel.
+
+    The trials of one candidate go to :func:`flexhdp.experiment.map_trials` together, so they
+    run on ``n_jobs`` local processes or on the Dask cluster at ``scheduler``. Only the
+    trajectories the objective needs are recorded. ``trial_fn`` replaces
+    :func:`flexhdp.training.run_trial` (see ``map_trials``).
+    """
+    from flexhdp.experiment import map_trials
+
+    record = objective.record_episodes(int(config.episodes))
+
+    def evaluate(params: dict[str, Value], index: int) -> EvaluationOutcome:
+        candidate = space.apply(config, params)
+        tasks = [(candidate, s, record) for s in seeds]
+        scores: list[float] = [-math.inf] * len(tasks)
+        failures: list[str] = []
+        for i, result in map_trials(
+            tasks,
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler=scheduler,
+            progress=False,
+            trial_fn=trial_fn,
+            desc=f"evaluation {index}",
+        ):
+            if hasattr(result, "returns"):
+                try:
+                    scores[i] = objective.trial_score(result)
+                except (ValueError, KeyError, IndexError) as exc:
+                    failures.append(f"trial {i}: {type(exc).__name__}: {exc}")
+                    continue
+                if not math.isfinite(scores[i]):
+                    failures.append(f"trial {i}: non-finite return")
+            else:
+                failures.append(f"trial {i}: {result}")
+        return EvaluationOutcome(objective.combine(scores), tuple(scores), tuple(sorted(failures)))
+
+    return evaluate
+
+
+def tuning_settings(
+    config: ExperimentConfig,
+    space: SearchSpace,
+    objective: ObjectiveSpec,
+    *,
+    trials: int,
+    seed: int,
+    initial: int,
+    use_start: bool,
+    xi: float,
+) -> dict[str, Any]:
+    """Validate the inputs of :func:`tune_config` and return the history's settings.
+
+    Everything the objective values depend on is in the settings (and so in the history's
+    fingerprint): the space, the evaluated configuration, the objective, the trial count, the
+    seed and the proposal settings. ``settings["start"]`` is the starting assignment or None.
+    """
+    from flexhdp.config import config_to_dict
+
+    _check_count("trials", trials, 1)
+    _check_count("initial", initial, 0)
+    _check_count("seed", seed, 0)
+    space.validate_for(config)
+    start = space.values_in(config) if use_start else None
+    return {
+        "space": space.to_dict(),
+        "config": config_to_dict(config),
+        "objective": objective.to_dict(),
+        "trials": trials,
+        "seed": seed,
+        "initial": initial,
+        "start": start,
+        "xi": xi,
+    }
+
+
+def tune_config(
+    config: ExperimentConfig,
+    space: SearchSpace,
+    out_dir: str | Path,
+    *,
+    objective: ObjectiveSpec | None = None,
+    evaluations: int = 30,
+    initial: int = 5,
+    trials: int = 4,
+    seed: int = 0,
+    use_start: bool = True,
+    xi: float = 0.01,
+    n_jobs: int = -1,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    export_config: ExperimentConfig | None = None,
+    log: Callable[[str], None] | None = None,
+    trial_fn: Callable[..., Any] | None = None,
+) -> TuningResult:
+    """Tune the learning parameters of ``config`` over ``space`` by training trials.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The configuration each candidate modifies (with the tuning episode count).
+    space : SearchSpace
+        Validated against ``config`` before any training.
+    out_dir : str or Path
+        Receives ``history.jsonl``, ``space.toml``, ``best.toml`` (after every evaluation),
+        ``summary.md`` and ``convergence.png`` (at the end).
+    objective : ObjectiveSpec, optional
+        Default: median over trials of the mean return of the last 20 episodes.
+    evaluations, initial, seed, xi
+        See :func:`tune`.
+    trials : int
+        Training trials per evaluation, on the seeds of :func:`evaluation_seeds`.
+    use_start : bool
+        Evaluate the configuration's own values first, when they lie inside the space.
+    n_jobs, backend, scheduler
+        Passed to :func:`flexhdp.experiment.map_trials`.
+    export_config : ExperimentConfig, optional
+        Base of the exported ``best.toml`` (default ``config``); the CLI passes the preset
+        without the tuning-only episode count, so the export is a full-length preset.
+    log : callable, optional
+        Receives one progress line per evaluation.
+    trial_fn : callable, optional
+        Replaces :func:`flexhdp.training.run_trial` (see :func:`flexhdp.experiment.map_trials`).
+
+    Returns
+    -------
+    TuningResult
+    """
+    from flexhdp.tuning.convergence import plot_convergence
+    from flexhdp.tuning.export import write_best_preset, write_space, write_summary
+
+    objective = objective if objective is not None else ObjectiveSpec()
+    settings = tuning_settings(
+        config,
+        space,
+        objective,
+        trials=trials,
+        seed=seed,
+        initial=initial,
+        use_start=use_start,
+        xi=xi,
+    )
+    start = settings["start"]
+    out = Path(out_dir)
+    history = TuningHistory(out / HISTORY_FILE, settings)
+    write_space(space, out / SPACE_FILE)
+    evaluate = make_training_evaluator(
+        config,
+        space,
+        objective,
+        evaluation_seeds(seed, trials),
+        n_jobs=n_jobs,
+        backend=backend,
+        scheduler=scheduler,
+        trial_fn=trial_fn,
+    )
+    base = export_config if export_config is not None else config
+
+    def on_evaluation(record: EvaluationRecord, hist: TuningHistory) -> None:
+        best = hist.best()
+        if best is not None and best.index == record.index:
+            write_best_preset(base, space, best, out / BEST_PRESET_FILE)
+        if log is not None:
+            log(_progress_line(record, best, len(hist), evaluations))
+
+    if log is not None and len(history):
+        log(f"resuming {out / HISTORY_FILE}: {len(history)} of {evaluations} evaluations done")
+    result = tune(
+        evaluate,
+        space,
+        history,
+        evaluations=evaluations,
+        initial=initial,
+        seed=seed,
+        start=start,
+        xi=xi,
+        on_evaluation=on_evaluation,
+    )
+    if result.best is not None:
+        write_best_preset(base, space, result.best, out / BEST_PRESET_FILE)
+    plot_convergence(out / HISTORY_FILE, out / CONVERGENCE_FILE)
+    write_summary(out / SUMMARY_FILE, result, space, objective, config, trials=trials)
+    return TuningResult(result.records, result.best, result.new_evaluations, out)
+
+
+def _progress_line(
+    record: EvaluationRecord, best: EvaluationRecord | None, done: int, total: int
+) -> str:
+    value = f"{record.objective:.6g}" if math.isfinite(record.objective) else "failed"
+    params = ", ".join(
+        f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in record.params.items()
+    )
+    best_text = f"{best.objective:.6g} (#{best.index})" if best is not None else "none"
+    return (
+        f"[{done}/{total}] {record.source:<20s} objective {value:>10s}  best {best_text}  "
+        f"{record.wall_time:.1f} s  {params}"
+    )

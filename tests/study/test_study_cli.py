@@ -1,0 +1,255 @@
+"""The flexhdp command line, end to end on a tiny study; bad input; exit codes."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from study_helpers import TINY
+
+from flexhdp import results
+from flexhdp.cli import main
+from flexhdp.report import format_return
+
+SETS = [x for item in TINY if not item.startswith("episodes=") for x in ("--set", item)]
+FIGURES = ["learning_curves", "learning_curves_references", "memory_sizes"] + [
+    f"{kind}_{agent}"
+    for kind in ("learning_curve", "motion", "time_histories")
+    for agent in ("paper-sfa", "paper-ffa")
+]
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """A tiny `flexhdp reproduce`: 2 trials x 6 episodes of both paper agents."""
+    out = tmp_path_factory.mktemp("reproduce") / "out"
+    argv = ["reproduce", "--trials", "2", "--episodes", "6", "--jobs", "1", "--out", str(out)]
+    code = main([*argv, "--quiet", "--threshold", "-30000", *SETS])
+    return out, argv, code
+
+
+def _row(report: str, agent: str) -> list[str]:
+    headline = report.split("## Headline numbers", 1)[1].split("\n## ", 1)[0]
+    (line,) = [ln for ln in headline.splitlines() if ln.startswith(f"| {agent} |")]
+    return [cell.strip() for cell in line.strip("|").split("|")]
+
+
+def test_reproduce_writes_every_file_and_figure(study):
+    out, _, code = study
+    assert code == 0
+    for name in (
+        "config.toml",
+        "curves.csv",
+        "manifest.json",
+        "trajectories.npz",
+        "bounds.json",
+        "report.md",
+        "summary.json",
+        "flight_stats.csv",
+    ):
+        assert (out / name).is_file(), name
+    for stem in FIGURES:
+        for ext in ("png", "pdf"):
+            path = out / "figures" / f"{stem}.{ext}"
+            assert path.is_file() and path.stat().st_size > 1000, path
+    assert (out / "figures" / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "figures" / "learning_curves.pdf").read_bytes()[:5] == b"%PDF-"
+    report = (out / "report.md").read_text()
+    for link in re.findall(r"\]\((figures/[^)]+)\)", report):
+        assert (out / link).is_file(), link
+    manifest = results.read_json(out / "manifest.json")
+    assert manifest["status"] == "complete" and manifest["counts"]["succeeded"] == 4
+    assert manifest["environment"]["packages"]["numpy"] == np.__version__
+    assert len(manifest["flights"]) == 2
+
+
+def test_report_numbers_equal_those_recomputed_from_curves(study):
+    out, _, _ = study
+    report = (out / "report.md").read_text()
+    curves = results.read_curves(out / "curves.csv")
+    for agent in ("paper-sfa", "paper-ffa"):
+        r = curves.matrix(agent)
+        assert r.shape == (2, 6)
+        final, last = r[:, -1], r[:, -6:].mean(axis=1)
+        lo, hi = np.percentile(final, [32, 68])
+        llo, lhi = np.percentile(last, [32, 68])
+        median_curve = np.median(r, axis=0)
+        reached = np.flatnonzero(median_curve >= -30000)
+        first = str(reached[0] + 1) if reached.size else "never"
+        row = _row(report, agent)
+        assert row[1] == "2 (0)"
+        assert (
+            row[2]
+            == f"{format_return(np.median(final))} [{format_return(lo)}, {format_return(hi)}]"
+        )
+        assert (
+            row[3]
+            == f"{format_return(np.median(last))} [{format_return(llo)}, {format_return(lhi)}]"
+        )
+        assert row[4].startswith({"paper-sfa": "-800.0", "paper-ffa": "-240.0"}[agent])
+        assert row[5] == first
+    bounds = results.read_bounds(out / "bounds.json")
+    (task,) = bounds["tasks"].values()
+    assert f"| {format_return(task['do_nothing'])} |" in report
+    assert format_return(task["optimal"]) in report
+    assert sorted(bounds["exploration"]) == ["paper-ffa", "paper-sfa"]
+    assert bounds["exploration"]["paper-sfa"]["settings"]["interval"] == 2
+
+
+def test_cost_breakdown_adds_up_to_the_recorded_return(study):
+    from flexhdp.report import cost_breakdown
+
+    out, _, _ = study
+    reward = next(iter(results.read_bounds(out / "bounds.json")["tasks"].values()))["reward"]
+    curves = results.read_curves(out / "curves.csv")
+    flights = results.read_trajectories(out / "trajectories.npz")
+    assert len(flights) == 2
+    for f in flights:
+        recorded = curves.matrix(f.agent)[list(curves.trials(f.agent)).index(f.trial), -1]
+        assert f.episode_return == recorded
+        assert sum(cost_breakdown(f, reward).values()) == pytest.approx(recorded, rel=1e-9)
+
+
+def test_running_the_same_command_again_runs_nothing(study, capsys):
+    out, argv, _ = study
+    before = (out / "curves.csv").read_bytes()
+    assert main([*argv, "--threshold", "-30000", *SETS]) == 0
+    assert "0 trial(s) run, 4 reused" in capsys.readouterr().err
+    assert (out / "curves.csv").read_bytes() == before
+
+
+def test_plot_and_report_commands_work_from_the_files(study, capsys):
+    out, _, _ = study
+    (out / "figures" / "learning_curves.png").unlink()
+    assert main(["plot", str(out), "--formats", "png"]) == 0
+    assert (out / "figures" / "learning_curves.png").is_file()
+    assert main(["report", str(out), "--threshold=-1e9"]) == 0
+    assert "| 1 |" in (out / "report.md").read_text()  # the median is above -1e9 at once
+    assert "paper-ffa: final-episode median" in capsys.readouterr().out
+
+
+def _snapshot(root):
+    return {p.relative_to(root): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["experiment", "paper-fa"], "Did you mean"),
+        (["experiment", "paper-ffa", "--set", "agent.alpha_actr=0.1"], "alpha_actor"),
+        (["experiment", "paper-ffa", "--set", "agent.actor.k=1.5"], "agent.actor.k"),
+        (["experiment", "paper-ffa", "--set", "agent.actor.k"], "key=value"),
+        (["train", "no-such-preset"], "preset name"),
+        (["plot", "."], "not a results directory"),
+        (["report", "."], "not a results directory"),
+    ],
+)
+def test_bad_input_exits_2_with_a_clear_message_and_writes_nothing(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    reads_results = argv[0] in ("plot", "report")
+    argv = [argv[0], str(tmp_path)] if reads_results else [*argv, "--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and message in err
+    assert not out.exists()
+
+
+def test_a_results_directory_of_another_study_is_refused(study, capsys):
+    out, argv, _ = study
+    before = _snapshot(out)
+    assert main([*argv, "--quiet", *SETS, "--set", "agent.alpha_critic=0.5"]) == 2
+    assert "different configuration" in capsys.readouterr().err
+    assert _snapshot(out) == before
+
+
+@pytest.mark.parametrize("argv", [["reproduce", "--trials", "0"], ["reproduce", "--jobs", "x"]])
+def test_bad_option_values_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_a_failed_trial_sets_exit_code_1_and_the_others_finish(tmp_path, monkeypatch, capsys):
+    import flexhdp.training
+
+    real = flexhdp.training.run_trial
+
+    def flaky(config, seed, *, record_episodes=None):
+        if seed.spawn_key[-1] == 0:
+            raise FloatingPointError("diverged")
+        return real(config, seed, record_episodes=record_episodes)
+
+    monkeypatch.setattr(flexhdp.training, "run_trial", flaky)
+    argv = ["experiment", "paper-sfa", "--trials", "2", "--episodes", "3", "--jobs", "1"]
+    assert main([*argv, "--out", str(tmp_path), "--quiet", *SETS]) == 1
+    err = capsys.readouterr().err
+    assert "1 trial(s) failed" in err and "FloatingPointError: diverged" in err
+    assert results.read_curves(tmp_path / "curves.csv").trials("paper-sfa").tolist() == [1]
+    assert "## Failed trials" in (tmp_path / "report.md").read_text()
+
+
+def test_train_prints_the_per_episode_returns(tmp_path, capsys):
+    argv = ["train", "paper-ffa", "--episodes", "3", "--out", str(tmp_path), "--quiet", *SETS]
+    assert main(argv) == 0
+    lines = [ln.split() for ln in capsys.readouterr().out.splitlines() if ln[:7].strip().isdigit()]
+    curves = results.read_curves(tmp_path / "curves.csv")
+    assert [int(ln[0]) for ln in lines] == [1, 2, 3]
+    np.testing.assert_allclose(
+        [float(ln[1]) for ln in lines], curves.matrix("paper-ffa")[0], atol=0.051
+    )
+
+
+@pytest.mark.parametrize("command", ["reproduce", "experiment", "train", "plot", "report"])
+def test_every_command_has_help(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    assert f"usage: flexhdp {command}" in capsys.readouterr().out
+
+
+def test_python_dash_m_flexhdp_works():
+    done = subprocess.run(
+        [sys.executable, "-m", "flexhdp", "--help"], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0
+    for command in ("reproduce", "experiment", "train", "plot", "report"):
+        assert command in done.stdout
+
+
+def test_a_study_whose_trials_all_fail_still_gets_a_report(tmp_path, monkeypatch, capsys):
+    import flexhdp.training
+
+    def broken(config, seed, *, record_episodes=None):
+        raise ValueError("no plant today")
+
+    monkeypatch.setattr(flexhdp.training, "run_trial", broken)
+    argv = ["experiment", "paper-sfa", "--trials", "2", "--episodes", "3", "--jobs", "1"]
+    assert main([*argv, "--out", str(tmp_path), "--quiet"]) == 1
+    assert "ValueError: no plant today" in capsys.readouterr().err
+    report = (tmp_path / "report.md").read_text()
+    assert "| paper-sfa | 0 (2) |" in report and "no plant today" in report
+
+
+def test_scheduler_option_runs_the_study_on_dask_with_the_same_results(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    argv = ["experiment", "paper-ffa", "--trials", "2", "--episodes", "3", "--no-report"]
+    argv += ["--quiet", *SETS]
+    assert main([*argv, "--jobs", "1", "--out", str(tmp_path / "local")]) == 0
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=False,
+        protocol="tcp",
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        out = tmp_path / "dask"
+        assert main([*argv, "--scheduler", cluster.scheduler_address, "--out", str(out)]) == 0
+    local = results.read_curves(tmp_path / "local" / "curves.csv")
+    remote = results.read_curves(out / "curves.csv")
+    np.testing.assert_array_equal(local.matrix("paper-ffa"), remote.matrix("paper-ffa"))
+    assert results.read_json(out / "manifest.json")["timings"]["sessions"][-1]["backend"] == "dask"

@@ -1,0 +1,68 @@
+"""Figures: the band statistics, the NED orientation of Figures 8-9, and files from files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flexhdp import plotting, results
+from flexhdp.results import Flight
+
+
+def _flight(theta: float = 0.2) -> Flight:
+    t = np.linspace(0.0, 1.0, 51)
+    states = np.zeros((51, 6))
+    states[:, 0] = t  # x
+    states[:, 1] = -9.0 - t  # z: climbing 1 m
+    states[:, 4] = theta
+    actions = np.full((50, 2), [0.1, 0.0])
+    names = ("x", "z", "xdot", "zdot", "theta", "thetadot")
+    return Flight("paper-ffa", 4, 150, states, actions, actions, names, ("a1", "a2"), 0.02, -240.0)
+
+
+def test_band_is_the_median_and_the_32nd_and_68th_percentiles():
+    rng = np.random.default_rng(0)
+    r = rng.normal(size=(64, 5))
+    med, lo, hi = plotting.band(r)
+    np.testing.assert_array_equal(med, np.median(r, axis=0))
+    np.testing.assert_array_equal(lo, np.percentile(r, 32, axis=0))
+    np.testing.assert_array_equal(hi, np.percentile(r, 68, axis=0))
+    with pytest.raises(ValueError, match="'returns'"):
+        plotting.band(np.zeros(3))
+
+
+def test_motion_figure_puts_up_at_the_top_and_draws_every_third_frame():
+    fig = plotting.motion_figure(_flight(), every=3)
+    ax = fig.axes[0]
+    assert ax.yaxis_inverted()  # NED: z down, so -10 m is drawn above -9 m
+    # Each frame: arm + 2 masts + 2 rotor disks = 5 lines; plus the path and the goal line.
+    assert len(ax.lines) == 5 * len(range(0, 51, 3)) + 2
+    # The front rotor of a nose-up (theta > 0) frame is higher (smaller z) than the rear one.
+    arm = ax.lines[0].get_xydata()
+    rear, front = arm[0], arm[1]
+    assert front[0] > rear[0] and front[1] < rear[1]
+    alphas = [ax.lines[5 * k].get_alpha() for k in range(len(range(0, 51, 3)))]
+    assert alphas == sorted(alphas) and alphas[0] < 0.5 and alphas[-1] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="'every'"):
+        plotting.motion_figure(_flight(), every=0)
+
+
+def test_time_histories_figure_has_every_state_and_action():
+    fig = plotting.time_histories_figure(_flight())
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert len(labels) == 8 and labels[0] == "x [m]" and labels[-1] == "a2 [-]"
+    assert fig.axes[1].yaxis_inverted()  # z, up is up
+
+
+def test_plot_study_needs_curves(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"curves\.csv"):
+        plotting.plot_study(tmp_path)
+
+
+def test_figures_are_written_atomically_in_each_format(tmp_path):
+    paths = plotting.save_figure(plotting.motion_figure(_flight()), tmp_path, "m", ["png", "svg"])
+    assert [p.name for p in paths] == ["m.png", "m.svg"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.png", "m.svg"]
+    with pytest.raises(ValueError, match="'formats'"):
+        plotting.save_figure(plotting.motion_figure(_flight()), tmp_path, "m", ["gif"])
+    assert results.FIGURES_DIR == "figures"
