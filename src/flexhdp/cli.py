@@ -31,7 +31,7 @@ __all__ = ["COMMANDS", "InputError", "build_parser", "main"]
 
 #: Presets run by ``flexhdp reproduce``: the static (Figure 6) and flexible (Figure 7) agents.
 PAPER_PRESETS = ("paper-sfa", "paper-ffa")
-#: Default trials of ``flexhdp reproduce``: the paper's 64 (about 5-10 min on 2 cores).
+#: Default trials of ``flexhdp reproduce``: the paper's 64 (about 3 min on 2 cores).
 REPRODUCE_TRIALS = 64
 DEFAULT_OUT = Path("results")
 

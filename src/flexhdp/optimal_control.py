@@ -50,6 +50,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from flexhdp.envs.quadrotor2d import step_kernel
 
@@ -72,12 +73,7 @@ __all__ = [
 @contextlib.contextmanager
 def _single_threaded_blas() -> Iterator[None]:
     """L-BFGS-B works on vectors of 300 numbers; a threaded BLAS only adds overhead (about 5x
-    slower on 2 busy cores), so limit BLAS to one thread when threadpoolctl is installed."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn and [bo]
-        yield
-        return
+    slower on 2 busy cores), so BLAS runs on one thread while it optimises."""
     with threadpool_limits(limits=1, user_api="blas"):
         yield
 
