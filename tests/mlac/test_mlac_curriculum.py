@@ -166,6 +166,23 @@ def test_remove_and_re_add_action(quad_task: TaskSpec) -> None:
         agent.add_action("a1", rng=rng)
 
 
+def test_activation_errors_name_the_variable(quad_task: TaskSpec) -> None:
+    rng = np.random.default_rng(12)
+    cfg = load_config("paper-sfa")
+    agent = MLACAgent(quad_task, cfg.agent, cfg.curriculum.states, cfg.curriculum.actions, rng)
+    with pytest.raises(ValueError, match=r"^The state 'z' is already active\.$"):
+        agent.add_state("z", rng=rng)
+    with pytest.raises(ValueError, match=r"^The action 'a1' is already active\.$"):
+        agent.add_action("a1", rng=rng)
+    with pytest.raises(ValueError, match=r"^The state 'x' is not active \(active: \['z', "):
+        agent.remove_state("x")
+    with pytest.raises(ValueError, match=r"^The action 'a3' is not active \(active: \['a1', "):
+        agent.remove_action("a3")
+    with pytest.raises(ValueError, match=r"^The 'name' parameter of MLACAgent names 'w'"):
+        agent.add_state("w", rng=rng)
+    assert agent.states == cfg.curriculum.states and agent.actions == cfg.curriculum.actions
+
+
 @pytest.mark.parametrize("key_space", [False, True])
 def test_clone_spread_in_units_or_key_space(quad_task: TaskSpec, key_space: bool) -> None:
     # The original draws the new key column x / w ~ N(0, std^2); the paper text reads the

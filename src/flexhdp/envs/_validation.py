@@ -6,20 +6,31 @@ instead.", so that a user can find the offending argument without reading the so
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+    _Params = TypeVar("_Params", bound=DataclassInstance)
 
 __all__ = [
+    "as_finite",
     "check_bool",
     "check_choice",
     "check_int",
     "check_real",
+    "check_render_mode",
     "check_vector",
+    "raise_nonfinite",
+    "raise_shape",
     "reject_unknown",
+    "resolve_params",
 ]
 
 
@@ -119,3 +130,83 @@ def reject_unknown(kwargs: dict[str, Any], owner: str, known: Iterable[str]) -> 
                 f"{owner} got an unexpected keyword argument '{key}'. "
                 f"Valid arguments are: {', '.join(valid)}."
             )
+
+
+def as_finite(x: ArrayLike, name: str, size: int) -> NDArray[np.float64]:
+    """Return ``x`` as a finite float64 array of shape ``(size,)``, or raise ``ValueError``.
+
+    The check of the public pure functions (dynamics, step), which have no owner to name.
+    """
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.shape != (size,):
+        raise ValueError(
+            f"The '{name}' parameter must be a float array of shape ({size},). "
+            f"Got shape {arr.shape} instead."
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(
+            f"The '{name}' parameter must contain only finite values. Got {arr.tolist()} instead."
+        )
+    return arr
+
+
+def resolve_params(
+    params: Any,
+    overrides: dict[str, Any],
+    owner: str,
+    params_type: type[_Params],
+    env_args: Iterable[str],
+) -> _Params:
+    """The plant parameters of an environment constructor: ``params`` with ``overrides`` applied.
+
+    ``overrides`` are the constructor's extra keywords; each must be a field of ``params_type``
+    (``env_args`` and ``render_mode`` are accepted too, as the constructor's own arguments).
+    ``params=None`` builds ``params_type(**overrides)``.
+    """
+    fields = tuple(f.name for f in dataclasses.fields(params_type))
+    reject_unknown(overrides, owner, (*env_args, *fields, "render_mode"))
+    if params is None:
+        return params_type(**overrides)
+    if not isinstance(params, params_type):
+        raise TypeError(
+            f"The 'params' parameter of {owner} must be a {params_type.__name__} or None. "
+            f"Got {params!r} instead."
+        )
+    if overrides:
+        return dataclasses.replace(params, **overrides)
+    return params
+
+
+def check_render_mode(render_mode: Any, owner: str) -> None:
+    """Raise ``ValueError`` unless ``render_mode`` is None (the environments do not render)."""
+    if render_mode is not None:
+        raise ValueError(
+            f"The 'render_mode' parameter of {owner} must be None (no rendering). "
+            f"Got {render_mode!r} instead."
+        )
+
+
+def raise_shape(
+    owner: str, s: NDArray[np.float64], a: NDArray[np.float64], n_s: int, n_a: int
+) -> NoReturn:
+    """Raise ``ValueError`` for the state ``s`` if it is not of shape (n_s,), else the action."""
+    if s.shape != (n_s,):
+        raise ValueError(
+            f"The 's' parameter of {owner} must be a float array of shape ({n_s},). "
+            f"Got shape {s.shape} instead."
+        )
+    raise ValueError(
+        f"The 'action' parameter of {owner} must be a float array of shape ({n_a},). "
+        f"Got shape {a.shape} instead."
+    )
+
+
+def raise_nonfinite(
+    owner: str, status: int, s: NDArray[np.float64], a: NDArray[np.float64]
+) -> NoReturn:
+    """Raise ``ValueError`` for a non-finite state (``status == 1``) or action (otherwise)."""
+    name, value = ("state", s) if status == 1 else ("action", a)
+    raise ValueError(
+        f"The '{name}' parameter of {owner} must contain only finite values. "
+        f"Got {value.tolist()} instead."
+    )

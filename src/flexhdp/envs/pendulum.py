@@ -23,7 +23,16 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from flexhdp.envs._validation import check_int, check_real, check_vector, reject_unknown
+from flexhdp.envs._validation import (
+    as_finite,
+    check_int,
+    check_real,
+    check_render_mode,
+    check_vector,
+    raise_nonfinite,
+    raise_shape,
+    resolve_params,
+)
 from flexhdp.envs.reward import QuadraticReward
 
 __all__ = [
@@ -200,20 +209,6 @@ def pendulum_transition_kernel(
 # ------------------------------------------------------------------------------------------------
 # Public pure functions.
 # ------------------------------------------------------------------------------------------------
-def _as_finite(x: ArrayLike, name: str, size: int) -> NDArray[np.float64]:
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.shape != (size,):
-        raise ValueError(
-            f"The '{name}' parameter must be a float array of shape ({size},). "
-            f"Got shape {arr.shape} instead."
-        )
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(
-            f"The '{name}' parameter must contain only finite values. Got {arr.tolist()} instead."
-        )
-    return arr
-
-
 def wrap_angle(theta: float) -> float:
     """Angle wrapped to [-pi, pi) [rad]."""
     return float(_wrap(float(theta)))
@@ -221,9 +216,7 @@ def wrap_angle(theta: float) -> float:
 
 def pendulum_derivative(s: ArrayLike, a: ArrayLike, params: PendulumParams) -> NDArray[np.float64]:
     """[thetadot, thetaddot] (rad/s, rad/s^2), shape (2,), for state (2,) and voltage (1,) [V]."""
-    return pendulum_derivative_kernel(
-        _as_finite(s, "s", 2), _as_finite(a, "a", 1), params.as_array()
-    )
+    return pendulum_derivative_kernel(as_finite(s, "s", 2), as_finite(a, "a", 1), params.as_array())
 
 
 def pendulum_step(s: ArrayLike, a: ArrayLike, params: PendulumParams) -> NDArray[np.float64]:
@@ -231,7 +224,7 @@ def pendulum_step(s: ArrayLike, a: ArrayLike, params: PendulumParams) -> NDArray
 
     The voltage is not clipped here.
     """
-    return pendulum_step_kernel(_as_finite(s, "s", 2), _as_finite(a, "a", 1), params.as_array())
+    return pendulum_step_kernel(as_finite(s, "s", 2), as_finite(a, "a", 1), params.as_array())
 
 
 def pendulum_reward() -> QuadraticReward:
@@ -242,7 +235,7 @@ def pendulum_reward() -> QuadraticReward:
 # ------------------------------------------------------------------------------------------------
 # Environment
 # ------------------------------------------------------------------------------------------------
-_PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(PendulumParams))
+_ENV_OWNER = "MotorPendulumEnv"
 _ENV_ARGS = ("params", "initial_state", "max_episode_steps")
 
 
@@ -326,22 +319,9 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         render_mode: str | None = None,
         **param_overrides: Any,
     ) -> None:
-        owner = "MotorPendulumEnv"
-        reject_unknown(param_overrides, owner, _ENV_ARGS + _PARAM_FIELDS + ("render_mode",))
-        if params is None:
-            params = PendulumParams(**param_overrides)
-        elif not isinstance(params, PendulumParams):
-            raise TypeError(
-                f"The 'params' parameter of {owner} must be a PendulumParams or None. "
-                f"Got {params!r} instead."
-            )
-        elif param_overrides:
-            params = dataclasses.replace(params, **param_overrides)
-        if render_mode is not None:
-            raise ValueError(
-                f"The 'render_mode' parameter of {owner} must be None (no rendering). "
-                f"Got {render_mode!r} instead."
-            )
+        owner = _ENV_OWNER
+        params = resolve_params(params, param_overrides, owner, PendulumParams, _ENV_ARGS)
+        check_render_mode(render_mode, owner)
         self.render_mode = None
         self.params: PendulumParams = params
         self.dt: float = params.dt
@@ -369,10 +349,10 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         s_arr = np.asarray(s, dtype=np.float64)
         a_arr = np.asarray(a, dtype=np.float64)
         if s_arr.shape != (2,) or a_arr.shape != (1,):
-            self._raise_shape(s_arr, a_arr)
+            raise_shape(_ENV_OWNER, s_arr, a_arr, 2, 1)
         s_next, _, status = pendulum_transition_kernel(s_arr, a_arr, self._tp)
         if status:
-            self._raise_nonfinite(status, s_arr, a_arr)
+            raise_nonfinite(_ENV_OWNER, status, s_arr, a_arr)
         return s_next
 
     def is_out_of_bounds(self, s: ArrayLike) -> bool:
@@ -405,10 +385,10 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         s_t = self._state
         a_arr = np.asarray(action, dtype=np.float64)
         if a_arr.shape != (1,):
-            self._raise_shape(s_t, a_arr)
+            raise_shape(_ENV_OWNER, s_t, a_arr, 2, 1)
         s_tp1, u_exec, status = pendulum_transition_kernel(s_t, a_arr, self._tp)
         if status:
-            self._raise_nonfinite(status, s_t, a_arr)
+            raise_nonfinite(_ENV_OWNER, status, s_t, a_arr)
         r_tp1 = self.reward_function(s_t, (u_exec,))
         self._state = s_tp1
         self._elapsed += 1
@@ -419,23 +399,3 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     def state(self) -> NDArray[np.float64] | None:
         """Copy of the current state (2,), or None before the first reset."""
         return None if self._state is None else self._state.copy()
-
-    @staticmethod
-    def _raise_shape(s: NDArray[np.float64], a: NDArray[np.float64]) -> None:
-        if s.shape != (2,):
-            raise ValueError(
-                "The 's' parameter of MotorPendulumEnv must be a float array of shape (2,). "
-                f"Got shape {s.shape} instead."
-            )
-        raise ValueError(
-            "The 'action' parameter of MotorPendulumEnv must be a float array of shape (1,). "
-            f"Got shape {a.shape} instead."
-        )
-
-    @staticmethod
-    def _raise_nonfinite(status: int, s: NDArray[np.float64], a: NDArray[np.float64]) -> None:
-        name, value = ("state", s) if status == 1 else ("action", a)
-        raise ValueError(
-            f"The '{name}' parameter of MotorPendulumEnv must contain only finite values. "
-            f"Got {value.tolist()} instead."
-        )

@@ -31,12 +31,16 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from flexhdp.envs._validation import (
+    as_finite,
     check_bool,
     check_choice,
     check_int,
     check_real,
+    check_render_mode,
     check_vector,
-    reject_unknown,
+    raise_nonfinite,
+    raise_shape,
+    resolve_params,
 )
 from flexhdp.envs.reward import QuadraticReward
 
@@ -520,20 +524,6 @@ def env_step_kernel(
 # ------------------------------------------------------------------------------------------------
 # Public pure functions (validated wrappers of the kernels).
 # ------------------------------------------------------------------------------------------------
-def _as_finite(x: ArrayLike, name: str, size: int) -> NDArray[np.float64]:
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.shape != (size,):
-        raise ValueError(
-            f"The '{name}' parameter must be a float array of shape ({size},). "
-            f"Got shape {arr.shape} instead."
-        )
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(
-            f"The '{name}' parameter must contain only finite values. Got {arr.tolist()} instead."
-        )
-    return arr
-
-
 def rotor_speeds(
     a: ArrayLike, params: QuadrotorParams | NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -551,7 +541,7 @@ def rotor_speeds(
     ndarray, shape (4,)
         omega_1..4 (front, right, rear, left) [RPM].
     """
-    return rotor_speeds_kernel(_as_finite(a, "a", 2), _params_array(params))
+    return rotor_speeds_kernel(as_finite(a, "a", 2), _params_array(params))
 
 
 def derivative(
@@ -573,7 +563,7 @@ def derivative(
     ndarray, shape (6,)
         [xdot, zdot, xddot, zddot, thetadot, thetaddot] in m/s, m/s^2, rad/s, rad/s^2.
     """
-    return derivative_kernel(_as_finite(s, "s", 6), _as_finite(a, "a", 2), _params_array(params))
+    return derivative_kernel(as_finite(s, "s", 6), as_finite(a, "a", 2), _params_array(params))
 
 
 def step(
@@ -598,7 +588,7 @@ def step(
     ndarray, shape (6,)
         s_{t+1}.
     """
-    return step_kernel(_as_finite(s, "s", 6), _as_finite(a, "a", 2), _params_array(params))
+    return step_kernel(as_finite(s, "s", 6), as_finite(a, "a", 2), _params_array(params))
 
 
 def observation(s: ArrayLike) -> NDArray[np.float64]:
@@ -621,8 +611,8 @@ def paper_reward() -> QuadraticReward:
 # ------------------------------------------------------------------------------------------------
 # Environment
 # ------------------------------------------------------------------------------------------------
+_ENV_OWNER = "Quadrotor2DEnv"
 _ENV_ARGS = ("params", "initial_state", "random_start", "start_std", "max_episode_steps")
-_PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
 
 
 class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
@@ -723,22 +713,9 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         render_mode: str | None = None,
         **param_overrides: Any,
     ) -> None:
-        owner = "Quadrotor2DEnv"
-        reject_unknown(param_overrides, owner, _ENV_ARGS + _PARAM_FIELDS + ("render_mode",))
-        if params is None:
-            params = QuadrotorParams(**param_overrides)
-        elif not isinstance(params, QuadrotorParams):
-            raise TypeError(
-                f"The 'params' parameter of {owner} must be a QuadrotorParams or None. "
-                f"Got {params!r} instead."
-            )
-        elif param_overrides:
-            params = dataclasses.replace(params, **param_overrides)
-        if render_mode is not None:
-            raise ValueError(
-                f"The 'render_mode' parameter of {owner} must be None (no rendering). "
-                f"Got {render_mode!r} instead."
-            )
+        owner = _ENV_OWNER
+        params = resolve_params(params, param_overrides, owner, QuadrotorParams, _ENV_ARGS)
+        check_render_mode(render_mode, owner)
         self.render_mode = None
         self.params: QuadrotorParams = params
         self.dt: float = params.dt
@@ -773,10 +750,10 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         s_arr = np.asarray(s, dtype=np.float64)
         a_arr = np.asarray(a, dtype=np.float64)
         if s_arr.shape != (6,) or a_arr.shape != (2,):
-            self._raise_shape(s_arr, a_arr)
+            raise_shape(_ENV_OWNER, s_arr, a_arr, 6, 2)
         s_next = transition_kernel(s_arr, a_arr, self._tp)
         if s_next.shape[0] == 0:
-            self._raise_nonfinite(1 if not np.all(np.isfinite(s_arr)) else 2, s_arr, a_arr)
+            raise_nonfinite(_ENV_OWNER, 1 if not np.all(np.isfinite(s_arr)) else 2, s_arr, a_arr)
         return s_next
 
     def is_out_of_bounds(self, s: ArrayLike) -> bool:
@@ -809,10 +786,10 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         s_t = self._state
         a_arr = np.asarray(action, dtype=np.float64)
         if a_arr.shape != (2,):
-            self._raise_shape(s_t, a_arr)
+            raise_shape(_ENV_OWNER, s_t, a_arr, 6, 2)
         s_tp1, a_exec, omega, status = env_step_kernel(s_t, a_arr, self._tp)
         if status:
-            self._raise_nonfinite(status, s_t, a_arr)
+            raise_nonfinite(_ENV_OWNER, status, s_t, a_arr)
         r_tp1 = self.reward_function(s_t, a_exec)
         self._state = s_tp1
         self._elapsed += 1
@@ -825,24 +802,3 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     def state(self) -> NDArray[np.float64] | None:
         """Copy of the current state (6,), or None before the first reset."""
         return None if self._state is None else self._state.copy()
-
-    # -- errors ---------------------------------------------------------------------------------
-    @staticmethod
-    def _raise_shape(s: NDArray[np.float64], a: NDArray[np.float64]) -> None:
-        if s.shape != (6,):
-            raise ValueError(
-                "The 's' parameter of Quadrotor2DEnv must be a float array of shape (6,). "
-                f"Got shape {s.shape} instead."
-            )
-        raise ValueError(
-            "The 'action' parameter of Quadrotor2DEnv must be a float array of shape (2,). "
-            f"Got shape {a.shape} instead."
-        )
-
-    @staticmethod
-    def _raise_nonfinite(status: int, s: NDArray[np.float64], a: NDArray[np.float64]) -> None:
-        name, value = ("state", s) if status == 1 else ("action", a)
-        raise ValueError(
-            f"The '{name}' parameter of Quadrotor2DEnv must contain only finite values. "
-            f"Got {value.tolist()} instead."
-        )

@@ -93,6 +93,15 @@ class _Derived(NamedTuple):
     scale: float
 
 
+def _vector(value: Any, param: str, size: int, method: str) -> np.ndarray:
+    """``value`` as a C-contiguous float64 array of shape ``(size,)``, or the error of
+    ``LLR.<method>`` naming ``param``."""
+    arr = _as_float64(value)
+    if arr.shape != (size,):
+        fail(param, f"LLR.{method}", f"an array of shape ({size},)", f"shape {arr.shape}")
+    return arr
+
+
 def _names(value: Any, param: str, n: int, prefix: str) -> tuple[str, ...]:
     if value is None:
         return tuple(f"{prefix}{i}" for i in range(n))
@@ -239,28 +248,6 @@ class LLR:
             self._lo,
             self._hi,
         )
-
-    def _x(self, x: Any, method: str) -> np.ndarray:
-        arr = _as_float64(x)
-        if arr.shape != (len(self._input_names),):
-            fail(
-                "x",
-                f"LLR.{method}",
-                f"an array of shape ({len(self._input_names)},)",
-                f"shape {arr.shape}",
-            )
-        return arr
-
-    def _y(self, y: Any, method: str) -> np.ndarray:
-        arr = _as_float64(y)
-        if arr.shape != (len(self._output_names),):
-            fail(
-                "y",
-                f"LLR.{method}",
-                f"an array of shape ({len(self._output_names)},)",
-                f"shape {arr.shape}",
-            )
-        return arr
 
     def _indices(self, indices: Any, method: str) -> np.ndarray:
         # the usual argument, the indices of a query as returned, is taken as it is
@@ -450,7 +437,7 @@ class LLR:
             ``value`` (n_outputs,), ``jacobian`` (n_outputs, n_inputs), ``indices`` and
             ``distances`` (min(k, N),), ``fitted``.
         """
-        return self._query(self._x(x, "query"))
+        return self._query(_vector(x, "x", len(self._input_names), "query"))
 
     def query_unchecked(self, x: np.ndarray) -> LLRQuery:
         """:meth:`query` without the conversion and shape check, for hot loops.
@@ -488,7 +475,7 @@ class LLR:
         distances : ndarray, shape (min(k, N),)
             Key-space Euclidean distances, nearest first.
         """
-        xq = self._x(x, "neighbours")
+        xq = _vector(x, "x", len(self._input_names), "neighbours")
         mem = self._mem
         feat = np.empty(self.n_features)
         key = np.empty(self.n_features)
@@ -504,8 +491,8 @@ class LLR:
     def _insert(
         self, x: Any, y: Any, query: LLRQuery | None, tolerance_rule: bool, method: str
     ) -> bool:
-        xq = self._x(x, method)
-        yq = self._y(y, method)
+        xq = _vector(x, "x", len(self._input_names), method)
+        yq = _vector(y, "y", len(self._output_names), method)
         mem = self._mem
         if mem.count >= mem.ages.shape[0]:  # no free slot
             mem.reserve_one()

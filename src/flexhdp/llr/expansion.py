@@ -22,6 +22,16 @@ __all__ = [
 ]
 
 
+def _new_column(
+    n: int, method: str, mean: float, std: float, rng: np.random.Generator | None
+) -> np.ndarray:
+    """The values of a new variable for ``n`` samples: zeros, or ``N(mean, std^2)`` draws."""
+    if method == "zero":
+        return np.zeros(n)
+    assert rng is not None
+    return np.asarray(rng.normal(mean, std, size=n), dtype=np.float64)
+
+
 def gain_input(
     x: np.ndarray,
     y: np.ndarray,
@@ -66,12 +76,7 @@ def gain_input(
         y = np.repeat(y, n_clones, axis=0)
         ages = np.repeat(ages, n_clones)
         traces = np.repeat(traces, n_clones)
-    n = x.shape[0]
-    if method == "zero":
-        col = np.zeros(n)
-    else:
-        assert rng is not None
-        col = np.asarray(rng.normal(mean, std, size=n), dtype=np.float64)
+    col = _new_column(x.shape[0], method, mean, std, rng)
     return np.insert(x, index, col, axis=1), y.copy(), ages.copy(), traces.copy()
 
 
@@ -92,12 +97,7 @@ def gain_output(
     -------
     ndarray, shape (N, n_outputs + 1)
     """
-    n = y.shape[0]
-    if method == "zero":
-        col = np.zeros(n)
-    else:
-        assert rng is not None
-        col = np.asarray(rng.normal(mean, std, size=n), dtype=np.float64)
+    col = _new_column(y.shape[0], method, mean, std, rng)
     return np.insert(y, index, np.clip(col, low, high), axis=1)
 
 

@@ -191,6 +191,18 @@ class MLACAgent:
                 f"lacks (it has {', '.join(known)})."
             )
 
+    def _check_inactive(
+        self, name: str, known: Sequence[str], active: Sequence[str], kind: str
+    ) -> None:
+        self._check_name(name, known, "name")
+        if name in active:
+            raise ValueError(f"The {kind} {name!r} is already active.")
+
+    @staticmethod
+    def _check_active(name: str, active: Sequence[str], kind: str) -> None:
+        if name not in active:
+            raise ValueError(f"The {kind} {name!r} is not active (active: {active}).")
+
     def _scales(self, names: Sequence[str]) -> NDArray[np.float64]:
         missing = [n for n in names if n not in self.config.scales]
         if missing:
@@ -279,9 +291,7 @@ class MLACAgent:
         when ``name`` is a model input, the input itself. With ``empty_model`` the plant model is
         emptied first (Section IV.B); otherwise its samples get the new input and output at 0.
         """
-        self._check_name(name, self.task.state_names, "name")
-        if name in self._states:
-            raise ValueError(f"The state {name!r} is already active.")
+        self._check_inactive(name, self.task.state_names, self._states, "state")
         scale = float(self._scales([name])[0])
         for mem in (self.actor, self.critic):
             mem.add_input(
@@ -297,8 +307,7 @@ class MLACAgent:
 
     def remove_state(self, name: str, *, empty_model: bool = True) -> None:
         """Make state ``name`` inactive: the memories lose its input (and output) dimension."""
-        if name not in self._states:
-            raise ValueError(f"The state {name!r} is not active (active: {self._states}).")
+        self._check_active(name, self._states, "state")
         for mem in (self.actor, self.critic):
             mem.remove_input(name)
         if empty_model:
@@ -321,9 +330,7 @@ class MLACAgent:
     ) -> None:
         """Make action ``name`` active: a new actor output (zero or ~ N(mean, std^2)) and a new
         plant-model input (the model is emptied first with ``empty_model``, Section IV.B)."""
-        self._check_name(name, self.task.action_names, "name")
-        if name in self._actions:
-            raise ValueError(f"The action {name!r} is already active.")
+        self._check_inactive(name, self.task.action_names, self._actions, "action")
         bounds = self._action_bounds([name])[0]
         self.actor.add_output(name, method=method, mean=mean, std=std, bounds=bounds, rng=rng)
         if empty_model:
@@ -335,8 +342,7 @@ class MLACAgent:
 
     def remove_action(self, name: str, *, empty_model: bool = True) -> None:
         """Make action ``name`` inactive (sent to the environment as 0 from now on)."""
-        if name not in self._actions:
-            raise ValueError(f"The action {name!r} is not active (active: {self._actions}).")
+        self._check_active(name, self._actions, "action")
         self.actor.remove_output(name)
         if empty_model:
             self.model.clear()
@@ -509,9 +515,13 @@ class MLACAgent:
             self.model.insert(x_l, self._wrap_diff(s_true - s), query=q_l)
         # 9. critic: add [s_t | V_t], then the trace-weighted TD update (eq. 13)
         if learn_critic:
-            if self.critic.add(s, np.array([v_t]), query=q_cr):
+            # q_cr.value is [v_t]: every query returns new arrays, so no later query changed it
+            if self.critic.add(s, q_cr.value, query=q_cr):
                 # the new sample is visited at s_t too: trace 1 (spec 4.9)
-                visited = np.append(q_cr.indices, len(self.critic) - 1)
+                n_nb = q_cr.indices.shape[0]
+                visited = np.empty(n_nb + 1, dtype=np.int64)
+                visited[:n_nb] = q_cr.indices
+                visited[n_nb] = len(self.critic) - 1
             else:
                 visited = q_cr.indices
             self.critic.set_traces(visited, 1.0)
