@@ -1,4 +1,4 @@
-"""The ``flexhdp`` command line: reproduce the paper's study, run experiments, plot, report.
+"""The ``flexhdp`` command line: reproduce the paper's study, run experiments, plot, report, tune.
 
 Sub-commands (``flexhdp <command> --help`` for each)::
 
@@ -7,6 +7,7 @@ Sub-commands (``flexhdp <command> --help`` for each)::
     flexhdp train         one trial; prints the per-episode returns
     flexhdp plot          the figures of a results directory
     flexhdp report        the report of a results directory
+    flexhdp tune          Bayesian optimisation of the learning parameters (flexhdp.tuning)
 
 Exit codes: 0 success; 1 some trials failed (the others finished and were written); 2 bad
 input (unknown preset or key, wrong value type, a results directory holding another study):
@@ -222,6 +223,14 @@ def _add_reproduce(sub: Any) -> None:
     )
     _add_config_options(p)
     _add_run_options(p, default_trials=str(REPRODUCE_TRIALS))
+    for role, preset in zip(("sfa", "ffa"), PAPER_PRESETS, strict=True):
+        p.add_argument(
+            f"--{role}",
+            default=preset,
+            metavar="CONFIG",
+            help=f"preset name or TOML file for the {role.upper()} agent (default: {preset}), "
+            "e.g. the best.toml that `flexhdp tune` exports",
+        )
     p.add_argument(
         "--out",
         type=Path,
@@ -232,8 +241,8 @@ def _add_reproduce(sub: Any) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    configs = _load(PAPER_PRESETS, args.overrides, args.episodes)
-    seed = args.seed if args.seed is not None else configs[PAPER_PRESETS[0]].seed
+    configs = _load([args.sfa, args.ffa], args.overrides, args.episodes)
+    seed = args.seed if args.seed is not None else next(iter(configs.values())).seed
     return _run(args, configs, args.out, args.trials or REPRODUCE_TRIALS, seed)
 
 

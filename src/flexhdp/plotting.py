@@ -35,6 +35,7 @@ __all__ = [
     "PAPER_YLIM",
     "band",
     "motion_figure",
+    "paper_final_median",
     "plot_against_references",
     "plot_learning_curves",
     "plot_memory_sizes",
@@ -49,6 +50,20 @@ __all__ = [
 BAND_PERCENTILES = (32.0, 68.0)
 #: The paper's final median episode returns (Section VI, read from Figures 6-7 and the text).
 PAPER_FINAL_MEDIAN: dict[str, float] = {"paper-sfa": -800.0, "paper-ffa": -240.0}
+
+
+def paper_final_median(agent: str) -> float | None:
+    """The paper's final median for a paper preset or a variant named after it.
+
+    ``paper-ffa`` and, for example, ``paper-ffa-tuned`` (the preset ``flexhdp tune`` exports)
+    both compare with the paper's FFA value; any other agent has no paper value.
+    """
+    for preset, value in PAPER_FINAL_MEDIAN.items():
+        if agent == preset or agent.startswith(preset + "-"):
+            return value
+    return None
+
+
 #: y-range of the paper's Figures 6 and 7 (cumulative reward per episode).
 PAPER_YLIM = (-12000.0, 0.0)
 
@@ -217,16 +232,17 @@ def plot_against_references(
     for i, agent in enumerate(curves.agents):
         color = _COLORS[i % len(_COLORS)]
         _draw_curve(ax, curves, agent, color, agent)
-        if agent in PAPER_FINAL_MEDIAN:
+        paper = paper_final_median(agent)
+        if paper is not None:
             ax.plot(
                 [curves.episodes(agent)[-1]],
-                [PAPER_FINAL_MEDIAN[agent]],
+                [paper],
                 marker="*",
                 markersize=11,
                 color=color,
                 markeredgecolor="k",
                 linestyle="none",
-                label=f"{agent}: paper's final median ({PAPER_FINAL_MEDIAN[agent]:.0f})",
+                label=f"{agent}: paper's final median ({paper:.0f})",
             )
     styles = ("--", ":", "-.", (0, (5, 1)))
     for j, (label, value) in enumerate(references.items()):

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp import results as _results
-from flexhdp.plotting import BAND_PERCENTILES, PAPER_FINAL_MEDIAN, band
+from flexhdp.plotting import BAND_PERCENTILES, PAPER_FINAL_MEDIAN, band, paper_final_median
 from flexhdp.results import Flight
 
 __all__ = [
@@ -248,7 +248,7 @@ def summarize(
                     None,
                     0.0,
                     nan,
-                    PAPER_FINAL_MEDIAN.get(agent),
+                    paper_final_median(agent),
                     None,
                     None,
                     None,
@@ -296,7 +296,7 @@ def summarize(
                 first_episode_at_threshold=first,
                 compute_time_s=compute,
                 mean_trial_time_s=compute / n_trials,
-                paper_final_median=PAPER_FINAL_MEDIAN.get(agent),
+                paper_final_median=paper_final_median(agent),
                 optimal=optimal,
                 do_nothing=nothing,
                 gap_to_optimal=None if optimal is None else optimal - final_median,

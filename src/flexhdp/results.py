@@ -113,6 +113,12 @@ _FORMAT_VERSION = 1
 # --------------------------------------------------------------------------------------------
 # atomic writes
 # --------------------------------------------------------------------------------------------
+def _default_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[Any]:
     """Open a temporary file next to ``path``; on success move it onto ``path``.
@@ -128,7 +134,8 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[Any
     -----
     The data is flushed and fsync-ed before :func:`os.replace`, which is atomic on POSIX and
     Windows when source and target are on the same file system (hence the same directory). On an
-    exception the temporary file is removed and ``path`` is left untouched.
+    exception the temporary file is removed and ``path`` is left untouched. The file gets the
+    permissions :func:`open` would have given it (the temporary file is created 0600).
     """
     if mode not in ("wb", "w"):
         raise ValueError(f"The 'mode' parameter of atomic_write must be 'wb' or 'w'. Got {mode!r}.")
@@ -144,6 +151,7 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[Any
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp_name, _default_mode())
         os.replace(tmp_name, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

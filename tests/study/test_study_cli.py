@@ -253,3 +253,24 @@ def test_scheduler_option_runs_the_study_on_dask_with_the_same_results(tmp_path)
     remote = results.read_curves(out / "curves.csv")
     np.testing.assert_array_equal(local.matrix("paper-ffa"), remote.matrix("paper-ffa"))
     assert results.read_json(out / "manifest.json")["timings"]["sessions"][-1]["backend"] == "dask"
+
+
+def test_reproduce_takes_a_tuned_preset_and_keeps_the_paper_comparison(tmp_path):
+    import tomli_w
+
+    from flexhdp.config import apply_overrides, config_to_dict, load_config
+    from flexhdp.plotting import paper_final_median
+
+    tuned = apply_overrides(load_config("paper-ffa"), ["name='paper-ffa-tuned'"])
+    path = tmp_path / "best.toml"
+    path.write_bytes(tomli_w.dumps(config_to_dict(tuned)).encode())
+    out = tmp_path / "out"
+    argv = ["reproduce", "--ffa", str(path), "--trials", "1", "--episodes", "3", "--jobs", "1"]
+    code = main([*argv, "--out", str(out), "--quiet", "--threshold", "-30000", *SETS])
+    assert code == 0
+    report = (out / "report.md").read_text()
+    assert _row(report, "paper-ffa-tuned")[4].startswith(format_return(-240.0))
+    assert _row(report, "paper-sfa")[4].startswith(format_return(-800.0))
+    assert paper_final_median("paper-ffa-tuned") == -240.0
+    assert paper_final_median("paper-ffab") is None
+    assert paper_final_median("pendulum") is None

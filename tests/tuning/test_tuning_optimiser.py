@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import synthetic, synthetic_optimum
+from tuning_helpers import synthetic, synthetic_optimum
 
 from flexhdp.tuning import tune_function
 from flexhdp.tuning.optimiser import (

@@ -6,7 +6,7 @@ import json
 import math
 
 import pytest
-from conftest import synthetic
+from tuning_helpers import synthetic
 
 from flexhdp.tuning import EvaluationOutcome, TuningHistory, tune, tune_function
 
@@ -99,3 +99,14 @@ def test_start_point_is_evaluated_first(tmp_path, synthetic_space):
         tune_function(
             synthetic, synthetic_space, tmp_path / "bad", evaluations=1, start={**start, "x2": 2.5}
         )
+
+
+def test_history_files_get_ordinary_permissions(tmp_path, synthetic_space):
+    import os
+
+    tune_function(synthetic, synthetic_space, tmp_path, evaluations=1, initial=1)
+    umask = os.umask(0)
+    os.umask(umask)
+    mode = (tmp_path / "history.jsonl").stat().st_mode & 0o777
+    assert mode == 0o666 & ~umask
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # no leftovers

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import TINY_FFA
+from tuning_helpers import TINY_FFA
 
 from flexhdp.cli import main
 from flexhdp.config import apply_overrides, load_config

@@ -8,14 +8,13 @@ are written to a temporary sibling and renamed into place.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import tomli_w
 
+from flexhdp.results import atomic_write_text
 from flexhdp.tuning.history import EvaluationRecord
 from flexhdp.tuning.objective import ObjectiveSpec
 from flexhdp.tuning.space import SearchSpace, Value
@@ -25,21 +24,6 @@ if TYPE_CHECKING:
     from flexhdp.tuning.tuner import TuningResult
 
 __all__ = ["best_config", "write_best_preset", "write_comparison", "write_space", "write_summary"]
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and an atomic rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def best_config(

@@ -22,13 +22,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from flexhdp.results import atomic_write_text
 from flexhdp.tuning.space import Value
 
 __all__ = ["EvaluationRecord", "TuningHistory", "fingerprint"]
@@ -186,19 +185,8 @@ class TuningHistory:
         return lines
 
     def _write(self) -> None:
-        # Write a sibling temporary file, flush it to disk and rename it over the history:
-        # a kill at any moment leaves either the old or the new complete file.
-        text = "\n".join(self._lines()) + "\n"
-        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=".history-", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        # A kill at any moment leaves either the old or the new complete file.
+        atomic_write_text(self.path, "\n".join(self._lines()) + "\n")
 
     def _load(self) -> None:
         lines = [ln for ln in self.path.read_text(encoding="utf-8").splitlines() if ln.strip()]
