@@ -25,6 +25,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from flexhdp.argtypes import int_at_least, jobs
+
 if TYPE_CHECKING:
     from flexhdp.config import ExperimentConfig
 
@@ -44,34 +46,9 @@ class InputError(Exception):
 # --------------------------------------------------------------------------------------------
 # shared options and helpers
 # --------------------------------------------------------------------------------------------
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an int >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an int >= 1, got {value}")
-    return value
-
-
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-zero int, got {text!r}") from None
-    if value == 0:
-        raise argparse.ArgumentTypeError("must be a non-zero int (-1: all cores), got 0")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an int >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an int >= 0, got {value}")
-    return value
+_positive_int = int_at_least(1)
+_seed = int_at_least(0)
+_jobs = jobs
 
 
 def _add_config_options(p: argparse.ArgumentParser) -> None:

@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from flexhdp.argtypes import int_at_least, jobs
+
 if TYPE_CHECKING:
     from flexhdp.config import ExperimentConfig
     from flexhdp.tuning.space import SearchSpace
@@ -33,29 +35,6 @@ DESCRIPTION = (
 )
 
 
-def _int_at_least(minimum: int) -> Any:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an int >= {minimum}, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be an int >= {minimum}, got {value}")
-        return value
-
-    return parse
-
-
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-zero int, got {text!r}") from None
-    if value == 0:
-        raise argparse.ArgumentTypeError("must be a non-zero int (-1: all cores), got 0")
-    return value
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``flexhdp tune`` on parser ``p``."""
     p.add_argument(
@@ -73,26 +52,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--evaluations",
-        type=_int_at_least(1),
+        type=int_at_least(1),
         default=DEFAULT_EVALUATIONS,
         help=f"total evaluations per agent, incl. start and random ones (default "
         f"{DEFAULT_EVALUATIONS}); raise it to extend a finished run",
     )
     p.add_argument(
         "--initial",
-        type=_int_at_least(0),
+        type=int_at_least(0),
         default=DEFAULT_INITIAL,
         help=f"random evaluations before expected improvement (default {DEFAULT_INITIAL})",
     )
     p.add_argument(
         "--trials",
-        type=_int_at_least(1),
+        type=int_at_least(1),
         default=DEFAULT_TRIALS,
         help=f"training trials per evaluation, on the same seeds for every candidate "
         f"(default {DEFAULT_TRIALS})",
     )
     p.add_argument(
-        "--episodes", type=_int_at_least(1), help="episodes per trial (default: the config's)"
+        "--episodes", type=int_at_least(1), help="episodes per trial (default: the config's)"
     )
     p.add_argument(
         "--set",
@@ -125,7 +104,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--agents", nargs="+", metavar="CONFIG", help="agents of --protocol fair")
     p.add_argument(
-        "--jobs", type=_jobs, default=-1, help="parallel workers; -1 = all cores (default)"
+        "--jobs", type=jobs, default=-1, help="parallel workers; -1 = all cores (default)"
     )
     p.add_argument(
         "--scheduler",
@@ -135,7 +114,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="output directory (default: results/tune-<name>)")
     p.add_argument(
         "--seed",
-        type=_int_at_least(0),
+        type=int_at_least(0),
         help="root seed of the trial seeds and the proposals (default: the config's)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress lines")
