@@ -218,29 +218,23 @@ def _quad_linearize(
     n_a = actions.shape[1]
     jac_s = np.empty((horizon, n_s, n_s))
     jac_a = np.empty((horizon, n_s, n_a))
+    x = np.empty(n_s + n_a)
     for t in range(horizon):
-        s = states[t].copy()
-        a = actions[t].copy()
-        for i in range(n_s):
-            h = rel * max(1.0, abs(s[i]))
-            keep = s[i]
-            s[i] = keep + h
-            fp = step_kernel(s, a, p)
-            s[i] = keep - h
-            fm = step_kernel(s, a, p)
-            s[i] = keep
+        # central differences over the stacked (state, action) vector, one column at a time
+        x[:n_s] = states[t]
+        x[n_s:] = actions[t]
+        for i in range(n_s + n_a):
+            h = rel * max(1.0, abs(x[i]))
+            keep = x[i]
+            x[i] = keep + h
+            fp = step_kernel(x[:n_s].copy(), x[n_s:].copy(), p)
+            x[i] = keep - h
+            fm = step_kernel(x[:n_s].copy(), x[n_s:].copy(), p)
+            x[i] = keep
+            jac = jac_s[t] if i < n_s else jac_a[t]
+            col = i if i < n_s else i - n_s
             for r in range(n_s):
-                jac_s[t, r, i] = (fp[r] - fm[r]) / (2.0 * h)
-        for j in range(n_a):
-            h = rel * max(1.0, abs(a[j]))
-            keep = a[j]
-            a[j] = keep + h
-            fp = step_kernel(s, a, p)
-            a[j] = keep - h
-            fm = step_kernel(s, a, p)
-            a[j] = keep
-            for r in range(n_s):
-                jac_a[t, r, j] = (fp[r] - fm[r]) / (2.0 * h)
+                jac[r, col] = (fp[r] - fm[r]) / (2.0 * h)
     return jac_s, jac_a
 
 
