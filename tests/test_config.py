@@ -270,3 +270,22 @@ def test_frozen() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.trials = 3  # type: ignore[misc]
     assert isinstance(cfg, ExperimentConfig)
+
+
+def test_overrides_must_be_a_sequence_of_strings() -> None:
+    cfg = load_config("paper-ffa")
+    with pytest.raises(TypeError, match=r"'overrides' parameter of apply_overrides must be a seq"):
+        apply_overrides(cfg, "episodes=3")
+    with pytest.raises(TypeError, match=r"Got the item 3 \(int\) instead"):
+        apply_overrides(cfg, ["episodes=3", 3])
+    with pytest.raises(TypeError, match=r"'overrides'.*Got None"):
+        apply_overrides(cfg, None)
+    with pytest.raises(TypeError, match=r"'cfg' parameter of apply_overrides.*Got dict"):
+        apply_overrides(config_to_dict(cfg), ["episodes=3"])
+    assert apply_overrides(cfg, ("episodes=3",)).episodes == 3
+
+
+@pytest.mark.parametrize("value", [None, 3, ["paper-ffa"]])
+def test_load_config_refuses_what_is_neither_a_name_nor_a_path(value) -> None:
+    with pytest.raises(TypeError, match=r"'name_or_path' parameter of load_config.*paper-ffa"):
+        load_config(value)

@@ -7,11 +7,15 @@ Sub-commands (``flexhdp <command> --help`` for each)::
     flexhdp train         one trial; prints the per-episode returns
     flexhdp plot          the figures of a results directory
     flexhdp report        the report of a results directory
+    flexhdp compare       whether two results directories agree, agent by agent (statistics)
     flexhdp tune          Bayesian optimisation of the learning parameters (flexhdp.tuning)
 
 Exit codes: 0 success; 1 some trials failed (the others finished and were written); 2 bad
 input (unknown preset or key, wrong value type, a results directory holding another study):
-nothing was written.
+nothing was written; 3 a file could not be read or written (a read-only or full disk, ``--out``
+under a regular file, a damaged results file such as a truncated ``curves.csv``) or the dask
+scheduler could not be reached: trials finished before are kept; 4 (``compare`` only) the two
+results directories differ at the chosen level.
 
 Each sub-command is one ``_add_<name>(subparsers)`` function that declares its parser and sets
 ``func`` to the function that runs it; :data:`COMMANDS` lists them in help order.
@@ -20,12 +24,15 @@ Each sub-command is one ``_add_<name>(subparsers)`` function that declares its p
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import math
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from flexhdp.argtypes import int_at_least, jobs
+from flexhdp.argtypes import float_between, int_at_least, jobs
 
 if TYPE_CHECKING:
     from flexhdp.config import ExperimentConfig
@@ -41,6 +48,10 @@ DEFAULT_OUT = Path("results")
 
 class InputError(Exception):
     """Bad command-line input; reported without a traceback, exit code 2."""
+
+
+#: Exit code when a file could not be read or written (or the scheduler not reached).
+EXIT_FILES = 3
 
 
 # --------------------------------------------------------------------------------------------
@@ -133,6 +144,8 @@ def _run(
     from flexhdp.report import compute_bounds, write_report
 
     backend = "dask" if args.scheduler else "loky"
+    if args.scheduler and importlib.util.find_spec("distributed") is None:
+        raise InputError("--scheduler needs dask.distributed: pip install 'flexhdp[dask]'")
     try:
         summary = run_study(
             configs,
@@ -146,6 +159,7 @@ def _run(
             retry_failed=args.retry_failed,
         )
     except (StudyMismatchError, ValueError, TypeError) as exc:
+        _reraise_file_error(exc)
         raise InputError(str(exc)) from exc
     _say(
         args,
@@ -166,6 +180,14 @@ def _run(
         for f in summary.failures:
             print(f"  {f.agent} trial {f.trial}: {f.error_type}: {f.message}", file=sys.stderr)
     return summary.exit_code
+
+
+def _reraise_file_error(exc: Exception) -> None:
+    """A damaged results file is not bad input: let it reach :func:`main` (exit 3)."""
+    from flexhdp.results import ResultsFileError
+
+    if isinstance(exc, ResultsFileError):
+        raise exc
 
 
 def _say(args: argparse.Namespace, text: str) -> None:
@@ -275,6 +297,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             configs, out, trials=1, root_seed=seed, n_jobs=1, progress=not args.quiet
         )
     except (StudyMismatchError, ValueError, TypeError) as exc:
+        _reraise_file_error(exc)
         raise InputError(str(exc)) from exc
     if summary.failures:
         f = summary.failures[0]
@@ -322,6 +345,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from flexhdp.plotting import plot_study
 
     _require_results(args.results)
+    low, high = args.ylim
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise InputError(
+            "--ylim must be LOW HIGH, two finite numbers with LOW < HIGH. "
+            f"Got {low:g} {high:g} instead."
+        )
     formats = [f.strip() for f in args.formats.split(",") if f.strip()]
     bad = [f for f in formats if f not in ("png", "pdf", "svg")]
     if bad or not formats:
@@ -371,6 +400,75 @@ def _require_results(path: Path) -> None:
             raise InputError(f"'{path}' is not a results directory: {name} is missing.")
 
 
+#: Exit code of ``flexhdp compare`` when the directories differ.
+EXIT_DIFFER = 4
+
+
+def _add_compare(sub: Any) -> None:
+    from flexhdp import comparison
+
+    p = sub.add_parser(
+        "compare",
+        help="whether two results directories agree, agent by agent",
+        description="Compare the learning curves of two results directories (e.g. the "
+        "committed study and a rerun), per agent present in both: the final-episode return "
+        "and the mean of the last 10 episodes of each trial, by a two-sided Mann-Whitney U "
+        "test, Holm-corrected over all agents and both metrics, with bootstrap intervals of "
+        "the medians and of their difference; whether the returns are bit-identical; and the "
+        "recorded machine and package differences of the two manifests.",
+        epilog="Exit codes: 0 all agents agree, 4 some agent differs, 2 bad input (not a "
+        "results directory, no common agent, too few trials).",
+    )
+    p.add_argument("dir_a", type=Path, metavar="DIR_A", help="a results directory")
+    p.add_argument("dir_b", type=Path, metavar="DIR_B", help="another results directory")
+    p.add_argument(
+        "--alpha",
+        type=float_between(0.0, 1.0),
+        default=comparison.DEFAULT_ALPHA,
+        help="family-wise level of the verdict, over all agents and metrics (Holm); default "
+        f"{comparison.DEFAULT_ALPHA:g}",
+    )
+    p.add_argument(
+        "--confidence",
+        type=float_between(0.0, 1.0),
+        default=comparison.DEFAULT_CONFIDENCE,
+        help=f"level of the bootstrap intervals (default {comparison.DEFAULT_CONFIDENCE:g})",
+    )
+    p.add_argument(
+        "--resamples",
+        type=int_at_least(100),
+        default=comparison.DEFAULT_RESAMPLES,
+        help=f"bootstrap resamples per interval (default {comparison.DEFAULT_RESAMPLES})",
+    )
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the bootstrap (default 0)")
+    p.add_argument("--json", type=Path, metavar="PATH", help="also write the comparison as JSON")
+    p.set_defaults(func=_cmd_compare)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from flexhdp import comparison
+    from flexhdp import results as _results
+
+    for path in (args.dir_a, args.dir_b):
+        _require_results(path)
+    try:
+        result = comparison.compare_directories(
+            args.dir_a,
+            args.dir_b,
+            alpha=args.alpha,
+            confidence=args.confidence,
+            n_resamples=args.resamples,
+            seed=args.seed,
+        )
+    except comparison.ComparisonError as exc:
+        raise InputError(str(exc)) from exc
+    print(comparison.format_comparison(result))
+    if args.json is not None:
+        _results.write_json(args.json, result.to_dict())  # an OSError exits 3, as elsewhere
+        print(f"json: {args.json}")
+    return 0 if result.verdict == "agree" else EXIT_DIFFER
+
+
 def _add_tune(sub: Any) -> None:
     from flexhdp.tuning import command
 
@@ -390,6 +488,7 @@ COMMANDS: list[Callable[[Any], None]] = [
     _add_train,
     _add_plot,
     _add_report,
+    _add_compare,
     _add_tune,
 ]
 
@@ -405,7 +504,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="flexhdp",
         description="Flexible model-based RL (Helmer et al., AIAA 2018): reproduce the paper's "
         "quadrotor study, run and tune experiments, plot and report results.",
-        epilog="Exit codes: 0 ok, 1 some trials failed, 2 bad input (nothing written).",
+        epilog="Exit codes: 0 ok, 1 some trials failed, 2 bad input (nothing written), 3 a "
+        "file could not be read or written.",
     )
     parser.add_argument("--version", action="version", version=f"flexhdp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -424,11 +524,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    from flexhdp.results import DamagedFileWarning, ResultsFileError
+
+    prefix = f"flexhdp {args.command}"
     try:
-        return int(args.func(args))
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", DamagedFileWarning)
+            warnings.showwarning = _show_warning(prefix, warnings.showwarning)
+            return int(args.func(args))
     except InputError as exc:
-        print(f"flexhdp {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{prefix}: error: {exc}", file=sys.stderr)
         return 2
+    except ResultsFileError as exc:
+        print(f"{prefix}: error: {exc}", file=sys.stderr)
+        return EXIT_FILES
+    except OSError as exc:
+        print(f"{prefix}: error: {_os_error_message(exc)}", file=sys.stderr)
+        return EXIT_FILES
     except KeyboardInterrupt:
         print(
             f"flexhdp {args.command}: interrupted; finished trials are kept, run the same "
@@ -436,6 +548,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 130
+
+
+def _os_error_message(exc: OSError) -> str:
+    """``cannot read or write 'path': reason`` (the message itself when it names no file)."""
+    if exc.filename is None:
+        return str(exc)
+    names = f"'{exc.filename}'" + (f" and '{exc.filename2}'" if exc.filename2 else "")
+    return f"cannot read or write {names}: {exc.strerror or exc}."
+
+
+def _show_warning(prefix: str, default: Callable[..., None]) -> Callable[..., None]:
+    """A ``warnings.showwarning`` that prints flexhdp's own warnings as ``prefix: warning: ...``."""
+
+    def show(message: Any, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+        if category.__module__.startswith("flexhdp"):
+            print(f"{prefix}: warning: {message}", file=sys.stderr)
+        else:
+            default(message, category, *args, **kwargs)
+
+    return show
 
 
 if __name__ == "__main__":  # pragma: no cover

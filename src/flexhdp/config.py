@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
 import tomllib
 import types
 import typing
@@ -678,10 +679,18 @@ def load_config(name_or_path: str | Path) -> ExperimentConfig:
     ------
     ValueError
         If the name is neither a preset nor an existing file, or the content is invalid.
+    TypeError
+        If ``name_or_path`` is neither a str nor a path (e.g. None).
     """
     text: str
     stem: str
     presets = list_presets()
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise TypeError(
+            f"The 'name_or_path' parameter of load_config must be a preset name "
+            f"({', '.join(presets)}) or the path of a TOML file (a str or a path). "
+            f"Got {name_or_path!r} ({type(name_or_path).__name__}) instead."
+        )
     if isinstance(name_or_path, str) and name_or_path in presets:
         text = (_preset_dir() / f"{name_or_path}.toml").read_text(encoding="utf-8")
         stem = name_or_path
@@ -733,10 +742,29 @@ def apply_overrides(cfg: ExperimentConfig, overrides: Iterable[str]) -> Experime
         On a malformed override or an unknown key (naming the key and listing close matches),
         or when the result is invalid.
     TypeError
-        On a value of the wrong type.
+        On a value of the wrong type, or when ``overrides`` is not a sequence of str (a single
+        str is refused: ``["episodes=3"]``, not ``"episodes=3"``).
     """
+    if not isinstance(cfg, ExperimentConfig):
+        raise TypeError(
+            "The 'cfg' parameter of apply_overrides must be an ExperimentConfig (see "
+            f"load_config). Got {type(cfg).__name__} instead."
+        )
+    expected = 'a sequence of "key=value" strings, e.g. ["episodes=3"]'
+    if isinstance(overrides, str | bytes) or not isinstance(overrides, Iterable):
+        raise TypeError(
+            f"The 'overrides' parameter of apply_overrides must be {expected}. "
+            f"Got {overrides!r} ({type(overrides).__name__}) instead."
+        )
+    items = list(overrides)
+    for item in items:
+        if not isinstance(item, str):
+            raise TypeError(
+                f"The 'overrides' parameter of apply_overrides must be {expected}. Got the item "
+                f"{item!r} ({type(item).__name__}) instead."
+            )
     data = config_to_dict(cfg)
-    for item in overrides:
+    for item in items:
         if "=" not in item:
             raise ValueError(
                 f"The 'overrides' parameter must hold items 'key=value'. Got {item!r} instead."

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import importlib.util
 import json
 import math
 import os
@@ -40,6 +41,7 @@ import sys
 import time
 import tomllib
 import traceback as _traceback
+import warnings
 import zlib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -49,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import tomli_w
 
+from flexhdp import provenance as _provenance
 from flexhdp import results as _results
 from flexhdp.results import FailureRecord, Flight, TrialRecord
 
@@ -227,17 +230,32 @@ def _check_execution(n_jobs: Any, backend: Any, scheduler: Any, owner: str) -> N
             f"The 'backend' parameter of {owner} must be one of {', '.join(map(repr, BACKENDS))}. "
             f"Got {backend!r} instead."
         )
-    if backend == "dask" and not (isinstance(scheduler, str) and scheduler):
+    if backend == "dask" and not (isinstance(scheduler, str) and _is_scheduler_address(scheduler)):
         raise ValueError(
             f"The 'scheduler' parameter of {owner} must be the address of a dask.distributed "
-            f"scheduler (e.g. 'tcp://10.0.0.1:8786') when backend='dask'. "
-            f"Got {scheduler!r} instead."
+            "scheduler when backend='dask': [PROTOCOL://]HOST:PORT with PROTOCOL tcp (the "
+            f"default), tls, ws, wss or ucx, e.g. 'tcp://10.0.0.1:8786'. Got {scheduler!r} instead."
         )
+    if backend == "dask" and importlib.util.find_spec("distributed") is None:
+        raise ImportError("backend='dask' needs dask.distributed: pip install 'flexhdp[dask]'")
     if backend == "loky" and scheduler is not None:
         raise ValueError(
             f"The 'scheduler' parameter of {owner} is only used with backend='dask'. "
             f"Got {scheduler!r} with backend='loky'."
         )
+
+
+_SCHEDULER_ADDRESS = re.compile(
+    r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>\d{1,5})$"
+)
+
+
+def _is_scheduler_address(address: str) -> bool:
+    """A dask.distributed address: ``[protocol://]host:port``, or ``inproc://...``."""
+    if address.startswith("inproc://"):
+        return len(address) > len("inproc://")
+    match = _SCHEDULER_ADDRESS.match(address)
+    return match is not None and 0 < int(match["port"]) < 65536
 
 
 def map_trials(
@@ -332,7 +350,12 @@ def _map_trials(
                 raise ImportError(
                     "backend='dask' needs dask.distributed: pip install 'flexhdp[dask]'"
                 ) from exc
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler)
+            except OSError as exc:
+                raise ConnectionError(
+                    f"Cannot connect to the dask.distributed scheduler at {scheduler!r}: {exc}"
+                ) from exc
             config = joblib.parallel_config(backend="dask")
         else:
             config = joblib.parallel_config(backend="loky", inner_max_num_threads=1)
@@ -468,7 +491,7 @@ def _prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
     if cfg_path.is_file():
         try:
             existing = _results.read_study_config(cfg_path)
-        except (OSError, tomllib.TOMLDecodeError) as exc:
+        except (OSError, ValueError) as exc:
             raise StudyMismatchError(f"Cannot read '{cfg_path}': {exc}") from exc
         diffs = _differences(_without_trials(study), _without_trials(existing))
         if diffs:
@@ -479,6 +502,15 @@ def _prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
                 f"The results directory '{out}' holds a study with a different configuration "
                 f"({shown}). Nothing was changed; use another output directory or remove it."
             )
+        held, wanted = _trials_held(out, existing), int(study["study"]["trials"])
+        if wanted < held:
+            left_out = f"trial {wanted}" if wanted == held - 1 else f"trials {wanted}-{held - 1}"
+            raise StudyMismatchError(
+                f"The results directory '{out}' holds {held} trials per agent; asking for "
+                f"{wanted} would leave {left_out} out of its curves and report. Nothing was "
+                f"changed; ask for {held} trials or more (to resume or grow the study), or use "
+                "another output directory."
+            )
     elif out.is_dir() and any(p.name != ".gitkeep" for p in out.iterdir()):
         raise StudyMismatchError(
             f"The results directory '{out}' is not empty and holds no study ({_results.CONFIG} is "
@@ -487,30 +519,65 @@ def _prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
     _results.write_study_config(cfg_path, study)
 
 
+def _trials_held(out: Path, study: Mapping[str, Any]) -> int:
+    """Trials per agent of a study directory: its config's count, or more if files say so."""
+    try:
+        held = int(study["study"]["trials"])
+    except (KeyError, TypeError, ValueError):
+        held = 0
+    for agent in study.get("study", {}).get("agents", []):
+        folder = out / _results.TRIALS_DIR / str(agent)
+        if folder.is_dir():
+            for p in folder.iterdir():
+                m = _TRIAL_FILE.match(p.name)
+                if m:
+                    held = max(held, int(m["trial"]) + 1)
+    return held
+
+
+_TRIAL_FILE = re.compile(r"^trial-(?P<trial>\d+)\.(?:npz|failed\.json)$")
+
+
 def _finished(out: Path, agent: str, trial: int) -> str | None:
-    if _results.trial_path(out, agent, trial).is_file():
-        return "ok"
-    if _results.failure_path(out, agent, trial).is_file():
-        return "failed"
+    """A trial's state: "ok", "failed" or None (not run yet, or its file was damaged)."""
+    for state, path, read in (
+        ("ok", _results.trial_path(out, agent, trial), _results.read_trial),
+        ("failed", _results.failure_path(out, agent, trial), _results.read_failure),
+    ):
+        if not path.is_file():
+            continue
+        try:
+            read(path)
+        except _results.ResultsFileError as exc:
+            kept = _results.set_aside(path)
+            warnings.warn(
+                f"{exc} It was set aside as '{kept.name}' and trial {trial} of agent "
+                f"{agent!r} runs again.",
+                _results.DamagedFileWarning,
+                stacklevel=3,
+            )
+            continue
+        return state
     return None
 
 
-def _env_info(config: ExperimentConfig) -> tuple[float, tuple[str, ...], tuple[str, ...]]:
-    """dt and variable names of the config's environment (for the trajectory files)."""
-    import gymnasium
+def _check_config(name: str, config: Any) -> float:
+    """Build agent ``name``'s environment, curriculum and agent once; its control step dt."""
+    from flexhdp.config import ExperimentConfig
+    from flexhdp.training import check_config
 
-    import flexhdp.envs  # noqa: F401  (registers the flexhdp ids)
-
-    env = gymnasium.make(config.env.id, **config.env.kwargs)
-    try:
-        task = env.unwrapped
-        return (
-            float(task.dt),  # type: ignore[attr-defined]
-            tuple(task.state_names),  # type: ignore[attr-defined]
-            tuple(task.action_names),  # type: ignore[attr-defined]
+    if not isinstance(config, ExperimentConfig):
+        raise TypeError(
+            "The 'configs' parameter of run_study must map agent names to ExperimentConfig. "
+            f"Got {type(config).__name__} for agent {name!r} instead."
         )
-    finally:
-        env.close()
+    try:
+        task = check_config(config)
+    except TypeError as exc:
+        raise TypeError(f"Agent {name!r}: {exc}") from exc
+    except ValueError as exc:
+        raise ValueError(f"Agent {name!r}: {exc}") from exc
+    return float(task.dt)
 
 
 def _to_record(
@@ -577,8 +644,9 @@ def run_study(
     out_dir : path-like
         Results directory: new, empty, or holding this same study (resume).
     trials : int
-        Trials per agent (>= 1). A directory holding fewer or more trials of the same study is
-        reused: missing trials are run, extra ones are left on disk and not reported.
+        Trials per agent (>= 1). A directory holding fewer trials of the same study is reused
+        and grows: the missing trials are run. One holding more is refused
+        (:class:`StudyMismatchError`): its curves and report would leave trials out.
     root_seed : int
         Root seed; see :func:`trial_seeds`.
     n_jobs, backend, scheduler, progress
@@ -595,10 +663,24 @@ def run_study(
     Raises
     ------
     StudyMismatchError
-        If ``out_dir`` holds a study with another configuration or root seed, or is a non-empty
-        directory without a study. Nothing is written in that case.
+        If ``out_dir`` holds a study with another configuration or root seed, or more trials
+        than ``trials``, or is a non-empty directory without a study. Nothing is written in
+        that case.
     ValueError, TypeError
-        On invalid parameters (checked before anything is written).
+        On invalid parameters, an unknown env id or env keyword, or a curriculum or agent that
+        does not fit the environment: each configuration's environment, curriculum and agent
+        are built once (:func:`flexhdp.training.check_config`) before anything is written.
+    ImportError
+        If backend="dask" and dask.distributed is not installed (before anything is written).
+    OSError
+        If a file cannot be written; the trials finished before are kept.
+
+    Warns
+    -----
+    flexhdp.results.DamagedFileWarning
+        When a trial file or ``manifest.json`` cannot be read: it is renamed to
+        ``<name>.corrupt`` (kept, not deleted), and the trial runs again or the manifest's run
+        history starts anew.
 
     Notes
     -----
@@ -606,7 +688,8 @@ def run_study(
     ``trials/<agent>/trial-NNNN.npz`` or ``.failed.json``, through a temporary file and
     :func:`os.replace`. Killing the study at any moment therefore loses at most the trials in
     flight; running it again with the same arguments runs only those and produces the same
-    files, except for the timing fields.
+    files, except for the timing fields. The temporary files a killed study leaves behind (in
+    the directory, ``figures/`` and ``trials/<agent>/``) are removed when it starts again.
     """
     t_start = time.perf_counter()
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
@@ -625,12 +708,13 @@ def run_study(
     _check_int("root_seed", root_seed, 0, "run_study")
     _check_execution(n_jobs, backend, scheduler, "run_study")
     out = Path(out_dir)
+    # Every check comes before the first file is written: a refused study leaves no trace.
+    dts = {name: _check_config(name, cfg) for name, cfg in configs.items()}
     study = _study_dict(configs, trials, root_seed)
     _prepare_out_dir(out, study)
 
     # A study killed while writing leaves a temporary file behind; it is never a result.
-    for stale in (out / _results.TRIALS_DIR).glob("*/.*.tmp"):
-        stale.unlink(missing_ok=True)
+    _results.remove_temp_files(out)
     seeds = trial_seeds(root_seed, list(configs), trials)
     todo: list[tuple[str, int]] = []
     n_reused = 0
@@ -641,7 +725,6 @@ def run_study(
                 todo.append((name, t))
             else:
                 n_reused += 1
-    dts = {name: _env_info(cfg)[0] for name, cfg in configs.items()}
     tasks = [(configs[a], seeds[(a, t)], _record_episodes(configs[a])) for a, t in todo]
     for index, outcome in map_trials(
         tasks,
@@ -719,6 +802,31 @@ def choose_flight(records: Sequence[TrialRecord], episode: int) -> TrialRecord |
     return min(candidates, key=lambda r: (abs(float(r.returns[episode - 1]) - median), r.trial))
 
 
+def _previous_sessions(path: Path, fingerprint: str) -> list[Any]:
+    """The run history in the manifest ``path`` of this study; a damaged one is set aside."""
+    if not path.is_file():
+        return []
+    try:
+        old = _results.read_json(path)
+        study = old.get("study", {})
+        timings = old.get("timings", {})
+        sessions = timings.get("sessions", []) if isinstance(timings, dict) else None
+        if not isinstance(study, dict) or not isinstance(sessions, list):
+            raise _results.ResultsFileError(
+                f"'{path}' is not a manifest written by flexhdp (its 'study' or "
+                "'timings.sessions' is missing or of the wrong type)."
+            )
+    except _results.ResultsFileError as exc:
+        kept = _results.set_aside(path)
+        warnings.warn(
+            f"{exc} It was set aside as '{kept.name}'; the run history in {path.name} starts anew.",
+            _results.DamagedFileWarning,
+            stacklevel=3,
+        )
+        return []
+    return list(sessions) if study.get("fingerprint") == fingerprint else []
+
+
 def assemble_study(
     out_dir: str | os.PathLike[str], *, session: Mapping[str, Any] | None = None
 ) -> list[FailureRecord]:
@@ -730,7 +838,7 @@ def assemble_study(
         A results directory with ``config.toml``.
     session : mapping, optional
         Timing and execution facts of the call that ran the trials, appended to the manifest's
-        list of sessions.
+        list of sessions together with this machine's :func:`flexhdp.provenance.collect`.
 
     Returns
     -------
@@ -782,15 +890,8 @@ def assemble_study(
         )
     _results.write_trajectories(out / _results.TRAJECTORIES, flights)
 
-    previous: list[Any] = []
     manifest_path = out / _results.MANIFEST
-    if manifest_path.is_file():
-        try:
-            old = _results.read_json(manifest_path)
-            if old.get("study", {}).get("fingerprint") == study_fingerprint(study):
-                previous = list(old.get("timings", {}).get("sessions", []))
-        except (OSError, ValueError):
-            previous = []
+    previous = _previous_sessions(manifest_path, study_fingerprint(study))
     compute = {
         a: {
             "trials": len(records[a]),
@@ -803,6 +904,9 @@ def assemble_study(
         }
         for a in agents
     }
+    # CPU, BLAS kernel, numpy/numba targets, libc: why two machines differ in the last bits.
+    # Each session keeps its own, so a study resumed elsewhere records both machines.
+    machine = _provenance.collect()
     manifest = {
         "format_version": 1,
         "study": {
@@ -842,9 +946,11 @@ def assemble_study(
         ),
         "timings": {
             "compute": compute,
-            "sessions": [*previous, dict(session)] if session is not None else previous,
+            "sessions": (
+                [*previous, {**session, "provenance": machine}] if session is not None else previous
+            ),
         },
-        "environment": _results.environment_info(),
+        "environment": {**_results.environment_info(), "provenance": machine},
     }
     _results.write_json(manifest_path, manifest)
     return failures

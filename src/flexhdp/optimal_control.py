@@ -648,7 +648,7 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
         with a quadratic ``reward_function`` (``s_desired``, ``Ws``, ``Wa``) and a deterministic
         reset, e.g. ``"flexhdp/Quadrotor2D-v0"``.
     env_kwargs : mapping, optional
-        Keyword arguments of ``gymnasium.make``.
+        Keyword arguments of :func:`flexhdp.envs.make` (``gymnasium.make``).
 
     Returns
     -------
@@ -659,13 +659,11 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
     ValueError
         If the environment's reward is not quadratic or its state has no "z"/"zdot" (PD law).
     """
-    import gymnasium
-
-    import flexhdp.envs  # noqa: F401  (registers the ids)
+    import flexhdp.envs
     from flexhdp.envs.quadrotor2d import Quadrotor2DEnv
 
     kwargs = dict(env_kwargs or {})
-    env = gymnasium.make(env_id, **kwargs)
+    env = flexhdp.envs.make(env_id, **kwargs)
     try:
         task = env.unwrapped
         reward = task.reward_function  # type: ignore[attr-defined]
@@ -833,11 +831,9 @@ def exploration_reference(
         ``median``, ``low``, ``high`` (32nd/68th percentiles), ``gains`` (k_p, k_d, k_theta,
         k_thetadot), ``interval``, ``sigma``, ``episodes``.
     """
-    import gymnasium
+    import flexhdp.envs
 
-    import flexhdp.envs  # noqa: F401  (registers the ids)
-
-    env = gymnasium.make(env_id, **dict(env_kwargs or {}))
+    env = flexhdp.envs.make(env_id, **dict(env_kwargs or {}))
     try:
         space = env.action_space
         names = list(env.unwrapped.action_names)  # type: ignore[attr-defined]

@@ -18,6 +18,7 @@ change) and written atomically as PNG and PDF.
 from __future__ import annotations
 
 import io
+import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -177,6 +178,7 @@ def plot_learning_curves(
     list of Path
         ``learning_curve_<agent>.<fmt>`` for each agent, then ``learning_curves.<fmt>``.
     """
+    _check_ylim(ylim, "plot_learning_curves")
     names = list(agents) if agents is not None else curves.agents
     paths: list[Path] = []
     for i, agent in enumerate(names):
@@ -260,6 +262,23 @@ def plot_against_references(
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
     ax.set_title("Against the task's reference returns (symmetric log scale)", fontsize="small")
     return save_figure(fig, out_dir, "learning_curves_references", formats)
+
+
+def _check_ylim(ylim: object, owner: str) -> None:
+    """Raise ``ValueError`` unless ``ylim`` is None or finite (low, high) with low < high."""
+    ok = ylim is None
+    if isinstance(ylim, tuple | list) and len(ylim) == 2:
+        try:
+            low, high = float(ylim[0]), float(ylim[1])
+        except (TypeError, ValueError):
+            pass
+        else:
+            ok = math.isfinite(low) and math.isfinite(high) and low < high
+    if not ok:
+        raise ValueError(
+            f"The 'ylim' parameter of {owner} must be None or a pair (low, high) of finite "
+            f"floats with low < high. Got {ylim!r} instead."
+        )
 
 
 def _finish_curve_axes(ax: object, ylim: tuple[float, float] | None) -> None:
@@ -488,7 +507,12 @@ def plot_study(
     ------
     FileNotFoundError
         If ``curves.csv`` is missing.
+    ValueError
+        If ``ylim`` is not None or (low, high) with low < high.
+    flexhdp.results.ResultsFileError
+        If a results file is truncated or damaged.
     """
+    _check_ylim(ylim, "plot_study")
     root = Path(results_dir)
     curves_path = root / _results.CURVES
     if not curves_path.is_file():

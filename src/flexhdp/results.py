@@ -12,7 +12,8 @@ flight of Figures 8-9 are computed from these files only, never by re-running tr
 ``trajectories.npz``        compressed state/action histories of the chosen flights
 ``flight_stats.csv``        per recorded episode of every trial: return, steps, and the
                             largest |value| and final value of every state
-``manifest.json``           package versions, git commit, host, seeds, timings, failures
+``manifest.json``           package versions, git commit, host, seeds, timings, failures, and
+                            the machine of each run (:mod:`flexhdp.provenance`)
 ``bounds.json``             reference returns of the task (do nothing, PD, optimal control)
 ``figures/``, ``report.md`` made by :mod:`flexhdp.plotting` and :mod:`flexhdp.report`
 ==========================  ==================================================================
@@ -26,19 +27,22 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import functools
 import io
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import tempfile
 import tomllib
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+import zipfile
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import tomli_w
@@ -52,11 +56,14 @@ __all__ = [
     "FLIGHT_STATS",
     "MANIFEST",
     "REPORT",
+    "TEMP_FILE",
     "TRAJECTORIES",
     "TRIALS_DIR",
     "Curves",
+    "DamagedFileWarning",
     "FailureRecord",
     "Flight",
+    "ResultsFileError",
     "TrialRecord",
     "atomic_write",
     "atomic_write_text",
@@ -70,6 +77,8 @@ __all__ = [
     "read_study_config",
     "read_trajectories",
     "read_trial",
+    "remove_temp_files",
+    "set_aside",
     "trial_path",
     "write_bounds",
     "write_curves",
@@ -110,6 +119,38 @@ CURVE_COLUMNS = (
 _FORMAT_VERSION = 1
 
 
+class ResultsFileError(ValueError):
+    """A results file is truncated, damaged or not in the format flexhdp writes."""
+
+
+class DamagedFileWarning(UserWarning):
+    """A damaged results file was set aside (see :func:`set_aside`) and will be made again."""
+
+
+_Reader = TypeVar("_Reader", bound=Callable[..., Any])
+
+
+def _reader(what: str) -> Callable[[_Reader], _Reader]:
+    """Turn the format errors of a reader of ``path`` into a :class:`ResultsFileError`."""
+
+    def decorate(fn: _Reader) -> _Reader:
+        @functools.wraps(fn)
+        def read(path: str | os.PathLike[str], *args: Any, **kwargs: Any) -> Any:
+            try:
+                return fn(path, *args, **kwargs)
+            except ResultsFileError:
+                raise
+            except (ValueError, KeyError, IndexError, TypeError, EOFError, zipfile.BadZipFile) as e:
+                raise ResultsFileError(
+                    f"'{path}' cannot be read as {what}; it is truncated, damaged or not written "
+                    f"by flexhdp ({type(e).__name__}: {e})."
+                ) from e
+
+        return read  # type: ignore[return-value]
+
+    return decorate
+
+
 # --------------------------------------------------------------------------------------------
 # atomic writes
 # --------------------------------------------------------------------------------------------
@@ -140,8 +181,11 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[Any
     if mode not in ("wb", "w"):
         raise ValueError(f"The 'mode' parameter of atomic_write must be 'wb' or 'w'. Got {mode!r}.")
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as exc:  # name the file to be written, not the temporary one
+        raise type(exc)(exc.errno, exc.strerror, str(target)) from exc
     try:
         if mode == "w":
             handle: Any = open(fd, "w", encoding="utf-8", newline="\n")  # noqa: SIM115
@@ -159,6 +203,56 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[Any
         raise
 
 
+#: Names of the temporary files of :func:`atomic_write`: ``.<name>.<8 random chars>.tmp``.
+TEMP_FILE = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
+
+
+def remove_temp_files(out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files :func:`atomic_write` left in a results directory.
+
+    A process killed while writing leaves its temporary file behind; it is never a result.
+    Only names of the :data:`TEMP_FILE` pattern are removed, in the directories flexhdp writes
+    to: the directory itself, ``figures/`` and ``trials/<agent>/``.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    root = Path(out_dir)
+    dirs = [root, root / FIGURES_DIR]
+    trials = root / TRIALS_DIR
+    if trials.is_dir():
+        dirs += sorted(p for p in trials.iterdir() if p.is_dir())
+    removed = []
+    for d in dirs:
+        if not d.is_dir():
+            continue
+        for p in sorted(d.iterdir()):
+            if TEMP_FILE.match(p.name) and p.is_file():
+                p.unlink(missing_ok=True)
+                removed.append(p)
+    return removed
+
+
+def set_aside(path: str | os.PathLike[str], suffix: str = ".corrupt") -> Path:
+    """Rename a damaged file to ``<name>.corrupt`` (``.corrupt.1``, ... if taken); keep it.
+
+    Returns
+    -------
+    Path
+        The new name.
+    """
+    src = Path(path)
+    target = src.with_name(src.name + suffix)
+    n = 0
+    while target.exists():
+        n += 1
+        target = src.with_name(f"{src.name}{suffix}.{n}")
+    os.replace(src, target)
+    return target
+
+
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_write(path, "w") as fh:
@@ -172,12 +266,19 @@ def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
     )
 
 
+@_reader("a JSON object")
 def read_json(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a JSON object written by :func:`write_json`."""
+    """Read a JSON object written by :func:`write_json`.
+
+    Raises
+    ------
+    ResultsFileError
+        If the file is not a JSON object (e.g. truncated).
+    """
     with open(path, encoding="utf-8") as fh:
         data = json.load(fh)
     if not isinstance(data, dict):
-        raise ValueError(f"{path} does not hold a JSON object.")
+        raise ResultsFileError(f"'{path}' does not hold a JSON object.")
     return data
 
 
@@ -320,8 +421,15 @@ def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
         fh.write(buffer.getvalue())
 
 
+@_reader("a trial file")
 def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
-    """Read a :class:`TrialRecord` written by :func:`write_trial`."""
+    """Read a :class:`TrialRecord` written by :func:`write_trial`.
+
+    Raises
+    ------
+    ResultsFileError
+        If the file is empty, truncated or not a trial file.
+    """
     with np.load(path, allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
         trajectories: dict[int, dict[str, np.ndarray]] = {}
@@ -365,6 +473,7 @@ def write_failure(path: str | os.PathLike[str], record: FailureRecord) -> None:
     )
 
 
+@_reader("a failed-trial file")
 def read_failure(path: str | os.PathLike[str]) -> FailureRecord:
     """Read a :class:`FailureRecord` written by :func:`write_failure`."""
     d = read_json(path)
@@ -453,7 +562,9 @@ class Curves:
         trials = np.unique(trial)
         episodes = np.unique(episode)
         if trials.size * episodes.size != values.size:
-            raise ValueError(f"The trials of agent {agent!r} in curves.csv differ in episodes.")
+            raise ResultsFileError(
+                f"The trials of agent {agent!r} in curves.csv differ in episodes."
+            )
         order = np.lexsort((episode, trial))
         return values[order].reshape(trials.size, episodes.size)
 
@@ -466,20 +577,29 @@ _INT_COLUMNS = ("trial", "episode", "steps", "phase", "actor_size", "critic_size
 _FLOAT_COLUMNS = ("return", "wall_time_s")
 
 
+@_reader("a curves file")
 def read_curves(path: str | os.PathLike[str]) -> Curves:
     """Read ``curves.csv`` into :class:`Curves`.
 
     Raises
     ------
-    ValueError
-        If the header is not :data:`CURVE_COLUMNS`.
+    ResultsFileError
+        If the header is not :data:`CURVE_COLUMNS`, or a row is short or not numeric.
     """
     with open(path, encoding="utf-8", newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if header is None or tuple(header) != CURVE_COLUMNS:
-            raise ValueError(f"{path} is not a curves file: expected columns {CURVE_COLUMNS}.")
+            raise ResultsFileError(
+                f"'{path}' is not a curves file: expected the columns {', '.join(CURVE_COLUMNS)}."
+            )
         rows = list(reader)
+    for line, row in enumerate(rows, start=2):
+        if len(row) != len(CURVE_COLUMNS):
+            raise ResultsFileError(
+                f"'{path}' line {line} has {len(row)} values instead of {len(CURVE_COLUMNS)}; "
+                "the file is truncated or damaged."
+            )
     cols: dict[str, np.ndarray] = {}
     for j, name in enumerate(CURVE_COLUMNS):
         raw = [r[j] for r in rows]
@@ -527,6 +647,7 @@ def write_flight_stats(path: str | os.PathLike[str], records: Iterable[TrialReco
                 )
 
 
+@_reader("a flight-statistics file")
 def read_flight_stats(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """Read ``flight_stats.csv`` into columns (``agent`` as str, the rest as numbers)."""
     with open(path, encoding="utf-8", newline="") as fh:
@@ -620,6 +741,7 @@ def write_trajectories(path: str | os.PathLike[str], flights: Sequence[Flight]) 
         fh.write(buffer.getvalue())
 
 
+@_reader("a trajectories file")
 def read_trajectories(path: str | os.PathLike[str]) -> list[Flight]:
     """Read the flights written by :func:`write_trajectories`."""
     with np.load(path, allow_pickle=False) as data:
@@ -656,6 +778,7 @@ def write_study_config(path: str | os.PathLike[str], study: Mapping[str, Any]) -
     atomic_write_text(path, tomli_w.dumps(dict(study)))
 
 
+@_reader("a study configuration (TOML)")
 def read_study_config(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a TOML file written by :func:`write_study_config`."""
     with open(path, "rb") as fh:
@@ -680,6 +803,8 @@ _PACKAGES = (
     "numpy",
     "scipy",
     "numba",
+    "llvmlite",
+    "threadpoolctl",
     "gymnasium",
     "joblib",
     "matplotlib",

@@ -25,7 +25,7 @@ from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
 
-__all__ = ["TrialResult", "make_env", "run_trial", "train"]
+__all__ = ["TrialResult", "check_config", "make_env", "run_trial", "train"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,10 +185,67 @@ def train(
 
 
 def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
-    """``gymnasium.make`` of the configured env id with its kwargs (registers flexhdp's envs)."""
-    import flexhdp.envs  # noqa: F401 - registers the flexhdp ids
+    """``gymnasium.make`` of the configured env id with its kwargs (registers flexhdp's envs).
 
-    return gym.make(config.env.id, disable_env_checker=True, **config.env.kwargs)
+    Made by :func:`flexhdp.envs.make`, so that ``env.kwargs.max_episode_steps`` sets the
+    episode length of flexhdp's environments and of their ``TimeLimit`` wrapper alike.
+
+    Raises
+    ------
+    ValueError
+        If ``config.env.id`` is not a registered environment id (the message names
+        ``env.id``).
+    """
+    from flexhdp import envs
+
+    _check_config_type(config, "make_env")
+    envs.find_spec(config.env.id, param="env.id")
+    return envs.make(config.env.id, disable_env_checker=True, **config.env.kwargs)
+
+
+def _check_config_type(config: Any, owner: str) -> None:
+    if not isinstance(config, ExperimentConfig):
+        hint = (
+            " (build one from a dict with flexhdp.config.config_from_dict)"
+            if isinstance(config, dict)
+            else ""
+        )
+        raise TypeError(
+            f"The 'config' parameter of {owner} must be an ExperimentConfig, e.g. "
+            f"flexhdp.config.load_config('paper-ffa'){hint}. "
+            f"Got {type(config).__name__} instead."
+        )
+
+
+def check_config(config: ExperimentConfig) -> TaskSpec:
+    """Build what a trial of ``config`` builds (environment, curriculum, agent), without training.
+
+    Every error a trial would raise before its first episode is raised here, so that a study
+    can refuse a configuration before it writes anything.
+
+    Returns
+    -------
+    TaskSpec
+        The task of the configured environment.
+
+    Raises
+    ------
+    TypeError, ValueError
+        On an unknown env id or env keyword, a curriculum that names variables the environment
+        lacks, missing scales, and the like.
+    """
+    _check_config_type(config, "check_config")
+    env = make_env(config)
+    try:
+        task = TaskSpec.from_env(env)
+        curriculum = Curriculum(config.curriculum)
+        curriculum.validate(task)
+        MLACAgent(
+            task, config.agent, curriculum.states, curriculum.actions, rng=np.random.default_rng(0)
+        )
+        return task
+    finally:
+        env.close()
 
 
 def _child(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
@@ -223,6 +280,7 @@ def run_trial(
     -------
     TrialResult
     """
+    _check_config_type(config, "run_trial")
     if not isinstance(seed, np.random.SeedSequence):
         raise TypeError(
             "The 'seed' parameter of run_trial must be a numpy.random.SeedSequence. "

@@ -1,13 +1,22 @@
 """Environments of flexhdp: the 2D AR.Drone 2.0 hover task and Grondman's motor pendulum.
 
 Importing this package registers ``flexhdp/Quadrotor2D-v0`` and ``flexhdp/MotorPendulum-v0``
-with Gymnasium (once; re-importing is harmless). Both environments truncate their episodes
-themselves (150 and 100 steps), so no ``TimeLimit`` wrapper is registered.
+with Gymnasium (once; re-importing is harmless), with ``max_episode_steps`` 150 and 100 as
+Gymnasium's convention asks. Both environments also truncate their episodes themselves, at
+their ``max_episode_steps`` argument, so the ``TimeLimit`` wrapper that ``gymnasium.make`` adds
+truncates at the same step. ``gymnasium.make(id, max_episode_steps=n)`` sets only the wrapper's
+limit; :func:`make` hands ``n`` to the environment as well.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+import importlib
+from typing import Any
+
 import gymnasium
+from gymnasium.envs.registration import EnvSpec
 
 from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
 from flexhdp.envs.quadrotor2d import (
@@ -31,6 +40,8 @@ __all__ = [
     "QuadrotorParams",
     "RewardFunction",
     "derivative",
+    "find_spec",
+    "make",
     "register_envs",
     "rotor_speeds",
     "step",
@@ -38,6 +49,10 @@ __all__ = [
 
 QUADROTOR2D_ID = "flexhdp/Quadrotor2D-v0"
 MOTOR_PENDULUM_ID = "flexhdp/MotorPendulum-v0"
+
+
+#: Registered episode lengths: the environments' own ``max_episode_steps`` defaults.
+_EPISODE_STEPS = {QUADROTOR2D_ID: 150, MOTOR_PENDULUM_ID: 100}
 
 
 def register_envs() -> None:
@@ -48,7 +63,70 @@ def register_envs() -> None:
     }
     for env_id, entry_point in entries.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=entry_point)
+            gymnasium.register(
+                id=env_id, entry_point=entry_point, max_episode_steps=_EPISODE_STEPS[env_id]
+            )
+
+
+def find_spec(env_id: Any, *, param: str = "env_id") -> EnvSpec:
+    """The registered :class:`~gymnasium.envs.registration.EnvSpec` that ``gymnasium.make``
+    would use for ``env_id`` (``"module:Name-v0"`` imports ``module`` first).
+
+    Raises
+    ------
+    TypeError
+        If ``env_id`` is not a str.
+    ValueError
+        If no environment is registered under ``env_id``; the message names ``param``, lists
+        flexhdp's ids and the closest registered ones.
+    """
+    if not isinstance(env_id, str):
+        raise TypeError(
+            f"The '{param}' parameter must be a str, a registered Gymnasium environment id. "
+            f"Got {env_id!r} ({type(env_id).__name__}) instead."
+        )
+    # "module:Name-v0" registers Name-v0 by importing module, as gymnasium.make does
+    module, _, name = env_id.rpartition(":")
+    try:
+        if module:
+            importlib.import_module(module)
+        return gymnasium.spec(name)
+    except (gymnasium.error.Error, ImportError) as exc:
+        close = difflib.get_close_matches(env_id, list(gymnasium.registry), n=3, cutoff=0.7)
+        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+        detail = f" ({exc})" if isinstance(exc, ImportError) else ""
+        raise ValueError(
+            f"The '{param}' parameter must be a registered Gymnasium environment id: flexhdp's "
+            f"are {QUADROTOR2D_ID!r} and {MOTOR_PENDULUM_ID!r} ('flexhdp/<Name>-v<N>'), "
+            "Gymnasium's own such as 'Pendulum-v1', or 'module:Name-v0' for an environment "
+            f"that importing 'module' registers. Got {env_id!r} instead{detail}.{hint}"
+        ) from exc
+
+
+def make(env_id: str, **kwargs: Any) -> gymnasium.Env[Any, Any]:
+    """``gymnasium.make(env_id, **kwargs)``, with ``max_episode_steps`` reaching flexhdp's envs.
+
+    ``gymnasium.make`` keeps a ``max_episode_steps`` keyword for its ``TimeLimit`` wrapper and
+    does not pass it to the environment. flexhdp's environments truncate their episodes
+    themselves, so for their ids the value goes to both, and both truncate at the same step.
+    Other ids are made exactly as ``gymnasium.make`` makes them.
+
+    Raises
+    ------
+    ValueError
+        If ``env_id`` is not registered (see :func:`find_spec`).
+    """
+    spec = find_spec(env_id)
+    steps = kwargs.pop("max_episode_steps", None)
+    if steps is None:
+        return gymnasium.make(spec, **kwargs)
+    if spec.namespace != "flexhdp":
+        return gymnasium.make(spec, max_episode_steps=steps, **kwargs)
+    # The environment checks the value (an int >= 1) before the wrapper is built.
+    spec = dataclasses.replace(
+        spec, max_episode_steps=steps, kwargs={**spec.kwargs, "max_episode_steps": steps}
+    )
+    return gymnasium.make(spec, **kwargs)
 
 
 register_envs()

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 import numpy as np
@@ -26,6 +26,7 @@ __all__ = [
     "check_int",
     "check_real",
     "check_render_mode",
+    "check_reset_options",
     "check_vector",
     "raise_nonfinite",
     "raise_shape",
@@ -175,6 +176,29 @@ def resolve_params(
     if overrides:
         return dataclasses.replace(params, **overrides)
     return params
+
+
+def check_reset_options(
+    options: Any, owner: str, known: Iterable[str] = ("state",)
+) -> Mapping[str, Any]:
+    """Return the ``options`` of ``reset`` as a mapping ({} for None), or raise.
+
+    ``TypeError`` if ``options`` is neither None nor a dict, ``ValueError`` naming the first key
+    that is not one of ``known``.
+    """
+    keys = tuple(known)
+    expected = "None or a dict with no key other than " + ", ".join(repr(k) for k in keys)
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(_fail("options", owner, expected, options))
+    unknown = [k for k in options if k not in keys]
+    if unknown:
+        raise ValueError(
+            f"The 'options' parameter of {owner} must be {expected}. Got the unknown key "
+            f"{unknown[0]!r} in {dict(options)!r} instead."
+        )
+    return options
 
 
 def check_render_mode(render_mode: Any, owner: str) -> None:

@@ -28,6 +28,7 @@ from flexhdp.envs._validation import (
     check_int,
     check_real,
     check_render_mode,
+    check_reset_options,
     check_vector,
     raise_nonfinite,
     raise_shape,
@@ -363,12 +364,15 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
-        """Start an episode; ``options={"state": s}`` starts from ``s`` (2,)."""
+        """Start an episode; ``options={"state": s}`` starts from ``s`` (2,).
+
+        ``options`` must be None or a dict with no key but "state" (``TypeError``,
+        ``ValueError`` otherwise).
+        """
+        opts = check_reset_options(options, "MotorPendulumEnv.reset")
         super().reset(seed=seed)
-        if options and "state" in options:
-            s0 = check_vector(
-                options["state"], "options['state']", "MotorPendulumEnv.reset", size=2
-            )
+        if "state" in opts:
+            s0 = check_vector(opts["state"], "options['state']", "MotorPendulumEnv.reset", size=2)
             s0[0] = _wrap(s0[0])
         else:
             s0 = self.initial_state.copy()

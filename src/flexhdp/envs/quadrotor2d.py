@@ -37,6 +37,7 @@ from flexhdp.envs._validation import (
     check_int,
     check_real,
     check_render_mode,
+    check_reset_options,
     check_vector,
     raise_nonfinite,
     raise_shape,
@@ -764,10 +765,15 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float64], dict[str, Any]]:
-        """Start an episode; ``options={"state": s}`` starts from ``s`` (6,)."""
+        """Start an episode; ``options={"state": s}`` starts from ``s`` (6,).
+
+        ``options`` must be None or a dict with no key but "state" (``TypeError``,
+        ``ValueError`` otherwise).
+        """
+        opts = check_reset_options(options, "Quadrotor2DEnv.reset")
         super().reset(seed=seed)
-        if options and "state" in options:
-            s0 = check_vector(options["state"], "options['state']", "Quadrotor2DEnv.reset", size=6)
+        if "state" in opts:
+            s0 = check_vector(opts["state"], "options['state']", "Quadrotor2DEnv.reset", size=6)
         elif self.random_start:
             s0 = self.initial_state + self.start_std * self.np_random.standard_normal(6)
         else:

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from flexhdp.config import AgentConfig
 from flexhdp.envs.reward import QuadraticReward, quadratic_reward_kernel
 from flexhdp.llr import LLR
+from flexhdp.mlac import equations
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.task import TaskSpec
 
@@ -508,10 +509,10 @@ class MLACAgent:
                 v_next = q_next.value[0]
             else:
                 v_next = self.critic.query_unchecked(s_hat_l).value[0]
-            delta = r_l + self.gamma * v_next - v_t
+            delta = equations.td_error(r_l, self.gamma, v_next, v_t)
         # 8. plant-model insertion by prediction error (spec 3.2)
         err = self._wrap_diff(s_hat_l - s_true)
-        if len(self.model) < self.model.k or float(err @ err) > self.eps_pm:
+        if len(self.model) < self.model.k or equations.squared_norm(err) > self.eps_pm:
             self.model.insert(x_l, self._wrap_diff(s_true - s), query=q_l)
         # 9. critic: add [s_t | V_t], then the trace-weighted TD update (eq. 13)
         if learn_critic:
@@ -537,7 +538,9 @@ class MLACAgent:
             else:
                 g_model = q_pm.jacobian[:, self._n_m :]
                 g_value = q_next.jacobian[0]
-            g = self._reward_gradient(s_t, a_t) + self.gamma * (g_value @ g_model)
+            g = equations.policy_gradient(
+                self._reward_gradient(s_t, a_t), self.gamma, g_value, g_model
+            )
             step = self.alpha_actor * g
             self.actor.update(q_ac.indices, step)
             # the LLR clips stored outputs to the action limits: clip(a_t + alpha_ac g)
@@ -565,8 +568,8 @@ class MLACAgent:
         q_pm = self.model.query(self._model_input(s_t, a))
         s_hat = self._wrap(s_t[self._s_idx] + self._increment(q_pm.value))
         g_value = self.critic.query(s_hat).jacobian[0]
-        return self._reward_gradient(s_t, a_full) + self.gamma * (
-            g_value @ q_pm.jacobian[:, self._n_m :]
+        return equations.policy_gradient(
+            self._reward_gradient(s_t, a_full), self.gamma, g_value, q_pm.jacobian[:, self._n_m :]
         )
 
     def predict_next(self, s_t: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:

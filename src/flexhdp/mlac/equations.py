@@ -1,0 +1,71 @@
+"""The reductions of the MLAC step ([P] eq. 4 and the plant-model insertion rule), compiled.
+
+[P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134.
+
+Why these are not numpy expressions. ``dV @ G`` and ``e @ e`` on small arrays go to the BLAS
+(``dgemv``, ``ddot``), which picks its kernel by CPU at run time: an AVX-512 machine, an AVX2 one
+and a forced ``OPENBLAS_CORETYPE`` sum the same products in different orders, with or without
+fused multiply-adds, and the policy gradient then differs in its last bit. A learning run is
+chaotic, so one such bit grows into a different trial within a few episodes. Here each sum runs
+in index order, one rounded multiply and one rounded add per term (numba does not contract them
+into fused multiply-adds without ``fastmath``), which is the same on every x86-64 CPU. Everything
+else in the step is elementwise IEEE arithmetic, compiled LLR and plant kernels, or Python floats,
+none of which the CPU can reorder.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["policy_gradient", "squared_norm", "td_error"]
+
+
+def td_error(r_tp1: float, gamma: float, v_next: float, v_t: float) -> float:
+    """delta = r_{t+1} + gamma V(s') - V(s_t) ([P] eq. 5), in that order of operations."""
+    return r_tp1 + gamma * v_next - v_t
+
+
+@numba.njit(cache=True)
+def policy_gradient(
+    reward_gradient: NDArray[np.float64],
+    gamma: float,
+    value_gradient: NDArray[np.float64],
+    model_gradient: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """g = d rho / d a + gamma (d V / d s')^T (d s_hat' / d a) ([P] eq. 4).
+
+    Parameters
+    ----------
+    reward_gradient : ndarray, shape (n_a,)
+        d rho / d a at the policy action.
+    gamma : float
+        Discount factor.
+    value_gradient : ndarray, shape (n_s,)
+        d V / d s' of the critic at the predicted next state.
+    model_gradient : ndarray, shape (n_s, n_a)
+        d s_hat' / d a of the plant model (any strides: a column slice of the Jacobian is fine).
+
+    Returns
+    -------
+    ndarray, shape (n_a,)
+        The gradient, each entry ``rg[j] + gamma * sum_i dV[i] G[i, j]`` summed over i in order.
+    """
+    n_s, n_a = model_gradient.shape
+    g = np.empty(n_a)
+    for j in range(n_a):
+        acc = 0.0
+        for i in range(n_s):
+            acc += value_gradient[i] * model_gradient[i, j]
+        g[j] = reward_gradient[j] + gamma * acc
+    return g
+
+
+@numba.njit(cache=True)
+def squared_norm(e: NDArray[np.float64]) -> float:
+    """``sum_i e_i^2`` in index order: the plant model's squared prediction error (spec 3.2)."""
+    acc = 0.0
+    for i in range(e.shape[0]):
+        acc += e[i] * e[i]
+    return acc

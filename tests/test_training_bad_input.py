@@ -1,0 +1,43 @@
+"""run_trial, make_env and check_config: clear errors for what is not a configuration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flexhdp.config import apply_overrides, config_to_dict, load_config
+from flexhdp.training import check_config, make_env, run_trial
+
+
+@pytest.mark.parametrize("function", [run_trial, make_env, check_config])
+def test_a_dict_is_not_a_configuration(function) -> None:
+    cfg = config_to_dict(load_config("paper-ffa"))
+    args = (cfg, np.random.SeedSequence(0)) if function is run_trial else (cfg,)
+    with pytest.raises(TypeError, match=rf"'config' parameter of {function.__name__} must be an "):
+        function(*args)
+    with pytest.raises(TypeError, match=r"config_from_dict\)\. Got dict instead\."):
+        function(*args)
+
+
+def test_an_unknown_env_id_names_env_id() -> None:
+    cfg = apply_overrides(load_config("paper-ffa"), ['env.id="Nope-v0"'])
+    with pytest.raises(ValueError, match=r"^The 'env.id' parameter .*Got 'Nope-v0' instead"):
+        run_trial(cfg, np.random.SeedSequence(0))
+
+
+@pytest.mark.parametrize(
+    ("override", "error", "match"),
+    [
+        ('env.id="Nope-v0"', ValueError, r"'env.id'"),
+        ("env.kwargs.bogus=1", TypeError, r"unexpected keyword argument 'bogus'"),
+        ('curriculum.states=["x", "wobble"]', ValueError, r"'wobble' does not exist"),
+    ],
+)
+def test_check_config_raises_what_a_trial_would_raise_at_its_start(override, error, match):
+    with pytest.raises(error, match=match):
+        check_config(apply_overrides(load_config("paper-ffa"), [override]))
+
+
+def test_check_config_returns_the_task() -> None:
+    task = check_config(load_config("pendulum"))
+    assert task.state_names == ("theta", "thetadot") and task.dt == pytest.approx(0.03)
