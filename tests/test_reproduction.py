@@ -46,7 +46,7 @@ def _last10(r: np.ndarray) -> float:
 
 
 def test_ffa_ends_near_the_papers_value(returns: dict[str, np.ndarray]) -> None:
-    # the paper: about -240; 64 trials here give -286 (last 10) and -241 (final episode)
+    # the paper: about -240; 64 trials here give -270 (last 10) and -234 (final episode)
     assert -450.0 < _last10(returns["paper-ffa"]) < -150.0
 
 

@@ -528,7 +528,7 @@ def _render(
     else:
         lines += ["Not computed.", ""]
     lines += _breakdown_section(root, study, refs)
-    lines += _attitude_section(root, summaries)
+    lines += _attitude_section(root, study, summaries)
     lines += ["## Figures", ""]
     lines.append(
         _figure(
@@ -697,7 +697,27 @@ def _breakdown_section(
 STEEP_PITCH = float(np.radians(80.0))
 
 
-def _attitude_section(root: Path, summaries: Sequence[AgentSummary]) -> list[str]:
+def _episode_length(cfg: Mapping[str, Any]) -> int | None:
+    """Steps of an episode that stays in bounds: the env's ``max_episode_steps``.
+
+    An episode that leaves the bounds learns from the step at the out-of-bounds state as well
+    (:func:`flexhdp.training.train`), so it has at most one step more than this, when it leaves
+    at the last transition; any other count means it ended early.
+    """
+    from flexhdp import envs
+
+    steps = cfg["env"].get("kwargs", {}).get("max_episode_steps")
+    if steps is None:
+        try:
+            steps = envs.find_spec(cfg["env"]["id"]).max_episode_steps
+        except (TypeError, ValueError):
+            return None
+    return None if steps is None else int(steps)
+
+
+def _attitude_section(
+    root: Path, study: Mapping[str, Any], summaries: Sequence[AgentSummary]
+) -> list[str]:
     """How many final flights pitched the vehicle beyond 80 degrees, and what it cost.
 
     A hovering policy needs a few degrees of pitch at most; a flight that goes (near) vertical
@@ -728,7 +748,10 @@ def _attitude_section(root: Path, summaries: Sequence[AgentSummary]) -> list[str
             continue
         flipped = stats["max_abs_theta"][mask] > STEEP_PITCH
         ret = stats["return"][mask]
-        early = int(np.sum(stats["steps"][mask] < np.max(stats["steps"])))
+        length = _episode_length(study["agents"][a.agent])
+        steps = stats["steps"][mask]
+        # without a known episode length, the longest flight of the agent stands in for it
+        early = int(np.sum(steps != (length if length is not None else np.max(steps))))
         med_f = float(np.median(ret[flipped])) if flipped.any() else None
         med_n = float(np.median(ret[~flipped])) if (~flipped).any() else None
         lines.append(

@@ -274,3 +274,26 @@ def test_reproduce_takes_a_tuned_preset_and_keeps_the_paper_comparison(tmp_path)
     assert paper_final_median("paper-ffa-tuned") == -240.0
     assert paper_final_median("paper-ffab") is None
     assert paper_final_median("pendulum") is None
+
+
+def test_flights_that_end_early_are_counted_against_the_episode_length(study, tmp_path):
+    """An episode that leaves the bounds at its last transition has one step more than the
+    episode length (the out-of-bounds step is learned from too); it does not make the flights
+    of full length count as ended early."""
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(study[0], out)
+    header = "agent,trial,episode,return,steps,max_abs_theta,final_theta\n"
+    rows = []
+    for agent in ("paper-sfa", "paper-ffa"):
+        rows.append(f"{agent},0,1,-900.0,151,0.1,0.1\n")  # left the bounds at step 150
+        rows.append(f"{agent},0,6,-300.0,150,0.1,0.1\n")  # a full episode
+        rows.append(f"{agent},1,6,-5000.0,40,1.6,1.5\n")  # ended early, pitched
+    (out / "flight_stats.csv").write_text(header + "".join(rows))
+    assert main(["report", str(out)]) == 0
+    section = (out / "report.md").read_text().split("## Flights that pitch past 80 degrees")[1]
+    for agent in ("paper-sfa", "paper-ffa"):
+        (line,) = [ln for ln in section.splitlines() if ln.startswith(f"| {agent} |")]
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[1:3] == ["2", "1"] and cells[-1] == "1", cells

@@ -1,0 +1,130 @@
+"""The comparison as text: what ``flexhdp compare`` prints.
+
+:func:`format_comparison` writes, per agent, the verdict, the bit-identity of the trials, the
+configuration differences and a table of both metrics (medians with their intervals, the
+difference A - B, ``P(A>B)``, U, the raw and Holm-adjusted p-values); then the agents found on
+one side only, the recorded differences between the manifests and the overall verdict.
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+
+from flexhdp.comparison.directories import StudyComparison
+from flexhdp.comparison.statistics import METRICS, Interval
+
+__all__ = ["format_comparison"]
+
+
+def _num(x: float) -> str:
+    if not math.isfinite(x):
+        return str(x)
+    return f"{x:.1f}" if abs(x) >= 0.05 or x == 0 else f"{x:.3g}"
+
+
+def _p(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def _band(i: Interval) -> str:
+    return f"{_num(i.estimate)} [{_num(i.low)}, {_num(i.high)}]"
+
+
+def _table(rows: list[list[str]]) -> list[str]:
+    widths = [max(len(r[j]) for r in rows) for j in range(len(rows[0]))]
+    lines = []
+    for k, r in enumerate(rows):
+        lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+        if k == 0:
+            lines.append("  " + "  ".join("-" * w for w in widths))
+    return [ln.rstrip() for ln in lines]
+
+
+def format_comparison(result: StudyComparison) -> str:
+    """The comparison as the text ``flexhdp compare`` prints."""
+    pct = f"{result.confidence * 100:g} %"
+    method = (
+        f"Test: {result.test} per agent and metric on the per-trial numbers, Holm-corrected "
+        f"over {result.n_tests} tests, family-wise level alpha = {result.alpha:g}. Medians "
+        f"with {pct} percentile bootstrap intervals ({result.n_resamples} resamples, seed "
+        f"{result.seed})."
+    )
+    lines = [f"A: {result.dir_a}", f"B: {result.dir_b}", *textwrap.wrap(method, 96), ""]
+    for ac in result.agents:
+        lines.append(f"{ac.agent}: {ac.verdict.upper()}")
+        n = ac.metrics["final"]
+        if ac.bit_identical:
+            ident = f"yes, all {ac.common_trials} trials (every return equal to the last bit)"
+        else:
+            ident = f"no, {ac.identical_trials} of {ac.common_trials} common trials identical"
+            if not n.n_a == n.n_b == ac.common_trials:
+                ident += f" (A has {n.n_a} trials, B {n.n_b})"
+        lines.append(f"  bit-identical: {ident}")
+        if ac.config_differences is None:
+            lines.append("  configuration: not compared (config.toml missing or unreadable)")
+        elif ac.config_differences:
+            shown = ", ".join(ac.config_differences[:6])
+            more = len(ac.config_differences) - 6
+            lines.append(f"  configuration differs: {shown}" + (f" (+{more})" if more > 0 else ""))
+        else:
+            lines.append("  configuration: identical")
+        rows = [
+            [
+                "metric",
+                "n A",
+                "n B",
+                f"median A [{pct}]",
+                f"median B [{pct}]",
+                f"A - B [{pct}]",
+                "P(A>B)",
+                "U",
+                "p",
+                "p (Holm)",
+                "verdict",
+            ]
+        ]
+        for m, s in ac.metrics.items():
+            rows.append(
+                [
+                    m,
+                    str(s.n_a),
+                    str(s.n_b),
+                    _band(s.median_a),
+                    _band(s.median_b),
+                    _band(s.difference),
+                    f"{s.prob_a_greater:.2f}",
+                    f"{s.statistic:g}",
+                    _p(s.p_value),
+                    _p(ac.adjusted_p[m]),
+                    "differ" if ac.differ[m] else "agree",
+                ]
+            )
+        lines += _table(rows)
+        lines.append("")
+    lines.append("metrics: " + "; ".join(f"{k} = {v} of each trial" for k, v in METRICS.items()))
+    for side, names in (("A", result.only_a), ("B", result.only_b)):
+        if names:
+            lines.append(f"only in {side} (not compared): {', '.join(names)}")
+    lines.append("")
+    if not any(result.provenance_recorded):
+        lines.append(
+            "machines: neither manifest records the CPU, BLAS or numpy/numba targets (written "
+            "by an older flexhdp, or missing)"
+        )
+    if result.provenance:
+        lines.append("recorded differences between the manifests (A | B):")
+        for f, va, vb in result.provenance:
+            lines.append(f"  {f}: {va} | {vb}")
+    else:
+        lines.append("recorded differences between the manifests: none")
+    lines.append("")
+    differ = [ac.agent for ac in result.agents if ac.verdict == "differ"]
+    if differ:
+        lines.append(f"verdict: DIFFER at family-wise level {result.alpha:g}: {', '.join(differ)}")
+    else:
+        lines.append(
+            f"verdict: AGREE at family-wise level {result.alpha:g} "
+            f"({len(result.agents)} agent(s) compared)"
+        )
+    return "\n".join(lines)
