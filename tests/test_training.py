@@ -25,7 +25,9 @@ def test_trial_result_record() -> None:
     assert isinstance(res, TrialResult)
     assert res.returns.shape == res.steps.shape == res.wall_time.shape == res.phase.shape == (6,)
     assert res.returns.dtype == np.float64 and np.all(res.returns < 0)
-    assert np.all((res.steps >= 1) & (res.steps <= 150))
+    # at most 150 steps, plus one when the last step leaves the bounds: the out-of-bounds state
+    # is learned from too, on the pure dynamics
+    assert np.all((res.steps >= 1) & (res.steps <= 151))
     assert set(res.memory_sizes) == {"actor", "critic", "model"}
     assert res.phase.tolist() == [1, 1, 1, 2, 2, 2]
     assert np.all(res.wall_time > 0)
@@ -40,10 +42,15 @@ def test_trial_result_record() -> None:
     # phase 1: a2 inactive, sent as 0, and theta never moves
     tr = res.trajectories[1]
     assert not tr["actions"][:, 1].any() and not tr["states"][:, 4].any()
-    # exploration: every 2nd step from t = 2 differs from the policy action (a.s.)
+    # exploration: only every 2nd step from t = 2 is perturbed, and a perturbed step differs
+    # from the policy action unless that action sits at a limit and the perturbation points
+    # outwards (clipped back onto it). The last step is left out: an episode that leaves the
+    # bounds ends with an unperturbed step. (How many steps sit at a limit depends on how the
+    # seed's first episode goes: up to 35 % of the perturbed steps over 300 seeds.)
     differs = np.any(tr["actions"] != tr["policy_actions"], axis=1)
     assert not differs[0] and not differs[1::2].any()
-    assert differs[2::2].mean() > 0.8  # the rest were clipped at a limit
+    same = ~differs[2:-1:2]
+    assert np.all(np.abs(tr["policy_actions"][2:-1:2][same, 0]) == 1.0)
     # the return is the sum of rho(s_t, a_t) on the unperturbed action
     import gymnasium as gym
 
@@ -83,23 +90,57 @@ def test_executed_transition_runs_and_differs() -> None:
     assert not np.array_equal(cf.returns, ex.returns)
 
 
-def test_hover_learning() -> None:
-    """Phase 1 of the FFA (s = [z, zdot], a = [a1]) learns to climb to the goal.
+#: Seeds of the hover-learning test: disjoint from the 400 seeds (1000-1399) its margins come from.
+HOVER_SEEDS = range(20)
+#: Bar of a learned hover (median return of episodes 16-20) and how many seeds must clear it.
+HOVER_BAR, HOVER_MIN_LEARNED = -400.0, 5
 
-    Margin and why it cannot pass by chance: the first episodes fly an actor that is random
-    at first (medians of episodes 1-3 are -3.6e3 to -1.5e4 for these seeds), and hovering in
-    place with a = 0 earns about -750 (spec 9.1). We require, for each of 3 fixed seeds, the
-    median return of episodes 16-20 to beat -400 (measured: -135 to -161), i.e. about twice
-    better than doing nothing, which needs climbing most of the 1 m within the first second
-    and braking at the goal; and to be at least 4x better than the median of episodes 1-3.
-    Neither a random nor a constant thrust achieves -400.
+
+def test_hover_learning() -> None:
+    """Phase 1 of the FFA (s = [z, zdot], a = [a1]) learns to climb to the goal, over 20 seeds.
+
+    One trial is chaotic: a run that has learned can crash at any later episode (one measured
+    run flies -231 at episode 18 and -43,746 at episode 19), and results differ in the last bits
+    across CPUs, so which seeds learn differs between machines. The test therefore asserts
+    statistics over ``n = 20`` seeds (0-19) of 20-episode trials, 12-14 s in all.
+
+    Measured distribution (seeds 1000-1399, 400 trials): the median return of episodes 16-20, L,
+    has quantiles 1 %: -21,167, 10 %: -11,329, 25 %: -1,505, 50 %: -249, 75 %: -163, 90 %: -134,
+    99 %: -111. It is bimodal: 256 of 400 (p = 0.64; one-sided 99 % Clopper-Pearson lower bound
+    0.58) have L > -400 (those: -398 to -106, median -176); the others have not learned yet or
+    have just crashed (median -6,016). The median of episodes 1-3, F, has quantiles 1 %: -44,059,
+    50 %: -16,113, 90 %: -3,347, 99 %: -353; F > -1,600 for 21 of 400 (5 %) seeds, whose first
+    episodes are already good because the agent learns within episode 1.
+
+    Assertions and false-failure estimates (seeds treated as independent draws from that
+    distribution):
+
+    1. at least 5 of the 20 seeds have L > -400. The count is Binomial(20, p): P(count < 5) is
+       7e-5 at p = 0.64, 6e-4 at the lower bound 0.58 and 1e-4 under the beta-binomial
+       posterior predictive (uniform prior on p); a bootstrap of 4,000,000 sets of 20 seeds
+       drawn from the 400 gives 7e-5 as well.
+    2. the median of F over the 20 seeds is below 4 x -400 = -1,600: the first episodes are
+       at least 4 times worse than the bar, so the seeds that clear it improved on their start
+       (the per-seed ratio L > F / 4 adds nothing: it is implied by L > -400 whenever F < -1,600,
+       and it is meaningless for the seeds whose first episodes are already good). It fails
+       only if at least 10 of 20 seeds have F > -1,600: 2e-6 at the 99 % upper bound 0.084 of
+       that fraction (the largest median in the 4,000,000 bootstrap sets is -2,614).
+
+    Why it cannot pass without learning: hovering in place with a = 0 earns -750 per episode
+    (spec 9.1), a random actor -3.6e3 to -1.5e4; neither a constant nor a random thrust reaches
+    -400, which needs climbing most of the 1 m within the first second and braking at the goal.
+    A non-learning agent clears the bar on 0 of 20 seeds; one that learns on 10 % of seeds
+    passes with probability 0.04, on 20 % with 0.37.
     """
     cfg = apply_overrides(load_config("paper-ffa"), ["episodes=20", "curriculum.phases=[]"])
-    for seed in (1, 2, 3):
-        res = run_trial(cfg, np.random.SeedSequence(seed))
-        first, last = np.median(res.returns[:3]), np.median(res.returns[-5:])
-        assert last > -400.0, (seed, res.returns.round(1))
-        assert last > first / 4.0, (seed, first, last)
+    first, last = [], []
+    for seed in HOVER_SEEDS:
+        returns = run_trial(cfg, np.random.SeedSequence(seed)).returns
+        first.append(np.median(returns[:3]))
+        last.append(np.median(returns[-5:]))
+    summary = {"first": np.round(first), "last": np.round(last)}
+    assert np.sum(np.array(last) > HOVER_BAR) >= HOVER_MIN_LEARNED, summary
+    assert np.median(first) < 4.0 * HOVER_BAR, summary
 
 
 class _PendulumCost:

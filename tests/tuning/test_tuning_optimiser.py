@@ -15,26 +15,60 @@ from flexhdp.tuning.optimiser import (
     propose_random,
 )
 
-#: Budget and tolerance of the convergence test: 30 evaluations (5 random), seed 3; the best
-#: value must be within 1.5 of the integer-constrained optimum (-0.432). The objective spans
-#: about [-330, -0.43] and the random points of this seed reach -7 at best. Over seeds 0-7 the
-#: best after 30 evaluations was -0.47 to -1.87 (6 of 8 within 0.5 of the optimum).
-BUDGET, INITIAL, TOLERANCE = 30, 5, 1.5
+#: Budget of the convergence test: 30 evaluations, the first 5 random.
+BUDGET, INITIAL = 30, 5
+#: Its seeds (disjoint from the seeds 1000-1199 its margins come from), how close to the
+#: integer-constrained optimum (-0.432) a run must end, and how many runs must get that close.
+CONVERGENCE_SEEDS, TOLERANCE, MIN_CLOSE = range(8), 1.5, 4
 
 
+@pytest.mark.slow
 def test_gets_close_to_the_known_optimum_within_the_budget(tmp_path, synthetic_space):
-    result = tune_function(
-        synthetic, synthetic_space, tmp_path, evaluations=BUDGET, initial=INITIAL, seed=3
-    )
-    assert len(result.records) == BUDGET
-    best = result.best
-    assert best is not None
-    assert best.objective >= synthetic_optimum() - TOLERANCE
-    assert isinstance(best.params["x2"], int) and best.params["x2"] in (2, 3)
-    assert 1e-3 < best.params["x3"] < 1e-2  # the log-scale bowl at 3e-3
-    # Expected improvement beats the random phase by a wide margin.
-    assert best.objective > max(r.objective for r in result.records[:INITIAL]) + 5.0
-    assert [r.source for r in result.records[:INITIAL]] == ["random"] * INITIAL
+    """Over 8 seeds, expected improvement gets close to the optimum within 30 evaluations.
+
+    The Gaussian-process fit runs through BLAS/LAPACK, whose results differ in the last bits
+    across CPUs; a different fit proposes a different point, after which the run goes its own
+    way. Which basin one seed ends in (x2 = 2, 3, 12 or 13, all near-optimal) and how close it
+    gets are therefore not reproducible across machines, and the test asserts a count over
+    ``n = 8`` runs (seeds 0-7). One run takes about 22 s (19-27 s), so the test (about 3 min)
+    is marked slow.
+
+    Measured distribution (seeds 1000-1199, 200 runs): the gap between the integer-constrained
+    optimum and the best value after 30 evaluations has quantiles 5 %: 0.015, 25 %: 0.045,
+    50 %: 0.13, 75 %: 0.29, 90 %: 0.72, 95 %: 1.20, 99 %: 2.3, max 23 (one run stuck at the x3
+    bound). It is below 1.5 in 190 of 200 runs (p = 0.95; one-sided 99 % Clopper-Pearson lower
+    bound 0.90). The best x2 was 2 in 115 runs, 12 in 44, 3 in 28, 13 in 11 and 11 in 2 (12 is
+    the integer-constrained optimum, 2 is 0.03 worse, 3 and 13 are 0.2 worse).
+
+    Assertion: at least 4 of the 8 runs end within 1.5 of the optimum. The count is
+    Binomial(8, p): P(count < 4) is 2e-5 at p = 0.95, 4e-4 at the lower bound 0.90 and 5e-5
+    under the beta-binomial posterior predictive (uniform prior on p); a bootstrap of 2,000,000
+    sets of 8 runs drawn from the 200 gives 1e-5. Random search with the same 30 evaluations
+    gets within 1.5 in 10 % of runs (20,000 simulated), so it passes this test with probability
+    0.006: the test shows that the Gaussian process guides the search. (The gain of the best
+    value over the 5 random points is not asserted: it measures how lucky the random phase was
+    as much as the optimiser; its 5 % quantile is 2.8.)
+    """
+    optimum = synthetic_optimum()
+    gaps = []
+    for seed in CONVERGENCE_SEEDS:
+        result = tune_function(
+            synthetic,
+            synthetic_space,
+            tmp_path / f"seed-{seed}",
+            evaluations=BUDGET,
+            initial=INITIAL,
+            seed=seed,
+        )
+        assert [r.source for r in result.records] == ["random"] * INITIAL + [
+            "expected-improvement"
+        ] * (BUDGET - INITIAL)
+        best = result.best
+        assert best is not None and isinstance(best.params["x2"], int)
+        assert best.objective == synthetic(best.params)
+        assert best.objective == max(r.objective for r in result.records)
+        gaps.append(optimum - best.objective)
+    assert sum(gap < TOLERANCE for gap in gaps) >= MIN_CLOSE, np.round(gaps, 3)
 
 
 def test_proposals_are_pure_functions_of_history_seed_and_index(synthetic_space):
