@@ -237,15 +237,20 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
     _check_config_type(config, "check_config")
     env = make_env(config)
     try:
-        task = TaskSpec.from_env(env)
-        curriculum = Curriculum(config.curriculum)
-        curriculum.validate(task)
-        MLACAgent(
-            task, config.agent, curriculum.states, curriculum.actions, rng=np.random.default_rng(0)
-        )
-        return task
+        return _build(config, env, np.random.default_rng(0))[0]
     finally:
         env.close()
+
+
+def _build(
+    config: ExperimentConfig, env: gym.Env[Any, Any], agent_rng: np.random.Generator
+) -> tuple[TaskSpec, Curriculum, MLACAgent]:
+    """The task, validated curriculum and agent of ``config`` on ``env``."""
+    task = TaskSpec.from_env(env)
+    curriculum = Curriculum(config.curriculum)
+    curriculum.validate(task)
+    agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
+    return task, curriculum, agent
 
 
 def _child(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
@@ -288,13 +293,9 @@ def run_trial(
         )
     env = make_env(config)
     try:
-        task = TaskSpec.from_env(env)
-        curriculum = Curriculum(config.curriculum)
-        curriculum.validate(task)
-        agent_rng = np.random.default_rng(_child(seed, 0))
+        _, curriculum, agent = _build(config, env, np.random.default_rng(_child(seed, 0)))
         train_rng = np.random.default_rng(_child(seed, 1))
         env_seed = int(_child(seed, 2).generate_state(1)[0])
-        agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
         return train(
             agent,
             env,
