@@ -199,8 +199,7 @@ def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
     from flexhdp import envs
 
     _check_config_type(config, "make_env")
-    envs.find_spec(config.env.id, param="env.id")
-    return envs.make(config.env.id, disable_env_checker=True, **config.env.kwargs)
+    return envs.make(config.env.id, param="env.id", disable_env_checker=True, **config.env.kwargs)
 
 
 def _check_config_type(config: Any, owner: str) -> None:

@@ -103,7 +103,7 @@ def find_spec(env_id: Any, *, param: str = "env_id") -> EnvSpec:
         ) from exc
 
 
-def make(env_id: str, **kwargs: Any) -> gymnasium.Env[Any, Any]:
+def make(env_id: str, *, param: str = "env_id", **kwargs: Any) -> gymnasium.Env[Any, Any]:
     """``gymnasium.make(env_id, **kwargs)``, with ``max_episode_steps`` reaching flexhdp's envs.
 
     ``gymnasium.make`` keeps a ``max_episode_steps`` keyword for its ``TimeLimit`` wrapper and
@@ -114,9 +114,9 @@ def make(env_id: str, **kwargs: Any) -> gymnasium.Env[Any, Any]:
     Raises
     ------
     ValueError
-        If ``env_id`` is not registered (see :func:`find_spec`).
+        If ``env_id`` is not registered (see :func:`find_spec`; the message names ``param``).
     """
-    spec = find_spec(env_id)
+    spec = find_spec(env_id, param=param)
     steps = kwargs.pop("max_episode_steps", None)
     if steps is None:
         return gymnasium.make(spec, **kwargs)
