@@ -1,0 +1,152 @@
+"""The package's structure: layers without back edges, no import circles, files of one concept.
+
+The import graph is read from the source with :mod:`ast` (every ``import`` statement, at module
+level or inside a function), so the test sees the dependencies that a reader of the files sees.
+docs/architecture.md draws the same layers.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+#: Each top-level part of the package and its layer. A module may import from a lower layer and
+#: from its own part, never from a higher layer or a part beside it on the same layer.
+LAYERS: dict[str, int] = {
+    "flexhdp._version": 0,
+    "flexhdp._validation": 0,
+    "flexhdp.errors": 0,
+    "flexhdp.argtypes": 0,
+    "flexhdp.paper": 0,
+    "flexhdp.provenance": 0,
+    "flexhdp.config": 1,
+    "flexhdp.envs": 1,
+    "flexhdp.llr": 1,
+    "flexhdp.results": 1,
+    "flexhdp.mlac": 2,
+    "flexhdp.reference": 2,
+    "flexhdp.training": 3,
+    "flexhdp.experiment": 4,
+    "flexhdp.plotting": 5,
+    "flexhdp.comparison": 5,
+    "flexhdp.report": 6,
+    "flexhdp.tuning": 7,
+    "flexhdp.cli": 8,
+    "flexhdp.__main__": 9,
+    "flexhdp": 10,
+}
+
+#: Source files allowed past MAX_LINES, each one concept that reads better whole.
+LONG_FILES: dict[str, str] = {}
+
+MAX_LINES = 500
+
+
+def _modules() -> dict[str, Path]:
+    mods = {}
+    for path in SRC.rglob("*.py"):
+        parts = path.relative_to(SRC).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        mods[".".join(parts)] = path
+    return mods
+
+
+def _imports(name: str, path: Path, mods: dict[str, Path]) -> set[str]:
+    """The project modules that ``name`` imports (a package's ``__init__`` counts as the package;
+    ``from pkg import sub`` counts as an import of ``pkg.sub`` only)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name in mods)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            subs = {f"{module}.{a.name}" for a in node.names} & mods.keys()
+            if subs:
+                found.update(subs)
+            if len(subs) < len(node.names) and module in mods:
+                found.add(module)
+    found.discard(name)
+    return found
+
+
+def _part(module: str) -> str:
+    """The entry of LAYERS that ``module`` belongs to (its longest matching prefix)."""
+    best = ""
+    for part in LAYERS:
+        if (module == part or module.startswith(part + ".")) and len(part) > len(best):
+            best = part
+    return best
+
+
+@pytest.fixture(scope="module")
+def graph() -> dict[str, set[str]]:
+    mods = _modules()
+    return {name: _imports(name, path, mods) for name, path in mods.items()}
+
+
+def test_every_module_has_a_layer(graph: dict[str, set[str]]) -> None:
+    assert [m for m in graph if not _part(m)] == []
+
+
+def test_no_back_edges(graph: dict[str, set[str]]) -> None:
+    bad = []
+    for module, targets in graph.items():
+        for target in targets:
+            a, b = _part(module), _part(target)
+            if a != b and LAYERS[a] <= LAYERS[b]:
+                bad.append(f"{module} -> {target}")
+    assert sorted(bad) == []
+
+
+def test_no_circles(graph: dict[str, set[str]]) -> None:
+    # A module that imports its own package's __init__ closes a circle through the re-exports.
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    circles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    assert circles == []
+
+
+def test_file_sizes() -> None:
+    long = {
+        str(p.relative_to(SRC)): n
+        for p in SRC.rglob("*.py")
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES
+    }
+    assert {f: n for f, n in long.items() if f not in LONG_FILES} == {}
