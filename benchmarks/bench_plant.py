@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexhdp.envs import Quadrotor2DEnv, QuadrotorParams
-from flexhdp.envs.quadrotor2d import CL_TABLE, derivative_kernel, step_kernel
+from flexhdp.envs.quadrotor_dynamics import CL_TABLE, derivative_kernel, step_kernel
 
 Array = NDArray[np.float64]
 

@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import joblib
+
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.experiment import run_study
 from flexhdp.results import read_curves
@@ -51,8 +53,6 @@ def main() -> None:
         wall = time.perf_counter() - t0
         curves = read_curves(out / "curves.csv")
         compute = {a: float(curves.matrix(a, "wall_time_s").sum()) for a in curves.agents}
-
-    import joblib
 
     workers = joblib.effective_n_jobs(args.jobs)
     total_compute = sum(compute.values())

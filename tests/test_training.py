@@ -4,12 +4,22 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from flexhdp.config import ExperimentConfig, apply_overrides, load_config
-from flexhdp.training import TrialResult, run_trial
+import flexhdp.envs  # noqa: F401 - registers the env ids
+from flexhdp.config import (
+    AgentConfig,
+    CurriculumConfig,
+    ExperimentConfig,
+    MemoryConfig,
+    apply_overrides,
+    load_config,
+)
+from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
+from flexhdp.training import TrialResult, run_trial, train
 
 
 def _short_ffa(episodes: int = 6, start: int = 4) -> ExperimentConfig:
@@ -52,10 +62,6 @@ def test_trial_result_record() -> None:
     same = ~differs[2:-1:2]
     assert np.all(np.abs(tr["policy_actions"][2:-1:2][same, 0]) == 1.0)
     # the return is the sum of rho(s_t, a_t) on the unperturbed action
-    import gymnasium as gym
-
-    import flexhdp.envs  # noqa: F401
-
     rho = gym.make("flexhdp/Quadrotor2D-v0").unwrapped.reward_function  # type: ignore[attr-defined]
     ret = sum(rho(s, a) for s, a in zip(tr["states"][:-1], tr["policy_actions"], strict=True))
     assert ret == pytest.approx(res.returns[0], rel=1e-12)
@@ -158,12 +164,6 @@ class _PendulumCost:
 def test_train_on_a_plain_gymnasium_env() -> None:
     """Any Box-space env works given the variable roles; without a pure transition the agent
     learns from the executed transition."""
-    import gymnasium as gym
-
-    from flexhdp.config import AgentConfig, CurriculumConfig, MemoryConfig
-    from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
-    from flexhdp.training import train
-
     env = gym.make("Pendulum-v1")
     task = TaskSpec.from_env(
         env, state_names=("c", "s", "w"), action_names=("u",), reward_function=_PendulumCost()
@@ -179,7 +179,7 @@ def test_train_on_a_plain_gymnasium_env() -> None:
         critic=MemoryConfig(10, 500, 0.0),
         model=MemoryConfig(10, 300, 0.0),
     )
-    cur = Curriculum(CurriculumConfig(states=("c", "s", "w"), actions=("u",)))
+    cur = Curriculum(CurriculumConfig(states=("c", "s", "w"), actions=("u",)), task)
     agent = MLACAgent(task, cfg, cur.states, cur.actions, np.random.default_rng(0))
     assert not agent.counterfactual
     res = train(agent, env, cur, 3, np.random.default_rng(1), record_episodes=[3], env_seed=0)

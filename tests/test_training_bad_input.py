@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from flexhdp.config import apply_overrides, config_to_dict, load_config
-from flexhdp.training import check_config, make_env, run_trial
+from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
+from flexhdp.training import check_config, make_env, run_trial, train
 
 
 @pytest.mark.parametrize("function", [run_trial, make_env, check_config])
@@ -41,3 +42,18 @@ def test_check_config_raises_what_a_trial_would_raise_at_its_start(override, err
 def test_check_config_returns_the_task() -> None:
     task = check_config(load_config("pendulum"))
     assert task.state_names == ("theta", "thetadot") and task.dt == pytest.approx(0.03)
+
+
+def test_train_checks_episodes_and_the_curriculum_task() -> None:
+    cfg = load_config("pendulum")
+    env = make_env(cfg)
+    task = TaskSpec.from_env(env)
+    rng = np.random.default_rng(0)
+    cur = Curriculum(cfg.curriculum, task)
+    agent = MLACAgent(task, cfg.agent, cur.states, cur.actions, rng)
+    with pytest.raises(ValueError, match=r"^The 'episodes' parameter of train must be an int >= 1"):
+        train(agent, env, cur, 0, rng)
+    ffa = load_config("paper-ffa")
+    quad = TaskSpec.from_env(make_env(ffa))
+    with pytest.raises(ValueError, match=r"^The 'curriculum' parameter of train must be built for"):
+        train(agent, env, Curriculum(ffa.curriculum, quad), 1, rng)

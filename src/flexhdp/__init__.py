@@ -9,6 +9,7 @@ Importing the package registers the Gymnasium environments ``flexhdp/Quadrotor2D
 ``flexhdp/MotorPendulum-v0``.
 """
 
+from flexhdp._version import __version__
 from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
 from flexhdp.envs import (
     MotorPendulumEnv,
@@ -19,8 +20,6 @@ from flexhdp.envs import (
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
 from flexhdp.training import TrialResult, run_trial, train
-
-__version__ = "0.1.0"
 
 __all__ = [
     "LLR",

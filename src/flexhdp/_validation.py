@@ -12,7 +12,6 @@ so a caller can write ``self.k = check_int(k, "k", "LLR", low=1)``.
 
 from __future__ import annotations
 
-import math
 import numbers
 from collections.abc import Collection, Iterable, Mapping
 from typing import Any, NoReturn
@@ -33,6 +32,7 @@ __all__ = [
     "describe",
     "fail",
     "reject_unknown",
+    "type_name",
 ]
 
 # Exact types that check_real accepts without the numbers.Real lookup (bool is not among them):
@@ -101,35 +101,44 @@ def check_real(
     allow_inf: bool = False,
 ) -> float:
     """A real number (not a bool), finite unless ``allow_inf``, inside the given interval."""
+    # Separate tests, each raising at once: this is the per-step path of the LLR, and the message
+    # is only built on failure. v - v is 0.0 for a finite v and NaN otherwise.
     if type(value) not in _FAST_REALS and (
         isinstance(value, bool) or not isinstance(value, numbers.Real)
     ):
-        _fail_real(param, owner, value, TypeError, low, high, low_inclusive, high_inclusive, allow_inf)
+        _fail_real(
+            TypeError, value, param, owner, low, high, low_inclusive, high_inclusive, allow_inf
+        )
     v = float(value)
-    if (
-        math.isnan(v)
-        or (not allow_inf and math.isinf(v))
-        or (low is not None and (v < low or (v == low and not low_inclusive)))
-        or (high is not None and (v > high or (v == high and not high_inclusive)))
-    ):
-        _fail_real(param, owner, value, ValueError, low, high, low_inclusive, high_inclusive, allow_inf)
+    if v - v != 0.0 and (not allow_inf or v != v):
+        _fail_real(
+            ValueError, value, param, owner, low, high, low_inclusive, high_inclusive, allow_inf
+        )
+    if low is not None and (v < low or (v == low and not low_inclusive)):
+        _fail_real(
+            ValueError, value, param, owner, low, high, low_inclusive, high_inclusive, allow_inf
+        )
+    if high is not None and (v > high or (v == high and not high_inclusive)):
+        _fail_real(
+            ValueError, value, param, owner, low, high, low_inclusive, high_inclusive, allow_inf
+        )
     return v
 
 
 def _fail_real(
+    exc: type[Exception],
+    value: Any,
     param: str,
     owner: str,
-    value: Any,
-    exc: type[Exception],
     low: float | None,
     high: float | None,
     low_inclusive: bool,
     high_inclusive: bool,
     allow_inf: bool,
 ) -> NoReturn:
-    # The message is only built on failure, so the check stays cheap on the per-step path.
-    kind = "a real number" if allow_inf else "a finite real number"
-    fail(param, owner, kind + _bounds(low, high, low_inclusive, high_inclusive), value, exc)
+    bounds = _bounds(low, high, low_inclusive, high_inclusive)
+    expected = f"a real number{bounds} (not NaN)" if allow_inf else f"a finite real number{bounds}"
+    fail(param, owner, expected, value, exc)
 
 
 def check_bool(value: Any, param: str, owner: str) -> bool:
@@ -158,7 +167,9 @@ def check_instance(value: Any, param: str, owner: str, types: type | tuple[type,
     """An instance of ``types``."""
     if not isinstance(value, types):
         names = types if isinstance(types, tuple) else (types,)
-        fail(param, owner, "a " + " or ".join(t.__name__ for t in names), value, TypeError)
+        first = names[0].__name__
+        article = "an" if first[0].lower() in "aeiou" else "a"
+        fail(param, owner, f"{article} " + " or ".join(t.__name__ for t in names), value, TypeError)
     return value
 
 
@@ -189,7 +200,9 @@ def check_array(
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         fail(param, owner, expected, describe(value), TypeError)
-    if arr.ndim != len(shape) or any(s not in (-1, a) for s, a in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(
+        s not in (-1, a) for s, a in zip(shape, arr.shape, strict=True)
+    ):
         fail(param, owner, expected, _Described(f"shape {arr.shape}"))
     bad = np.isnan(arr).any() if allow_inf else not np.isfinite(arr).all()
     if bad:
@@ -208,7 +221,7 @@ def check_vector(
     size: int | None = None,
     nonnegative: bool = False,
 ) -> NDArray[np.float64]:
-    """A new finite float64 array of shape ``(size,)``; ``size=None`` takes any non-empty 1-D one."""
+    """A new finite float64 array of shape ``(size,)``; ``size=None`` takes any non-empty one."""
     arr = check_array(value, param, owner, (-1 if size is None else size,), nonnegative=nonnegative)
     if arr.size == 0:
         fail(param, owner, "a non-empty real array of shape (n,)", value)
@@ -224,3 +237,8 @@ def reject_unknown(kwargs: Mapping[str, Any], owner: str, known: Collection[str]
                 f"{owner} got an unexpected keyword argument {key!r}. "
                 f"Valid arguments are: {', '.join(valid)}."
             )
+
+
+def type_name(value: Any) -> Any:
+    """What a message shows of a value whose contents would not help: the name of its type."""
+    return _Described(type(value).__name__)

@@ -1,4 +1,9 @@
-"""What the floating-point results of a run depend on, besides the code and the seeds.
+"""Where the results of a run come from: the software that made them and the machine.
+
+:func:`environment_info` records the software: the Python version, the versions of the
+packages a study uses, the git commit of the source tree (and whether it was modified) and the
+host. The rest of this module records what the floating-point results depend on besides the
+code and the seeds.
 
 Two runs of the same study with the same seeds give bit-identical returns on the same machine.
 On another machine they may not: the learning loop is chaotic, so a difference in the last bit
@@ -33,8 +38,8 @@ a few environment variables. :func:`collect` records these facts for ``manifest.
     The environment variables that change any of the above, where set (:data:`ENV_VARS`).
 
 Only the calling process is described: the trials of a study on a Dask cluster run on the
-workers, whose machines are not recorded here. Every part is collected defensively: a library
-or file that is missing gives ``None`` (or an empty list), never an error.
+workers, whose machines are not recorded here. Every part is collected defensively: a file
+that is missing or a query that fails gives ``None`` (or an empty list), never an error.
 """
 
 from __future__ import annotations
@@ -43,10 +48,16 @@ import os
 import platform
 import subprocess
 import sys
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-__all__ = ["CPUINFO", "ENV_VARS", "SIMD_FLAGS", "collect", "cpu_info"]
+import llvmlite.binding as llvm
+import numba
+import numpy
+import threadpoolctl
+
+__all__ = ["CPUINFO", "ENV_VARS", "SIMD_FLAGS", "collect", "cpu_info", "environment_info"]
 
 #: Where Linux describes the CPU.
 CPUINFO = Path("/proc/cpuinfo")
@@ -251,12 +262,10 @@ def _blas() -> list[dict[str, Any]]:
     numpy and scipy.linalg are imported first, so that the list does not depend on what the
     process happened to have loaded already.
     """
-    try:
-        import numpy  # noqa: F401
-        import scipy.linalg  # noqa: F401
-        import threadpoolctl
-    except ImportError:
-        return []
+    # Imported for its side effect, here rather than at the top: scipy is slow to import, and
+    # only a study's manifest needs its BLAS loaded.
+    import scipy.linalg  # noqa: F401
+
     keys = (
         "user_api",
         "internal_api",
@@ -274,11 +283,7 @@ def _blas() -> list[dict[str, Any]]:
     return [{k: lib.get(k) for k in keys if k in lib} for lib in info]
 
 
-def _numpy_features() -> dict[str, Any] | None:
-    try:
-        import numpy
-    except ImportError:
-        return None
+def _numpy_features() -> dict[str, Any]:
     umath: Any = None
     for name in ("numpy._core._multiarray_umath", "numpy.core._multiarray_umath"):
         try:
@@ -295,12 +300,7 @@ def _numpy_features() -> dict[str, Any] | None:
     }
 
 
-def _numba() -> dict[str, Any] | None:
-    try:
-        import llvmlite.binding as llvm
-        import numba
-    except ImportError:
-        return None
+def _numba() -> dict[str, Any]:
     config: Any = numba.config
     try:
         cpu_name = getattr(config, "CPU_NAME", None) or llvm.get_host_cpu_name()
@@ -311,6 +311,7 @@ def _numba() -> dict[str, Any] | None:
         features = str(config.CPU_FEATURES)  # NUMBA_CPU_FEATURES, as numba compiles with it
     else:
         try:  # numba's own view: the host's features less AVX where NUMBA_ENABLE_AVX=0
+            # numba.core is internal and may move between versions: imported where it is guarded.
             from numba.core.codegen import get_host_cpu_features
 
             flat = str(get_host_cpu_features())
@@ -329,3 +330,71 @@ def _libc() -> dict[str, str | None]:
     except (OSError, ValueError):
         name, version = "", ""
     return {"name": name or None, "version": version or None}
+
+
+#: The packages whose versions :func:`environment_info` records (None where not installed).
+_PACKAGES = (
+    "flexhdp",
+    "numpy",
+    "scipy",
+    "numba",
+    "llvmlite",
+    "threadpoolctl",
+    "gymnasium",
+    "joblib",
+    "matplotlib",
+    "tqdm",
+    "tomli_w",
+    "distributed",
+)
+
+
+def environment_info() -> dict[str, Any]:
+    """Versions, git commit and host, for ``manifest.json``.
+
+    Returns
+    -------
+    dict
+        ``{"python": ..., "packages": {name: version or None}, "git": {"commit", "dirty"} or
+        None, "host": {"name", "platform", "machine", "cpu_count"}}``.
+    """
+    packages: dict[str, str | None] = {}
+    for name in _PACKAGES:
+        try:
+            packages[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            packages[name] = None
+    return {
+        "python": sys.version.split()[0],
+        "packages": packages,
+        "git": _git_info(),
+        "host": {
+            "name": platform.node(),
+            "platform": platform.platform(),
+            "machine": platform.machine(),
+            "cpu_count": os.cpu_count(),
+        },
+    }
+
+
+def _git_info() -> dict[str, Any] | None:
+    """Commit of the source tree the package was imported from, if it is a git checkout, and
+    whether the package's files differ from it (``dirty``)."""
+    src = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=src, capture_output=True, text=True, timeout=10
+        )
+        if commit.returncode != 0:
+            return None
+        # Only the package's own source counts: results written into the checkout do not.
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=normal", "--", "."],
+            cwd=src,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}

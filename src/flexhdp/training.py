@@ -20,7 +20,9 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from flexhdp._validation import check_instance, check_int, fail, type_name
 from flexhdp.config import ExperimentConfig
+from flexhdp.envs import make as make_registered_env
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
@@ -84,7 +86,7 @@ def train(
     env : gymnasium.Env
         The environment (Box spaces); must be the one ``agent.task`` describes.
     curriculum : Curriculum
-        Phases of the variable set; validated against ``agent.task`` here.
+        Phases of the variable set, built for a task with the variables of ``agent.task``.
     episodes : int
         Number of episodes (>= 1).
     rng : numpy.random.Generator
@@ -98,11 +100,11 @@ def train(
     -------
     TrialResult
     """
-    if isinstance(episodes, bool) or not isinstance(episodes, int | np.integer) or episodes < 1:
-        raise ValueError(
-            f"The 'episodes' parameter of train must be an int >= 1. Got {episodes!r} instead."
-        )
-    curriculum.validate(agent.task)
+    check_int(episodes, "episodes", "train", low=1)
+    names = (agent.task.state_names, agent.task.action_names)
+    built_for = (curriculum.task.state_names, curriculum.task.action_names)
+    if built_for != names:
+        fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
     record = {int(e) for e in record_episodes}
     terminal_step = agent.task.transition is not None
     returns = np.zeros(episodes)
@@ -196,10 +198,10 @@ def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
         If ``config.env.id`` is not a registered environment id (the message names
         ``env.id``).
     """
-    from flexhdp import envs
-
     _check_config_type(config, "make_env")
-    return envs.make(config.env.id, param="env.id", disable_env_checker=True, **config.env.kwargs)
+    return make_registered_env(
+        config.env.id, param="env.id", disable_env_checker=True, **config.env.kwargs
+    )
 
 
 def _check_config_type(config: Any, owner: str) -> None:
@@ -209,11 +211,8 @@ def _check_config_type(config: Any, owner: str) -> None:
             if isinstance(config, dict)
             else ""
         )
-        raise TypeError(
-            f"The 'config' parameter of {owner} must be an ExperimentConfig, e.g. "
-            f"flexhdp.config.load_config('paper-ffa'){hint}. "
-            f"Got {type(config).__name__} instead."
-        )
+        expected = f"an ExperimentConfig, e.g. flexhdp.config.load_config('paper-ffa'){hint}"
+        fail("config", owner, expected, type_name(config), TypeError)
 
 
 def check_config(config: ExperimentConfig) -> TaskSpec:
@@ -244,10 +243,9 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
 def _build(
     config: ExperimentConfig, env: gym.Env[Any, Any], agent_rng: np.random.Generator
 ) -> tuple[TaskSpec, Curriculum, MLACAgent]:
-    """The task, validated curriculum and agent of ``config`` on ``env``."""
+    """The task, curriculum (checked against the task) and agent of ``config`` on ``env``."""
     task = TaskSpec.from_env(env)
-    curriculum = Curriculum(config.curriculum)
-    curriculum.validate(task)
+    curriculum = Curriculum(config.curriculum, task)
     agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
     return task, curriculum, agent
 
@@ -285,11 +283,7 @@ def run_trial(
     TrialResult
     """
     _check_config_type(config, "run_trial")
-    if not isinstance(seed, np.random.SeedSequence):
-        raise TypeError(
-            "The 'seed' parameter of run_trial must be a numpy.random.SeedSequence. "
-            f"Got {seed!r} instead."
-        )
+    check_instance(seed, "seed", "run_trial", np.random.SeedSequence)
     env = make_env(config)
     try:
         _, curriculum, agent = _build(config, env, np.random.default_rng(_child(seed, 0)))

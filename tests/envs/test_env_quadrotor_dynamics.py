@@ -7,9 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from flexhdp.envs.quadrotor2d import (
+from flexhdp.envs.quadrotor_dynamics import (
     CL_TABLE,
-    QuadrotorParams,
     _lift_coefficient,
     derivative,
     derivative_kernel,
@@ -17,6 +16,7 @@ from flexhdp.envs.quadrotor2d import (
     step,
     step_kernel,
 )
+from flexhdp.envs.quadrotor_params import QuadrotorParams
 
 P = QuadrotorParams()
 P_NO_FLAP = QuadrotorParams(blade_flapping=False)

@@ -11,7 +11,8 @@ import pytest
 
 import flexhdp.envs
 from flexhdp.envs import ModelBasedTask, Quadrotor2DEnv, QuadrotorParams
-from flexhdp.envs.quadrotor2d import is_out_of_bounds, rotor_speeds, step
+from flexhdp.envs.quadrotor2d import is_out_of_bounds
+from flexhdp.envs.quadrotor_dynamics import rotor_speeds, step
 
 S0 = np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0])
 ENV_ID = "flexhdp/Quadrotor2D-v0"

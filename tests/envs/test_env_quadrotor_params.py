@@ -9,7 +9,7 @@ import pickle
 import numpy as np
 import pytest
 
-from flexhdp.envs.quadrotor2d import N_PACKED, P_KAPPA, P_KT, P_OMEGA_LO, QuadrotorParams
+from flexhdp.envs.quadrotor_params import N_PACKED, P_KAPPA, P_KT, P_OMEGA_LO, QuadrotorParams
 
 
 def test_derived_constants_match_spec() -> None:

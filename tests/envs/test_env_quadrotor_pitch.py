@@ -10,7 +10,7 @@ import pytest
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.envs import Quadrotor2DEnv, QuadrotorParams
-from flexhdp.envs.quadrotor2d import step
+from flexhdp.envs.quadrotor_dynamics import step
 
 S0 = np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0])
 UNWRAPPED = QuadrotorParams()

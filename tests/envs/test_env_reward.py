@@ -79,12 +79,16 @@ def test_weights_are_read_only_copies() -> None:
         ((SD, WS, [-1.0, 1.0]), "Wa"),
         (([], [], WA), "s_desired"),
         ((np.zeros((2, 3)), WS, WA), "s_desired"),
-        ((SD, WS, "heavy"), "Wa"),
     ],
 )
 def test_bad_weights(args: tuple[object, object, object], name: str) -> None:
     with pytest.raises(ValueError, match=f"The '{name}' parameter of QuadraticReward must be"):
         QuadraticReward(*args)  # type: ignore[arg-type]
+
+
+def test_weights_of_the_wrong_type() -> None:
+    with pytest.raises(TypeError, match="The 'Wa' parameter of QuadraticReward must be"):
+        QuadraticReward(SD, WS, "heavy")
 
 
 def test_bad_shapes_on_call() -> None:

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 from flexhdp.llr import LLR
-from flexhdp.llr.kernels import affine_fit
+from flexhdp.llr._linalg import affine_fit
 
 SETTINGS = settings(max_examples=25, deadline=None)
 

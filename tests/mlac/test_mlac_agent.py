@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from _mlac_helpers import DT, double_integrator, make_config, make_task
 
+from flexhdp.config import MemoryConfig
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
 
@@ -138,7 +139,7 @@ def test_model_insertion_by_prediction_error() -> None:
     np.testing.assert_allclose(agent.model.inputs[-1], [-0.2, 0.04])
     np.testing.assert_allclose(agent.model.outputs[-1], s_tp1[:2] - S_T[:2])
     # an error below sqrt(eps_pm) is not inserted
-    agent = filled_agent(model=make_config().model.__class__(k=3, capacity=100, tolerance=1e-3))
+    agent = filled_agent(model=MemoryConfig(k=3, capacity=100, tolerance=1e-3))
     a_t = agent.act(S_T)
     agent.learn(S_T, a_t, a_t, double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0]))
     assert len(agent.model) == 4
@@ -160,8 +161,6 @@ def test_insertion_while_fewer_than_k() -> None:
 
 
 def test_tolerance_rule_for_actor_and_critic() -> None:
-    from flexhdp.config import MemoryConfig
-
     big = MemoryConfig(k=3, capacity=100, tolerance=10.0)
     agent = filled_agent(actor=big, critic=big)
     step(agent)  # mean neighbour distance ~0.65 < 10 * sqrt(2) and N >= k
@@ -267,6 +266,17 @@ def test_learning_transition(mode: str) -> None:
     else:
         np.testing.assert_allclose(agent.model.inputs[-1], [-0.2, 0.5])
         np.testing.assert_allclose(agent.model.outputs[-1], s_tp1[:2] - S_T[:2])
+
+
+def test_an_executed_action_equal_to_the_policy_action_is_unperturbed() -> None:
+    # the measured next state is learned from, as when explore() returns a_t itself; the task's
+    # transition (the exact double integrator) would insert nothing
+    agent = filled_agent(transition="counterfactual")
+    a_t = agent.act(S_T)
+    s_tp1 = double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0])
+    agent.learn(S_T, a_t, a_t.copy(), s_tp1)
+    assert len(agent.model) == 5
+    np.testing.assert_allclose(agent.model.outputs[-1], s_tp1[:2] - S_T[:2])
 
 
 def test_counterfactual_needs_transition() -> None:
@@ -382,3 +392,9 @@ def test_model_bounds_saturate_the_predicted_increment_only() -> None:
 def test_model_bounds_name_a_state() -> None:
     with pytest.raises(ValueError, match=r"'agent.model_bounds' parameter .* 'q'"):
         filled_agent(model_bounds={"q": (0.0, 1.0)})
+
+
+def test_scales_name_a_variable() -> None:
+    scales = {"p": 1.0, "v": 1.0, "w": 1.0, "u": 1.0, "b": 1.0, "bogus": 1.0}
+    with pytest.raises(ValueError, match=r"'agent.scales' parameter .* Got 'bogus' instead"):
+        filled_agent(scales=scales)

@@ -20,40 +20,53 @@ def quad_task() -> TaskSpec:
     return TaskSpec.from_env(gym.make("flexhdp/Quadrotor2D-v0"))
 
 
-def test_ffa_schedule() -> None:
-    cur = Curriculum(load_config("paper-ffa").curriculum)
+def test_ffa_schedule(quad_task: TaskSpec) -> None:
+    cur = Curriculum(load_config("paper-ffa").curriculum, quad_task)
     assert [cur.exploration_interval(e) for e in (1, 75, 76, 150)] == [2, 2, 3, 3]
     assert [cur.holds(e) for e in (75, 76, 77, 78, 79)] == [False, True, True, True, False]
     assert [cur.phase_number(e) for e in (1, 75, 76, 150)] == [1, 1, 2, 2]
     assert cur.starts_phase(76) and not cur.starts_phase(75)
-    sfa = Curriculum(load_config("paper-sfa").curriculum)
+    sfa = Curriculum(load_config("paper-sfa").curriculum, quad_task)
     assert sfa.states == ("z", "zdot", "theta", "thetadot")
     assert sfa.actions == ("a1", "a2")
     assert not any(sfa.holds(e) for e in range(1, 151))
 
 
-def _with_phase(changes: tuple[VariableChange, ...], states: tuple[str, ...] = ("z", "zdot")):
+def _with_phase(
+    task: TaskSpec, changes: tuple[VariableChange, ...], states: tuple[str, ...] = ("z", "zdot")
+) -> Curriculum:
     cfg = load_config("paper-ffa")
     phase = PhaseConfig(name="grow", start_episode=10, changes=changes)
     cur = dataclasses.replace(cfg.curriculum, states=states, phases=(phase,))
-    return Curriculum(cur)
+    return Curriculum(cur, task)
 
 
 def test_validation_against_env(quad_task: TaskSpec) -> None:
-    Curriculum(load_config("paper-ffa").curriculum).validate(quad_task)
-    Curriculum(load_config("paper-sfa").curriculum).validate(quad_task)
+    Curriculum(load_config("paper-ffa").curriculum, quad_task)
+    Curriculum(load_config("paper-sfa").curriculum, quad_task)
+    _with_phase(
+        quad_task,
+        (
+            VariableChange(op="add_state", variable="theta"),
+            VariableChange(op="add_state", variable="thetadot"),
+        ),
+    )
     with pytest.raises(ValueError, match=r"Phase 'grow'.*'variable'.*'psi' does not exist"):
-        _with_phase((VariableChange(op="add_state", variable="psi"),)).validate(quad_task)
+        _with_phase(quad_task, (VariableChange(op="add_state", variable="psi"),))
     with pytest.raises(ValueError, match=r"Phase 'grow'.*'a3' does not exist"):
-        _with_phase((VariableChange(op="add_action", variable="a3"),)).validate(quad_task)
+        _with_phase(quad_task, (VariableChange(op="add_action", variable="a3"),))
+    with pytest.raises(ValueError, match=r"initial phase \(curriculum.actions\).*'a9' does not"):
+        Curriculum(
+            dataclasses.replace(load_config("paper-ffa").curriculum, actions=("a9",)), quad_task
+        )
     # a position without its rate (Section IV.B)
     with pytest.raises(ValueError, match=r"Phase 'grow'.*'theta' is active without its rate"):
-        _with_phase((VariableChange(op="add_state", variable="theta"),)).validate(quad_task)
+        _with_phase(quad_task, (VariableChange(op="add_state", variable="theta"),))
     with pytest.raises(ValueError, match=r"initial phase.*'z' is active without its rate"):
-        _with_phase((), states=("z",)).validate(quad_task)
+        _with_phase(quad_task, (), states=("z",))
     # removing a rate whose position stays
     with pytest.raises(ValueError, match=r"Phase 'grow'.*'z' is active without its rate 'zdot'"):
-        _with_phase((VariableChange(op="remove_state", variable="zdot"),)).validate(quad_task)
+        _with_phase(quad_task, (VariableChange(op="remove_state", variable="zdot"),))
 
 
 def _phase1_agent(task: TaskSpec, n: int, rng: np.random.Generator) -> MLACAgent:
@@ -77,7 +90,7 @@ def test_ffa_expansion_of_all_three_memories(quad_task: TaskSpec) -> None:
     agent = _phase1_agent(quad_task, n, rng)
     old_actor = agent.actor.inputs.copy(), agent.actor.outputs.copy()
     old_critic = agent.critic.inputs.copy(), agent.critic.outputs.copy()
-    cur = Curriculum(load_config("paper-ffa").curriculum)
+    cur = Curriculum(load_config("paper-ffa").curriculum, quad_task)
     cur.apply_phase(agent, 76, rng)
 
     # variable sets and index arrays (data, not phase branches)
@@ -130,7 +143,7 @@ def test_intermediate_purge_uses_the_change_capacity(quad_task: TaskSpec) -> Non
     # then x3 -> 9000 (< 9500)
     rng = np.random.default_rng(8)
     agent = _phase1_agent(quad_task, 1200, rng)
-    cur = Curriculum(load_config("paper-ffa").curriculum)
+    cur = Curriculum(load_config("paper-ffa").curriculum, quad_task)
     cur.apply_phase(agent, 76, rng)
     assert len(agent.actor) == len(agent.critic) == 9000
 
@@ -144,7 +157,8 @@ def test_keep_model_with_zero_values(quad_task: TaskSpec) -> None:
     cur = Curriculum(
         dataclasses.replace(
             cfg.curriculum, phases=(PhaseConfig(name="a2", start_episode=3, changes=(change,)),)
-        )
+        ),
+        quad_task,
     )
     cur.apply_phase(agent, 3, rng)
     assert len(agent.model) == 200
@@ -162,7 +176,7 @@ def test_remove_and_re_add_action(quad_task: TaskSpec) -> None:
     assert agent.model.input_names == ("zdot", "thetadot", "a1")
     a_t = agent.act(np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0]))
     assert a_t[1] == 0.0  # inactive actions are sent as 0
-    with pytest.raises(ValueError, match="already active"):
+    with pytest.raises(ValueError, match=r"must be an inactive action \(active: a1\)"):
         agent.add_action("a1", rng=rng)
 
 
@@ -170,15 +184,20 @@ def test_activation_errors_name_the_variable(quad_task: TaskSpec) -> None:
     rng = np.random.default_rng(12)
     cfg = load_config("paper-sfa")
     agent = MLACAgent(quad_task, cfg.agent, cfg.curriculum.states, cfg.curriculum.actions, rng)
-    with pytest.raises(ValueError, match=r"^The state 'z' is already active\.$"):
+    not_yet = r"^The 'name' parameter of MLACAgent\.add_{0} must be an inactive {0}"
+    with pytest.raises(ValueError, match=not_yet.format("state") + r" \(active: z, zdot, theta, "):
         agent.add_state("z", rng=rng)
-    with pytest.raises(ValueError, match=r"^The action 'a1' is already active\.$"):
+    with pytest.raises(
+        ValueError, match=not_yet.format("action") + r" \(active: a1, a2\)\. Got 'a1' "
+    ):
         agent.add_action("a1", rng=rng)
-    with pytest.raises(ValueError, match=r"^The state 'x' is not active \(active: \['z', "):
+    active = r"^The 'name' parameter of MLACAgent\.remove_{0} must be an active {0} "
+    with pytest.raises(ValueError, match=active.format("state") + r"\(z, zdot, .*Got 'x' "):
         agent.remove_state("x")
-    with pytest.raises(ValueError, match=r"^The action 'a3' is not active \(active: \['a1', "):
+    with pytest.raises(ValueError, match=active.format("action") + r"\(a1, a2\)\. Got 'a3' "):
         agent.remove_action("a3")
-    with pytest.raises(ValueError, match=r"^The 'name' parameter of MLACAgent names 'w'"):
+    unknown = r"^The 'name' parameter of MLACAgent must be one of the environment's states \(x, z,"
+    with pytest.raises(ValueError, match=unknown + r".*\)\. Got 'w' instead\.$"):
         agent.add_state("w", rng=rng)
     assert agent.states == cfg.curriculum.states and agent.actions == cfg.curriculum.actions
 

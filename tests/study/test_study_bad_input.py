@@ -9,11 +9,13 @@ import pytest
 from study_helpers import TINY, assert_same_records
 
 from flexhdp import results
-from flexhdp.cli import EXIT_FILES, main
+from flexhdp.cli import main
 from flexhdp.config import apply_overrides, load_config
+from flexhdp.errors import EXIT_FILES
 from flexhdp.experiment import StudyMismatchError, map_trials, run_study
 from flexhdp.plotting import plot_study
 from flexhdp.results import DamagedFileWarning
+from flexhdp.results import files as results_files
 
 SETS = [x for item in TINY if not item.startswith("episodes=") for x in ("--set", item)]
 RUN = ["--episodes", "2", "--jobs", "1", "--quiet", "--no-report", *SETS]
@@ -56,6 +58,7 @@ def copy_of(finished, tmp_path):
         ('env.id="Quadrotor2D-v0"', "Did you mean 'flexhdp/Quadrotor2D-v0'?"),
         ("env.kwargs.bogus=1", "unexpected keyword argument 'bogus'"),
         ('curriculum.states=["x", "wobble"]', "'wobble' does not exist"),
+        ("agent.scales.bogus=1", "'agent.scales' parameter of MLACAgent must be one of"),
     ],
 )
 def test_a_config_that_cannot_run_exits_2_and_writes_nothing(tmp_path, capsys, override, message):
@@ -83,7 +86,7 @@ def test_an_unknown_env_id_names_the_value_and_flexhdps_ids(tmp_path, capsys):
 
 
 def test_run_study_refuses_what_is_not_a_configuration(tmp_path):
-    with pytest.raises(TypeError, match=r"map agent names to ExperimentConfig.*Got dict"):
+    with pytest.raises(TypeError, match=r"mapping of agent names to ExperimentConfig.*'episodes'"):
         run_study({"a": {"episodes": 2}}, tmp_path / "out", trials=1, root_seed=0, progress=False)
     assert not (tmp_path / "out").exists()
 
@@ -229,10 +232,11 @@ def test_out_under_a_regular_file_exits_3(tmp_path, capsys):
 
 
 def _refuse_writes(monkeypatch):
-    def refuse(path, mode="wb"):
-        raise PermissionError(13, "Permission denied", str(path))
+    # Every results file is written through a temporary file next to it: refuse to make one.
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(results, "atomic_write", refuse)
+    monkeypatch.setattr(results_files.tempfile, "mkstemp", refuse)
 
 
 def test_an_unwritable_results_directory_exits_3_for_experiment(tmp_path, monkeypatch, capsys):
@@ -283,6 +287,32 @@ def test_a_damaged_curves_file_exits_3(copy_of, capsys, command, content, messag
     err = capsys.readouterr().err
     assert f"flexhdp {command[0]}: error: '{curves}'" in err and message in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["experiment", "paper-sfa", "--trials", "2", *RUN, "--seed", "3", "--out"],
+        ["report", "--no-bounds"],
+    ],
+)
+def test_a_damaged_study_config_exits_3_for_every_command_that_reads_it(copy_of, capsys, command):
+    # A damaged file is a file error (3), not another study (2): nothing is written either way.
+    config = copy_of / results.CONFIG
+    config.write_bytes(b"[study\nagents = ")
+    before = _snapshot(copy_of)
+    if command[0] == "experiment":
+        argv = [*command, str(copy_of)]
+    else:
+        argv = [command[0], str(copy_of), *command[1:]]
+    assert main(argv) == EXIT_FILES
+    err = capsys.readouterr().err
+    assert f"flexhdp {command[0]}: error: '{config}' cannot be read as a study configuration" in err
+    assert "Traceback" not in err
+    if command[0] == "experiment":
+        assert _snapshot(copy_of) == before
+    with pytest.raises(results.ResultsFileError, match="study configuration"):
+        _study(copy_of)
 
 
 def test_read_curves_reports_a_non_numeric_value_with_the_file(copy_of):

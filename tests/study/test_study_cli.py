@@ -140,7 +140,10 @@ def _snapshot(root):
     [
         (["experiment", "paper-fa"], "Did you mean"),
         (["experiment", "paper-ffa", "--set", "agent.alpha_actr=0.1"], "alpha_actor"),
-        (["experiment", "paper-ffa", "--set", "agent.actor.k=1.5"], "agent.actor.k"),
+        (
+            ["experiment", "paper-ffa", "--set", "agent.actor.k=1.5"],
+            "'k' parameter of [agent.actor]",
+        ),
         (["experiment", "paper-ffa", "--set", "agent.actor.k"], "key=value"),
         (["train", "no-such-preset"], "preset name"),
         (["plot", "."], "not a results directory"),
@@ -259,7 +262,7 @@ def test_reproduce_takes_a_tuned_preset_and_keeps_the_paper_comparison(tmp_path)
     import tomli_w
 
     from flexhdp.config import apply_overrides, config_to_dict, load_config
-    from flexhdp.plotting import paper_final_median
+    from flexhdp.paper import paper_final_median
 
     tuned = apply_overrides(load_config("paper-ffa"), ["name='paper-ffa-tuned'"])
     path = tmp_path / "best.toml"

@@ -156,12 +156,6 @@ def test_metric_values():
         comparison.metric_values(r, "median")
 
 
-def test_last_episodes_is_the_reports():
-    from flexhdp.report import LAST_EPISODES
-
-    assert comparison.LAST_EPISODES == LAST_EPISODES
-
-
 def test_holm_against_hand_computed_values():
     adjusted, reject = comparison.holm([0.01, 0.04, 0.03, 0.005], 0.05)
     np.testing.assert_allclose(adjusted, [0.03, 0.06, 0.06, 0.02])

@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexhdp.envs.quadrotor2d import QuadrotorParams, paper_reward
-from flexhdp.optimal_control import (
+from flexhdp.envs.quadrotor2d import paper_reward
+from flexhdp.envs.quadrotor_params import QuadrotorParams
+from flexhdp.reference import (
     LinearPlant,
     QuadrotorPlant,
     adjoint_gradient,
+    exploration_reference,
     solve_open_loop,
     task_bounds,
 )
@@ -119,11 +121,25 @@ def test_solve_open_loop_rejects_bad_input():
         solve_open_loop(
             plant, [0.0], [1.0], [1.0], [1.0], horizon=2, action_low=[1], action_high=[-1]
         )
+    with pytest.raises(ValueError, match=r"'action_high' parameter.*shape \(1,\)"):
+        solve_open_loop(
+            plant, [0.0], [1.0], [1.0], [1.0], horizon=2, action_low=[-1], action_high=[1, 1]
+        )
+    with pytest.raises(ValueError, match=r"'initial_guesses\[one\]' parameter.*shape \(2, 1\)"):
+        solve_open_loop(
+            plant,
+            [0.0],
+            [1.0],
+            [1.0],
+            [1.0],
+            horizon=2,
+            action_low=[-1],
+            action_high=[1],
+            initial_guesses={"one": np.zeros((3, 1))},
+        )
 
 
 def test_exploration_reference_without_perturbations_is_the_pd_return():
-    from flexhdp.optimal_control import exploration_reference
-
     b = task_bounds("flexhdp/Quadrotor2D-v0")
     # j larger than the episode: nothing is ever perturbed, so every episode is the PD flight.
     quiet = exploration_reference(
@@ -155,4 +171,13 @@ def test_exploration_reference_without_perturbations_is_the_pd_return():
             interval=2,
             exploration_fraction=0.3,
             active_actions=["a3"],
+        )
+    with pytest.raises(ValueError, match="'interval' parameter of exploration_reference"):
+        exploration_reference(
+            "flexhdp/Quadrotor2D-v0",
+            None,
+            pd_gains=(1, 0),
+            interval=0,
+            exploration_fraction=0.3,
+            active_actions=["a1"],
         )

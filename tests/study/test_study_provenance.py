@@ -1,11 +1,10 @@
-"""flexhdp.provenance: the machine facts in manifest.json, per run."""
+"""flexhdp.provenance: the software and the machine facts in manifest.json, per run."""
 
 from __future__ import annotations
 
 import json
 
 import numpy as np
-import pytest
 
 from flexhdp import provenance, results
 from flexhdp.experiment import run_study
@@ -127,17 +126,8 @@ def test_the_manifest_records_the_machine_of_every_run(tmp_path, configs, monkey
     assert second["trials_run"] == 1
 
 
-@pytest.mark.parametrize("name", ["numpy", "numba"])
-def test_a_missing_library_gives_none(monkeypatch, name):
-    import builtins
-
-    real = builtins.__import__
-
-    def fake(mod, *args, **kwargs):
-        if mod == name or mod.startswith(f"{name}.") or (name == "numba" and mod == "llvmlite"):
-            raise ImportError(mod)
-        return real(mod, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", fake)
-    fn = provenance._numpy_features if name == "numpy" else provenance._numba
-    assert fn() is None
+def test_environment_info_has_versions():
+    info = provenance.environment_info()
+    assert info["packages"]["numpy"] == np.__version__
+    assert info["host"]["cpu_count"] >= 1
+    assert results.environment_info is provenance.environment_info

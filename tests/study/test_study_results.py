@@ -105,9 +105,3 @@ def test_atomic_write_keeps_old_file_on_error(tmp_path):
         raise RuntimeError("killed while writing")
     assert path.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]
-
-
-def test_environment_info_has_versions():
-    info = results.environment_info()
-    assert info["packages"]["numpy"] == np.__version__
-    assert info["host"]["cpu_count"] >= 1

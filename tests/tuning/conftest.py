@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from tuning_helpers import TINY_FFA, TINY_SFA
 
+from flexhdp.config import apply_overrides, load_config
 from flexhdp.tuning import Parameter, SearchSpace
 
 
@@ -22,13 +23,9 @@ def synthetic_space() -> SearchSpace:
 
 @pytest.fixture
 def tiny_ffa():
-    from flexhdp.config import apply_overrides, load_config
-
     return apply_overrides(load_config("paper-ffa"), TINY_FFA)
 
 
 @pytest.fixture
 def tiny_sfa():
-    from flexhdp.config import apply_overrides, load_config
-
     return apply_overrides(load_config("paper-sfa"), TINY_SFA)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from tuning_helpers import synthetic, synthetic_optimum
 
-from flexhdp.tuning import tune_function
+from flexhdp.tuning import Parameter, SearchSpace, tune_function
 from flexhdp.tuning.optimiser import (
     optimiser_random_state,
     propose_expected_improvement,
@@ -113,8 +113,6 @@ def test_failed_evaluations_count_as_the_worst_seen(synthetic_space):
 
 
 def test_a_repeated_proposal_is_replaced_on_a_tiny_integer_space():
-    from flexhdp.tuning import Parameter, SearchSpace
-
     space = SearchSpace((Parameter("k", ("k",), 1, 3, "int"),))
     observed = [{"k": 1}, {"k": 2}]
     values = [-1.0, 0.0]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 import pytest
 from tuning_helpers import synthetic
@@ -95,15 +96,16 @@ def test_start_point_is_evaluated_first(tmp_path, synthetic_space):
     )
     assert [r.source for r in result.records] == ["start", "random", "expected-improvement"]
     assert result.records[0].params == start
-    with pytest.raises(ValueError, match=r"'x2' must be an int in \[0, 15\]\. Got 2\.5"):
+    with pytest.raises(
+        ValueError,
+        match=r"'x2' parameter of the search space must be an int in \[0, 15\]\. Got 2\.5",
+    ):
         tune_function(
             synthetic, synthetic_space, tmp_path / "bad", evaluations=1, start={**start, "x2": 2.5}
         )
 
 
 def test_history_files_get_ordinary_permissions(tmp_path, synthetic_space):
-    import os
-
     tune_function(synthetic, synthetic_space, tmp_path, evaluations=1, initial=1)
     umask = os.umask(0)
     os.umask(umask)

@@ -107,22 +107,31 @@ def test_default_space_by_name_through_load_space():
         (
             'key="agent.alpha_actor"\nlow=0.5\nhigh=0.5',
             ValueError,
-            r"'agent.alpha_actor'.*low < high",
+            r"'high' parameter of search-space parameter 'agent.alpha_actor' must be greater "
+            r"than its 'low' bound 0.5",
         ),
-        ('key="agent.alpha_actor"\nlow=0.9\nhigh=0.1', ValueError, r"low=0.9, high=0.1"),
+        (
+            'key="agent.alpha_actor"\nlow=0.9\nhigh=0.1',
+            ValueError,
+            r"greater than its 'low' bound 0.9. Got 0.1",
+        ),
         # wrong bound types
         (
             'name="k"\nkey="agent.actor.k"\ntype="int"\nlow=5.5\nhigh=9',
             TypeError,
-            r"int search-space parameter 'k'.*5.5",
+            r"'low' parameter of search-space parameter 'k' must be an int. Got 5.5",
         ),
-        ('key="agent.alpha_actor"\nlow="small"\nhigh=1.0', TypeError, r"'low' bound .*'small'"),
+        (
+            'key="agent.alpha_actor"\nlow="small"\nhigh=1.0',
+            TypeError,
+            r"'low' parameter .* real number.*'small'",
+        ),
         ('key="agent.alpha_actor"\nlow=0.1\nhigh=1.0\ntype="real"', ValueError, r"'type'.*'real'"),
         # log scale with non-positive bounds
         (
             'name="lr"\nkey="agent.alpha_actor"\nlow=0.0\nhigh=1.0\nlog=true',
             ValueError,
-            r"log-scale search-space parameter 'lr' must be > 0",
+            r"'low' parameter of search-space parameter 'lr' must be > 0 on a log scale",
         ),
         # schema mistakes
         ('key="agent.alpha_actor"\nlow=0.1\nhihg=1.0', ValueError, r"did you mean 'high'"),
@@ -152,6 +161,18 @@ def test_duplicate_names_and_keys_are_rejected():
         SearchSpace.from_dict({"parameter": []})
 
 
+def test_space_files_name_unknown_fields_and_bad_toml(tmp_path):
+    table = '[[parameter]]\nkey = "agent.alpha_actor"\nlow = 0.1\nhigh = 1.0\n'
+    typo = _space_file(tmp_path, 'descripton = "lr"\n' + table)
+    with pytest.raises(
+        ValueError, match=r"unknown field\(s\) 'descripton' \(did you mean 'description'"
+    ):
+        load_space(typo)
+    broken = _space_file(tmp_path, table + "log = \n")
+    with pytest.raises(ValueError, match=r"search space 'space.toml' is not valid TOML"):
+        load_space(broken)
+
+
 def test_validation_against_the_config_names_parameter_and_key():
     config = load_config("paper-sfa")
     unknown = SearchSpace((Parameter("lr", ("agent.alpha_actr",), 0.1, 1.0),))
@@ -160,10 +181,10 @@ def test_validation_against_the_config_names_parameter_and_key():
     ):
         unknown.validate_for(config)
     int_for_float = SearchSpace((Parameter("lr", ("agent.alpha_actor",), 1, 5, "int"),))
-    with pytest.raises(TypeError, match=r"'lr' is declared type 'int'.*declare type 'float'"):
+    with pytest.raises(TypeError, match=r"'type' parameter of .* 'lr' must be 'float'.*Got 'int'"):
         int_for_float.validate_for(config)
     float_for_int = SearchSpace((Parameter("k", ("agent.actor.k",), 5.0, 30.0),))
-    with pytest.raises(TypeError, match=r"'k' is declared type 'float'.*declare type 'int'"):
+    with pytest.raises(TypeError, match=r"'type' parameter of .* 'k' must be 'int'.*Got 'float'"):
         float_for_int.validate_for(config)
     # A bound the config's own validation rejects (k larger than the memory's capacity).
     too_big = SearchSpace((Parameter("k", ("agent.model.k",), 5, 99999, "int"),))
@@ -178,5 +199,8 @@ def test_values_in_is_none_when_the_config_lies_outside_the_space():
     space = default_space("paper-sfa")
     config = apply_overrides(load_config("paper-sfa"), ["agent.actor.capacity=5000"])
     assert space.values_in(config) is None  # tied actor/critic capacities differ
-    with pytest.raises(ValueError, match=r"'k_actor' must be an int in \[10, 30\]\. Got 3"):
+    with pytest.raises(
+        ValueError,
+        match=r"'k_actor' parameter of the search space must be an int in \[10, 30\]\. Got 3",
+    ):
         space.check_params({**space.values_in(load_config("paper-sfa")), "k_actor": 3})

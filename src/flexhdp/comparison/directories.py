@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 
-from flexhdp import results as _results
 from flexhdp.comparison.manifests import (
     agent_config_differences,
     has_provenance,
@@ -41,6 +40,16 @@ from flexhdp.comparison.statistics import (
     metric_values,
     min_attainable_p,
     min_trials,
+)
+from flexhdp.results import (
+    CONFIG,
+    CURVES,
+    MANIFEST,
+    Curves,
+    ResultsFileError,
+    read_curves,
+    read_json,
+    read_study_config,
 )
 
 __all__ = ["AgentComparison", "ComparisonError", "StudyComparison", "compare_directories"]
@@ -187,14 +196,14 @@ class StudyComparison:
         }
 
 
-def _read_curves(path: Path) -> _results.Curves:
+def _read_curves(path: Path) -> Curves:
     # A missing or damaged file is a file error (OSError, ResultsFileError), not bad input.
     try:
-        return _results.read_curves(path / _results.CURVES)
-    except (OSError, _results.ResultsFileError):
+        return read_curves(path / CURVES)
+    except (OSError, ResultsFileError):
         raise
     except (ValueError, IndexError) as exc:
-        raise _results.ResultsFileError(f"Cannot read '{path / _results.CURVES}': {exc}") from exc
+        raise ResultsFileError(f"Cannot read '{path / CURVES}': {exc}") from exc
 
 
 def _read_optional(path: Path, reader: Any) -> dict[str, Any] | None:
@@ -293,8 +302,8 @@ def compare_directories(
     adj = {k: float(p) for k, p in zip(keys, adjusted, strict=True)}
     rej = {k: bool(r) for k, r in zip(keys, reject, strict=True)}
 
-    config_a = _read_optional(a / _results.CONFIG, _results.read_study_config)
-    config_b = _read_optional(b / _results.CONFIG, _results.read_study_config)
+    config_a = _read_optional(a / CONFIG, read_study_config)
+    config_b = _read_optional(b / CONFIG, read_study_config)
     agents = []
     for agent in common:
         ta, ra, tb, rb = data[agent]
@@ -313,8 +322,8 @@ def compare_directories(
                 config_differences=agent_config_differences(config_a, config_b, agent),
             )
         )
-    manifest_a = _read_optional(a / _results.MANIFEST, _results.read_json)
-    manifest_b = _read_optional(b / _results.MANIFEST, _results.read_json)
+    manifest_a = _read_optional(a / MANIFEST, read_json)
+    manifest_b = _read_optional(b / MANIFEST, read_json)
     return StudyComparison(
         dir_a=str(a),
         dir_b=str(b),

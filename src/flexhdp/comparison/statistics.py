@@ -146,6 +146,7 @@ def _median_difference(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarr
 def _bootstrap(
     samples: tuple[np.ndarray, ...], statistic: Any, confidence: float, n_resamples: int, seed: int
 ) -> Interval:
+    # Deferred: scipy.stats takes seconds to import and the CLI imports this package at start.
     from scipy import stats
 
     estimate = float(statistic(*samples, axis=-1))
@@ -193,6 +194,7 @@ def compare_samples(
     -----
     See :mod:`flexhdp.comparison` for why this test and these intervals.
     """
+    # Deferred: scipy.stats takes seconds to import and the CLI imports this package at start.
     from scipy import stats
 
     x = np.asarray(a, dtype=np.float64).ravel()
@@ -257,6 +259,7 @@ def min_attainable_p(n_a: int, n_b: int) -> float:
     It is the p-value of two samples without ties that do not overlap, computed the way
     :func:`compare_samples` computes it (``2 / C(n_a + n_b, n_a)`` where the test is exact).
     """
+    # Deferred: scipy.stats takes seconds to import and the CLI imports this package at start.
     from scipy import stats
 
     x = np.arange(n_a, dtype=np.float64)

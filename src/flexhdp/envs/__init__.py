@@ -19,15 +19,11 @@ import gymnasium
 from gymnasium.envs.registration import EnvSpec
 
 from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
-from flexhdp.envs.quadrotor2d import (
-    Quadrotor2DEnv,
-    QuadrotorParams,
-    derivative,
-    rotor_speeds,
-    step,
-)
+from flexhdp.envs.protocol import ModelBasedTask, RewardFunction, UncheckedReward
+from flexhdp.envs.quadrotor2d import Quadrotor2DEnv
+from flexhdp.envs.quadrotor_dynamics import derivative, rotor_speeds, step
+from flexhdp.envs.quadrotor_params import QuadrotorParams
 from flexhdp.envs.reward import QuadraticReward
-from flexhdp.envs.task import ModelBasedTask, RewardFunction
 
 __all__ = [
     "MOTOR_PENDULUM_ID",
@@ -39,6 +35,7 @@ __all__ = [
     "Quadrotor2DEnv",
     "QuadrotorParams",
     "RewardFunction",
+    "UncheckedReward",
     "derivative",
     "find_spec",
     "make",

@@ -6,8 +6,9 @@ A DC motor with a small weight on its shaft swings it up from hanging down (spec
 
 with theta = 0 upright, integrated by classical Runge-Kutta with 10 substeps over Ts = 0.03 s, the
 angle wrapped to [-pi, pi) after each control step. The reward is quadratic in the wrapped angle,
-the angular velocity and the voltage, on the state before the transition. Same shape as
-``quadrotor2d``: a frozen parameter dataclass, pure compiled dynamics, a thin environment.
+the angular velocity and the voltage, on the state before the transition. The same parts as the
+quadrotor's (a frozen parameter dataclass, pure compiled dynamics, a thin environment), in one
+module, as each is a few lines here.
 """
 
 from __future__ import annotations
@@ -23,13 +24,11 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from flexhdp.envs._validation import (
+from flexhdp._validation import check_int, check_real, check_vector
+from flexhdp.envs._arguments import (
     as_finite,
-    check_int,
-    check_real,
     check_render_mode,
     check_reset_options,
-    check_vector,
     raise_nonfinite,
     raise_shape,
     resolve_params,
@@ -101,10 +100,10 @@ class PendulumParams:
 
     def __post_init__(self) -> None:
         for name in ("inertia", "mass", "length", "torque_constant", "resistance", "dt", "u_max"):
-            object.__setattr__(self, name, check_real(getattr(self, name), name, _OWNER, low=0.0))
-        for name in ("damping", "gravity"):
-            value = check_real(getattr(self, name), name, _OWNER, low=0.0, low_inclusive=True)
+            value = check_real(getattr(self, name), name, _OWNER, low=0.0, low_inclusive=False)
             object.__setattr__(self, name, value)
+        for name in ("damping", "gravity"):
+            object.__setattr__(self, name, check_real(getattr(self, name), name, _OWNER, low=0.0))
         object.__setattr__(self, "substeps", check_int(self.substeps, "substeps", _OWNER, low=1))
 
     @property
@@ -293,17 +292,18 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     ## Arguments
 
     ```python
-    import gymnasium as gym
-    import flexhdp.envs
-    env = gym.make("flexhdp/MotorPendulum-v0", substeps=20)
+    env = MotorPendulumEnv(substeps=20)
     ```
+
+    ``gymnasium.make("flexhdp/MotorPendulum-v0", ...)`` takes the same keywords (importing
+    :mod:`flexhdp.envs` registers the id).
 
     - ``params`` (PendulumParams, optional); any field of :class:`PendulumParams` as a keyword
       overrides it.
     - ``initial_state`` (array (2,), default ``(pi, 0)``).
     - ``max_episode_steps`` (int, default 100).
 
-    The environment also implements :class:`flexhdp.envs.task.ModelBasedTask`.
+    The environment also implements :class:`flexhdp.envs.protocol.ModelBasedTask`.
     """
 
     metadata: dict[str, Any] = {"render_modes": [], "render_fps": 33}  # noqa: RUF012

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexhdp.envs._validation import check_vector
+from flexhdp._validation import check_vector
 
 __all__ = ["QuadraticReward", "quadratic_reward_kernel"]
 
@@ -135,6 +135,17 @@ class QuadraticReward:
         """Gradient d rho / d s = Ws (s_desired - s), shape (n_s,); ``a`` is checked, not used."""
         s_arr, _ = self._arrays(s, a)
         return self._ws * (self._s_desired - s_arr)
+
+    # -- unchecked evaluation, for per-step callers whose arrays are right by construction -----
+    def reward_unchecked(self, s: NDArray[np.float64], a: NDArray[np.float64]) -> float:
+        """rho(s, a) without the checks of ``__call__``: float64 arrays of shapes (n_s,), (n_a,)."""
+        return float(quadratic_reward_kernel(s, a, self._s_desired, self._ws, self._wa))
+
+    def action_gradient_unchecked(
+        self, s: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """d rho / d a = -Wa a without the checks of :meth:`action_gradient` (same arrays)."""
+        return -self._wa * a
 
     def subset(
         self, state_indices: Sequence[int] | NDArray[np.integer], action_indices: Sequence[int]

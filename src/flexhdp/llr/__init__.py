@@ -3,6 +3,7 @@
 ``LLR`` is the memory-based approximator with kNN affine fits; ``LLRQuery`` is a query's result.
 """
 
-from flexhdp.llr.approximator import LLR, LLRQuery
+from flexhdp.llr.approximator import LLR
+from flexhdp.llr.query import LLRQuery
 
 __all__ = ["LLR", "LLRQuery"]

@@ -9,14 +9,17 @@ n_features), because the fit gathers k rows. Keeping both avoids the rounding of
 the regression sees exactly the inputs that were inserted.
 
 Insertion is O(1) into spare slots; when the slots run out every array doubles (amortised O(1)),
-so the store may hold more than the nominal capacity between purges. Removal compacts the arrays.
+so the store may hold more than the nominal capacity between purges. Removal compacts the arrays;
+the end-of-episode purge (eq. 15) draws the samples it removes by age.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from flexhdp.llr import kernels
+from flexhdp.llr._search import KNN_BLOCK
+from flexhdp.llr._updates import set_live
+from flexhdp.llr.kernels import SampleArrays, sample_arrays
 
 __all__ = ["SampleMemory"]
 
@@ -57,6 +60,8 @@ class SampleMemory:
         Number of stored samples N; slots ``count:`` are free.
     d2 : ndarray, shape (KNN_BLOCK,)
         Scratch space of the neighbour search.
+    arrays : SampleArrays
+        ``keys_t, x, y, ages, d2`` as the record the kernels take (rebuilt with the arrays).
     """
 
     def __init__(
@@ -76,7 +81,8 @@ class SampleMemory:
         self.traces = np.zeros(slots)
         self.live = np.zeros(slots, dtype=np.int64)
         self.is_live = np.zeros(slots, dtype=bool)
-        self.d2 = np.empty(kernels.KNN_BLOCK)
+        self.d2 = np.empty(KNN_BLOCK)
+        self.arrays: SampleArrays = sample_arrays(self.keys_t, self.x, self.y, self.ages, self.d2)
 
     @property
     def slots(self) -> int:
@@ -156,6 +162,32 @@ class SampleMemory:
         self.count = n
         self._rebuild_live()
 
+    def purge(self, capacity: int, max_age: float, rng: np.random.Generator) -> int:
+        """The end-of-episode purge of [P] Sec. III.D, eq. 15 (rules in :meth:`LLR.purge
+        <flexhdp.llr.LLR.purge>`); returns the number of samples deleted."""
+        n = self.count
+        ages = self.ages[:n]
+        keep = np.flatnonzero(ages < max_age)
+        excess = keep.shape[0] - capacity
+        if excess > 0:
+            w = ages[keep]
+            positive = np.flatnonzero(w > 0)
+            if positive.shape[0] > excess:
+                p = w[positive] / w[positive].sum()
+                drop = positive[rng.choice(positive.shape[0], size=excess, replace=False, p=p)]
+            else:
+                zero = np.flatnonzero(w <= 0)
+                rest = excess - positive.shape[0]
+                pick = rng.choice(zero.shape[0], size=rest, replace=False)
+                drop = np.concatenate([positive, zero[pick]])
+            mask = np.ones(keep.shape[0], dtype=bool)
+            mask[drop] = False
+            keep = keep[mask]
+        removed = n - keep.shape[0]
+        if removed:
+            self.keep(keep)
+        return removed
+
     def _rebuild_live(self) -> None:
         self.is_live[:] = False
         nz = np.flatnonzero(self.traces[: self.count])
@@ -186,9 +218,7 @@ class SampleMemory:
 
     def set_traces(self, idx: np.ndarray, value: float) -> bool:
         """``traces[idx] = value``; False (nothing changed) if an index is out of range."""
-        n = kernels.set_live(
-            self.traces, self.is_live, self.live, self.n_live, self.count, idx, value
-        )
+        n = set_live(self.traces, self.is_live, self.live, self.n_live, self.count, idx, value)
         if n < 0:
             return False
         self.n_live = n

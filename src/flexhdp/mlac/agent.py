@@ -7,8 +7,6 @@ One control step, in the order of the original code (spec mlac_llr.md section 4)
 3.  The learning transition: s'_true = Plant(s_t, a_t) (counterfactual) or the executed one.
 4.  V_t = critic(s_t); replacing traces z(p) = 1 on K_cr (set in 9); reset their ages.
 5.  s_hat' = s_t + model(rates(s_t), a_t), G = d delta / d a (eq. 14); reset the ages of K_pm.
-    The predicted increment is saturated to ``config.model_bounds`` (the original's state-bound
-    quirk, off by default).
 6.  V', dV/ds at s_hat'.
 7.  delta = r_{t+1} + gamma V' - V_t (eq. 5), with V' at s_hat' (code) or at s'_true (paper text).
 8.  Plant-model insertion iff ||s_hat' - s'_true||^2 > eps_pm or the model holds fewer than k.
@@ -18,9 +16,9 @@ One control step, in the order of the original code (spec mlac_llr.md section 4)
 11. (in :func:`flexhdp.training.train`) exploration every j-th step, then the plant transition.
 12. Every sample ages by dt; traces decay by gamma lambda.
 
-Which variables are active is data: index arrays into the environment's full state and action,
-recomputed only when the curriculum changes the variable set (Section IV.A). Inactive actions are
-sent to the environment as 0.
+The configuration's switches (transition, td_target, update_order) are strategies chosen when
+the agent is built; which variables are active is data (:mod:`flexhdp.mlac.variables`), rebuilt
+only when the curriculum changes the variable set (Section IV.A).
 """
 
 from __future__ import annotations
@@ -30,14 +28,26 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from flexhdp._validation import check_generator
 from flexhdp.config import AgentConfig
-from flexhdp.envs.reward import QuadraticReward, quadratic_reward_kernel
-from flexhdp.llr import LLR
-from flexhdp.mlac import equations
+from flexhdp.llr import LLR, LLRQuery
+from flexhdp.mlac.equations import model_sample_needed, policy_gradient, td_error, with_index
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
-from flexhdp.mlac.task import TaskSpec
+from flexhdp.mlac.task import TaskSpec, reward_functions
+from flexhdp.mlac.transition import learning_transition, uses_counterfactual
+from flexhdp.mlac.variables import (
+    ActiveVariables,
+    action_bounds,
+    check_active,
+    check_inactive,
+    check_variables,
+    model_states,
+    scales,
+)
 
 __all__ = ["MLACAgent"]
+
+Array = NDArray[np.float64]
 
 
 class MLACAgent:
@@ -76,41 +86,32 @@ class MLACAgent:
         actions: Sequence[str],
         rng: np.random.Generator,
     ) -> None:
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(
-                "The 'rng' parameter of MLACAgent must be a numpy.random.Generator. "
-                f"Got {rng!r} instead."
-            )
+        self.rng = check_generator(rng, "rng", "MLACAgent")
         self.task = task
         self.config = config
-        self.rng = rng
         self.gamma = config.gamma
         self.lambda_ = config.lambda_
         self.alpha_actor = config.alpha_actor
         self.alpha_critic = config.alpha_critic
         self.eps_pm = config.model.tolerance
         self.exploration_interval = 2
-        self._counterfactual = _use_counterfactual(config.transition, task)
-        self._td_real = config.td_target == "real"
-        self._paper_order = config.update_order == "paper"
+        # The switches of the step, chosen once: the reward's fastest evaluation through its
+        # protocol, the learning transition (step 3), the TD target (step 7), where the policy
+        # gradient's terms come from (step 10) and what a hold freezes.
+        self._rho, self._drho_da = reward_functions(task.reward_function)
+        self._counterfactual = uses_counterfactual(config.transition, task)
+        self._learning_transition = learning_transition(self._counterfactual, task, self._rho)
+        self._v_next = self._v_at_measured if config.td_target == "real" else self._v_at_predicted
+        self._gradient_terms = (
+            self._terms_after_updates
+            if config.update_order == "paper"
+            else self._terms_before_updates
+        )
+        self._hold_freezes_critic = config.hold_freezes == "actor_critic"
         self._learn_actor = True
         self._learn_critic = True
-        self._n_a_full = len(task.action_names)
-        self._zero_action = np.zeros(self._n_a_full)
-        if isinstance(task.reward_function, QuadraticReward):
-            rw = task.reward_function
-            self._rw: tuple[NDArray[np.float64], ...] | None = (rw.s_desired, rw.Ws, rw.Wa)
-        else:
-            self._rw = None
         states, actions = list(states), list(actions)
-        for name in states:
-            self._check_name(name, task.state_names, "states")
-        for name in actions:
-            self._check_name(name, task.action_names, "actions")
-        for name in config.periodic:
-            self._check_name(name, task.state_names, "agent.periodic")
-        for name in config.model_bounds:
-            self._check_name(name, task.state_names, "agent.model_bounds")
+        check_variables(task, config, states, actions)
         self._states = states
         self._actions = actions
         self.actor = LLR(
@@ -118,9 +119,9 @@ class MLACAgent:
             len(actions),
             k=config.actor.k,
             capacity=config.actor.capacity,
-            scales=self._scales(states),
+            scales=scales(config, states),
             tolerance=config.actor.tolerance,
-            output_bounds=self._action_bounds(actions),
+            output_bounds=action_bounds(task, actions),
             ridge=config.ridge,
             input_names=tuple(states),
             output_names=tuple(actions),
@@ -130,7 +131,7 @@ class MLACAgent:
             1,
             k=config.critic.k,
             capacity=config.critic.capacity,
-            scales=self._scales(states),
+            scales=scales(config, states),
             tolerance=config.critic.tolerance,
             output_bounds=np.array([config.critic_bounds], dtype=np.float64),
             ridge=config.ridge,
@@ -138,13 +139,13 @@ class MLACAgent:
             output_names=("V",),
             traces=True,
         )
-        model_in = [*self._model_states(states), *actions]
+        model_in = [*model_states(states, task, config.model_inputs), *actions]
         self.model = LLR(
             len(model_in),
             len(states),
             k=config.model.k,
             capacity=config.model.capacity,
-            scales=self._scales(model_in),
+            scales=scales(config, model_in),
             tolerance=0.0,
             ridge=config.ridge,
             input_names=tuple(model_in),
@@ -168,12 +169,12 @@ class MLACAgent:
     @property
     def state_indices(self) -> NDArray[np.int64]:
         """Indices of the active states in the environment's state vector."""
-        return self._s_idx
+        return self._vars.s_idx
 
     @property
     def action_indices(self) -> NDArray[np.int64]:
         """Indices of the active actions in the environment's action vector."""
-        return self._a_idx
+        return self._vars.a_idx
 
     @property
     def counterfactual(self) -> bool:
@@ -184,92 +185,9 @@ class MLACAgent:
         """The three memories by name: ``{"actor": ..., "critic": ..., "model": ...}``."""
         return {"actor": self.actor, "critic": self.critic, "model": self.model}
 
-    @staticmethod
-    def _check_name(name: str, known: Sequence[str], what: str) -> None:
-        if name not in known:
-            raise ValueError(
-                f"The '{what}' parameter of MLACAgent names {name!r}, which the environment "
-                f"lacks (it has {', '.join(known)})."
-            )
-
-    def _check_inactive(
-        self, name: str, known: Sequence[str], active: Sequence[str], kind: str
-    ) -> None:
-        self._check_name(name, known, "name")
-        if name in active:
-            raise ValueError(f"The {kind} {name!r} is already active.")
-
-    @staticmethod
-    def _check_active(name: str, active: Sequence[str], kind: str) -> None:
-        if name not in active:
-            raise ValueError(f"The {kind} {name!r} is not active (active: {active}).")
-
-    def _scales(self, names: Sequence[str]) -> NDArray[np.float64]:
-        missing = [n for n in names if n not in self.config.scales]
-        if missing:
-            raise ValueError(
-                f"The 'agent.scales' parameter has no scale for {', '.join(missing)}; every active "
-                "variable needs one."
-            )
-        return np.array([self.config.scales[n] for n in names], dtype=np.float64)
-
-    def _action_bounds(self, actions: Sequence[str]) -> NDArray[np.float64]:
-        idx = [self.task.action_names.index(n) for n in actions]
-        return np.stack([self.task.action_low[idx], self.task.action_high[idx]], axis=1)
-
-    def _model_states(self, states: Sequence[str]) -> list[str]:
-        if self.config.model_inputs == "states":
-            return list(states)
-        return [n for n in states if n not in self.task.positions]
-
     def _reindex(self) -> None:
-        """Recompute the index arrays and per-action constants after a variable-set change."""
-        t = self.task
-        self._s_idx = np.array([t.state_names.index(n) for n in self._states], dtype=np.int64)
-        self._a_idx = np.array([t.action_names.index(n) for n in self._actions], dtype=np.int64)
-        self._m_idx = np.array(
-            [t.state_names.index(n) for n in self._model_states(self._states)], dtype=np.int64
-        )
-        self._n_m = self._m_idx.shape[0]
-        low = t.action_low[self._a_idx]
-        high = t.action_high[self._a_idx]
-        half = 0.5 * (high - low)
-        self._a_low, self._a_high = low, high
-        self._a_center = 0.5 * (low + high)
-        self._sigma_init = self.config.initial_action_fraction * half
-        self._sigma_explore = self.config.exploration_fraction * half
-        self._x_pm = np.empty(self._n_m + self._a_idx.shape[0])
-        if self._rw is not None:
-            self._wa_act = self._rw[2][self._a_idx]
-        periodic = self.config.periodic
-        self._p_idx = np.array(
-            [i for i, n in enumerate(self._states) if n in periodic], dtype=np.int64
-        )
-        self._p_len = np.array([periodic[self._states[i]] for i in self._p_idx])
-        self._p_low = np.array([-0.5 * periodic[self._states[i]] for i in self._p_idx])
-        bounds = self.config.model_bounds
-        inf = np.inf
-        self._pm_bounded = any(n in bounds for n in self._states)
-        self._pm_lo = np.array([bounds.get(n, (-inf, inf))[0] for n in self._states])
-        self._pm_hi = np.array([bounds.get(n, (-inf, inf))[1] for n in self._states])
-
-    def _increment(self, value: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The plant model's predicted increment, saturated to ``config.model_bounds``."""
-        if self._pm_bounded:
-            # np.minimum/np.maximum: np.clip costs several microseconds on tiny arrays
-            return np.maximum(np.minimum(value, self._pm_hi), self._pm_lo)
-        return value
-
-    def _wrap_diff(self, d: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Differences of periodic states (angles) wrapped to [-period/2, period/2)."""
-        if self._p_idx.shape[0]:
-            i = self._p_idx
-            d[i] = np.mod(d[i] - self._p_low, self._p_len) + self._p_low
-        return d
-
-    def _wrap(self, s: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Periodic states wrapped to [-period/2, period/2), the range the env reports."""
-        return self._wrap_diff(s)
+        """Rebuild the index masks after a variable-set change."""
+        self._vars = ActiveVariables.of(self.task, self.config, self._states, self._actions)
 
     # ----------------------------------------------------------------------------------------
     # structural changes (paper Section IV.A); the curriculum calls these between episodes
@@ -292,23 +210,23 @@ class MLACAgent:
         when ``name`` is a model input, the input itself. With ``empty_model`` the plant model is
         emptied first (Section IV.B); otherwise its samples get the new input and output at 0.
         """
-        self._check_inactive(name, self.task.state_names, self._states, "state")
-        scale = float(self._scales([name])[0])
+        check_inactive(name, self.task.state_names, self._states, "add_state")
+        scale = float(scales(self.config, [name])[0])
         for mem in (self.actor, self.critic):
             mem.add_input(
                 name, scale=scale, method=method, mean=mean, std=std, n_clones=n_clones, rng=rng
             )
         if empty_model:
             self.model.clear()
-        if name in self._model_states([name]):
-            self.model.add_input(name, scale=scale, method="zero", index=self._n_m)
+        if model_states([name], self.task, self.config.model_inputs):
+            self.model.add_input(name, scale=scale, method="zero", index=self._vars.n_model_states)
         self.model.add_output(name, method="zero")
         self._states.append(name)
         self._reindex()
 
     def remove_state(self, name: str, *, empty_model: bool = True) -> None:
         """Make state ``name`` inactive: the memories lose its input (and output) dimension."""
-        self._check_active(name, self._states, "state")
+        check_active(name, self._states, "remove_state")
         for mem in (self.actor, self.critic):
             mem.remove_input(name)
         if empty_model:
@@ -331,19 +249,19 @@ class MLACAgent:
     ) -> None:
         """Make action ``name`` active: a new actor output (zero or ~ N(mean, std^2)) and a new
         plant-model input (the model is emptied first with ``empty_model``, Section IV.B)."""
-        self._check_inactive(name, self.task.action_names, self._actions, "action")
-        bounds = self._action_bounds([name])[0]
+        check_inactive(name, self.task.action_names, self._actions, "add_action")
+        bounds = action_bounds(self.task, [name])[0]
         self.actor.add_output(name, method=method, mean=mean, std=std, bounds=bounds, rng=rng)
         if empty_model:
             self.model.clear()
-        scale = float(self._scales([name])[0])
+        scale = float(scales(self.config, [name])[0])
         self.model.add_input(name, scale=scale, method="zero")
         self._actions.append(name)
         self._reindex()
 
     def remove_action(self, name: str, *, empty_model: bool = True) -> None:
         """Make action ``name`` inactive (sent to the environment as 0 from now on)."""
-        self._check_active(name, self._actions, "action")
+        check_active(name, self._actions, "remove_action")
         self.actor.remove_output(name)
         if empty_model:
             self.model.clear()
@@ -368,7 +286,7 @@ class MLACAgent:
         changes; only the plant model learns) or "actor" (the critic keeps learning).
         """
         self._learn_actor = not hold
-        self._learn_critic = not (hold and self.config.hold_freezes == "actor_critic")
+        self._learn_critic = not (hold and self._hold_freezes_critic)
 
     # ----------------------------------------------------------------------------------------
     # the step
@@ -390,10 +308,11 @@ class MLACAgent:
         ndarray, shape (n_a,)
             Full action vector.
         """
-        s = s_t[self._s_idx]
+        v = self._vars
+        s = s_t[v.s_idx]
         q_ac = self.actor.query_unchecked(s)
         if len(self.actor) < self.actor.k:
-            a = random_action(self._a_center, self._sigma_init, self._a_low, self._a_high, self.rng)
+            a = random_action(v.a_center, v.sigma_init, v.a_low, v.a_high, self.rng)
         else:
             a = q_ac.value
         if self._learn_actor:
@@ -401,9 +320,7 @@ class MLACAgent:
         self._s_act = s
         self._q_ac = q_ac
         self._a_act = a
-        a_full = self._zero_action.copy()
-        a_full[self._a_idx] = a
-        return a_full
+        return v.full_action(a)
 
     def explore(self, a_t: NDArray[np.float64], t: int) -> NDArray[np.float64]:
         """The action sent to the plant at step ``t``: a_t perturbed iff t > 0 and t mod j == 0.
@@ -413,31 +330,14 @@ class MLACAgent:
         """
         if not is_exploration_step(t, self.exploration_interval):
             return a_t
+        v = self._vars
         a_exec = a_t.copy()
-        a_exec[self._a_idx] = perturb(
-            a_t[self._a_idx], self._sigma_explore, self._a_low, self._a_high, self.rng
-        )
+        a_exec[v.a_idx] = perturb(a_t[v.a_idx], v.sigma_explore, v.a_low, v.a_high, self.rng)
         return a_exec
 
     def reward(self, s_t: NDArray[np.float64], a_t: NDArray[np.float64]) -> float:
         """rho(s_t, a_t) of the task over the full state and action."""
-        if self._rw is not None:
-            return float(quadratic_reward_kernel(s_t, a_t, *self._rw))
-        return float(self.task.reward_function(s_t, a_t))
-
-    def _reward_gradient(
-        self, s_t: NDArray[np.float64], a_t: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        if self._rw is not None:
-            return -self._wa_act * a_t[self._a_idx]
-        grad = np.asarray(self.task.reward_function.action_gradient(s_t, a_t), dtype=np.float64)
-        return grad[self._a_idx]
-
-    def _model_input(self, s_t: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
-        x = self._x_pm.copy()
-        x[: self._n_m] = s_t[self._m_idx]
-        x[self._n_m :] = a
-        return x
+        return self._rho(s_t, a_t)
 
     def learn(
         self,
@@ -455,7 +355,8 @@ class MLACAgent:
         a_t : ndarray, shape (n_a,)
             The policy action :meth:`act` returned.
         a_exec : ndarray, shape (n_a,)
-            The action sent to the environment (``a_t`` or its exploration perturbation).
+            The action sent to the environment (``a_t`` or its exploration perturbation; an
+            ``a_exec`` equal to ``a_t`` is an unperturbed step).
         s_tp1 : ndarray, shape (n_s,)
             The next state the environment returned for ``a_exec``.
 
@@ -465,83 +366,58 @@ class MLACAgent:
             r_{t+1} = rho(s_t, a_t) on the unperturbed policy action (the episode return is its
             sum over the visited steps).
         """
-        s = self._s_act
-        a = self._a_act
-        q_ac = self._q_ac
-        # 2. reward and its action gradient on the unperturbed, saturated policy action
-        r_tp1 = self.reward(s_t, a_t)
-        # explore() returns a_t itself on unperturbed steps; an equal copy is treated as
-        # perturbed, which costs a recomputation but gives the same numbers
-        perturbed = a_exec is not a_t
-        # 3. the learning transition (s_t, a_l, s'_true)
-        x_pm = self._model_input(s_t, a)
-        if not perturbed:
-            s_true_full, x_l, r_l = s_tp1, x_pm, r_tp1
-        elif self._counterfactual:
-            assert self.task.transition is not None
-            s_true_full, x_l, r_l = self.task.transition(s_t, a_t), x_pm, r_tp1
-        else:
-            s_true_full, x_l = s_tp1, self._model_input(s_t, a_exec[self._a_idx])
-            r_l = self.reward(s_t, a_exec)
-        s_true = s_true_full[self._s_idx]
-        learn_critic, learn_actor = self._learn_critic, self._learn_actor
-        # 4. V(s_t); replacing traces and ages of K_cr
+        v = self._vars
+        critic, model = self.critic, self.model
+        s, a, q_ac = self._s_act, self._a_act, self._q_ac
+        learn_actor, learn_critic = self._learn_actor, self._learn_critic
+        # 2. the reward on the unperturbed, saturated policy action
+        r_tp1 = self._rho(s_t, a_t)
+        # 3. the learning transition (s_t, a_l, s'_true) and the reward r_l of a_l
+        policy_action, s_next, r_l = self._learning_transition(s_t, a_t, a_exec, s_tp1, r_tp1)
+        s_true = s_next[v.s_idx]
+        # 4. V_t = critic(s_t); the ages of K_cr reset (their replacing traces z(p) = 1 are set
+        #    with the new sample's in step 9: no trace is read in between)
         if learn_critic:
-            q_cr = self.critic.query_unchecked(s)
+            q_cr = critic.query_unchecked(s)
             v_t = q_cr.value[0]
-            # the replacing traces z(p) = 1 of K_cr are set together with the new sample's in
-            # step 9: no trace is read in between
-            self.critic.reset_age(q_cr.indices)
-        # 5. plant model at (s_t, a_t): s_hat' and d s_hat' / d a (eq. 14)
-        q_pm = self.model.query_unchecked(x_pm)
-        self.model.reset_age(q_pm.indices)
-        s_hat = self._wrap(s + self._increment(q_pm.value))
-        q_l = q_pm if x_l is x_pm else self.model.query_unchecked(x_l)
-        s_hat_l = s_hat if x_l is x_pm else self._wrap(s + self._increment(q_l.value))
-        # 6. critic at the predicted next state (no age reset)
+            critic.reset_age(q_cr.indices)
+        # 5. s_hat' = s_t + model(s_t, a_t) and G = d delta / d a (eq. 14); the ages of K_pm
+        #    reset. The model's prediction for a_l is the same unless a_l = a_exec.
+        x_pm = v.model_input(s_t, a)
+        q_pm = model.query_unchecked(x_pm)
+        model.reset_age(q_pm.indices)
+        s_hat = v.next_state(s, q_pm.value)
+        if policy_action:
+            x_l, q_l, s_hat_l = x_pm, q_pm, s_hat
+        else:
+            x_l = v.model_input(s_t, a_exec[v.a_idx])
+            q_l = model.query_unchecked(x_l)
+            s_hat_l = v.next_state(s, q_l.value)
+        # 6. V' and dV/ds at s_hat' (no age reset)
         if learn_actor or learn_critic:
-            q_next = self.critic.query_unchecked(s_hat)
-        # 7. TD error (eq. 5)
+            q_next = critic.query_unchecked(s_hat)
+        # 7. the TD error (eq. 5)
         if learn_critic:
-            if self._td_real:
-                v_next = self.critic.query_unchecked(s_true).value[0]
-            elif x_l is x_pm:
-                v_next = q_next.value[0]
-            else:
-                v_next = self.critic.query_unchecked(s_hat_l).value[0]
-            delta = equations.td_error(r_l, self.gamma, v_next, v_t)
+            v_next = self._v_next(q_next, s_hat_l, s_true, policy_action)
+            delta = td_error(r_l, self.gamma, v_next, v_t)
         # 8. plant-model insertion by prediction error (spec 3.2)
-        err = self._wrap_diff(s_hat_l - s_true)
-        if len(self.model) < self.model.k or equations.squared_norm(err) > self.eps_pm:
-            self.model.insert(x_l, self._wrap_diff(s_true - s), query=q_l)
-        # 9. critic: add [s_t | V_t], then the trace-weighted TD update (eq. 13)
+        if model_sample_needed(v.wrap(s_hat_l - s_true), self.eps_pm, len(model), model.k):
+            model.insert(x_l, v.wrap(s_true - s), query=q_l)
+        # 9. critic: add [s_t | V_t] (q_cr.value is [V_t]: every query returns new arrays),
+        #    set the traces of the samples visited at s_t, then the TD update (eq. 13)
         if learn_critic:
-            # q_cr.value is [v_t]: every query returns new arrays, so no later query changed it
-            if self.critic.add(s, q_cr.value, query=q_cr):
-                # the new sample is visited at s_t too: trace 1 (spec 4.9)
-                n_nb = q_cr.indices.shape[0]
-                visited = np.empty(n_nb + 1, dtype=np.int64)
-                visited[:n_nb] = q_cr.indices
-                visited[n_nb] = len(self.critic) - 1
+            if critic.add(s, q_cr.value, query=q_cr):
+                visited = with_index(q_cr.indices, len(critic) - 1)
             else:
                 visited = q_cr.indices
-            self.critic.set_traces(visited, 1.0)
-            if len(self.critic) >= self.critic.k:
-                self.critic.update_by_traces(self.alpha_critic * delta)
-        # 10. actor: policy gradient through the learned model and reward (eq. 4, 12)
+            critic.set_traces(visited, 1.0)
+            if len(critic) >= critic.k:
+                critic.update_by_traces(self.alpha_critic * delta)
+        # 10. actor: the policy gradient through the learned model and reward (eq. 4, 12)
         if learn_actor:
-            if self._paper_order:
-                q_pm2 = self.model.query_unchecked(x_pm)
-                g_model = q_pm2.jacobian[:, self._n_m :]
-                s_hat2 = self._wrap(s + self._increment(q_pm2.value))
-                g_value = self.critic.query_unchecked(s_hat2).jacobian[0]
-            else:
-                g_model = q_pm.jacobian[:, self._n_m :]
-                g_value = q_next.jacobian[0]
-            g = equations.policy_gradient(
-                self._reward_gradient(s_t, a_t), self.gamma, g_value, g_model
-            )
-            step = self.alpha_actor * g
+            g_model, g_value = self._gradient_terms(s, x_pm, q_pm, q_next)
+            g_reward = self._drho_da(s_t, a_t)[v.a_idx]
+            step = self.alpha_actor * policy_gradient(g_reward, self.gamma, g_value, g_model)
             self.actor.update(q_ac.indices, step)
             # the LLR clips stored outputs to the action limits: clip(a_t + alpha_ac g)
             self.actor.add(s, a + step, query=q_ac)
@@ -550,46 +426,65 @@ class MLACAgent:
         if learn_actor:
             self.actor.age(dt)
         if learn_critic:
-            self.critic.age(dt)
-            self.critic.decay_traces(self.gamma * self.lambda_)
-        self.model.age(dt)
+            critic.age(dt)
+            critic.decay_traces(self.gamma * self.lambda_)
+        model.age(dt)
         return r_tp1
+
+    # the TD target of step 7 (``config.td_target``)
+
+    def _v_at_predicted(
+        self, q_next: LLRQuery, s_hat_l: Array, s_true: Array, policy_action: bool
+    ) -> float:
+        """V at the model's prediction for the learning action (the original code)."""
+        if policy_action:
+            return q_next.value[0]  # step 6 queried s_hat' already
+        return self.critic.query_unchecked(s_hat_l).value[0]
+
+    def _v_at_measured(
+        self, q_next: LLRQuery, s_hat_l: Array, s_true: Array, policy_action: bool
+    ) -> float:
+        """V at the measured next state s'_true (paper eq. 5)."""
+        return self.critic.query_unchecked(s_true).value[0]
+
+    # G and dV/ds' of step 10 (``config.update_order``)
+
+    def _terms_before_updates(
+        self, s: Array, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
+    ) -> tuple[Array, Array]:
+        """From the memories as they stood before steps 8-9 (the original code)."""
+        return q_pm.jacobian[:, self._vars.n_model_states :], q_next.jacobian[0]
+
+    def _terms_after_updates(
+        self, s: Array, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
+    ) -> tuple[Array, Array]:
+        """From the plant model and critic updated in steps 8-9 (Algorithm 1's order)."""
+        v = self._vars
+        q = self.model.query_unchecked(x_pm)
+        g_model = q.jacobian[:, v.n_model_states :]
+        return g_model, self.critic.query_unchecked(v.next_state(s, q.value)).jacobian[0]
+
+    # ----------------------------------------------------------------------------------------
+    # read-only evaluations (no ages or traces change), for inspection and tests
 
     def policy_gradient(
         self, s_t: NDArray[np.float64], a: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """g = d rho / d a + gamma (d V / d s')^T (d s_hat' / d a) at the active action ``a``.
 
-        A read-only evaluation of the gradient of eq. 4 (no ages or traces change), for
-        inspection and tests. ``s_t`` is the full state, ``a`` the active actions.
+        The gradient of eq. 4 at the full state ``s_t`` and the active actions ``a``.
         """
-        a_full = self._zero_action.copy()
-        a_full[self._a_idx] = a
-        q_pm = self.model.query(self._model_input(s_t, a))
-        s_hat = self._wrap(s_t[self._s_idx] + self._increment(q_pm.value))
-        g_value = self.critic.query(s_hat).jacobian[0]
-        return equations.policy_gradient(
-            self._reward_gradient(s_t, a_full), self.gamma, g_value, q_pm.jacobian[:, self._n_m :]
-        )
+        v = self._vars
+        q_pm = self.model.query(v.model_input(s_t, a))
+        g_value = self.critic.query(v.next_state(s_t[v.s_idx], q_pm.value)).jacobian[0]
+        g_reward = self._drho_da(s_t, v.full_action(a))[v.a_idx]
+        return policy_gradient(g_reward, self.gamma, g_value, q_pm.jacobian[:, v.n_model_states :])
 
     def predict_next(self, s_t: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
         """Plant-model prediction s_hat' over the active states (full ``s_t``, active ``a``)."""
-        delta = self._increment(self.model.query(self._model_input(s_t, a)).value)
-        return self._wrap(s_t[self._s_idx] + delta)
+        v = self._vars
+        return v.next_state(s_t[v.s_idx], self.model.query(v.model_input(s_t, a)).value)
 
     def value(self, s_t: NDArray[np.float64]) -> float:
         """The critic's V over the active states of the full state ``s_t``."""
-        return float(self.critic.query(s_t[self._s_idx]).value[0])
-
-
-def _use_counterfactual(mode: str, task: TaskSpec) -> bool:
-    if mode == "executed":
-        return False
-    if task.transition is None:
-        if mode == "counterfactual":
-            raise ValueError(
-                "The 'agent.transition' parameter is 'counterfactual', but the environment has no "
-                "pure transition(s, a) function; use 'executed' or 'auto'."
-            )
-        return False
-    return True
+        return float(self.critic.query(s_t[self._vars.s_idx]).value[0])

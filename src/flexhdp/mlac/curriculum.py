@@ -13,12 +13,17 @@ c. clear the critic's traces (the insertion thresholds follow n_inputs inside th
 
 From its start episode on, the phase's exploration interval j holds, and the first
 ``hold_episodes`` episodes of the phase are run with the policy held.
+
+The rules that need the environment (every variable exists, positions come with their rates)
+are checked once, when a :class:`Curriculum` is built for its task; the rest when the
+configuration is built.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from flexhdp._validation import fail
 from flexhdp.config import CurriculumConfig, PhaseConfig, VariableChange
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
@@ -27,12 +32,22 @@ __all__ = ["Curriculum"]
 
 
 class Curriculum:
-    """Schedule of phases over the episodes of one trial.
+    """Schedule of phases over the episodes of one trial, checked against its task.
 
     Parameters
     ----------
     config : CurriculumConfig
-        Initial variables, initial exploration interval and the phases.
+        Initial variables, initial exploration interval and the phases. What needs no
+        environment (start episodes, variables added twice, k above a capacity) is checked when
+        the configuration is built.
+    task : TaskSpec
+        The task the phases change the variables of.
+
+    Raises
+    ------
+    ValueError
+        If a phase references a variable the task lacks, or leaves a position without its rate
+        (Section IV.B). The message names the phase and the field.
 
     Notes
     -----
@@ -40,8 +55,10 @@ class Curriculum:
     phase i + 2.
     """
 
-    def __init__(self, config: CurriculumConfig) -> None:
+    def __init__(self, config: CurriculumConfig, task: TaskSpec) -> None:
+        _validate(config, task)
         self.config = config
+        self.task = task
         self._starts = {ph.start_episode: ph for ph in config.phases}
 
     @property
@@ -53,32 +70,6 @@ class Curriculum:
     def actions(self) -> tuple[str, ...]:
         """Active actions in the first episode."""
         return self.config.actions
-
-    def validate(self, task: TaskSpec) -> None:
-        """Check the curriculum against a task before training starts.
-
-        Raises
-        ------
-        ValueError
-            If a phase references a variable the task lacks, or leaves a position without its
-            rate (Section IV.B). The message names the phase and the field. (Variables added
-            twice and k above a capacity are rejected when the configuration is built.)
-        """
-        states, actions = list(self.config.states), list(self.config.actions)
-        _check_names("The initial phase (curriculum.states)", states, task.state_names, "state")
-        _check_names("The initial phase (curriculum.actions)", actions, task.action_names, "action")
-        _check_rates("The initial phase (curriculum.states)", states, task)
-        for i, ph in enumerate(self.config.phases):
-            where = f"Phase '{ph.name}' (curriculum.phases[{i}])"
-            for j, ch in enumerate(ph.changes):
-                cwhere = f"{where}, change {j} ('variable')"
-                if ch.op.endswith("_state"):
-                    _check_names(cwhere, [ch.variable], task.state_names, "state")
-                    _apply_name(states, ch)
-                else:
-                    _check_names(cwhere, [ch.variable], task.action_names, "action")
-                    _apply_name(actions, ch)
-            _check_rates(where, states, task)
 
     def phase_number(self, episode: int) -> int:
         """Phase (1 = the initial variable set) in which 1-based ``episode`` runs."""
@@ -162,7 +153,27 @@ def apply_change(agent: MLACAgent, change: VariableChange, rng: np.random.Genera
     elif change.op == "remove_action":
         agent.remove_action(change.variable, empty_model=change.empty_model)
     else:  # pragma: no cover - rejected by the configuration
-        raise ValueError(f"Unknown change op {change.op!r}.")
+        expected = "one of add_state, add_action, remove_state, remove_action"
+        fail("op", "apply_change", expected, change.op)
+
+
+def _validate(config: CurriculumConfig, task: TaskSpec) -> None:
+    """The rules that need the task: every variable exists, every position comes with its rate."""
+    states, actions = list(config.states), list(config.actions)
+    _check_names("The initial phase (curriculum.states)", states, task.state_names, "state")
+    _check_names("The initial phase (curriculum.actions)", actions, task.action_names, "action")
+    _check_rates("The initial phase (curriculum.states)", states, task)
+    for i, ph in enumerate(config.phases):
+        where = f"Phase '{ph.name}' (curriculum.phases[{i}])"
+        for j, ch in enumerate(ph.changes):
+            cwhere = f"{where}, change {j} ('variable')"
+            if ch.op.endswith("_state"):
+                _check_names(cwhere, [ch.variable], task.state_names, "state")
+                _apply_name(states, ch)
+            else:
+                _check_names(cwhere, [ch.variable], task.action_names, "action")
+                _apply_name(actions, ch)
+        _check_rates(where, states, task)
 
 
 def _apply_name(active: list[str], ch: VariableChange) -> None:

@@ -1,6 +1,9 @@
-"""The reductions of the MLAC step ([P] eq. 4 and the plant-model insertion rule), compiled.
+"""The equations of the MLAC step as pure functions, its reductions compiled.
 
-[P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134.
+[P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134: the
+TD error (eq. 5), the policy gradient (eq. 4), the plant-model insertion rule (spec mlac_llr.md
+3.2) and the critic samples whose traces a step sets (spec 4.9). ``MLACAgent.learn`` calls them in
+the order of its numbered steps; each can be checked alone.
 
 Why these are not numpy expressions. ``dV @ G`` and ``e @ e`` on small arrays go to the BLAS
 (``dgemv``, ``ddot``), which picks its kernel by CPU at run time: an AVX-512 machine, an AVX2 one
@@ -19,7 +22,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["policy_gradient", "squared_norm", "td_error"]
+__all__ = ["model_sample_needed", "policy_gradient", "squared_norm", "td_error", "with_index"]
 
 
 def td_error(r_tp1: float, gamma: float, v_next: float, v_t: float) -> float:
@@ -69,3 +72,19 @@ def squared_norm(e: NDArray[np.float64]) -> float:
     for i in range(e.shape[0]):
         acc += e[i] * e[i]
     return acc
+
+
+def model_sample_needed(error: NDArray[np.float64], eps_pm: float, n: int, k: int) -> bool:
+    """The plant-model insertion rule (spec 3.2): while the model holds fewer than k samples
+    (``n < k``), or when the squared prediction error ``||s_hat' - s'_true||^2`` exceeds eps_pm."""
+    return n < k or squared_norm(error) > eps_pm
+
+
+def with_index(indices: NDArray[np.int64], index: int) -> NDArray[np.int64]:
+    """``indices`` followed by ``index``, as a new int64 array: the critic samples visited at s_t
+    when [s_t | V_t] was added at ``index`` (all get replacing trace 1, spec 4.9)."""
+    n = indices.shape[0]
+    out = np.empty(n + 1, dtype=np.int64)
+    out[:n] = indices
+    out[n] = index
+    return out

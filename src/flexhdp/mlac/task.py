@@ -20,11 +20,15 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from flexhdp.envs.task import RewardFunction
+from flexhdp._validation import check_array, check_real, fail
+from flexhdp.envs.protocol import RewardFunction, UncheckedReward
 
-__all__ = ["TaskSpec"]
+__all__ = ["GradientFn", "RewardFn", "TaskSpec", "Transition", "reward_functions"]
 
 Transition = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+#: rho(s, a) and d rho / d a over the full state and action, as the step calls them.
+RewardFn = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
+GradientFn = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,35 +68,20 @@ class TaskSpec:
         owner = "TaskSpec"
         n_a = len(self.action_names)
         for name, arr in (("action_low", self.action_low), ("action_high", self.action_high)):
-            if np.shape(arr) != (n_a,) or not np.all(np.isfinite(arr)):
-                raise ValueError(
-                    f"The '{name}' parameter of {owner} must be a finite array of shape ({n_a},). "
-                    f"Got {arr!r} instead."
-                )
+            check_array(arr, name, owner, (n_a,))
         if np.any(self.action_low >= self.action_high):
-            raise ValueError(
-                f"The 'action_low' parameter of {owner} must be below 'action_high' everywhere. "
-                f"Got {self.action_low!r} and {self.action_high!r} instead."
-            )
-        if not (np.isfinite(self.dt) and self.dt > 0.0):
-            raise ValueError(f"The 'dt' parameter of {owner} must be a float > 0. Got {self.dt!r}.")
+            fail("action_low", owner, "below 'action_high' everywhere", self.action_low)
+        check_real(self.dt, "dt", owner, low=0.0, low_inclusive=False)
         for kind, names in (("state_names", self.state_names), ("action_names", self.action_names)):
             if len(set(names)) != len(names) or not names:
-                raise ValueError(
-                    f"The '{kind}' parameter of {owner} must be non-empty unique names. "
-                    f"Got {names!r} instead."
-                )
+                fail(kind, owner, "non-empty unique names", names)
         for pos, rate in self.rate_of.items():
             if pos not in self.state_names or rate not in self.state_names:
-                raise ValueError(
-                    f"The 'rate_of' parameter of {owner} must map state names to state names. "
-                    f"Got {pos!r} -> {rate!r} (states: {', '.join(self.state_names)})."
-                )
+                expected = f"a map of state names to state names ({', '.join(self.state_names)})"
+                fail("rate_of", owner, expected, {pos: rate})
         if not callable(getattr(self.reward_function, "action_gradient", None)):
-            raise TypeError(
-                f"The 'reward_function' parameter of {owner} must have an action_gradient(s, a) "
-                f"method. Got {self.reward_function!r} instead."
-            )
+            expected = "a reward with an action_gradient(s, a) method"
+            fail("reward_function", owner, expected, self.reward_function, TypeError)
 
     @property
     def positions(self) -> frozenset[str]:
@@ -126,13 +115,12 @@ class TaskSpec:
         TypeError
             If a space is not a 1-D Box, or no reward function with an action gradient is known.
         """
+        owner = "TaskSpec.from_env"
         base = env.unwrapped
         obs, act = env.observation_space, env.action_space
         for label, space in (("observation_space", obs), ("action_space", act)):
             if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
-                raise TypeError(
-                    f"The env's {label} must be a 1-D gymnasium.spaces.Box. Got {space!r} instead."
-                )
+                fail(f"env.{label}", owner, "a 1-D gymnasium.spaces.Box", space, TypeError)
         assert isinstance(obs, gym.spaces.Box) and isinstance(act, gym.spaces.Box)
         n_s, n_a = obs.shape[0], act.shape[0]
         s_names = tuple(
@@ -145,24 +133,20 @@ class TaskSpec:
             if action_names is not None
             else getattr(base, "action_names", [f"a{i}" for i in range(n_a)])
         )
-        if len(s_names) != n_s or len(a_names) != n_a:
-            raise ValueError(
-                f"The env has {n_s} states and {n_a} actions, but {len(s_names)} state names and "
-                f"{len(a_names)} action names were given."
-            )
+        for param, names, n in (("state_names", s_names, n_s), ("action_names", a_names, n_a)):
+            if len(names) != n:
+                fail(param, owner, f"{n} names, one per {param[:-7]} of the env", names)
         reward = (
             reward_function
             if reward_function is not None
             else getattr(base, "reward_function", None)
         )
         if reward is None:
-            raise TypeError(
-                "The env has no 'reward_function' (rho(s, a) with action_gradient(s, a)); "
-                "pass reward_function= to TaskSpec.from_env."
-            )
+            expected = "given: the env has no 'reward_function' (rho(s, a) with action_gradient)"
+            fail("reward_function", owner, expected, None, TypeError)
         step_dt = dt if dt is not None else getattr(base, "dt", None)
         if step_dt is None:
-            raise TypeError("The env has no 'dt' attribute; pass dt= to TaskSpec.from_env.")
+            fail("dt", owner, "given: the env has no 'dt' attribute", None, TypeError)
         dyn = transition if transition is not None else getattr(base, "transition", None)
         return cls(
             state_names=s_names,
@@ -174,3 +158,24 @@ class TaskSpec:
             reward_function=reward,
             transition=dyn,
         )
+
+
+def reward_functions(reward: RewardFunction) -> tuple[RewardFn, GradientFn]:
+    """rho(s, a) and d rho / d a of a task's reward, as the per-step path calls them.
+
+    The step passes float64 arrays of the full state and action, right by construction, so a
+    reward with the optional :class:`~flexhdp.envs.protocol.UncheckedReward` methods (as
+    :class:`flexhdp.envs.QuadraticReward` has) is called through those; any other reward through
+    ``__call__`` and ``action_gradient``. Both give the same numbers; the unchecked ones skip
+    the conversions and shape checks.
+    """
+    if isinstance(reward, UncheckedReward):
+        return reward.reward_unchecked, reward.action_gradient_unchecked
+
+    def checked_rho(s: NDArray[np.float64], a: NDArray[np.float64]) -> float:
+        return float(reward(s, a))
+
+    def checked_gradient(s: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(reward.action_gradient(s, a), dtype=np.float64)
+
+    return checked_rho, checked_gradient

@@ -8,7 +8,7 @@ can tune several agents under the same goal and budget (:func:`tune_fair`).
 """
 
 from flexhdp.tuning.convergence import plot_convergence
-from flexhdp.tuning.history import EvaluationRecord, TuningHistory
+from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
 from flexhdp.tuning.protocol import AgentSetup, tune_fair
 from flexhdp.tuning.space import (
@@ -18,13 +18,7 @@ from flexhdp.tuning.space import (
     list_default_spaces,
     load_space,
 )
-from flexhdp.tuning.tuner import (
-    TuningResult,
-    evaluation_seeds,
-    tune,
-    tune_config,
-    tune_function,
-)
+from flexhdp.tuning.tuner import evaluation_seeds, tune, tune_config, tune_function
 
 __all__ = [
     "AgentSetup",

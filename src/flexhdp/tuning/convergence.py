@@ -59,6 +59,7 @@ def plot_convergence(
     Path
         The written image.
     """
+    # Deferred: matplotlib is only needed once a run has finished, and is slow to import.
     import matplotlib
 
     matplotlib.use("Agg", force=False)

@@ -8,29 +8,19 @@ are written to a temporary sibling and renamed into place.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import tomli_w
 
+from flexhdp.config import ExperimentConfig, config_to_dict
 from flexhdp.results import atomic_write_text
-from flexhdp.tuning.history import EvaluationRecord
+from flexhdp.tuning.history import EvaluationRecord, TuningResult
 from flexhdp.tuning.objective import ObjectiveSpec
-from flexhdp.tuning.space import SearchSpace, Value
+from flexhdp.tuning.space import SearchSpace
 
-if TYPE_CHECKING:
-    from flexhdp.config import ExperimentConfig
-    from flexhdp.tuning.tuner import TuningResult
-
-__all__ = ["best_config", "write_best_preset", "write_comparison", "write_space", "write_summary"]
-
-
-def best_config(
-    base: ExperimentConfig, space: SearchSpace, params: Mapping[str, Value]
-) -> ExperimentConfig:
-    """``base`` with the tuned assignment applied."""
-    return space.apply(base, params)
+__all__ = ["write_best_preset", "write_comparison", "write_space", "write_summary"]
 
 
 def write_best_preset(
@@ -38,14 +28,10 @@ def write_best_preset(
 ) -> None:
     """Write ``base`` with ``best.params`` applied as a full preset TOML.
 
-    The preset's ``name`` becomes ``<base name>-tuned`` when the configuration has a name.
+    The preset's ``name`` becomes ``<base name>-tuned``.
     """
-    from flexhdp.config import config_to_dict
-
-    config = best_config(base, space, best.params)
-    data: dict[str, Any] = config_to_dict(config)
-    if isinstance(data.get("name"), str):
-        data["name"] = f"{data['name']}-tuned"
+    data: dict[str, Any] = config_to_dict(space.apply(base, best.params))
+    data["name"] = f"{data['name']}-tuned"
     header = (
         f"# Tuned by Bayesian optimisation (evaluation #{best.index}, objective "
         f"{best.objective:.6g}).\n# Tuned values:\n"
@@ -70,15 +56,10 @@ def _fmt(value: object) -> str:
 
 def _current(config: ExperimentConfig, space: SearchSpace) -> dict[str, str]:
     """The configuration's own value of each parameter, as text ('mixed' if keys differ)."""
-    from flexhdp.config import config_to_dict
-    from flexhdp.tuning.space import _lookup
-
-    data = config_to_dict(config)
     out = {}
-    for p in space.parameters:
-        values = [_lookup(data, key) for key in p.keys]
-        texts = {_fmt(v) for v in values}
-        out[p.name] = texts.pop() if len(texts) == 1 else "mixed"
+    for name, values in space.config_values(config).items():
+        texts = {"unset" if v is None else _fmt(v) for v in values}
+        out[name] = texts.pop() if len(texts) == 1 else "mixed"
     return out
 
 
@@ -99,7 +80,7 @@ def summary_lines(
     n_failed = sum(1 for r in records if not math.isfinite(r.objective))
     wall = sum(r.wall_time for r in records)
     lines = [
-        f"- configuration: `{getattr(config, 'name', '?')}`, {config.episodes} episodes per trial",
+        f"- configuration: `{config.name}`, {config.episodes} episodes per trial",
         f"- objective: {objective.describe()}",
         f"- budget: {len(records)} evaluations x {trials} trials x {config.episodes} episodes "
         f"({n_failed} failed evaluations); evaluation wall time {wall:.0f} s",
@@ -139,7 +120,7 @@ def write_summary(
     trials: int,
 ) -> None:
     """Write ``summary.md`` of one tuning run."""
-    title = f"# Tuning summary: {getattr(config, 'name', '?')}"
+    title = f"# Tuning summary: {config.name}"
     body = summary_lines(result, space, objective, config, trials=trials)
     atomic_write_text(path, "\n".join([title, "", *body]) + "\n")
 

@@ -1,5 +1,8 @@
 """The tuning history: one JSON line per evaluation, rewritten atomically after each one.
 
+It also holds what a run hands back (:class:`TuningResult`): the history's records and their best,
+which the loop, the exports and the fair protocol all read.
+
 The first line is a header that fingerprints everything the evaluated values depend on (the
 search space, the evaluated configuration, the objective, the trial count, the seed and the
 proposal settings). Starting a tuning run in a directory whose history has a different
@@ -27,10 +30,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from flexhdp.results import atomic_write_text
 from flexhdp.tuning.space import Value
 
-__all__ = ["EvaluationRecord", "TuningHistory", "fingerprint"]
+__all__ = ["EvaluationRecord", "TuningHistory", "TuningResult", "fingerprint"]
 
 FORMAT_VERSION = 1
 SOURCES = ("start", "random", "expected-improvement")
@@ -105,6 +110,34 @@ class EvaluationRecord:
             failures=tuple(str(f) for f in data.get("failures", ())),
             wall_time=float(data.get("wall_time", 0.0)),
         )
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """What a tuning run produced.
+
+    Parameters
+    ----------
+    records : tuple of EvaluationRecord
+        All evaluations in the history, old and new.
+    best : EvaluationRecord or None
+        The best finite evaluation.
+    new_evaluations : int
+        Evaluations run by this call (0 when the history was already complete).
+    out_dir : Path or None
+        The output directory, when the run wrote one.
+    """
+
+    records: tuple[EvaluationRecord, ...]
+    best: EvaluationRecord | None
+    new_evaluations: int
+    out_dir: Path | None = None
+
+    @property
+    def best_curve(self) -> np.ndarray:
+        """Best objective so far after each evaluation, shape (n_evaluations,)."""
+        values = np.array([r.objective for r in self.records], dtype=np.float64)
+        return np.maximum.accumulate(values) if values.size else values
 
 
 class TuningHistory:

@@ -18,12 +18,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from flexhdp.training import TrialResult
+from flexhdp._validation import check_choice, check_int, check_name, check_real
+from flexhdp.training import TrialResult
 
 __all__ = ["EvaluationOutcome", "ObjectiveSpec"]
 
@@ -62,33 +62,13 @@ class ObjectiveSpec:
     target: float = -10.0
 
     def __post_init__(self) -> None:
-        if self.metric not in _METRICS:
-            raise ValueError(
-                f"The 'metric' parameter of ObjectiveSpec must be one of {list(_METRICS)}. "
-                f"Got {self.metric!r} instead."
-            )
-        if not isinstance(self.window, int) or isinstance(self.window, bool) or self.window < 1:
-            raise ValueError(
-                f"The 'window' parameter of ObjectiveSpec must be an int >= 1. "
-                f"Got {self.window!r} instead."
-            )
-        for field in ("trial_statistic", "statistic"):
-            if getattr(self, field) not in _STATISTICS:
-                raise ValueError(
-                    f"The '{field}' parameter of ObjectiveSpec must be one of {list(_STATISTICS)}. "
-                    f"Got {getattr(self, field)!r} instead."
-                )
-        if not isinstance(self.state, str) or not self.state:
-            raise TypeError(
-                f"The 'state' parameter of ObjectiveSpec must be a state name (str). "
-                f"Got {self.state!r} instead."
-            )
-        if not isinstance(self.target, int | float) or not math.isfinite(self.target):
-            raise ValueError(
-                f"The 'target' parameter of ObjectiveSpec must be a finite float. "
-                f"Got {self.target!r} instead."
-            )
-        object.__setattr__(self, "target", float(self.target))
+        owner = "ObjectiveSpec"
+        check_choice(self.metric, "metric", owner, _METRICS)
+        object.__setattr__(self, "window", check_int(self.window, "window", owner, low=1))
+        check_choice(self.trial_statistic, "trial_statistic", owner, _STATISTICS)
+        check_choice(self.statistic, "statistic", owner, _STATISTICS)
+        check_name(self.state, "state", owner)
+        object.__setattr__(self, "target", check_real(self.target, "target", owner))
 
     # -- (de)serialisation -----------------------------------------------------------------
 

@@ -58,6 +58,8 @@ def _pbounds(space: SearchSpace) -> dict[str, tuple[float, float] | tuple[int, i
 
 
 def _build(space: SearchSpace, random_state: np.random.RandomState, xi: float) -> Any:
+    # Deferred: bayes_opt and scikit-learn take 1-2 s to import, which every
+    # `flexhdp` command would pay (the CLI registers `tune` by importing this package).
     from bayes_opt import BayesianOptimization, acquisition
     from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 

@@ -13,15 +13,14 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from flexhdp.tuning.history import TuningHistory
+from flexhdp.config import ExperimentConfig
+from flexhdp.tuning.convergence import plot_convergence
+from flexhdp.tuning.export import write_comparison
+from flexhdp.tuning.history import TuningHistory, TuningResult
 from flexhdp.tuning.objective import ObjectiveSpec
 from flexhdp.tuning.space import SearchSpace
-from flexhdp.tuning.tuner import HISTORY_FILE, TuningResult, tune_config, tuning_settings
-
-if TYPE_CHECKING:
-    from flexhdp.config import ExperimentConfig
+from flexhdp.tuning.tuner import HISTORY_FILE, tune_config, tuning_settings
 
 __all__ = ["AgentSetup", "tune_fair"]
 
@@ -133,9 +132,6 @@ def tune_fair(
             export_config=setup.export_config,
             log=log,
         )
-    from flexhdp.tuning.convergence import plot_convergence
-    from flexhdp.tuning.export import write_comparison
-
     plot_convergence(
         {name: out / name / HISTORY_FILE for name in agents},
         out / CONVERGENCE_FILE,

@@ -35,13 +35,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from flexhdp.config import ExperimentConfig
+from flexhdp._validation import check_bool, check_choice, check_int, check_name, check_real, fail
+from flexhdp.config import ExperimentConfig, apply_overrides, lookup
 
 __all__ = [
     "Parameter",
@@ -92,59 +92,38 @@ class Parameter:
     log: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise TypeError(
-                f"The 'name' of a search-space parameter must be a non-empty str. "
-                f"Got {self.name!r} instead."
-            )
+        check_name(self.name, "name", "a search-space parameter")
         who = f"search-space parameter {self.name!r}"
         if (
             not isinstance(self.keys, tuple)
             or not self.keys
             or not all(isinstance(k, str) and k for k in self.keys)
         ):
-            raise TypeError(
-                f"The 'keys' of {who} must be a non-empty list of dotted configuration keys (str). "
-                f"Got {self.keys!r} instead."
+            fail(
+                "keys",
+                who,
+                "a non-empty list of dotted configuration keys (str)",
+                self.keys,
+                TypeError,
             )
         if len(set(self.keys)) != len(self.keys):
-            raise ValueError(
-                f"The 'keys' of {who} must not repeat a key. Got {list(self.keys)!r} instead."
-            )
-        if self.type not in _TYPES:
-            raise ValueError(
-                f"The 'type' of {who} must be one of {list(_TYPES)}. Got {self.type!r} instead."
-            )
-        if not isinstance(self.log, bool):
-            raise TypeError(f"The 'log' flag of {who} must be a bool. Got {self.log!r} instead.")
+            fail("keys", who, "a list without a repeated key", list(self.keys))
+        check_choice(self.type, "type", who, _TYPES)
+        object.__setattr__(self, "log", check_bool(self.log, "log", who))
+        # The checks return plain ints or floats, so equality and the fingerprint do not depend
+        # on whether TOML spelled a real bound as an integer.
         for bound in ("low", "high"):
             value = getattr(self, bound)
-            if self.type == "int" and not _is_int(value):
-                raise TypeError(
-                    f"The '{bound}' bound of int {who} must be an integer. Got {value!r} instead."
-                )
-            if self.type == "float" and not _is_real(value):
-                raise TypeError(
-                    f"The '{bound}' bound of float {who} must be a number. Got {value!r} instead."
-                )
-            if not math.isfinite(value):
-                raise ValueError(
-                    f"The '{bound}' bound of {who} must be finite. Got {value!r} instead."
-                )
-        # Normalise the stored bounds so that equality and the fingerprint do not depend on
-        # whether TOML spelled a real bound as an integer.
-        cast = int if self.type == "int" else float
-        object.__setattr__(self, "low", cast(self.low))
-        object.__setattr__(self, "high", cast(self.high))
+            checked = (
+                check_int(value, bound, who)
+                if self.type == "int"
+                else check_real(value, bound, who)
+            )
+            object.__setattr__(self, bound, checked)
         if not self.low < self.high:
-            raise ValueError(
-                f"The bounds of {who} must satisfy low < high. "
-                f"Got low={self.low!r}, high={self.high!r} instead."
-            )
+            fail("high", who, f"greater than its 'low' bound {self.low!r}", self.high)
         if self.log and self.low <= 0:
-            raise ValueError(
-                f"The 'low' bound of log-scale {who} must be > 0. Got {self.low!r} instead."
-            )
+            fail("low", who, "> 0 on a log scale", self.low)
 
     # -- search coordinates ----------------------------------------------------------------
 
@@ -176,21 +155,15 @@ class Parameter:
         ok = _is_int(value) if self.type == "int" else _is_real(value)
         number = typing.cast(float, value)
         if not ok or not (self.low <= number <= self.high):
-            raise ValueError(
-                f"The value of search-space parameter {self.name!r} must be "
-                f"{'an int' if self.type == 'int' else 'a float'} in "
-                f"[{self.low!r}, {self.high!r}]. Got {value!r} instead."
-            )
+            kind = "an int" if self.type == "int" else "a float"
+            fail(self.name, "the search space", f"{kind} in [{self.low!r}, {self.high!r}]", value)
         return int(number) if self.type == "int" else float(number)
 
     def literal(self, value: Value) -> str:
         """The TOML literal of ``value`` as :func:`flexhdp.config.apply_overrides` parses it."""
-        if self.type == "int":
-            return str(int(value))
-        text = repr(float(value))
-        # repr gives "1e-05" or "0.01"; both are valid TOML floats, but "5.0e+16"-style
-        # values need a fraction or exponent to stay floats, which repr always provides.
-        return text
+        # The repr of a float always has a fraction or an exponent ("0.01", "1e-05"), so TOML
+        # reads it back as the same float, never as an int.
+        return str(int(value)) if self.type == "int" else repr(float(value))
 
     def to_dict(self) -> dict[str, Any]:
         """TOML-serialisable form (the inverse of :meth:`SearchSpace.from_dict`)."""
@@ -221,18 +194,12 @@ class SearchSpace:
 
     def __post_init__(self) -> None:
         if not isinstance(self.parameters, tuple) or not self.parameters:
-            raise ValueError(
-                "The 'parameters' of a SearchSpace must be a non-empty sequence of Parameter. "
-                f"Got {self.parameters!r} instead."
-            )
+            fail("parameters", "SearchSpace", "a non-empty tuple of Parameter", self.parameters)
         seen_names: set[str] = set()
         seen_keys: dict[str, str] = {}
         for p in self.parameters:
             if not isinstance(p, Parameter):
-                raise TypeError(
-                    "The 'parameters' of a SearchSpace must be Parameter objects. "
-                    f"Got {p!r} instead."
-                )
+                fail("parameters", "SearchSpace", "a tuple of Parameter", p, TypeError)
             if p.name in seen_names:
                 raise ValueError(
                     f"The name of search-space parameter {p.name!r} must be unique. "
@@ -254,27 +221,21 @@ class SearchSpace:
         """Build a space from its TOML table (see the module docstring for the schema)."""
         if not isinstance(data, Mapping):
             raise TypeError(f"The {source} must be a TOML table. Got {type(data).__name__}.")
-        unknown = sorted(set(data) - _SPACE_FIELDS)
-        if unknown:
-            raise ValueError(
-                f"The {source} has unknown top-level field(s) {unknown}; expected "
-                f"{sorted(_SPACE_FIELDS)}."
-            )
+        _reject_unknown_fields(data, _SPACE_FIELDS, f"The {source}")
         entries = data.get("parameter")
         if not isinstance(entries, list) or not entries:
             raise ValueError(
                 f"The {source} must declare at least one [[parameter]] table. "
                 f"Got {entries!r} instead."
             )
-        parameters = []
-        for i, entry in enumerate(entries):
-            parameters.append(_parameter_from_dict(entry, where=f"{source}, parameter #{i + 1}"))
+        parameters = tuple(
+            _parameter_from_dict(entry, where=f"{source}, parameter #{i + 1}")
+            for i, entry in enumerate(entries)
+        )
         description = data.get("description", "")
         if not isinstance(description, str):
-            raise TypeError(
-                f"The 'description' of the {source} must be a str. Got {description!r} instead."
-            )
-        return cls(tuple(parameters), description)
+            fail("description", f"the {source}", "a str", description, TypeError)
+        return cls(parameters, description)
 
     def to_dict(self) -> dict[str, Any]:
         """TOML-serialisable form; ``SearchSpace.from_dict(s.to_dict()) == s``."""
@@ -329,26 +290,23 @@ class SearchSpace:
 
     def apply(self, config: ExperimentConfig, params: Mapping[str, Value]) -> ExperimentConfig:
         """The configuration with the assignment ``params`` applied."""
-        from flexhdp.config import apply_overrides
-
         return apply_overrides(config, self.overrides(params))
+
+    def config_values(self, config: ExperimentConfig) -> dict[str, tuple[Any, ...]]:
+        """The values ``config`` has at the keys of each parameter (None where it has none)."""
+        return {p.name: tuple(_value_at(config, key) for key in p.keys) for p in self.parameters}
 
     def values_in(self, config: ExperimentConfig) -> dict[str, Value] | None:
         """The assignment a configuration currently has, or None if it lies outside the space.
 
         A parameter with several keys must have the same value at all of them.
         """
-        from flexhdp.config import config_to_dict
-
-        data = config_to_dict(config)
         out: dict[str, Value] = {}
-        for p in self.parameters:
-            values = {repr(_lookup(data, key)) for key in p.keys}
-            if len(values) != 1:
+        for p, values in zip(self.parameters, self.config_values(config).values(), strict=True):
+            if len({repr(v) for v in values}) != 1:
                 return None
-            value = _lookup(data, p.keys[0])
             try:
-                out[p.name] = p.check_value(value)
+                out[p.name] = p.check_value(values[0])
             except ValueError:
                 return None
         return out
@@ -365,80 +323,64 @@ class SearchSpace:
         ValueError, TypeError
             Naming the parameter, the key and what was expected.
         """
-        from flexhdp.config import apply_overrides, config_to_dict
-
-        data = config_to_dict(config)
         for p in self.parameters:
             for key in p.keys:
-                current = _lookup(data, key)
-                if current is not _MISSING:
+                current = _value_at(config, key)
+                if current is not None:
+                    # Before a bound is applied: a float bound at an int key would fail there
+                    # without saying that the declared type is what is wrong.
                     _check_type(p, key, current)
                 for bound in (p.low, p.high):
                     try:
-                        apply_overrides(config, [f"{key}={p.literal(bound)}"])
+                        applied = apply_overrides(config, [f"{key}={p.literal(bound)}"])
                     except (ValueError, TypeError, KeyError) as exc:
                         raise type(exc)(
                             f"The key {key!r} of search-space parameter {p.name!r} cannot be set "
-                            f"to {bound!r} in config {getattr(config, 'name', '?')!r}: {exc}"
+                            f"to {bound!r} in config {config.name!r}: {exc}"
                         ) from exc
-                if current is _MISSING:
-                    # apply_overrides accepted the key, yet it is not in the serialised
-                    # config: read the value back to check its type.
-                    applied = config_to_dict(apply_overrides(config, [f"{key}={p.literal(p.low)}"]))
-                    value = _lookup(applied, key)
-                    if value is not _MISSING:
-                        _check_type(p, key, value)
+                    # A key the config leaves unset takes its type from the applied value.
+                    _check_type(p, key, lookup(applied, key))
 
 
-class _Missing:
-    def __repr__(self) -> str:
-        return "<missing>"
+def _value_at(config: ExperimentConfig, key: str) -> Any:
+    """The value at a dotted key; None where the config has none (an unset option, a table entry
+    it lacks, or an unknown key, which :meth:`SearchSpace.validate_for` reports)."""
+    try:
+        return lookup(config, key)
+    except ValueError:
+        return None
 
 
-_MISSING: Any = _Missing()
+def _check_type(p: Parameter, key: str, value: object) -> None:
+    """The declared type of ``p`` must be the type of the config's value at ``key``."""
+    who = f"search-space parameter {p.name!r}"
+    if _is_int(value):
+        held = "int"
+    elif isinstance(value, float | np.floating):
+        held = "float"
+    else:
+        fail("keys", who, "keys of numeric configuration values", key, TypeError)
+    if held != p.type:
+        fail("type", who, f"{held!r}, the type of {key!r} = {value!r}", p.type, TypeError)
 
 
-def _lookup(data: Any, key: str) -> Any:
-    """Value at a dotted key in nested dicts and lists (integer parts index lists)."""
-    node = data
-    for part in key.split("."):
-        if isinstance(node, Mapping) and part in node:
-            node = node[part]
-        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
-            node = node[int(part)]
-        else:
-            return _MISSING
-    return node
-
-
-def _check_type(p: Parameter, key: str, current: object) -> None:
-    if p.type == "int" and not _is_int(current):
-        raise TypeError(
-            f"The search-space parameter {p.name!r} is declared type 'int', but the config "
-            f"value at {key!r} is {current!r} ({type(current).__name__}); declare type 'float'."
-        )
-    if p.type == "float" and not (isinstance(current, float | np.floating)):
-        raise TypeError(
-            f"The search-space parameter {p.name!r} is declared type 'float', but the config "
-            f"value at {key!r} is {current!r} ({type(current).__name__}); declare type 'int'."
-            if _is_int(current)
-            else f"The search-space parameter {p.name!r} is declared type 'float', but the "
-            f"config value at {key!r} is {current!r} ({type(current).__name__}), not a number."
+def _reject_unknown_fields(table: Mapping[str, Any], known: frozenset[str], where: str) -> None:
+    """ValueError naming the unknown fields of a TOML table, with close matches."""
+    unknown = sorted(set(table) - known)
+    if unknown:
+        hints = []
+        for u in unknown:
+            close = difflib.get_close_matches(u, sorted(known), n=1)
+            hints.append(f"{u!r} (did you mean {close[0]!r}?)" if close else repr(u))
+        raise ValueError(
+            f"{where} has unknown field(s) {', '.join(hints)}; expected {sorted(known)}."
         )
 
 
 def _parameter_from_dict(entry: object, *, where: str) -> Parameter:
     if not isinstance(entry, Mapping):
         raise TypeError(f"The {where} must be a TOML table. Got {entry!r} instead.")
-    unknown = sorted(set(entry) - _PARAMETER_FIELDS)
-    if unknown:
-        close = {u: difflib.get_close_matches(u, sorted(_PARAMETER_FIELDS), n=1) for u in unknown}
-        hint = ", ".join(
-            f"{u!r} (did you mean {c[0]!r}?)" if c else repr(u) for u, c in close.items()
-        )
-        raise ValueError(
-            f"The {where} has unknown field(s) {hint}; expected {sorted(_PARAMETER_FIELDS)}."
-        )
+    _reject_unknown_fields(entry, _PARAMETER_FIELDS, f"The {where}")
     if "key" in entry and "keys" in entry:
         raise ValueError(f"The {where} must give either 'key' or 'keys', not both.")
     if "key" in entry:
@@ -488,14 +430,15 @@ def load_space(path: str | Path) -> SearchSpace:
         return default_space(str(path))
     if not p.is_file():
         raise FileNotFoundError(f"The search-space file {str(path)!r} does not exist.")
-    with p.open("rb") as fh:
-        try:
-            data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(
-                f"The search-space file {str(path)!r} is not valid TOML: {exc}"
-            ) from exc
-    return SearchSpace.from_dict(data, source=f"search space {p.name!r}")
+    return _from_toml(p.read_text(encoding="utf-8"), f"search space {p.name!r}")
+
+
+def _from_toml(text: str, source: str) -> SearchSpace:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"The {source} is not valid TOML: {exc}") from exc
+    return SearchSpace.from_dict(data, source=source)
 
 
 def _spaces_dir() -> Any:
@@ -525,5 +468,4 @@ def default_space(preset: str) -> SearchSpace:
             f"There is no default search space for {preset!r}; give one with --space. "
             f"Default spaces exist for {list_default_spaces()}."
         )
-    data = tomllib.loads(resource.read_text(encoding="utf-8"))
-    return SearchSpace.from_dict(data, source=f"default search space {preset!r}")
+    return _from_toml(resource.read_text(encoding="utf-8"), f"default search space {preset!r}")

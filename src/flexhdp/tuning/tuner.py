@@ -14,7 +14,7 @@ have proposed (the proposals are pure functions of the history, the seed and the
 :func:`tune_config` is the training objective: each candidate configuration is trained for the
 same ``trials`` seeds (derived from the tuning seed, identical for every candidate and for every
 agent tuned with that seed) through the experiment runner's parallel executor
-:func:`flexhdp.experiment.map_trials`, so a Dask cluster speeds tuning up as well.
+:func:`flexhdp.experiment.parallel.map_trials`, so a Dask cluster speeds tuning up as well.
 """
 
 from __future__ import annotations
@@ -22,13 +22,17 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from flexhdp.tuning.history import EvaluationRecord, TuningHistory
+from flexhdp._validation import check_int, check_real
+from flexhdp.config import ExperimentConfig, config_to_dict
+from flexhdp.experiment.parallel import map_trials
+from flexhdp.tuning.convergence import plot_convergence
+from flexhdp.tuning.export import write_best_preset, write_space, write_summary
+from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
 from flexhdp.tuning.optimiser import (
     optimiser_random_state,
@@ -37,12 +41,8 @@ from flexhdp.tuning.optimiser import (
 )
 from flexhdp.tuning.space import SearchSpace, Value
 
-if TYPE_CHECKING:
-    from flexhdp.config import ExperimentConfig
-
 __all__ = [
     "TRIAL_STREAM",
-    "TuningResult",
     "evaluation_seeds",
     "propose",
     "tune",
@@ -63,34 +63,6 @@ SPACE_FILE = "space.toml"
 Evaluator = Callable[[dict[str, Value], int], EvaluationOutcome]
 
 
-@dataclass(frozen=True)
-class TuningResult:
-    """What a tuning run produced.
-
-    Parameters
-    ----------
-    records : tuple of EvaluationRecord
-        All evaluations in the history, old and new.
-    best : EvaluationRecord or None
-        The best finite evaluation.
-    new_evaluations : int
-        Evaluations run by this call (0 when the history was already complete).
-    out_dir : Path or None
-        The output directory, when the run wrote one.
-    """
-
-    records: tuple[EvaluationRecord, ...]
-    best: EvaluationRecord | None
-    new_evaluations: int
-    out_dir: Path | None = None
-
-    @property
-    def best_curve(self) -> np.ndarray:
-        """Best objective so far after each evaluation, shape (n_evaluations,)."""
-        values = np.array([r.objective for r in self.records], dtype=np.float64)
-        return np.maximum.accumulate(values) if values.size else values
-
-
 def evaluation_seeds(seed: int, trials: int) -> list[np.random.SeedSequence]:
     """The trial seeds shared by every candidate of a tuning run with root ``seed``.
 
@@ -98,14 +70,8 @@ def evaluation_seeds(seed: int, trials: int) -> list[np.random.SeedSequence]:
     of the agent and of the number of evaluations, so two candidates (or two agents under the
     fair protocol) are always compared on the same seeds.
     """
-    _check_count("trials", trials, 1)
+    check_int(trials, "trials", "evaluation_seeds", low=1)
     return [np.random.SeedSequence(seed, spawn_key=(TRIAL_STREAM, j)) for j in range(trials)]
-
-
-def _check_count(name: str, value: object, minimum: int) -> int:
-    if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < minimum:
-        raise ValueError(f"The '{name}' parameter must be an int >= {minimum}. Got {value!r}.")
-    return int(value)
 
 
 def propose(
@@ -182,11 +148,10 @@ def tune(
     -------
     TuningResult
     """
-    _check_count("evaluations", evaluations, 1)
-    _check_count("initial", initial, 0)
-    _check_count("seed", seed, 0)
-    if not isinstance(xi, int | float) or not math.isfinite(xi) or xi < 0:
-        raise ValueError(f"The 'xi' parameter must be a float >= 0. Got {xi!r} instead.")
+    check_int(evaluations, "evaluations", "tune", low=1)
+    check_int(initial, "initial", "tune", low=0)
+    check_int(seed, "seed", "tune", low=0)
+    check_real(xi, "xi", "tune", low=0.0)
     for record in history.records:
         space.check_params(record.params)
     new = 0
@@ -269,13 +234,11 @@ def make_training_evaluator(
 ) -> Evaluator:
     """An evaluator that trains ``len(seeds)`` trials of each candidate in parallel.
 
-    The trials of one candidate go to :func:`flexhdp.experiment.map_trials` together, so they
-    run on ``n_jobs`` local processes or on the Dask cluster at ``scheduler``. Only the
+    The trials of one candidate go to :func:`flexhdp.experiment.parallel.map_trials` together,
+    so they run on ``n_jobs`` local processes or on the Dask cluster at ``scheduler``. Only the
     trajectories the objective needs are recorded. ``trial_fn`` replaces
     :func:`flexhdp.training.run_trial` (see ``map_trials``).
     """
-    from flexhdp.experiment import map_trials
-
     record = objective.record_episodes(int(config.episodes))
 
     def evaluate(params: dict[str, Value], index: int) -> EvaluationOutcome:
@@ -324,11 +287,9 @@ def tuning_settings(
     fingerprint): the space, the evaluated configuration, the objective, the trial count, the
     seed and the proposal settings. ``settings["start"]`` is the starting assignment or None.
     """
-    from flexhdp.config import config_to_dict
-
-    _check_count("trials", trials, 1)
-    _check_count("initial", initial, 0)
-    _check_count("seed", seed, 0)
+    check_int(trials, "trials", "tune_config", low=1)
+    check_int(initial, "initial", "tune_config", low=0)
+    check_int(seed, "seed", "tune_config", low=0)
     space.validate_for(config)
     start = space.values_in(config) if use_start else None
     return {
@@ -382,22 +343,19 @@ def tune_config(
     use_start : bool
         Evaluate the configuration's own values first, when they lie inside the space.
     n_jobs, backend, scheduler
-        Passed to :func:`flexhdp.experiment.map_trials`.
+        Passed to :func:`flexhdp.experiment.parallel.map_trials`.
     export_config : ExperimentConfig, optional
         Base of the exported ``best.toml`` (default ``config``); the CLI passes the preset
         without the tuning-only episode count, so the export is a full-length preset.
     log : callable, optional
         Receives one progress line per evaluation.
     trial_fn : callable, optional
-        Replaces :func:`flexhdp.training.run_trial` (see :func:`flexhdp.experiment.map_trials`).
+        Replaces :func:`flexhdp.training.run_trial` (see ``map_trials``).
 
     Returns
     -------
     TuningResult
     """
-    from flexhdp.tuning.convergence import plot_convergence
-    from flexhdp.tuning.export import write_best_preset, write_space, write_summary
-
     objective = objective if objective is not None else ObjectiveSpec()
     settings = tuning_settings(
         config,

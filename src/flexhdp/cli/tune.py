@@ -1,7 +1,8 @@
 """The ``flexhdp tune`` sub-command: its options and what it runs (paper Section V.C).
 
 ``flexhdp.cli`` registers the sub-command with :func:`add_arguments` and calls :func:`run`;
-everything specific to tuning lives here.
+everything specific to the tuning command line lives here, the tuning itself in
+:mod:`flexhdp.tuning`.
 """
 
 from __future__ import annotations
@@ -9,13 +10,20 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from flexhdp.argtypes import int_at_least, jobs
-
-if TYPE_CHECKING:
-    from flexhdp.config import ExperimentConfig
-    from flexhdp.tuning.space import SearchSpace
+from flexhdp.config import ExperimentConfig, apply_overrides, load_config
+from flexhdp.errors import InputError
+from flexhdp.tuning import (
+    AgentSetup,
+    ObjectiveSpec,
+    SearchSpace,
+    default_space,
+    load_space,
+    tune_config,
+    tune_fair,
+)
 
 __all__ = ["DESCRIPTION", "add_arguments", "run"]
 
@@ -120,27 +128,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
-def _input_error(message: str) -> Exception:
-    from flexhdp.cli import InputError
-
-    return InputError(message)
-
-
-def _load(name: str, overrides: list[str], episodes: int | None) -> tuple[Any, Any]:
+def _load(
+    name: str, overrides: list[str], episodes: int | None
+) -> tuple[ExperimentConfig, ExperimentConfig]:
     """(evaluated config, export base): the export keeps the preset's own episode count."""
-    from flexhdp.config import apply_overrides, load_config
-
     try:
         base = apply_overrides(load_config(name), overrides)
         evaluated = apply_overrides(base, [f"episodes={episodes}"]) if episodes else base
     except (ValueError, TypeError) as exc:
-        raise _input_error(str(exc)) from exc
+        raise InputError(str(exc)) from exc
     return evaluated, base
 
 
 def _space(name: str, config: ExperimentConfig, given: str | None) -> SearchSpace:
-    from flexhdp.tuning.space import default_space, load_space
-
     try:
         if given is not None:
             space = load_space(given)
@@ -157,7 +157,7 @@ def _space(name: str, config: ExperimentConfig, given: str | None) -> SearchSpac
                 space = default_space(candidates[-1])
         space.validate_for(config)
     except (ValueError, TypeError, FileNotFoundError, KeyError) as exc:
-        raise _input_error(str(exc)) from exc
+        raise InputError(str(exc)) from exc
     return space
 
 
@@ -166,46 +166,42 @@ def run(args: argparse.Namespace) -> int:
 
     Raises
     ------
-    flexhdp.cli.InputError
+    flexhdp.errors.InputError
         On bad input, before any training.
     """
-    from flexhdp.tuning.objective import ObjectiveSpec
-    from flexhdp.tuning.protocol import AgentSetup, tune_fair
-    from flexhdp.tuning.tuner import tune_config
-
     if args.protocol == "fair":
         if args.config is not None:
-            raise _input_error("--protocol fair takes the agents from --agents, not CONFIG.")
+            raise InputError("--protocol fair takes the agents from --agents, not CONFIG.")
         names = list(args.agents or [])
         if len(names) < 2:
-            raise _input_error(
+            raise InputError(
                 "--protocol fair needs at least two --agents, e.g. --agents paper-sfa paper-ffa."
             )
     else:
         if args.agents:
-            raise _input_error("--agents needs --protocol fair.")
+            raise InputError("--agents needs --protocol fair.")
         if args.config is None:
-            raise _input_error("give a CONFIG (preset name or TOML file) to tune.")
+            raise InputError("give a CONFIG (preset name or TOML file) to tune.")
         names = [args.config]
     spaces_given = list(args.space or [])
     if spaces_given and len(spaces_given) != len(names):
-        raise _input_error(
+        raise InputError(
             f"--space must give one search space per agent ({len(names)}). "
             f"Got {len(spaces_given)} instead."
         )
     try:
         objective = ObjectiveSpec.parse(args.objective)
     except (ValueError, TypeError) as exc:
-        raise _input_error(str(exc)) from exc
+        raise InputError(str(exc)) from exc
     if args.xi < 0:
-        raise _input_error(f"--xi must be a float >= 0. Got {args.xi} instead.")
+        raise InputError(f"--xi must be a float >= 0. Got {args.xi} instead.")
 
     setups: dict[str, AgentSetup] = {}
     for i, name in enumerate(names):
         evaluated, base = _load(name, args.overrides, args.episodes)
         space = _space(name, evaluated, spaces_given[i] if spaces_given else None)
         if evaluated.name in setups:
-            raise _input_error(f"Two agents are named {evaluated.name!r}.")
+            raise InputError(f"Two agents are named {evaluated.name!r}.")
         setups[evaluated.name] = AgentSetup(evaluated, space, base)
     first = next(iter(setups.values())).config
     seed = args.seed if args.seed is not None else int(first.seed)
@@ -241,7 +237,7 @@ def run(args: argparse.Namespace) -> int:
             }
     except (ValueError, TypeError) as exc:
         # Mismatching history, bad space: raised before the first trial of the affected agent.
-        raise _input_error(str(exc)) from exc
+        raise InputError(str(exc)) from exc
     for name, result in results.items():
         where = result.out_dir if args.protocol == "single" else out / name
         if result.best is None:

@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ModelBasedTask", "RewardFunction"]
+__all__ = ["ModelBasedTask", "RewardFunction", "UncheckedReward"]
 
 
 @runtime_checkable
@@ -27,6 +27,26 @@ class RewardFunction(Protocol):
 
     def action_gradient(self, s: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
         """d rho / d a, shape (n_a,)."""
+        ...
+
+
+@runtime_checkable
+class UncheckedReward(RewardFunction, Protocol):
+    """A reward that also offers its two methods without argument checks, for per-step callers.
+
+    The agent's step passes float64 arrays of the full state and action, right by construction;
+    a reward with these methods is called through them, any other through the two above. Both
+    pairs must give the same numbers.
+    """
+
+    def reward_unchecked(self, s: NDArray[np.float64], a: NDArray[np.float64]) -> float:
+        """rho(s, a) for float64 arrays of shapes (n_s,) and (n_a,)."""
+        ...
+
+    def action_gradient_unchecked(
+        self, s: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """d rho / d a for float64 arrays of shapes (n_s,) and (n_a,)."""
         ...
 
 

@@ -1,0 +1,183 @@
+"""The sub-commands that read a results directory: ``plot``, ``report`` and ``compare``.
+
+Each works on the files a study wrote (:mod:`flexhdp.results`) and never runs training; a
+directory without ``config.toml`` and ``curves.csv`` is refused as bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+from flexhdp import comparison
+from flexhdp import results as _results
+from flexhdp.argtypes import float_between, int_at_least
+from flexhdp.errors import EXIT_DIFFER, InputError
+from flexhdp.paper import PAPER_YLIM
+
+__all__ = ["add_compare", "add_plot", "add_report", "print_headline", "require_results"]
+
+
+def require_results(path: Path) -> None:
+    """Refuse a directory that holds no study results (an :class:`InputError`)."""
+    for name in (_results.CONFIG, _results.CURVES):
+        if not (path / name).is_file():
+            raise InputError(f"'{path}' is not a results directory: {name} is missing.")
+
+
+def print_headline(out: Path, threshold: float) -> None:
+    """Print each agent's final-episode median and interval, next to the paper's."""
+    # Deferred: flexhdp.report imports scipy.optimize and the compiled plants (about 2 s),
+    # which `flexhdp --help` and the commands that report nothing do not need.
+    from flexhdp.report import format_return, summarize
+
+    for s in summarize(out, threshold=threshold):
+        paper = "" if s.paper_final_median is None else f" (paper {s.paper_final_median:.0f})"
+        print(
+            f"{s.agent}: final-episode median {format_return(s.final_median)} "
+            f"[{format_return(s.final_low)}, {format_return(s.final_high)}]{paper} "
+            f"over {s.trials} trials"
+        )
+
+
+def add_plot(sub: Any) -> None:
+    """Add ``flexhdp plot``."""
+    p = sub.add_parser(
+        "plot",
+        help="figures of a results directory",
+        description="Draw the learning curves (Figures 6-7), the flight's motion (Figure 8) and "
+        "time histories (Figure 9) from the files of a results directory, into its figures/.",
+    )
+    p.add_argument("results", type=Path, metavar="RESULTS_DIR")
+    p.add_argument(
+        "--ylim",
+        type=float,
+        nargs=2,
+        metavar=("LOW", "HIGH"),
+        default=PAPER_YLIM,
+        help="y-range of the learning curves (default: the paper's {:g} {:g})".format(*PAPER_YLIM),
+    )
+    p.add_argument("--auto-ylim", action="store_true", help="fit the y-range to the data")
+    p.add_argument(
+        "--formats", default="png,pdf", help="comma-separated: png, pdf, svg (default png,pdf)"
+    )
+    p.set_defaults(func=_cmd_plot)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    # Deferred: matplotlib takes about 0.5 s to import.
+    from flexhdp.plotting import plot_study
+
+    require_results(args.results)
+    low, high = args.ylim
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise InputError(
+            "--ylim must be LOW HIGH, two finite numbers with LOW < HIGH. "
+            f"Got {low:g} {high:g} instead."
+        )
+    formats = [f.strip() for f in args.formats.split(",") if f.strip()]
+    bad = [f for f in formats if f not in ("png", "pdf", "svg")]
+    if bad or not formats:
+        raise InputError(f"--formats must list png, pdf or svg. Got {args.formats!r} instead.")
+    ylim = None if args.auto_ylim else tuple(args.ylim)
+    for path in plot_study(args.results, ylim=ylim, formats=formats):
+        print(path)
+    return 0
+
+
+def add_report(sub: Any) -> None:
+    """Add ``flexhdp report``."""
+    p = sub.add_parser(
+        "report",
+        help="report of a results directory",
+        description="Write report.md (and summary.json) of a results directory: the headline "
+        "numbers per agent next to the paper's, the do-nothing return and the optimal-control "
+        "bound (computed once and cached in bounds.json).",
+    )
+    p.add_argument("results", type=Path, metavar="RESULTS_DIR")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=-1000.0,
+        help="report the first episode at which the median return reaches this (default -1000)",
+    )
+    p.add_argument(
+        "--no-bounds", action="store_true", help="skip the reference returns (no optimisation)"
+    )
+    p.set_defaults(func=_cmd_report)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    # Deferred: flexhdp.report imports scipy.optimize and the compiled plants (about 2 s).
+    from flexhdp.report import write_report
+
+    require_results(args.results)
+    path = write_report(args.results, threshold=args.threshold, bounds=not args.no_bounds)
+    print_headline(args.results, args.threshold)
+    print(f"report: {path}")
+    return 0
+
+
+def add_compare(sub: Any) -> None:
+    """Add ``flexhdp compare``."""
+    p = sub.add_parser(
+        "compare",
+        help="whether two results directories agree, agent by agent",
+        description="Compare the learning curves of two results directories (e.g. the "
+        "committed study and a rerun), per agent present in both: the final-episode return "
+        "and the mean of the last 10 episodes of each trial, by a two-sided Mann-Whitney U "
+        "test, Holm-corrected over all agents and both metrics, with bootstrap intervals of "
+        "the medians and of their difference; whether the returns are bit-identical; and the "
+        "recorded machine and package differences of the two manifests.",
+        epilog="Exit codes: 0 all agents agree, 4 some agent differs, 2 bad input (not a "
+        "results directory, no common agent, too few trials).",
+    )
+    p.add_argument("dir_a", type=Path, metavar="DIR_A", help="a results directory")
+    p.add_argument("dir_b", type=Path, metavar="DIR_B", help="another results directory")
+    p.add_argument(
+        "--alpha",
+        type=float_between(0.0, 1.0),
+        default=comparison.DEFAULT_ALPHA,
+        help="family-wise level of the verdict, over all agents and metrics (Holm); default "
+        f"{comparison.DEFAULT_ALPHA:g}",
+    )
+    p.add_argument(
+        "--confidence",
+        type=float_between(0.0, 1.0),
+        default=comparison.DEFAULT_CONFIDENCE,
+        help=f"level of the bootstrap intervals (default {comparison.DEFAULT_CONFIDENCE:g})",
+    )
+    p.add_argument(
+        "--resamples",
+        type=int_at_least(100),
+        default=comparison.DEFAULT_RESAMPLES,
+        help=f"bootstrap resamples per interval (default {comparison.DEFAULT_RESAMPLES})",
+    )
+    p.add_argument(
+        "--seed", type=int_at_least(0), default=0, help="seed of the bootstrap (default 0)"
+    )
+    p.add_argument("--json", type=Path, metavar="PATH", help="also write the comparison as JSON")
+    p.set_defaults(func=_cmd_compare)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    for path in (args.dir_a, args.dir_b):
+        require_results(path)
+    try:
+        result = comparison.compare_directories(
+            args.dir_a,
+            args.dir_b,
+            alpha=args.alpha,
+            confidence=args.confidence,
+            n_resamples=args.resamples,
+            seed=args.seed,
+        )
+    except comparison.ComparisonError as exc:
+        raise InputError(str(exc)) from exc
+    print(comparison.format_comparison(result))
+    if args.json is not None:
+        _results.write_json(args.json, result.to_dict())  # an OSError exits 3, as elsewhere
+        print(f"json: {args.json}")
+    return 0 if result.verdict == "agree" else EXIT_DIFFER

@@ -1,0 +1,276 @@
+"""The sub-commands that run trials: ``reproduce``, ``experiment`` and ``train``.
+
+Each loads its configurations (presets or TOML files, with ``--set`` overrides), runs them as
+a study into a results directory with :func:`flexhdp.experiment.run_study` (so an interrupted
+command resumes when run again), and then draws the figures and writes the report. Bad input
+becomes an :class:`~flexhdp.errors.InputError` before anything is written; a damaged results
+file is left to reach the entry point, which reports it as a file error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from flexhdp import results as _results
+from flexhdp.argtypes import int_at_least, jobs
+from flexhdp.cli.results import print_headline
+from flexhdp.config import ExperimentConfig, apply_overrides, load_config
+from flexhdp.errors import InputError
+from flexhdp.experiment import StudySummary, run_study
+
+__all__ = [
+    "DEFAULT_OUT",
+    "PAPER_PRESETS",
+    "REPRODUCE_TRIALS",
+    "add_experiment",
+    "add_reproduce",
+    "add_train",
+]
+
+#: Presets run by ``flexhdp reproduce``: the static (Figure 6) and flexible (Figure 7) agents.
+PAPER_PRESETS = ("paper-sfa", "paper-ffa")
+#: Default trials of ``flexhdp reproduce``: the paper's 64 (about 3 min on 2 cores).
+REPRODUCE_TRIALS = 64
+DEFAULT_OUT = Path("results")
+
+_positive_int = int_at_least(1)
+_seed = int_at_least(0)
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a configuration value, e.g. --set agent.alpha_actor=0.2 "
+        "--set agent.actor.capacity=500 (dotted keys, TOML values; repeatable; applies to "
+        "every agent)",
+    )
+    p.add_argument(
+        "--episodes", type=_positive_int, help="episodes per trial (default: the config's)"
+    )
+    p.add_argument("--seed", type=_seed, help="root seed (default: the config's)")
+
+
+def _add_run_options(p: argparse.ArgumentParser, *, default_trials: str) -> None:
+    p.add_argument(
+        "--trials", type=_positive_int, help=f"trials per agent (default: {default_trials})"
+    )
+    p.add_argument(
+        "--jobs",
+        type=jobs,
+        default=-1,
+        help="parallel workers; -1 = all cores (default), 1 = in this process",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a dask.distributed cluster, e.g. tcp://10.0.0.1:8786 (needs flexhdp[dask])",
+    )
+    p.add_argument(
+        "--retry-failed", action="store_true", help="run again trials that failed in an earlier run"
+    )
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=-1000.0,
+        help="the report gives the first episode whose median return reaches this (default -1000)",
+    )
+    p.add_argument(
+        "--no-report",
+        action="store_true",
+        help="only run the trials and write the result files (no figures, no report)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+
+
+def _load(
+    names: Sequence[str], overrides: Sequence[str], episodes: int | None
+) -> dict[str, ExperimentConfig]:
+    """Load and override configurations; every error becomes an :class:`InputError`."""
+    configs: dict[str, ExperimentConfig] = {}
+    for name in names:
+        try:
+            cfg = load_config(name)
+            extra = [*overrides, f"episodes={episodes}"] if episodes is not None else overrides
+            cfg = apply_overrides(cfg, extra)
+        except (ValueError, TypeError) as exc:
+            raise InputError(str(exc)) from exc
+        if cfg.name in configs:
+            raise InputError(
+                f"Two configurations are named {cfg.name!r}; give each a distinct 'name' "
+                "(e.g. --set name=...) or pass it once."
+            )
+        configs[cfg.name] = cfg
+    return configs
+
+
+def _study(configs: dict[str, ExperimentConfig], out: Path, **kwargs: Any) -> StudySummary:
+    """:func:`run_study`, its refusals as :class:`InputError`; a damaged file is a file error."""
+    try:
+        return run_study(configs, out, **kwargs)
+    except _results.ResultsFileError:
+        raise
+    except (ValueError, TypeError) as exc:  # StudyMismatchError included
+        raise InputError(str(exc)) from exc
+
+
+def _run(
+    args: argparse.Namespace,
+    configs: dict[str, ExperimentConfig],
+    out: Path,
+    trials: int,
+    seed: int,
+) -> int:
+    # Deferred: matplotlib, scipy.optimize and the compiled plants (about 2 s), which
+    # `--no-report` never needs.
+    from flexhdp.plotting import plot_study
+    from flexhdp.report import compute_bounds, write_report
+
+    backend = "dask" if args.scheduler else "loky"
+    if args.scheduler and importlib.util.find_spec("distributed") is None:
+        raise InputError("--scheduler needs dask.distributed: pip install 'flexhdp[dask]'")
+    summary = _study(
+        configs,
+        out,
+        trials=trials,
+        root_seed=seed,
+        n_jobs=args.jobs,
+        backend=backend,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+        retry_failed=args.retry_failed,
+    )
+    _say(
+        args,
+        f"{summary.n_run} trial(s) run, {summary.n_reused} reused, in {summary.wall_time:.1f} s",
+    )
+    if args.no_report:
+        return summary.exit_code
+    _say(args, "reference returns (do nothing, PD, optimal control) ...")
+    compute_bounds(out)
+    _say(args, "figures ...")
+    plot_study(out)
+    _say(args, "report ...")
+    report = write_report(out, threshold=args.threshold)
+    print_headline(out, args.threshold)
+    print(f"report: {report}")
+    if summary.failures:
+        print(f"{len(summary.failures)} trial(s) failed:", file=sys.stderr)
+        for f in summary.failures:
+            print(f"  {f.agent} trial {f.trial}: {f.error_type}: {f.message}", file=sys.stderr)
+    return summary.exit_code
+
+
+def _say(args: argparse.Namespace, text: str) -> None:
+    if not args.quiet:
+        print(text, file=sys.stderr)
+
+
+def add_reproduce(sub: Any) -> None:
+    """Add ``flexhdp reproduce``."""
+    p = sub.add_parser(
+        "reproduce",
+        help="the paper's study: SFA and FFA agents, Figures 6-9, report",
+        description="Run the paper's study (Helmer et al. 2018, Section VI): the static (SFA) "
+        "and flexible (FFA) agents of Tables 1-2, each for --trials trials of 150 episodes; "
+        "then draw Figures 6-9 and write report.md with the paper's numbers, the do-nothing "
+        "return and the optimal-control bound. Interrupted runs resume where they stopped when "
+        "the same command is run again.",
+    )
+    _add_config_options(p)
+    _add_run_options(p, default_trials=str(REPRODUCE_TRIALS))
+    for role, preset in zip(("sfa", "ffa"), PAPER_PRESETS, strict=True):
+        p.add_argument(
+            f"--{role}",
+            default=preset,
+            metavar="CONFIG",
+            help=f"preset name or TOML file for the {role.upper()} agent (default: {preset}), "
+            "e.g. the best.toml that `flexhdp tune` exports",
+        )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT / "reproduce",
+        help="results directory (default: results/reproduce)",
+    )
+    p.set_defaults(func=_cmd_reproduce)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    configs = _load([args.sfa, args.ffa], args.overrides, args.episodes)
+    seed = args.seed if args.seed is not None else next(iter(configs.values())).seed
+    return _run(args, configs, args.out, args.trials or REPRODUCE_TRIALS, seed)
+
+
+def add_experiment(sub: Any) -> None:
+    """Add ``flexhdp experiment``."""
+    p = sub.add_parser(
+        "experiment",
+        help="a study of any preset(s) or TOML file(s)",
+        description="Run trials of one or more agents, given as preset names "
+        "(paper-sfa, paper-ffa, pendulum) or TOML files, into a results directory; then draw "
+        "the figures and write the report.",
+    )
+    p.add_argument("configs", nargs="+", metavar="CONFIG", help="preset name or TOML file")
+    _add_config_options(p)
+    _add_run_options(p, default_trials="the config's")
+    p.add_argument("--out", type=Path, help="results directory (default: results/<name>)")
+    p.set_defaults(func=_cmd_experiment)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    configs = _load(args.configs, args.overrides, args.episodes)
+    first = next(iter(configs.values()))
+    trials = args.trials or max(c.trials for c in configs.values())
+    seed = args.seed if args.seed is not None else first.seed
+    out = args.out or DEFAULT_OUT / "-".join(configs)
+    return _run(args, configs, out, trials, seed)
+
+
+def add_train(sub: Any) -> None:
+    """Add ``flexhdp train``."""
+    p = sub.add_parser(
+        "train",
+        help="one trial; prints the per-episode returns",
+        description="Train one agent for one trial (trial 0 of the root seed) and print each "
+        "episode's return, steps, phase and memory sizes; the results directory gets the same "
+        "files as a study.",
+    )
+    p.add_argument("config", metavar="CONFIG", help="preset name or TOML file")
+    _add_config_options(p)
+    p.add_argument("--out", type=Path, help="results directory (default: results/train-<name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    configs = _load([args.config], args.overrides, args.episodes)
+    name, cfg = next(iter(configs.items()))
+    out = args.out or DEFAULT_OUT / f"train-{name}"
+    seed = args.seed if args.seed is not None else cfg.seed
+    summary = _study(configs, out, trials=1, root_seed=seed, n_jobs=1, progress=not args.quiet)
+    if summary.failures:
+        f = summary.failures[0]
+        print(f"trial failed: {f.error_type}: {f.message}", file=sys.stderr)
+        return 1
+    rec = _results.read_trial(_results.trial_path(out, name, 0))
+    print(
+        f"{'episode':>7} {'return':>12} {'steps':>5} {'phase':>5} "
+        f"{'actor':>6} {'critic':>6} {'model':>6} {'time_s':>7}"
+    )
+    for e in range(rec.n_episodes):
+        m = rec.memory_sizes
+        print(
+            f"{e + 1:7d} {rec.returns[e]:12.1f} {rec.steps[e]:5d} {rec.phase[e]:5d} "
+            f"{m['actor'][e]:6d} {m['critic'][e]:6d} {m['model'][e]:6d} {rec.wall_time[e]:7.3f}"
+        )
+    print(f"results: {out}")
+    return 0

@@ -1,0 +1,56 @@
+"""Experiment configuration: frozen dataclasses, TOML presets, validation and overrides.
+
+One :class:`ExperimentConfig` describes a whole study of one agent: the environment, the
+learning parameters of the Model-Learning Actor-Critic (paper Section III, Tables 1-2), the
+three LLR memories, the flexible curriculum (Section IV, Section V.C) and the run sizes.
+Presets live in ``flexhdp/presets/*.toml`` (``paper-sfa``, ``paper-ffa``, ``pendulum``).
+
+Episode numbers are 1-based everywhere in a configuration, as in the paper ("after 75 episodes
+phase two starts" means ``start_episode = 76``).
+
+The package holds the dataclasses, each checking its own values (:mod:`.schema`, with the
+ranges declared in :mod:`._ranges`), the dict form (:mod:`.serialization`, built by
+:mod:`._builder`), the presets and TOML loading (:mod:`.presets`) and dotted keys
+(:mod:`.overrides`: :func:`apply_overrides` and :func:`lookup`).
+
+Examples
+--------
+>>> from flexhdp.config import apply_overrides, load_config, lookup
+>>> cfg = load_config("paper-ffa")
+>>> cfg = apply_overrides(cfg, ["agent.alpha_actor=0.2", "trials=4"])
+>>> cfg.trials
+4
+>>> lookup(cfg, "agent.alpha_actor")
+0.2
+"""
+
+from flexhdp.config.overrides import apply_overrides, lookup
+from flexhdp.config.presets import list_presets, load_config
+from flexhdp.config.schema import (
+    MEMORY_NAMES,
+    AgentConfig,
+    CurriculumConfig,
+    EnvConfig,
+    ExperimentConfig,
+    MemoryConfig,
+    PhaseConfig,
+    VariableChange,
+)
+from flexhdp.config.serialization import config_from_dict, config_to_dict
+
+__all__ = [
+    "MEMORY_NAMES",
+    "AgentConfig",
+    "CurriculumConfig",
+    "EnvConfig",
+    "ExperimentConfig",
+    "MemoryConfig",
+    "PhaseConfig",
+    "VariableChange",
+    "apply_overrides",
+    "config_from_dict",
+    "config_to_dict",
+    "list_presets",
+    "load_config",
+    "lookup",
+]

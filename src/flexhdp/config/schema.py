@@ -1,0 +1,474 @@
+"""The configuration's dataclasses, each checking its own values when it is built.
+
+Every field declares its range once, beside the field (``field(metadata=ranged(...))``, see
+:mod:`flexhdp.config._ranges`); ``__post_init__`` applies the declared ranges and then the rules
+that tie fields of the same dataclass together (k <= capacity, the variables a curriculum
+adds and removes). Rules that need the environment's variable names (every scale present, a
+position with its rate) are checked when a trial is built (:mod:`flexhdp.mlac`).
+
+The keyword-only ``owner`` of each dataclass is what its error messages name: the class when
+it is built directly, the table and file (``"[agent] of paper-ffa.toml"``) when it is loaded.
+"""
+
+from __future__ import annotations
+
+import typing
+from dataclasses import KW_ONLY, InitVar, dataclass, field
+from typing import Any
+
+from flexhdp._validation import fail
+from flexhdp.config._ranges import (
+    Choice,
+    Flag,
+    Instance,
+    Int,
+    Interval,
+    Items,
+    Name,
+    Real,
+    Table,
+    Text,
+    check_fields,
+    ranged,
+)
+
+__all__ = [
+    "ACTION_METHODS",
+    "CHANGE_OPS",
+    "HOLD_FREEZES",
+    "MEMORY_NAMES",
+    "MODEL_INPUTS",
+    "STATE_METHODS",
+    "TD_TARGETS",
+    "TRANSITIONS",
+    "UPDATE_ORDERS",
+    "AgentConfig",
+    "CurriculumConfig",
+    "EnvConfig",
+    "ExperimentConfig",
+    "MemoryConfig",
+    "PhaseConfig",
+    "VariableChange",
+]
+
+MEMORY_NAMES: tuple[str, ...] = ("actor", "critic", "model")
+"""The three LLR memories of MLAC: actor M_ac, critic M_cr and plant model M_pm."""
+
+TD_TARGETS = ("model", "real")
+HOLD_FREEZES = ("actor_critic", "actor")
+TRANSITIONS = ("auto", "counterfactual", "executed")
+UPDATE_ORDERS = ("code", "paper")
+MODEL_INPUTS = ("rates", "states")
+CHANGE_OPS = ("add_state", "add_action", "remove_state", "remove_action")
+STATE_METHODS = ("clone", "gauss", "zero")
+ACTION_METHODS = ("gauss", "zero")
+
+_NONNEGATIVE = Real(low=0.0)
+_POSITIVE = Real(low=0.0, low_inclusive=False)
+_FRACTION = Real(low=0.0, high=1.0)
+
+
+@dataclass(frozen=True)
+class MemoryConfig:
+    """Size and insertion tolerance of one LLR memory (paper Table 2).
+
+    Parameters
+    ----------
+    k : int
+        Number of nearest neighbours used by a query.
+    capacity : int
+        Maximum number of samples N_max kept after a purge.
+    tolerance : float
+        Actor and critic: the per-dimension distance tolerance eps of Table 2 (the effective
+        threshold is eps * sqrt(n_inputs)). Plant model: the prediction-error tolerance eps_pm,
+        compared with the squared error ||s_hat' - s'||^2 (spec section 3.2).
+    owner : str, keyword-only
+        What error messages name as the owner of a bad value (the class name when built
+        directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
+    """
+
+    k: int = field(metadata=ranged(Int(low=1)))
+    capacity: int = field(metadata=ranged(Int(low=1)))
+    tolerance: float = field(metadata=ranged(_NONNEGATIVE))
+    _: KW_ONLY
+    owner: InitVar[str] = "MemoryConfig"
+
+    def __post_init__(self, owner: str) -> None:
+        check_fields(self, owner)
+        if self.k > self.capacity:
+            fail("k", owner, f"an int <= 'capacity' ({self.capacity})", self.k)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The Gymnasium environment: a registered id and the keyword arguments of gymnasium.make.
+
+    Parameters
+    ----------
+    id : str
+        A registered environment id.
+    kwargs : dict of str to any
+        Keyword arguments of the environment (checked by the environment itself).
+    owner : str, keyword-only
+        What error messages name as the owner of a bad value (the class name when built
+        directly; a table and file, e.g. "[env] of paper-ffa.toml", when loaded).
+    """
+
+    id: str = field(default="flexhdp/Quadrotor2D-v0", metadata=ranged(Name()))
+    kwargs: dict[str, Any] = field(default_factory=dict, metadata=ranged(Table()))
+    _: KW_ONLY
+    owner: InitVar[str] = "EnvConfig"
+
+    def __post_init__(self, owner: str) -> None:
+        check_fields(self, owner)
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Learning parameters of LLR-MLAC (paper Section III, Tables 1-2; spec sections 4 and 7).
+
+    Parameters
+    ----------
+    gamma : float
+        Discount rate, in (0, 1].
+    lambda_ : float
+        Eligibility-trace decay of the critic (TOML key ``lambda``), in [0, 1].
+    alpha_actor, alpha_critic : float
+        Learning rates of the actor (eq. 12) and the critic (eq. 13).
+    scales : dict of str to float
+        Per-variable KD-tree scale w of Table 1, by state or action name; keys are x / w.
+    actor, critic, model : MemoryConfig
+        The three memories in the first phase.
+    max_age : float
+        Samples whose age reaches this value [s] are deleted at a purge (Table 1).
+    critic_bounds : tuple of float
+        Saturation [low, high] of the value function.
+    td_target : {"model", "real"}
+        Bootstrap the TD error on V at the model-predicted next state (the original code) or at
+        the measured next state (the paper's eq. 5).
+    initial_action_fraction : float
+        While the actor holds fewer than k samples its output is random,
+        N(0, (fraction * limit)^2) per action: 1/30 in the original code, 1/3 in the paper text.
+    exploration_fraction : float
+        Standard deviation of the exploration perturbation as a fraction of the action limit
+        (1/3 in Section V.D).
+    hold_freezes : {"actor_critic", "actor"}
+        What a hold after an expansion freezes: both actor and critic (the original code) or the
+        actor only (the paper text).
+    transition : {"auto", "counterfactual", "executed"}
+        Which transition the agent learns from. "counterfactual": (s_t, a_t, Plant(s_t, a_t)),
+        calling the environment's pure dynamics again with the unperturbed action (the original
+        code); "executed": (s_t, a_executed, s_{t+1}) as on a real system; "auto": counterfactual
+        where the environment offers ``transition``, executed otherwise.
+    update_order : {"code", "paper"}
+        "code": the actor gradient uses the critic and plant model as they stood before this
+        step's updates (the original code). "paper": Algorithm 1's order, where the critic and the
+        plant model are updated first and the gradient is taken from the updated memories.
+    model_inputs : {"rates", "states"}
+        State inputs of the plant model: the active states that are not positions, i.e. the
+        rates (the incremental model of Section III.C, for translation-invariant plants such as
+        the quadrotor), or every active state (for plants whose dynamics depend on a position,
+        such as the pendulum's gravity torque).
+    periodic : dict of str to float
+        Periodic states (angles the environment wraps) and their period, e.g.
+        ``{theta = 6.283185307179586}``: plant-model increments, prediction errors and predicted
+        next states are wrapped to [-period/2, period/2), so that crossing the wrap is not a
+        jump of one period. Empty for the quadrotor, whose pitch is not wrapped.
+    ridge : float
+        Ridge regularisation of the local fits (0: plain pseudo-inverse as in the paper).
+    model_bounds : dict of str to (float, float)
+        Saturation [low, high] of the plant model's predicted increment, by state name (states
+        not named are unbounded). The original implementation saturates the increment to the
+        *state* bounds of each state (z in [-25, 0] m, so every predicted descent dz > 0 becomes
+        0; xdot and zdot in [-15, 15] m/s), because its LLR clips every prediction to the bounds
+        of the output variables. Only the prediction is saturated (the next-state estimate, the
+        TD target and the insertion error use it); stored samples and the Jacobian are not.
+        Empty (no saturation) is the paper's text; see docs/fidelity.md.
+    owner : str, keyword-only
+        What error messages name as the owner of a bad value (the class name when built
+        directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
+    """
+
+    gamma: float = field(metadata=ranged(Real(low=0.0, high=1.0, low_inclusive=False)))
+    lambda_: float = field(metadata=ranged(_FRACTION, key="lambda"))
+    alpha_actor: float = field(metadata=ranged(_NONNEGATIVE))
+    alpha_critic: float = field(metadata=ranged(_NONNEGATIVE))
+    scales: dict[str, float] = field(metadata=ranged(Table(_POSITIVE)))
+    actor: MemoryConfig = field(metadata=ranged(Instance(MemoryConfig)))
+    critic: MemoryConfig = field(metadata=ranged(Instance(MemoryConfig)))
+    model: MemoryConfig = field(metadata=ranged(Instance(MemoryConfig)))
+    max_age: float = field(
+        default=45.0, metadata=ranged(Real(low=0.0, low_inclusive=False, allow_inf=True))
+    )
+    critic_bounds: tuple[float, float] = field(default=(-1.0e6, 1.0e6), metadata=ranged(Interval()))
+    td_target: str = field(default="model", metadata=ranged(Choice(TD_TARGETS)))
+    initial_action_fraction: float = field(default=1.0 / 30.0, metadata=ranged(_NONNEGATIVE))
+    exploration_fraction: float = field(default=1.0 / 3.0, metadata=ranged(_NONNEGATIVE))
+    hold_freezes: str = field(default="actor_critic", metadata=ranged(Choice(HOLD_FREEZES)))
+    transition: str = field(default="auto", metadata=ranged(Choice(TRANSITIONS)))
+    update_order: str = field(default="code", metadata=ranged(Choice(UPDATE_ORDERS)))
+    model_inputs: str = field(default="rates", metadata=ranged(Choice(MODEL_INPUTS)))
+    periodic: dict[str, float] = field(default_factory=dict, metadata=ranged(Table(_POSITIVE)))
+    ridge: float = field(default=0.0, metadata=ranged(_NONNEGATIVE))
+    model_bounds: dict[str, tuple[float, float]] = field(
+        default_factory=dict, metadata=ranged(Table(Interval()))
+    )
+    _: KW_ONLY
+    owner: InitVar[str] = "AgentConfig"
+
+    def __post_init__(self, owner: str) -> None:
+        check_fields(self, owner)
+
+    def memory(self, name: str) -> MemoryConfig:
+        """The :class:`MemoryConfig` of memory ``name`` ("actor", "critic" or "model")."""
+        return typing.cast(MemoryConfig, getattr(self, name))
+
+
+_MEMORY_SIZES = Table(Int(low=1), keys=MEMORY_NAMES)
+
+
+@dataclass(frozen=True)
+class VariableChange:
+    """One structural change of the agent's variable set (paper Section IV.A).
+
+    Parameters
+    ----------
+    op : {"add_state", "add_action", "remove_state", "remove_action"}
+        What to do with ``variable``.
+    variable : str
+        A state or action name of the environment.
+    method : {"", "clone", "gauss", "zero"}
+        How existing actor and critic samples get a value for a new variable ("": "clone" for a
+        state, "gauss" for an action): "clone" replaces
+        every sample by ``n_clones`` copies with the new input ~ N(mean, std^2) (states only),
+        "gauss" draws one value per sample, "zero" sets it to 0. A new action output of the
+        actor uses "gauss" or "zero".
+    mean, std : float
+        Parameters of the Gaussian for "clone" and "gauss", in the variable's SI unit (or in key
+        units with ``key_space``).
+    key_space : bool
+        States only: ``mean`` and ``std`` are in key space (key = x / w, w the variable's scale),
+        as the original implementation draws the new key column directly; the physical spread is
+        then ``std * w`` (Table 2's sigma_theta 0.106 is 0.244 rad with w = 2.3018). False: in
+        the SI unit (the paper's text). See docs/fidelity.md.
+    n_clones : int
+        Copies per sample for "clone".
+    capacity : dict of str to int
+        Capacities N_max set just before this change (used by the purge that follows it).
+    empty_model : bool
+        Empty the plant model before the change (Section IV.B: its samples are ground truth, so
+        they cannot be given invented values of a new variable). If False the plant model gains
+        the new input and output with value 0.
+    purge : bool
+        Purge all three memories right after the change (the original code does).
+    owner : str, keyword-only
+        What error messages name as the owner of a bad value (the class name when built
+        directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
+    """
+
+    op: str = field(metadata=ranged(Choice(CHANGE_OPS)))
+    variable: str = field(metadata=ranged(Name()))
+    method: str = field(default="", metadata=ranged(Text()))
+    mean: float = field(default=0.0, metadata=ranged(Real()))
+    std: float = field(default=1.0, metadata=ranged(_NONNEGATIVE))
+    n_clones: int = field(default=3, metadata=ranged(Int(low=1)))
+    key_space: bool = field(default=False, metadata=ranged(Flag()))
+    capacity: dict[str, int] = field(default_factory=dict, metadata=ranged(_MEMORY_SIZES))
+    empty_model: bool = field(default=True, metadata=ranged(Flag()))
+    purge: bool = field(default=True, metadata=ranged(Flag()))
+    _: KW_ONLY
+    owner: InitVar[str] = "VariableChange"
+
+    def __post_init__(self, owner: str) -> None:
+        check_fields(self, owner)
+        methods = STATE_METHODS if self.is_state else ACTION_METHODS
+        if self.method not in ("", *methods):
+            kind = "a state" if self.is_state else "an action"
+            expected = f"one of '', {', '.join(map(repr, methods))} for {kind}"
+            fail("method", owner, expected, self.method)
+        if self.key_space and self.op != "add_state":
+            fail("key_space", owner, "false except on add_state (the spread of a new input)", True)
+
+    @property
+    def is_state(self) -> bool:
+        """Whether the change adds or removes a state (else an action)."""
+        return self.op.endswith("_state")
+
+
+@dataclass(frozen=True)
+class PhaseConfig:
+    """One phase of the curriculum, applied before episode ``start_episode`` runs.
+
+    The order of application reproduces the original code (spec section 5.3): first ``k``,
+    ``capacity`` and ``tolerance``; then each of ``changes`` in order (set its capacities, apply
+    it, purge); then traces are cleared. ``exploration_interval`` (j) holds from this phase on,
+    and the policy is held for ``hold_episodes`` episodes.
+
+    Parameters
+    ----------
+    name : str
+    start_episode : int
+        1-based episode before which the phase is applied.
+    k, capacity, tolerance : dict of str to int, int and float
+        New values of the memories named ("actor", "critic", "model").
+    exploration_interval : int or None
+        j from this phase on (None: unchanged).
+    hold_episodes : int
+        Episodes for which the policy is held after the phase is applied.
+    changes : tuple of VariableChange
+    owner : str, keyword-only
+        What error messages name as the owner of a bad value (the class name when built
+        directly; a table and file, e.g. "[curriculum.phases.0] of paper-ffa.toml", when
+        loaded).
+    """
+
+    name: str = field(metadata=ranged(Name()))
+    start_episode: int = field(metadata=ranged(Int(low=1)))
+    k: dict[str, int] = field(default_factory=dict, metadata=ranged(_MEMORY_SIZES))
+    capacity: dict[str, int] = field(default_factory=dict, metadata=ranged(_MEMORY_SIZES))
+    tolerance: dict[str, float] = field(
+        default_factory=dict, metadata=ranged(Table(_NONNEGATIVE, keys=MEMORY_NAMES))
+    )
+    exploration_interval: int | None = field(
+        default=None, metadata=ranged(Int(low=1, optional=True))
+    )
+    hold_episodes: int = field(default=0, metadata=ranged(Int(low=0)))
+    changes: tuple[VariableChange, ...] = field(
+        default=(), metadata=ranged(Items(Instance(VariableChange)))
+    )
+    _: KW_ONLY
+    owner: InitVar[str] = "PhaseConfig"
+
+    def __post_init__(self, owner: str) -> None:
+        check_fields(self, owner)
+
+
+@dataclass(frozen=True)
+class CurriculumConfig:
+    """The active variables at the start and the phases that change them (Sections IV and V.C).
+
+    Parameters
+    ----------
+    states, actions : tuple of str
+        Active state and action names in the first episode, in the order the memories use.
+    exploration_interval : int
+        j of Section V.D in the first phase: every j-th step is perturbed.
+    phases : tuple of PhaseConfig
+        Later phases, by increasing ``start_episode``.
+    owner : str, keyword-only
+        What error messages name as the owner of a bad value (the class name when built
+        directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
+    """
+
+    states: tuple[str, ...] = field(metadata=ranged(Items(Name(), non_empty=True, distinct=True)))
+    actions: tuple[str, ...] = field(metadata=ranged(Items(Name(), non_empty=True, distinct=True)))
+    exploration_interval: int = field(default=2, metadata=ranged(Int(low=1)))
+    phases: tuple[PhaseConfig, ...] = field(
+        default=(), metadata=ranged(Items(Instance(PhaseConfig)))
+    )
+    _: KW_ONLY
+    owner: InitVar[str] = "CurriculumConfig"
+
+    def __post_init__(self, owner: str) -> None:
+        check_fields(self, owner)
+        active = {"state": list(self.states), "action": list(self.actions)}
+        previous = 0
+        for i, ph in enumerate(self.phases):
+            if ph.start_episode <= previous:
+                fail(
+                    f"phases.{i}.start_episode",
+                    owner,
+                    f"an int > {previous} (phases start at increasing episodes)",
+                    ph.start_episode,
+                )
+            previous = ph.start_episode
+            for j, ch in enumerate(ph.changes):
+                _track(active, ch, f"phases.{i}.changes.{j}.variable", owner, ph.name)
+            for kind, names in active.items():
+                if not names:
+                    done = [f"{ch.op} {ch.variable}" for ch in ph.changes]
+                    fail(f"phases.{i}.changes", owner, f"changes that keep one {kind} active", done)
+
+
+def _track(
+    active: dict[str, list[str]], ch: VariableChange, param: str, owner: str, phase: str
+) -> None:
+    """Add or remove ``ch.variable`` in ``active``, refusing a name added twice or not there."""
+    kind = "state" if ch.is_state else "action"
+    names = active[kind]
+    if ch.op.startswith("add"):
+        if ch.variable in names:
+            fail(param, owner, f"an inactive {kind} (phase {phase!r} adds it twice)", ch.variable)
+        names.append(ch.variable)
+    else:
+        if ch.variable not in names:
+            expected = f"an active {kind} to remove (active: {', '.join(names)})"
+            fail(param, owner, f"{expected} in phase {phase!r}", ch.variable)
+        names.remove(ch.variable)
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A whole experiment of one agent: environment, agent, curriculum and run sizes.
+
+    Parameters
+    ----------
+    name : str
+        Name of the agent/experiment (used in result files).
+    env : EnvConfig
+    agent : AgentConfig
+    curriculum : CurriculumConfig
+    episodes : int
+        Training episodes per trial (150 in the paper).
+    trials : int
+        Independent trials (64 in the paper).
+    seed : int
+        Root seed of the study.
+    record_episodes : tuple of int
+        1-based episodes whose trajectories every trial records (those > ``episodes`` are
+        ignored).
+    description : str
+    owner : str, keyword-only
+        What error messages name as the owner of a bad value (the class name when built
+        directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
+    """
+
+    name: str = field(metadata=ranged(Name()))
+    env: EnvConfig = field(metadata=ranged(Instance(EnvConfig)))
+    agent: AgentConfig = field(metadata=ranged(Instance(AgentConfig)))
+    curriculum: CurriculumConfig = field(metadata=ranged(Instance(CurriculumConfig)))
+    episodes: int = field(default=150, metadata=ranged(Int(low=1)))
+    trials: int = field(default=64, metadata=ranged(Int(low=1)))
+    seed: int = field(default=0, metadata=ranged(Int(low=0)))
+    # Episodes beyond `episodes` are allowed (and never recorded) so that a preset can be run
+    # shorter with a single override.
+    record_episodes: tuple[int, ...] = field(default=(), metadata=ranged(Items(Int(low=1))))
+    description: str = field(default="", metadata=ranged(Text()))
+    _: KW_ONLY
+    owner: InitVar[str] = "ExperimentConfig"
+
+    def __post_init__(self, owner: str) -> None:
+        check_fields(self, owner)
+        self._check_memory_sizes(owner)
+
+    def _check_memory_sizes(self, owner: str) -> None:
+        """k <= capacity of every memory at every phase and change (capacities change first)."""
+        k = {m: self.agent.memory(m).k for m in MEMORY_NAMES}
+        cap = {m: self.agent.memory(m).capacity for m in MEMORY_NAMES}
+        for i, ph in enumerate(self.curriculum.phases):
+            k.update(ph.k)
+            cap.update(ph.capacity)
+            where = f"curriculum.phases.{i}"
+            for m in MEMORY_NAMES:
+                if k[m] <= cap[m]:
+                    continue
+                if m in ph.k:
+                    expected = f"an int <= the {m} capacity ({cap[m]}) in phase {ph.name!r}"
+                    fail(f"{where}.k.{m}", owner, expected, k[m])
+                fail(f"{where}.capacity.{m}", owner, f"an int >= the {m} k ({k[m]})", cap[m])
+            for j, ch in enumerate(ph.changes):
+                cap.update(ch.capacity)
+                for m, c in ch.capacity.items():
+                    if k[m] > c:
+                        expected = f"an int >= the {m} k ({k[m]}) in phase {ph.name!r}"
+                        fail(f"{where}.changes.{j}.capacity.{m}", owner, expected, c)

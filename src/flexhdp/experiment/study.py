@@ -1,0 +1,297 @@
+"""Run a study: N trials of several agents into a results directory, resumable.
+
+The paper evaluates each agent by the distribution of its learning curve over 64 independent
+trials (Section V.C, "both agents are trained 64 times"; Section VI, Figures 6-7).
+:func:`run_study` runs such a study: every trial gets its own seed
+(:mod:`flexhdp.experiment.seeds`), the trials run in parallel
+(:mod:`flexhdp.experiment.parallel`), and every finished trial is written at once, atomically,
+to ``trials/<agent>/``. A study that is killed (even with SIGKILL) and started again with the
+same arguments runs only the missing trials (:mod:`flexhdp.experiment.directory`) and ends with
+the same files; the study-wide files are then assembled (:mod:`flexhdp.experiment.assembly`).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import re
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexhdp import results as _results
+from flexhdp._validation import check_int, fail
+from flexhdp.config import ExperimentConfig
+from flexhdp.experiment.assembly import assemble_study
+from flexhdp.experiment.directory import finished, prepare_out_dir, record_episodes, study_dict
+from flexhdp.experiment.parallel import (
+    TrialFailure,
+    TrialFunction,
+    check_execution,
+    effective_n_jobs,
+    map_trials,
+)
+from flexhdp.experiment.seeds import trial_seeds
+from flexhdp.results import FailureRecord, TrialRecord
+from flexhdp.training import TrialResult, check_config
+
+__all__ = ["StudySummary", "run_study"]
+
+_AGENT_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+
+
+@dataclass(frozen=True)
+class StudySummary:
+    """What :func:`run_study` did.
+
+    Attributes
+    ----------
+    out_dir : Path
+    agents : tuple of str
+    trials : int
+        Trials per agent.
+    n_run : int
+        Trials run by this call.
+    n_reused : int
+        Trials found already finished in ``out_dir`` (resume).
+    failures : tuple of FailureRecord
+        All failed trials of the study (this call's and earlier ones).
+    wall_time : float
+        Wall-clock time of this call [s].
+    """
+
+    out_dir: Path
+    agents: tuple[str, ...]
+    trials: int
+    n_run: int
+    n_reused: int
+    failures: tuple[FailureRecord, ...] = field(default_factory=tuple)
+    wall_time: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        """True when every trial finished without failure."""
+        return not self.failures
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every trial succeeded, 1 when some failed."""
+        return 0 if self.complete else 1
+
+
+def _check_config(name: str, config: Any) -> float:
+    """Build agent ``name``'s environment, curriculum and agent once; its control step dt."""
+    if not isinstance(config, ExperimentConfig):
+        fail(
+            "configs",
+            "run_study",
+            "a mapping of agent names to ExperimentConfig",
+            {name: config},
+            TypeError,
+        )
+    try:
+        task = check_config(config)
+    except TypeError as exc:
+        raise TypeError(f"Agent {name!r}: {exc}") from exc
+    except ValueError as exc:
+        raise ValueError(f"Agent {name!r}: {exc}") from exc
+    return float(task.dt)
+
+
+def _to_record(
+    agent: str, trial: int, seed: np.random.SeedSequence, result: TrialResult, dt: float
+) -> TrialRecord:
+    entropy = seed.entropy
+    assert isinstance(entropy, int)
+    return TrialRecord(
+        agent=agent,
+        trial=trial,
+        seed_entropy=entropy,
+        spawn_key=tuple(int(k) for k in seed.spawn_key),
+        returns=np.asarray(result.returns, dtype=np.float64),
+        steps=np.asarray(result.steps, dtype=np.int64),
+        phase=np.asarray(result.phase, dtype=np.int64),
+        memory_sizes={k: np.asarray(v, dtype=np.int64) for k, v in result.memory_sizes.items()},
+        wall_time=np.asarray(result.wall_time, dtype=np.float64),
+        trajectories={
+            int(ep): {k: np.asarray(v, dtype=np.float64) for k, v in traj.items()}
+            for ep, traj in result.trajectories.items()
+        },
+        state_names=tuple(result.state_names),
+        action_names=tuple(result.action_names),
+        dt=dt,
+    )
+
+
+def _to_failure(
+    agent: str, trial: int, seed: np.random.SeedSequence, failure: TrialFailure
+) -> FailureRecord:
+    entropy = seed.entropy
+    assert isinstance(entropy, int)
+    return FailureRecord(
+        agent=agent,
+        trial=trial,
+        seed_entropy=entropy,
+        spawn_key=tuple(int(k) for k in seed.spawn_key),
+        error_type=failure.error_type,
+        message=failure.message,
+        traceback=failure.traceback,
+        wall_time=failure.wall_time,
+    )
+
+
+def run_study(
+    configs: Mapping[str, ExperimentConfig],
+    out_dir: str | os.PathLike[str],
+    *,
+    trials: int,
+    root_seed: int,
+    n_jobs: int = -1,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    progress: bool = True,
+    retry_failed: bool = False,
+    trial_fn: TrialFunction | None = None,
+) -> StudySummary:
+    """Run ``trials`` trials of every agent into ``out_dir``; resume what is already there.
+
+    Parameters
+    ----------
+    configs : mapping of str to ExperimentConfig
+        Agent name -> configuration; names become file names (letters, digits, ``_.+-``).
+    out_dir : path-like
+        Results directory: new, empty, or holding this same study (resume).
+    trials : int
+        Trials per agent (>= 1). A directory holding fewer trials of the same study is reused
+        and grows: the missing trials are run. One holding more is refused
+        (:class:`~flexhdp.experiment.StudyMismatchError`): its curves and report would leave
+        trials out.
+    root_seed : int
+        Root seed; see :func:`~flexhdp.experiment.trial_seeds`.
+    n_jobs, backend, scheduler, progress
+        As in :func:`~flexhdp.experiment.map_trials`.
+    retry_failed : bool
+        Run trials again that failed in an earlier call (by default a failure is a result).
+    trial_fn : callable, optional
+        As in :func:`~flexhdp.experiment.map_trials`.
+
+    Returns
+    -------
+    StudySummary
+
+    Raises
+    ------
+    StudyMismatchError
+        If ``out_dir`` holds a study with another configuration or root seed, or more trials
+        than ``trials``, or is a non-empty directory without a study. Nothing is written in
+        that case.
+    flexhdp.results.ResultsFileError
+        If the ``config.toml`` in ``out_dir`` is damaged (nothing is written), or a results
+        file cannot be read back when the study is assembled.
+    ValueError, TypeError
+        On invalid parameters, an unknown env id or env keyword, or a curriculum or agent that
+        does not fit the environment: each configuration's environment, curriculum and agent
+        are built once (:func:`flexhdp.training.check_config`) before anything is written.
+    ImportError
+        If backend="dask" and dask.distributed is not installed (before anything is written).
+    OSError
+        If a file cannot be written; the trials finished before are kept.
+
+    Warns
+    -----
+    flexhdp.results.DamagedFileWarning
+        When a trial file or ``manifest.json`` cannot be read: it is renamed to
+        ``<name>.corrupt`` (kept, not deleted), and the trial runs again or the manifest's run
+        history starts anew.
+
+    Notes
+    -----
+    Each finished trial is written immediately by the calling process (not by the workers) to
+    ``trials/<agent>/trial-NNNN.npz`` or ``.failed.json``, through a temporary file and
+    :func:`os.replace`. Killing the study at any moment therefore loses at most the trials in
+    flight; running it again with the same arguments runs only those and produces the same
+    files, except for the timing fields. The temporary files a killed study leaves behind (in
+    the directory, ``figures/`` and ``trials/<agent>/``) are removed when it starts again.
+    """
+    t_start = time.perf_counter()
+    started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    expected = "a non-empty mapping of agent names to ExperimentConfig"
+    if not isinstance(configs, Mapping):
+        fail("configs", "run_study", expected, configs, TypeError)
+    if not configs:
+        fail("configs", "run_study", expected, configs)
+    for name in configs:
+        if not isinstance(name, str) or not _AGENT_NAME.match(name):
+            fail(
+                "configs",
+                "run_study",
+                "keyed by agent names of letters, digits and '_.+-' (they name files)",
+                name,
+            )
+    trials = check_int(trials, "trials", "run_study", low=1)
+    root_seed = check_int(root_seed, "root_seed", "run_study", low=0)
+    check_execution(n_jobs, backend, scheduler, "run_study")
+    out = Path(out_dir)
+    # Every check comes before the first file is written: a refused study leaves no trace.
+    dts = {name: _check_config(name, cfg) for name, cfg in configs.items()}
+    study = study_dict(configs, trials, root_seed)
+    prepare_out_dir(out, study)
+
+    # A study killed while writing leaves a temporary file behind; it is never a result.
+    _results.remove_temp_files(out)
+    seeds = trial_seeds(root_seed, list(configs), trials)
+    todo: list[tuple[str, int]] = []
+    n_reused = 0
+    for name in configs:
+        for t in range(trials):
+            state = finished(out, name, t)
+            if state is None or (state == "failed" and retry_failed):
+                todo.append((name, t))
+            else:
+                n_reused += 1
+    tasks = [(configs[a], seeds[(a, t)], record_episodes(configs[a])) for a, t in todo]
+    for index, outcome in map_trials(
+        tasks,
+        n_jobs=n_jobs,
+        backend=backend,
+        scheduler=scheduler,
+        progress=progress,
+        trial_fn=trial_fn,
+        desc=f"{len(configs)} agent(s) x {trials} trial(s)",
+    ):
+        agent, t = todo[index]
+        ok_path = _results.trial_path(out, agent, t)
+        bad_path = _results.failure_path(out, agent, t)
+        if isinstance(outcome, TrialFailure):
+            _results.write_failure(bad_path, _to_failure(agent, t, seeds[(agent, t)], outcome))
+            ok_path.unlink(missing_ok=True)
+        else:
+            record = _to_record(agent, t, seeds[(agent, t)], outcome, dts[agent])
+            _results.write_trial(ok_path, record)
+            bad_path.unlink(missing_ok=True)
+
+    session = {
+        "started": started,
+        "finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "wall_time_s": time.perf_counter() - t_start,
+        "trials_run": len(todo),
+        "trials_reused": n_reused,
+        "n_jobs": int(n_jobs),
+        "effective_n_jobs": effective_n_jobs(n_jobs, backend),
+        "backend": backend,
+        "scheduler": scheduler,
+    }
+    failures = assemble_study(out, session=session)
+    return StudySummary(
+        out_dir=out,
+        agents=tuple(configs),
+        trials=trials,
+        n_run=len(todo),
+        n_reused=n_reused,
+        failures=tuple(failures),
+        wall_time=time.perf_counter() - t_start,
+    )

@@ -1,0 +1,193 @@
+"""Dense linear algebra of the LLR fit: the affine least squares of eq. 10 ([P] Sec. III.A).
+
+[P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134.
+
+A query fits the ``k`` neighbours it found with
+
+    beta = Y X^T pinv(X X^T),    y_hat = beta [x_q; 1],
+
+on their physical inputs ``X`` ((n+1) x k, a row of ones last) and outputs ``Y`` (m x k).
+
+How the fit is computed. ``Y X^T pinv(X X^T)`` equals ``Y pinv(X)`` (a Moore-Penrose identity), the
+minimum-norm least-squares solution of ``A beta^T = Y^T`` with ``A = X^T`` (k x (n+1)). numpy's
+``pinv(X X^T)`` keeps the singular values ``s`` of ``G = X X^T`` with ``s > 1e-15 max(s)``. The
+singular values of ``G`` are the squares of those of ``A``, so the same rule on ``A`` keeps
+``sigma^2 > 1e-15 max(sigma)^2``. Working on ``A`` rather than on the squared ``G`` makes that
+decision robust: an exactly rank-deficient neighbour set (identical actions, a constant column)
+gives ``sigma`` of order ``1e-16 max(sigma)``, far below the cut, where the squared ``G`` would
+sit right at it. ``A`` is reduced by a Householder QR to a tiny (n+1) x (n+1) triangle ``R``, whose
+SVD comes from a one-sided (Hestenes) Jacobi iteration; both are exact to rounding. With a ridge
+``r > 0`` the solution is ``Y X^T (X X^T + r I)^-1`` (every coefficient, bias included, penalised),
+i.e. the filter ``sigma / (sigma^2 + r)`` on every singular value.
+
+Every loop runs in index order and is compiled without ``fastmath``, so the result is the same bit
+for bit on every CPU (no BLAS, whose kernels are chosen by CPU).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["PINV_RCOND", "affine_fit"]
+
+#: numpy's default ``rcond`` of ``np.linalg.pinv``, applied to the singular values of X X^T.
+PINV_RCOND = 1e-15
+
+# Two columns count as orthogonal in the Jacobi sweeps when |cos(angle)| <= rows * eps: the
+# rounding level of their dot product, so the sweeps stop as soon as rotations stop helping.
+_EPS = 2.220446049250313e-16
+_JACOBI_MAX_SWEEPS = 60
+
+
+@numba.njit(cache=True)
+def _householder_qr(a: np.ndarray, c: np.ndarray, rows: int, cols: int) -> None:
+    """In place: ``a[:rows, :cols] <- R`` (upper part) and ``c[:rows] <- Q^T c`` (rows >= cols)."""
+    n_rhs = c.shape[1]
+    for j in range(cols):
+        norm2 = 0.0
+        for i in range(j, rows):
+            norm2 += a[i, j] * a[i, j]
+        norm = np.sqrt(norm2)
+        if norm == 0.0:
+            continue
+        alpha = -norm if a[j, j] >= 0.0 else norm
+        # v = a[j:, j] - alpha e_1, stored in place of the column below the diagonal
+        v0 = a[j, j] - alpha
+        vnorm2 = norm2 - a[j, j] * a[j, j] + v0 * v0
+        if vnorm2 == 0.0:
+            a[j, j] = alpha
+            continue
+        a[j, j] = v0
+        for jj in range(j + 1, cols):
+            s = 0.0
+            for i in range(j, rows):
+                s += a[i, j] * a[i, jj]
+            f = 2.0 * s / vnorm2
+            for i in range(j, rows):
+                a[i, jj] -= f * a[i, j]
+        for jj in range(n_rhs):
+            s = 0.0
+            for i in range(j, rows):
+                s += a[i, j] * c[i, jj]
+            f = 2.0 * s / vnorm2
+            for i in range(j, rows):
+                c[i, jj] -= f * a[i, j]
+        a[j, j] = alpha
+        for i in range(j + 1, rows):
+            a[i, j] = 0.0
+
+
+@numba.njit(cache=True)
+def _jacobi_min_norm(
+    a: np.ndarray, c: np.ndarray, rows: int, cols: int, ridge: float, out: np.ndarray
+) -> None:
+    """Minimum-norm solution ``out`` (cols x n_rhs) of ``a x = c`` by one-sided Jacobi SVD.
+
+    ``a[:rows, :cols]`` is overwritten with ``U Sigma``. Singular values with
+    ``sigma^2 <= PINV_RCOND * max(sigma)^2`` are dropped (no ridge) or every one is filtered by
+    ``sigma / (sigma^2 + ridge)`` (ridge > 0).
+    """
+    n_rhs = c.shape[1]
+    tol = max(rows, 1) * _EPS
+    v = np.zeros((cols, cols))
+    for i in range(cols):
+        v[i, i] = 1.0
+    for _sweep in range(_JACOBI_MAX_SWEEPS):
+        rotated = False
+        for p in range(cols - 1):
+            for q in range(p + 1, cols):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for i in range(rows):
+                    ap = a[i, p]
+                    aq = a[i, q]
+                    alpha += ap * ap
+                    beta += aq * aq
+                    gamma += ap * aq
+                if gamma == 0.0 or abs(gamma) <= tol * np.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = 1.0 / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                if zeta < 0.0:
+                    t = -t
+                cs = 1.0 / np.sqrt(1.0 + t * t)
+                sn = cs * t
+                for i in range(rows):
+                    ap = a[i, p]
+                    aq = a[i, q]
+                    a[i, p] = cs * ap - sn * aq
+                    a[i, q] = sn * ap + cs * aq
+                for i in range(cols):
+                    vp = v[i, p]
+                    vq = v[i, q]
+                    v[i, p] = cs * vp - sn * vq
+                    v[i, q] = sn * vp + cs * vq
+        if not rotated:
+            break
+    sig2 = np.zeros(cols)
+    smax2 = 0.0
+    for p in range(cols):
+        s = 0.0
+        for i in range(rows):
+            s += a[i, p] * a[i, p]
+        sig2[p] = s
+        if s > smax2:
+            smax2 = s
+    out[:, :] = 0.0
+    cut = PINV_RCOND * smax2
+    for p in range(cols):
+        if ridge > 0.0:
+            denom = sig2[p] + ridge
+        elif sig2[p] > cut and sig2[p] > 0.0:
+            denom = sig2[p]
+        else:
+            continue
+        # (a_p . c_j) / denom == (sigma_p / denom) * (u_p . c_j), with a_p = sigma_p u_p
+        for jj in range(n_rhs):
+            s = 0.0
+            for i in range(rows):
+                s += a[i, p] * c[i, jj]
+            coef = s / denom
+            for i in range(cols):
+                out[i, jj] += v[i, p] * coef
+
+
+@numba.njit(cache=True)
+def affine_fit(x_nb: np.ndarray, y_nb: np.ndarray, ridge: float) -> np.ndarray:
+    """Affine least-squares coefficients ``beta`` of eq. 10, ``Y X^T pinv(X X^T)``.
+
+    Parameters
+    ----------
+    x_nb : ndarray, shape (k, n)
+        Neighbour inputs in physical units.
+    y_nb : ndarray, shape (k, m)
+        Neighbour outputs.
+    ridge : float
+        Ridge (Tikhonov) weight; 0 gives the pseudo-inverse solution.
+
+    Returns
+    -------
+    ndarray, shape (m, n + 1)
+        ``beta``; column ``n`` is the bias.
+    """
+    kk, n = x_nb.shape
+    m = y_nb.shape[1]
+    p = n + 1
+    a = np.empty((max(kk, p), p))
+    c = np.zeros((max(kk, p), m))
+    for i in range(kk):
+        for j in range(n):
+            a[i, j] = x_nb[i, j]
+        a[i, n] = 1.0
+        for j in range(m):
+            c[i, j] = y_nb[i, j]
+    sol = np.empty((p, m))
+    if kk >= p:
+        _householder_qr(a, c, kk, p)
+        _jacobi_min_norm(a, c, p, p, ridge, sol)
+    else:
+        _jacobi_min_norm(a, c, kk, p, ridge, sol)
+    return sol.T.copy()

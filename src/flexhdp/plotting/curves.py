@@ -1,0 +1,241 @@
+"""Learning curves (paper Figures 6 and 7): the median return over trials with its band.
+
+The median episode return over the trials of an agent is drawn with the band between the 32nd
+and 68th percentiles (the original plots' "1 sigma conf.", spec mlac_llr.md §9), one figure per
+agent and one with all agents, on the paper's y-range 0 to -12000 by default. The episode at
+which the curriculum changes phase is marked. Beside them: the curves on a symmetric-log axis
+against the task's reference returns, and the number of samples in each memory.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+from flexhdp._validation import fail
+from flexhdp.paper import BAND_PERCENTILES, PAPER_YLIM, paper_final_median
+from flexhdp.plotting.files import save_figure
+from flexhdp.results import Curves
+
+__all__ = [
+    "band",
+    "check_ylim",
+    "plot_against_references",
+    "plot_learning_curves",
+    "plot_memory_sizes",
+]
+
+_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+
+
+def band(
+    returns: NDArray[np.float64], percentiles: tuple[float, float] = BAND_PERCENTILES
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Median and percentile band over trials.
+
+    Parameters
+    ----------
+    returns : ndarray, shape (n_trials, n_episodes)
+    percentiles : (float, float)
+        Lower and upper percentile, in [0, 100] (numpy's default linear interpolation).
+
+    Returns
+    -------
+    median, low, high : ndarray, shape (n_episodes,)
+    """
+    r = np.asarray(returns, dtype=np.float64)
+    if r.ndim != 2 or r.shape[0] == 0:
+        fail("returns", "band", "a 2-D array of shape (n_trials >= 1, n_episodes)", r.shape)
+    low, high = np.percentile(r, percentiles, axis=0)
+    return np.median(r, axis=0), low, high
+
+
+def _phase_changes(curves: Curves, agent: str) -> list[int]:
+    """1-based first episodes of every phase after the first (from the median phase column)."""
+    phase = curves.matrix(agent, "phase")[0]
+    episodes = curves.episodes(agent)
+    return [int(episodes[i]) for i in range(1, phase.size) if phase[i] != phase[i - 1]]
+
+
+def _draw_curve(ax: object, curves: Curves, agent: str, color: str, label: str) -> None:
+    episodes = curves.episodes(agent)
+    med, low, high = band(curves.matrix(agent, "return"))
+    ax.fill_between(episodes, low, high, color=color, alpha=0.25, linewidth=0)  # type: ignore[attr-defined]
+    n = curves.trials(agent).size
+    ax.plot(episodes, med, color=color, linewidth=1.5, label=f"{label} median ({n} trials)")  # type: ignore[attr-defined]
+
+
+def plot_learning_curves(
+    curves: Curves,
+    out_dir: str | os.PathLike[str],
+    *,
+    agents: Sequence[str] | None = None,
+    ylim: tuple[float, float] | None = PAPER_YLIM,
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[Path]:
+    """Figures 6 and 7: median return and 32-68 % band per agent, and all agents together.
+
+    Parameters
+    ----------
+    curves : Curves
+        From :func:`flexhdp.results.read_curves`.
+    out_dir : path-like
+        Figure directory.
+    agents : sequence of str, optional
+        Default: all agents in ``curves``.
+    ylim : (float, float) or None
+        y-range; default the paper's (-12000, 0); None fits the data.
+    formats : sequence of str
+
+    Returns
+    -------
+    list of Path
+        ``learning_curve_<agent>.<fmt>`` for each agent, then ``learning_curves.<fmt>``.
+    """
+    check_ylim(ylim, "plot_learning_curves")
+    names = list(agents) if agents is not None else curves.agents
+    paths: list[Path] = []
+    for i, agent in enumerate(names):
+        fig = Figure(figsize=(6.4, 4.0))
+        ax = fig.add_subplot()
+        color = _COLORS[i % len(_COLORS)]
+        episodes = curves.episodes(agent)
+        med, low, high = band(curves.matrix(agent, "return"))
+        ax.fill_between(
+            episodes, low, high, color=color, alpha=0.3, linewidth=0, label="32-68 percentile"
+        )
+        ax.plot(episodes, med, color=color, linewidth=1.5, label="Median")
+        for e in _phase_changes(curves, agent):
+            ax.axvline(e - 0.5, color="0.4", linestyle="--", linewidth=0.8)
+        n = curves.trials(agent).size
+        ax.set_title(f"{agent}: {n} trials")
+        _finish_curve_axes(ax, ylim)
+        paths += save_figure(fig, out_dir, f"learning_curve_{agent}", formats)
+
+    fig = Figure(figsize=(6.4, 4.0))
+    ax = fig.add_subplot()
+    for i, agent in enumerate(names):
+        _draw_curve(ax, curves, agent, _COLORS[i % len(_COLORS)], agent)
+    _finish_curve_axes(ax, ylim)
+    paths += save_figure(fig, out_dir, "learning_curves", formats)
+    return paths
+
+
+def plot_against_references(
+    curves: Curves,
+    out_dir: str | os.PathLike[str],
+    references: Mapping[str, float],
+    *,
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[Path]:
+    """All agents' median and band on a symmetric-log axis, with the task's reference returns.
+
+    Parameters
+    ----------
+    curves : Curves
+    out_dir : path-like
+    references : mapping of str to float
+        Label -> return, drawn as horizontal lines (e.g. do nothing, optimal control).
+    formats : sequence of str
+
+    Returns
+    -------
+    list of Path
+        ``learning_curves_references.<fmt>``.
+    """
+    fig = Figure(figsize=(8.6, 4.0))
+    ax = fig.add_subplot()
+    for i, agent in enumerate(curves.agents):
+        color = _COLORS[i % len(_COLORS)]
+        _draw_curve(ax, curves, agent, color, agent)
+        paper = paper_final_median(agent)
+        if paper is not None:
+            ax.plot(
+                [curves.episodes(agent)[-1]],
+                [paper],
+                marker="*",
+                markersize=11,
+                color=color,
+                markeredgecolor="k",
+                linestyle="none",
+                label=f"{agent}: paper's final median ({paper:.0f})",
+            )
+    styles = ("--", ":", "-.", (0, (5, 1)))
+    for j, (label, value) in enumerate(references.items()):
+        ax.axhline(
+            value,
+            color="0.2",
+            linestyle=styles[j % len(styles)],
+            linewidth=1.0,
+            label=f"{label} ({value:.0f})",
+        )
+    # A symmetric-log axis separates -90, -250 and -750 while still showing -12000.
+    ax.set_yscale("symlog", linthresh=10.0)
+    best = max(references.values(), default=0.0)
+    _finish_curve_axes(ax, (PAPER_YLIM[0], 0.5 * best if best < 0.0 else 0.0))
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
+    ax.set_title("Against the task's reference returns (symmetric log scale)", fontsize="small")
+    return save_figure(fig, out_dir, "learning_curves_references", formats)
+
+
+def check_ylim(ylim: object, owner: str) -> None:
+    """Raise ``ValueError`` unless ``ylim`` is None or finite (low, high) with low < high."""
+    ok = ylim is None
+    if isinstance(ylim, tuple | list) and len(ylim) == 2:
+        try:
+            low, high = float(ylim[0]), float(ylim[1])
+        except (TypeError, ValueError):
+            pass
+        else:
+            ok = math.isfinite(low) and math.isfinite(high) and low < high
+    if not ok:
+        fail("ylim", owner, "None or a pair (low, high) of finite floats with low < high", ylim)
+
+
+def _finish_curve_axes(ax: object, ylim: tuple[float, float] | None) -> None:
+    ax.set_xlabel("Training episode number [-]")  # type: ignore[attr-defined]
+    ax.set_ylabel("Cumulative reward per episode [-]")  # type: ignore[attr-defined]
+    if ylim is not None:
+        ax.set_ylim(*ylim)  # type: ignore[attr-defined]
+    ax.grid(True, linewidth=0.3)  # type: ignore[attr-defined]
+    ax.legend(loc="lower right")  # type: ignore[attr-defined]
+
+
+def plot_memory_sizes(
+    curves: Curves,
+    out_dir: str | os.PathLike[str],
+    *,
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[Path]:
+    """Median number of samples in each memory after every episode, per agent.
+
+    Returns
+    -------
+    list of Path
+        ``memory_sizes.<fmt>``.
+    """
+    fig = Figure(figsize=(6.4, 4.0))
+    ax = fig.add_subplot()
+    styles = {"actor_size": "-", "critic_size": "--", "model_size": ":"}
+    for i, agent in enumerate(curves.agents):
+        episodes = curves.episodes(agent)
+        for column, style in styles.items():
+            sizes = curves.matrix(agent, column)
+            ax.plot(
+                episodes,
+                np.median(sizes, axis=0),
+                style,
+                color=_COLORS[i % len(_COLORS)],
+                label=f"{agent} {column.removesuffix('_size')}",
+            )
+    ax.set_xlabel("Training episode number [-]")
+    ax.set_ylabel("Samples in memory (median) [-]")
+    ax.grid(True, linewidth=0.3)
+    ax.legend(fontsize="small", ncol=2)
+    return save_figure(fig, out_dir, "memory_sizes", formats)

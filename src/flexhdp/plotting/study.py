@@ -1,0 +1,101 @@
+"""The figure set of a study, drawn from its result files only (paper Section VI, Figures 6-9).
+
+:func:`plot_study` reads ``curves.csv``, ``trajectories.npz`` and ``bounds.json`` of a results
+directory and writes every figure the report shows into its ``figures/`` folder: the learning
+curves (:mod:`flexhdp.plotting.curves`) and each stored flight (:mod:`flexhdp.plotting.flights`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from flexhdp.paper import PAPER_YLIM
+from flexhdp.plotting.curves import (
+    check_ylim,
+    plot_against_references,
+    plot_learning_curves,
+    plot_memory_sizes,
+)
+from flexhdp.plotting.flights import plot_motion, plot_time_histories
+from flexhdp.results import (
+    BOUNDS,
+    CURVES,
+    FIGURES_DIR,
+    TRAJECTORIES,
+    read_bounds,
+    read_curves,
+    read_trajectories,
+)
+
+__all__ = ["plot_study"]
+
+
+def plot_study(
+    results_dir: str | os.PathLike[str],
+    *,
+    ylim: tuple[float, float] | None = PAPER_YLIM,
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[Path]:
+    """All figures of a results directory, into ``results_dir/figures``.
+
+    Parameters
+    ----------
+    results_dir : path-like
+        Holds ``curves.csv`` and (optionally) ``trajectories.npz``.
+    ylim : (float, float) or None
+        y-range of the learning curves.
+    formats : sequence of str
+
+    Returns
+    -------
+    list of Path
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``curves.csv`` is missing.
+    ValueError
+        If ``ylim`` is not None or (low, high) with low < high.
+    flexhdp.results.ResultsFileError
+        If a results file is truncated or damaged.
+    """
+    check_ylim(ylim, "plot_study")
+    root = Path(results_dir)
+    curves_path = root / CURVES
+    if not curves_path.is_file():
+        raise FileNotFoundError(f"No {CURVES} in '{root}': is it a results directory?")
+    curves = read_curves(curves_path)
+    out = root / FIGURES_DIR
+    paths: list[Path] = []
+    if curves.agents:
+        paths += plot_learning_curves(curves, out, ylim=ylim, formats=formats)
+        paths += plot_memory_sizes(curves, out, formats=formats)
+        refs = _references(root)
+        if refs:
+            paths += plot_against_references(curves, out, refs, formats=formats)
+    traj_path = root / TRAJECTORIES
+    if traj_path.is_file():
+        for flight in read_trajectories(traj_path):
+            if {"x", "z", "theta"} <= set(flight.state_names):
+                paths += plot_motion(flight, out, formats=formats)
+            paths += plot_time_histories(flight, out, formats=formats)
+    return paths
+
+
+def _references(root: Path) -> dict[str, float]:
+    """Reference returns from ``bounds.json`` when the study has one task."""
+    path = root / BOUNDS
+    if not path.is_file():
+        return {}
+    bounds = read_bounds(path)
+    tasks = [t for t in bounds.get("tasks", {}).values() if "optimal" in t]
+    if len(tasks) != 1:
+        return {}
+    refs = {"do nothing": float(tasks[0]["do_nothing"])}
+    noisy = [e["median"] for e in bounds.get("exploration", {}).values() if "median" in e]
+    if noisy:
+        refs["PD under training exploration (worst agent)"] = float(min(noisy))
+    refs["optimal control"] = float(tasks[0]["optimal"])
+    return refs

@@ -1,0 +1,360 @@
+"""``report.md``: the study's numbers next to the paper's, one function per section.
+
+The report puts side by side, per agent, what the paper reports in Section VI (final median
+episode return: SFA about -800, FFA about -240, after 150 episodes and over 64 trials) and what
+the study measured (:mod:`flexhdp.report.summary`), next to the task's reference returns
+(:mod:`flexhdp.report.bounds`), where the reward is lost (:mod:`flexhdp.report.breakdown`),
+the flights that pitch past 80 degrees (:mod:`flexhdp.report.attitude`) and the figures that
+:func:`flexhdp.plotting.plot_study` drew. A section without its input file is left out, so a
+report can be written for any results directory.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexhdp.paper import CITATION, MILESTONES
+from flexhdp.report.attitude import attitude_section
+from flexhdp.report.bounds import compute_bounds
+from flexhdp.report.breakdown import breakdown_section
+from flexhdp.report.summary import (
+    DEFAULT_THRESHOLD,
+    AgentSummary,
+    format_return,
+    summarize,
+)
+from flexhdp.results import (
+    CONFIG,
+    CURVES,
+    FIGURES_DIR,
+    MANIFEST,
+    REPORT,
+    atomic_write_text,
+    read_curves,
+    read_json,
+    read_study_config,
+    write_json,
+)
+
+__all__ = ["SUMMARY", "write_report"]
+
+#: The headline numbers as JSON, written next to the report.
+SUMMARY = "summary.json"
+
+
+def write_report(
+    results_dir: str | os.PathLike[str],
+    *,
+    threshold: float = DEFAULT_THRESHOLD,
+    bounds: bool | Mapping[str, Any] = True,
+) -> Path:
+    """Write ``report.md`` (and ``summary.json``) into a results directory.
+
+    Parameters
+    ----------
+    results_dir : path-like
+        A results directory (``config.toml``, ``curves.csv``, optionally ``manifest.json``,
+        ``bounds.json`` and ``figures/``).
+    threshold : float
+        See :func:`~flexhdp.report.summary.summarize`.
+    bounds : bool or mapping
+        True: read ``bounds.json``, computing it first if needed (seconds); False: no
+        references; a mapping: use it.
+
+    Returns
+    -------
+    Path
+        The report.
+    """
+    root = Path(results_dir)
+    if bounds is True:
+        refs: Mapping[str, Any] | None = compute_bounds(root)
+    elif bounds is False:
+        refs = None
+    else:
+        refs = bounds
+    summaries = summarize(root, threshold=threshold, bounds=refs)
+    manifest: dict[str, Any] = {}
+    if (root / MANIFEST).is_file():
+        manifest = read_json(root / MANIFEST)
+    study = read_study_config(root / CONFIG)
+    lines = [
+        *_header(study, manifest, summaries),
+        *_headline(summaries, threshold),
+        *_milestones(root, summaries),
+        *_references(refs),
+        *breakdown_section(root, study, refs),
+        *attitude_section(root, study, summaries),
+        *_figures(root, manifest, summaries),
+        *_failures(manifest),
+        *_method(),
+    ]
+    write_json(root / SUMMARY, {"threshold": threshold, "agents": [asdict(s) for s in summaries]})
+    path = root / REPORT
+    atomic_write_text(path, "\n".join(lines).rstrip() + "\n")
+    return path
+
+
+def _band(median: float, low: float, high: float) -> str:
+    return f"{format_return(median)} [{format_return(low)}, {format_return(high)}]"
+
+
+def _duration(seconds: float | None) -> str:
+    if seconds is None or math.isnan(seconds):
+        return "—"
+    if seconds < 120:
+        return f"{seconds:.1f} s"
+    return f"{seconds / 60:.1f} min"
+
+
+def _header(
+    study: Mapping[str, Any], manifest: Mapping[str, Any], summaries: Sequence[AgentSummary]
+) -> list[str]:
+    """Title, the paper, and what was run where (from ``manifest.json``)."""
+    s = study["study"]
+    env = manifest.get("environment", {})
+    git = env.get("git") or {}
+    host = env.get("host", {})
+    sessions = manifest.get("timings", {}).get("sessions", [])
+    wall = sum(float(x.get("wall_time_s", 0.0)) for x in sessions) if sessions else None
+    last = sessions[-1] if sessions else {}
+    episodes = {a.agent: a.episodes for a in summaries}
+    return [
+        "# Reproduction report: flexible vs static MLAC on the 2D quadrotor hover task",
+        "",
+        f"{CITATION}, Section VI and Figures 6-9.",
+        "",
+        f"- Agents: {', '.join(s['agents'])}; {s['trials']} trials each; episodes: "
+        + ", ".join(f"{a} {e}" for a, e in episodes.items()),
+        f"- Root seed {s['root_seed']}; {s.get('seed_scheme', '')}",
+        f"- flexhdp {env.get('packages', {}).get('flexhdp', '?')}, git "
+        f"{git.get('commit', 'unknown')[:12]}{' (modified)' if git.get('dirty') else ''}; "
+        f"Python {env.get('python', '?')}, numpy {env.get('packages', {}).get('numpy', '?')}",
+        f"- Host {host.get('name', '?')} ({host.get('cpu_count', '?')} CPUs); last run: "
+        f"{last.get('backend', '?')} backend, n_jobs = {last.get('n_jobs', '?')}, "
+        f"finished {last.get('finished', '?')}",
+        f"- Study wall time (all runs of this directory): {_duration(wall)}",
+        "",
+    ]
+
+
+def _headline(summaries: Sequence[AgentSummary], threshold: float) -> list[str]:
+    """One row per agent: the study's medians next to the paper's and the references."""
+    lines = [
+        "## Headline numbers",
+        "",
+        "Episode return = sum of rho(s_t, a_t) over the episode (paper eq. 18); medians and "
+        "[32nd, 68th] percentiles over trials (the band of the paper's Figures 6-7).",
+        "",
+        "| Agent | Trials (failed) | Final episode | Last 10 episodes | Paper (final median) "
+        f"| First episode with median >= {threshold:g} | Gap to optimal | Normalised score "
+        "| Compute time |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for a in summaries:
+        paper = format_return(a.paper_final_median)
+        if a.paper_final_median is not None and a.trials:
+            paper += f" (study - paper: {a.final_median - a.paper_final_median:+.1f})"
+        first = (
+            "never" if a.first_episode_at_threshold is None else str(a.first_episode_at_threshold)
+        )
+        score = "—" if a.normalised_score is None else f"{a.normalised_score:.3f}"
+        lines.append(
+            f"| {a.agent} | {a.trials} ({a.failed}) "
+            f"| {_band(a.final_median, a.final_low, a.final_high)} "
+            f"| {_band(a.last10_median, a.last10_low, a.last10_high)} "
+            f"| {paper} | {first} | {format_return(a.gap_to_optimal)} | {score} "
+            f"| {_duration(a.compute_time_s)} ({_duration(a.mean_trial_time_s)} per trial) |"
+        )
+    return lines
+
+
+def _milestones(root: Path, summaries: Sequence[AgentSummary]) -> list[str]:
+    """The median return at the paper's landmark episodes (:data:`flexhdp.paper.MILESTONES`)."""
+    curves = read_curves(root / CURVES)
+    cols = sorted({e for a in summaries for e in MILESTONES if e <= a.episodes})
+    if not summaries or not cols:
+        return []
+    lines = [
+        "",
+        "## Learning milestones",
+        "",
+        "Median return at selected episodes (the paper: a decent FFA policy after about 20 "
+        "episodes; the expansion after episode 75 and the hold in 76-78 cause a sharp dip, "
+        "recovered within about 30 episodes):",
+        "",
+        "| Agent | " + " | ".join(f"ep. {e}" for e in cols) + " |",
+        "|---|" + "---|" * len(cols),
+    ]
+    for a in summaries:
+        if a.agent not in curves.agents:
+            continue
+        med = np.median(curves.matrix(a.agent), axis=0)
+        episodes = list(curves.episodes(a.agent))
+        cells = [
+            format_return(float(med[episodes.index(e)])) if e in episodes else "—" for e in cols
+        ]
+        lines.append(f"| {a.agent} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _references(refs: Mapping[str, Any] | None) -> list[str]:
+    """Do nothing, PD and optimal control per task, and the PD controller under exploration."""
+    lines = ["", "## Reference returns of the task", ""]
+    if not refs:
+        return [*lines, "Not computed.", ""]
+    lines += [
+        "Same plant, reward, start state and episode length as the training episodes "
+        "(quadrotor: s0 = [0, -9, 0, 0, 0, 0], 150 steps), computed by stepping the "
+        "environment:",
+        "",
+        "| Task | Do nothing (a = 0) | Best PD altitude controller | Optimal control "
+        "(open loop, L-BFGS-B) |",
+        "|---|---|---|---|",
+    ]
+    for key, b in refs.get("tasks", {}).items():
+        task = json.loads(key)
+        name = task["id"] + (f" {task['kwargs']}" if task["kwargs"] else "")
+        if "error" in b:
+            lines.append(f"| {name} | — | — | not available: {b['error']} |")
+            continue
+        kp, kd = b["pd_gains"]
+        lines.append(
+            f"| {name} | {format_return(b['do_nothing'])} "
+            f"| {format_return(b['pd'])} (k_p = {kp:g}, k_d = {kd:g}) "
+            f"| {format_return(b['optimal'])} "
+            f"({'stays in bounds' if b['optimal_in_bounds'] else 'LEAVES THE BOUNDS'}) |"
+        )
+        failed = [k for k, ok in b.get("checks", {}).items() if not ok]
+        if failed:
+            lines.append(f"| WARNING: optimiser check failed: {', '.join(failed)} | | | |")
+    explore = refs.get("exploration", {})
+    if explore:
+        lines += [
+            "",
+            "The training returns are earned with exploration: every j-th action is "
+            "perturbed by N(0, (fraction x limit)^2) (Section V.D). What the PD controller "
+            "above (with a pitch-attitude term, gains tuned on the noisy task) earns under "
+            "each agent's final exploration, over 64 noisy episodes, with the same return "
+            "convention (rho of the controller's own action):",
+            "",
+            "| Agent | Exploration (final phase) | PD under that exploration: median "
+            "[32nd, 68th] | Gains (k_p, k_d, k_theta, k_thetadot) |",
+            "|---|---|---|---|",
+        ]
+        for agent, e in explore.items():
+            st = e["settings"]
+            where = f"j = {st['interval']}, {', '.join(st['actions'])} perturbed"
+            if "error" in e:
+                lines.append(f"| {agent} | {where} | not available: {e['error']} | — |")
+                continue
+            gains = ", ".join(f"{g:g}" for g in e["gains"])
+            lines.append(
+                f"| {agent} | {where} | {_band(e['median'], e['low'], e['high'])} | {gains} |"
+            )
+    lines += [
+        "",
+        "The optimal return is the best found by L-BFGS-B over the whole action sequence "
+        "(adjoint gradient), started from the do-nothing and the PD sequences; since the "
+        "plant is deterministic and the start fixed, no policy can earn more than the true "
+        "optimum, and the value shown is a tight lower estimate of it (restarts from "
+        "perturbed optima do not improve it).",
+        "",
+    ]
+    return lines
+
+
+def _figure(root: Path, stem: str, caption: str) -> str:
+    """A figure with its caption and PDF link, or "" when it was not drawn."""
+    png = Path(FIGURES_DIR) / f"{stem}.png"
+    if not (root / png).is_file():
+        return ""
+    pdf = png.with_suffix(".pdf")
+    link = f" ([PDF]({pdf.as_posix()}))" if (root / pdf).is_file() else ""
+    return f"![{caption}]({png.as_posix()})\n\n*{caption}*{link}\n\n"
+
+
+def _figures(
+    root: Path, manifest: Mapping[str, Any], summaries: Sequence[AgentSummary]
+) -> list[str]:
+    """The figures of :func:`flexhdp.plotting.plot_study` that exist, in reading order."""
+    lines = [
+        "## Figures",
+        "",
+        _figure(
+            root,
+            "learning_curves_references",
+            "Medians and bands on a symmetric-log axis against do nothing, the PD controller "
+            "under the training's exploration and optimal control.",
+        ),
+        _figure(
+            root,
+            "learning_curves",
+            "All agents: median episode return and 32-68 percentile band (Figures 6-7).",
+        ),
+    ]
+    for a in summaries:
+        lines.append(
+            _figure(
+                root,
+                f"learning_curve_{a.agent}",
+                f"{a.agent}: median and 32-68 percentile band over {a.trials} trials; the "
+                "dashed line marks a phase change.",
+            )
+        )
+    for f in manifest.get("flights", []):
+        lines.append(
+            _figure(
+                root,
+                f"motion_{f['agent']}",
+                f"{f['agent']}, trial {f['trial']}, episode {f['episode']} (final episode of "
+                "the trial closest to the median): the quadrotor every 3rd step, older frames "
+                "fainter, up is up (Figure 8).",
+            )
+        )
+        lines.append(
+            _figure(
+                root,
+                f"time_histories_{f['agent']}",
+                f"{f['agent']}, trial {f['trial']}, episode {f['episode']}: states and actions "
+                "over time (Figure 9).",
+            )
+        )
+    lines.append(_figure(root, "memory_sizes", "Samples in each memory (median over trials)."))
+    return lines
+
+
+def _failures(manifest: Mapping[str, Any]) -> list[str]:
+    """The trials that raised, with their errors (from ``manifest.json``)."""
+    failures = manifest.get("failures", [])
+    if not failures:
+        return []
+    lines = ["## Failed trials", ""]
+    for f in failures:
+        lines.append(f"- {f['agent']} trial {f['trial']}: {f['error_type']}: {f['message']}")
+    lines.append("")
+    return lines
+
+
+def _method() -> list[str]:
+    """How every number of the report is computed."""
+    return [
+        "## How the numbers are computed",
+        "",
+        f"All numbers come from `{CURVES}` (one row per agent, trial and episode). "
+        "'Final episode' is the return of the last training episode; 'Last 10 episodes' the "
+        "median over trials of each trial's mean return over its last 10 episodes; percentiles "
+        "use numpy's linear interpolation. 'Normalised score' = (final median - do nothing) / "
+        "(optimal - do nothing). 'Compute time' sums the trials' episode wall times (divide by "
+        "the number of workers for the elapsed time). The training returns include the "
+        "exploration perturbations, as in the paper's figures.",
+        "",
+    ]

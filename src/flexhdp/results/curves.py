@@ -1,0 +1,156 @@
+"""``curves.csv``: the tidy learning curves of a study, one row per (agent, trial, episode).
+
+Figures 6 and 7 of the paper, the report's headline numbers and the comparison of two studies
+are all computed from this file. Floats are written with :func:`repr`, so reading the file
+back gives the returns bit for bit.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexhdp.results.files import ResultsFileError, atomic_write, reader
+from flexhdp.results.trials import TrialRecord
+
+__all__ = ["CURVE_COLUMNS", "Curves", "read_curves", "write_curves"]
+
+
+#: Columns of ``curves.csv``, in order. ``episode`` is 1-based (the paper's "training episode
+#: number"); ``return`` is the episode's sum of rho(s_t, a_t); the memory sizes are counted after
+#: the end-of-episode purge; ``wall_time_s`` is the episode's wall-clock time in seconds.
+CURVE_COLUMNS = (
+    "agent",
+    "trial",
+    "episode",
+    "return",
+    "steps",
+    "phase",
+    "actor_size",
+    "critic_size",
+    "model_size",
+    "wall_time_s",
+)
+
+
+def write_curves(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -> None:
+    """Write the tidy ``curves.csv`` (columns :data:`CURVE_COLUMNS`), atomically.
+
+    Rows appear in the order of ``records`` and then by episode. Floats are written with
+    :func:`repr`, which round-trips exactly.
+    """
+    with atomic_write(path, "w") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(CURVE_COLUMNS)
+        for rec in records:
+            sizes = [rec.memory_sizes.get(k) for k in ("actor", "critic", "model")]
+            for e in range(rec.n_episodes):
+                writer.writerow(
+                    [
+                        rec.agent,
+                        rec.trial,
+                        e + 1,
+                        repr(float(rec.returns[e])),
+                        int(rec.steps[e]),
+                        int(rec.phase[e]),
+                        *("" if s is None else int(s[e]) for s in sizes),
+                        repr(float(rec.wall_time[e])),
+                    ]
+                )
+
+
+@dataclass(frozen=True)
+class Curves:
+    """The contents of ``curves.csv`` as columns.
+
+    Attributes
+    ----------
+    columns : dict of str to ndarray, each shape (n_rows,)
+        ``agent`` is an object array of str; ``trial``, ``episode``, ``steps``, ``phase`` and the
+        memory sizes are int64 (memory sizes -1 where missing); ``return`` and ``wall_time_s``
+        are float64.
+    """
+
+    columns: dict[str, np.ndarray]
+
+    @property
+    def agents(self) -> list[str]:
+        """Agent names in order of first appearance."""
+        return list(dict.fromkeys(self.columns["agent"].tolist()))
+
+    def trials(self, agent: str) -> np.ndarray:
+        """Sorted trial indices present for ``agent``, shape (n_trials,)."""
+        return np.unique(self.columns["trial"][self.columns["agent"] == agent])
+
+    def matrix(self, agent: str, column: str = "return") -> np.ndarray:
+        """One column of one agent as a (n_trials, n_episodes) array, trials sorted.
+
+        Raises
+        ------
+        KeyError
+            If ``agent`` or ``column`` is not in the file.
+        ValueError
+            If the trials of ``agent`` do not all have the same episodes.
+        """
+        if column not in self.columns:
+            raise KeyError(f"curves.csv has no column {column!r}; columns: {list(self.columns)}")
+        mask = self.columns["agent"] == agent
+        if not np.any(mask):
+            raise KeyError(f"curves.csv has no agent {agent!r}; agents: {self.agents}")
+        trial = self.columns["trial"][mask]
+        episode = self.columns["episode"][mask]
+        values = self.columns[column][mask]
+        trials = np.unique(trial)
+        episodes = np.unique(episode)
+        if trials.size * episodes.size != values.size:
+            raise ResultsFileError(
+                f"The trials of agent {agent!r} in curves.csv differ in episodes."
+            )
+        order = np.lexsort((episode, trial))
+        return values[order].reshape(trials.size, episodes.size)
+
+    def episodes(self, agent: str) -> np.ndarray:
+        """Sorted 1-based episode numbers of ``agent``, shape (n_episodes,)."""
+        return np.unique(self.columns["episode"][self.columns["agent"] == agent])
+
+
+_INT_COLUMNS = ("trial", "episode", "steps", "phase", "actor_size", "critic_size", "model_size")
+
+
+@reader("a curves file")
+def read_curves(path: str | os.PathLike[str]) -> Curves:
+    """Read ``curves.csv`` into :class:`Curves`.
+
+    Raises
+    ------
+    ResultsFileError
+        If the header is not :data:`CURVE_COLUMNS`, or a row is short or not numeric.
+    """
+    with open(path, encoding="utf-8", newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None or tuple(header) != CURVE_COLUMNS:
+            raise ResultsFileError(
+                f"'{path}' is not a curves file: expected the columns {', '.join(CURVE_COLUMNS)}."
+            )
+        rows = list(reader)
+    for line, row in enumerate(rows, start=2):
+        if len(row) != len(CURVE_COLUMNS):
+            raise ResultsFileError(
+                f"'{path}' line {line} has {len(row)} values instead of {len(CURVE_COLUMNS)}; "
+                "the file is truncated or damaged."
+            )
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(CURVE_COLUMNS):
+        raw = [r[j] for r in rows]
+        if name == "agent":
+            cols[name] = np.array(raw, dtype=object)
+        elif name in _INT_COLUMNS:
+            cols[name] = np.array([int(v) if v != "" else -1 for v in raw], dtype=np.int64)
+        else:
+            cols[name] = np.array([float(v) for v in raw], dtype=np.float64)
+    return Curves(cols)

@@ -1,0 +1,30 @@
+"""The names of the files and folders in a results directory.
+
+The table in :mod:`flexhdp.results` says what each holds. They live apart from the code that
+writes them because every part of the package that finds a file by name (the study runner,
+the figures, the report, the comparison) needs them, and nothing else.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "BOUNDS",
+    "CONFIG",
+    "CURVES",
+    "FIGURES_DIR",
+    "FLIGHT_STATS",
+    "MANIFEST",
+    "REPORT",
+    "TRAJECTORIES",
+    "TRIALS_DIR",
+]
+
+CONFIG = "config.toml"
+CURVES = "curves.csv"
+TRAJECTORIES = "trajectories.npz"
+FLIGHT_STATS = "flight_stats.csv"
+MANIFEST = "manifest.json"
+BOUNDS = "bounds.json"
+REPORT = "report.md"
+TRIALS_DIR = "trials"
+FIGURES_DIR = "figures"

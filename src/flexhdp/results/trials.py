@@ -1,0 +1,226 @@
+"""The file of one finished trial: ``trials/<agent>/trial-NNNN.npz`` or ``.failed.json``.
+
+A study writes each trial's file the moment the trial finishes; these files are what makes a
+study resumable, and every study-wide file (curves, flights, manifest) is assembled from them.
+A successful trial is a :class:`TrialRecord` (returns, steps, phases and memory sizes per
+episode, the recorded trajectories, and the seed that recreates the trial alone); a failed one
+is a :class:`FailureRecord` (the error and its traceback).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flexhdp.results.files import atomic_write, read_json, reader, write_json
+from flexhdp.results.layout import TRIALS_DIR
+
+__all__ = [
+    "FailureRecord",
+    "TrialRecord",
+    "failure_path",
+    "read_failure",
+    "read_trial",
+    "trial_path",
+    "write_failure",
+    "write_trial",
+]
+
+_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One finished trial as stored on disk.
+
+    Attributes
+    ----------
+    agent : str
+        Agent (configuration) name, e.g. ``"paper-ffa"``.
+    trial : int
+        Trial index, 0-based.
+    seed_entropy : int
+        ``SeedSequence.entropy`` of the trial's seed.
+    spawn_key : tuple of int
+        ``SeedSequence.spawn_key`` of the trial's seed; with ``seed_entropy`` it recreates the
+        trial alone: ``numpy.random.SeedSequence(seed_entropy, spawn_key=spawn_key)``.
+    returns : ndarray, shape (n_episodes,)
+        Episode returns, sum of rho(s_t, a_t) over the visited steps.
+    steps : ndarray of int, shape (n_episodes,)
+        Steps taken in each episode (150 at most for the quadrotor).
+    phase : ndarray of int, shape (n_episodes,)
+        Curriculum phase of each episode (1-based as reported by the agent).
+    memory_sizes : dict of str to ndarray of int, shape (n_episodes,)
+        Samples stored after the end-of-episode purge; keys ``"actor"``, ``"critic"``, ``"model"``.
+    wall_time : ndarray, shape (n_episodes,)
+        Wall-clock time of each episode [s].
+    trajectories : dict of int to dict of str to ndarray
+        1-based episode number -> ``{"states": (T+1, n_s), "actions": (T, n_a),
+        "policy_actions": (T, n_a)}``; ``actions`` are the executed (explored, clipped) ones.
+    state_names, action_names : tuple of str
+        Names of the state and action components of the trajectories.
+    dt : float
+        Control step of the trajectories [s].
+    """
+
+    agent: str
+    trial: int
+    seed_entropy: int
+    spawn_key: tuple[int, ...]
+    returns: np.ndarray
+    steps: np.ndarray
+    phase: np.ndarray
+    memory_sizes: dict[str, np.ndarray]
+    wall_time: np.ndarray
+    trajectories: dict[int, dict[str, np.ndarray]] = field(default_factory=dict)
+    state_names: tuple[str, ...] = ()
+    action_names: tuple[str, ...] = ()
+    dt: float = float("nan")
+
+    @property
+    def n_episodes(self) -> int:
+        """Number of episodes."""
+        return int(self.returns.shape[0])
+
+
+@dataclass(frozen=True)
+class FailureRecord:
+    """A trial that raised or produced a non-finite return.
+
+    Attributes
+    ----------
+    agent, trial, seed_entropy, spawn_key
+        As in :class:`TrialRecord`.
+    error_type : str
+        Exception class name (``"NonFiniteReturn"`` for NaN/inf returns).
+    message : str
+        The error message.
+    traceback : str
+        Formatted traceback from the worker ("" when there is none).
+    wall_time : float
+        Seconds spent before the failure.
+    """
+
+    agent: str
+    trial: int
+    seed_entropy: int
+    spawn_key: tuple[int, ...]
+    error_type: str
+    message: str
+    traceback: str = ""
+    wall_time: float = float("nan")
+
+
+def trial_path(out_dir: str | os.PathLike[str], agent: str, trial: int) -> Path:
+    """File of a successful trial: ``out_dir/trials/<agent>/trial-0007.npz``."""
+    return Path(out_dir) / TRIALS_DIR / agent / f"trial-{trial:04d}.npz"
+
+
+def failure_path(out_dir: str | os.PathLike[str], agent: str, trial: int) -> Path:
+    """File of a failed trial: ``out_dir/trials/<agent>/trial-0007.failed.json``."""
+    return Path(out_dir) / TRIALS_DIR / agent / f"trial-{trial:04d}.failed.json"
+
+
+def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
+    """Write a :class:`TrialRecord` as a compressed ``.npz``, atomically."""
+    meta = {
+        "format_version": _FORMAT_VERSION,
+        "agent": record.agent,
+        "trial": int(record.trial),
+        "seed_entropy": int(record.seed_entropy),
+        "spawn_key": [int(k) for k in record.spawn_key],
+        "state_names": list(record.state_names),
+        "action_names": list(record.action_names),
+        "dt": float(record.dt),
+        "memories": sorted(record.memory_sizes),
+        "episodes_recorded": sorted(int(e) for e in record.trajectories),
+    }
+    arrays: dict[str, np.ndarray] = {
+        "meta": np.array(json.dumps(meta, sort_keys=True)),
+        "returns": np.asarray(record.returns, dtype=np.float64),
+        "steps": np.asarray(record.steps, dtype=np.int64),
+        "phase": np.asarray(record.phase, dtype=np.int64),
+        "wall_time": np.asarray(record.wall_time, dtype=np.float64),
+    }
+    for name, sizes in record.memory_sizes.items():
+        arrays[f"memory_{name}"] = np.asarray(sizes, dtype=np.int64)
+    for episode, traj in record.trajectories.items():
+        for key, value in traj.items():
+            arrays[f"traj_{int(episode)}_{key}"] = np.asarray(value, dtype=np.float64)
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
+    with atomic_write(path, "wb") as fh:
+        fh.write(buffer.getvalue())
+
+
+@reader("a trial file")
+def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
+    """Read a :class:`TrialRecord` written by :func:`write_trial`.
+
+    Raises
+    ------
+    ResultsFileError
+        If the file is empty, truncated or not a trial file.
+    """
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+        trajectories: dict[int, dict[str, np.ndarray]] = {}
+        prefix_len = len("traj_")
+        for key in data.files:
+            if key.startswith("traj_"):
+                episode_str, name = key[prefix_len:].split("_", 1)
+                trajectories.setdefault(int(episode_str), {})[name] = data[key]
+        return TrialRecord(
+            agent=meta["agent"],
+            trial=int(meta["trial"]),
+            seed_entropy=int(meta["seed_entropy"]),
+            spawn_key=tuple(int(k) for k in meta["spawn_key"]),
+            returns=data["returns"],
+            steps=data["steps"],
+            phase=data["phase"],
+            memory_sizes={name: data[f"memory_{name}"] for name in meta["memories"]},
+            wall_time=data["wall_time"],
+            trajectories=dict(sorted(trajectories.items())),
+            state_names=tuple(meta["state_names"]),
+            action_names=tuple(meta["action_names"]),
+            dt=float(meta["dt"]),
+        )
+
+
+def write_failure(path: str | os.PathLike[str], record: FailureRecord) -> None:
+    """Write a :class:`FailureRecord` as JSON, atomically."""
+    write_json(
+        path,
+        {
+            "format_version": _FORMAT_VERSION,
+            "agent": record.agent,
+            "trial": int(record.trial),
+            "seed_entropy": int(record.seed_entropy),
+            "spawn_key": [int(k) for k in record.spawn_key],
+            "error_type": record.error_type,
+            "message": record.message,
+            "traceback": record.traceback,
+            "wall_time": float(record.wall_time),
+        },
+    )
+
+
+@reader("a failed-trial file")
+def read_failure(path: str | os.PathLike[str]) -> FailureRecord:
+    """Read a :class:`FailureRecord` written by :func:`write_failure`."""
+    d = read_json(path)
+    return FailureRecord(
+        agent=d["agent"],
+        trial=int(d["trial"]),
+        seed_entropy=int(d["seed_entropy"]),
+        spawn_key=tuple(int(k) for k in d["spawn_key"]),
+        error_type=d["error_type"],
+        message=d["message"],
+        traceback=d.get("traceback", ""),
+        wall_time=float(d.get("wall_time", float("nan"))),
+    )
