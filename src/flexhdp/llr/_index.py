@@ -1,0 +1,316 @@
+"""An exact k-nearest-neighbour index in key space: a k-d tree plus a linearly scanned buffer.
+
+:func:`flexhdp.llr._search.knn` scans every stored key, which costs O(N) per query (about 20 us at
+N = 9500, 4 features, k = 30). The index gives the same answer in a fraction of that: a k-d tree
+over the samples ``0 : n_tree`` present when it was built, and a linear scan of the samples
+``n_tree : count`` inserted since (the buffer), so an insertion needs no rebuild. The caller
+rebuilds when the buffer grows past a threshold, and after anything that moves or changes the
+stored keys (a purge compacts them, a structural change recomputes them).
+
+The answer is bit for bit the one of :func:`knn`: the ``min(k, count)`` samples smallest in
+(squared distance, index), nearest first, with ties on the lower index first, and distances the
+square roots of the same squared distances. Three things make it so:
+
+- a candidate's squared distance is computed by ``_block_d2``, the brute-force search's own code,
+  from the same key values (the tree holds an exact copy of its keys, in leaf order, so a leaf is
+  one block), so every distance is the same double, and so is every tie;
+- the top-k orders by (squared distance, index), because the tree visits samples out of index
+  order, where the brute-force scan gets that order for free;
+- a node is pruned only when the squared distance from the query to its bounding box exceeds the
+  current k-th (strictly: a point at exactly that distance with a lower index still gets in).
+  The box distance is summed in the order of ``_block_d2`` (feature after feature, left to
+  right), from per-feature gaps no larger than the point's own differences; rounding is
+  monotone, so the computed box distance is never above the computed distance of a point inside,
+  and the pruning is exact in floating point.
+
+The tree is balanced and implicit: node ``i`` has children ``2i + 1`` and ``2i + 2``, every
+internal node splits its range of the permutation at the middle, on the feature of widest extent,
+and the leaves hold at most ``leaf_size`` samples. Every node keeps the tight bounding box of its
+samples (tighter than the one the splits imply, which prunes more), and the tree's keys are copied
+in leaf order, so a leaf is a contiguous run of columns. The build is deterministic (no random
+pivots), so the same keys always give the same tree; it costs O(N log N).
+
+The tree is a plain tuple (:data:`KDTree`, as the kernels' records of :mod:`flexhdp.llr.kernels`)
+and never looks at ``keys_t`` after the build; the query reads the buffer from ``keys_t``.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from flexhdp.llr._search import KNN_BLOCK, _block_d2
+
+__all__ = ["LEAF_SIZE", "KDTree", "build_tree", "index_knn", "tree_size"]
+
+#: Default maximum samples per leaf (chosen by benchmarks/bench_index.py).
+LEAF_SIZE = 64
+
+#: ``(tkeys, perm, start, stop, lo, hi)``: the tree's keys in leaf order, shape (n_features,
+#: n_tree); their sample indices, shape (n_tree,); each node's range ``start[i] : stop[i]`` of
+#: those; and each node's bounding box ``lo[i], hi[i]``, shape (n_nodes, n_features).
+KDTree = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: Room of the query's stack: a depth-first walk holds at most one entry per level, plus one;
+#: 64 levels are far more than any memory (2**63 samples).
+_MAX_DEPTH = 64
+#: The stack entry that stands for the buffer.
+_BUFFER = -1
+
+
+@numba.njit(cache=True)
+def tree_size(n_tree: int, leaf_size: int) -> int:
+    """Number of nodes of the tree over ``n_tree`` samples with leaves of ``leaf_size``."""
+    levels = 0
+    while (n_tree >> levels) > leaf_size:
+        levels += 1
+    return (1 << (levels + 1)) - 1
+
+
+@numba.njit(cache=True)
+def _select(vals: np.ndarray, perm: np.ndarray, a: int, b: int, nth: int) -> None:
+    """Reorder ``vals[a:b]`` (and ``perm`` with it) so that position ``nth`` holds its sorted
+    value, smaller-or-equal values before and greater-or-equal after.
+
+    A quickselect with a three-way partition, so that many equal values (keys on a grid) cost
+    no more than distinct ones; the pivot is a median of three (deterministic).
+    """
+    lo = a
+    hi = b
+    while hi - lo > 1:
+        x = vals[lo]
+        y = vals[(lo + hi) // 2]
+        z = vals[hi - 1]
+        pivot = max(min(x, y), min(max(x, y), z))
+        lt = lo
+        i = lo
+        gt = hi
+        while i < gt:
+            v = vals[i]
+            if v < pivot:
+                vals[i], vals[lt] = vals[lt], v
+                perm[i], perm[lt] = perm[lt], perm[i]
+                lt += 1
+                i += 1
+            elif v > pivot:
+                gt -= 1
+                vals[i], vals[gt] = vals[gt], v
+                perm[i], perm[gt] = perm[gt], perm[i]
+            else:
+                i += 1
+        if nth < lt:
+            hi = lt
+        elif nth >= gt:
+            lo = gt
+        else:
+            return
+
+
+@numba.njit(cache=True)
+def build_tree(keys_t: np.ndarray, n_tree: int, leaf_size: int) -> KDTree:
+    """The k-d tree over the keys of samples ``0 : n_tree``.
+
+    Parameters
+    ----------
+    keys_t : ndarray, shape (n_features, capacity)
+        Keys, one column per sample (as :func:`flexhdp.llr._search.knn` takes them).
+    n_tree : int
+        Number of samples indexed, ``0 <= n_tree <= capacity``.
+    leaf_size : int
+        Maximum samples per leaf (>= 1).
+
+    Returns
+    -------
+    KDTree
+        The tree; it holds a copy of the keys, so later writes to ``keys_t`` do not reach it.
+    """
+    n_feat = keys_t.shape[0]
+    n_nodes = tree_size(n_tree, leaf_size)
+    n_internal = (n_nodes - 1) // 2
+    perm = np.arange(n_tree)
+    start = np.empty(n_nodes, np.int64)
+    stop = np.empty(n_nodes, np.int64)
+    lo = np.empty((n_nodes, n_feat))
+    hi = np.empty((n_nodes, n_feat))
+    vals = np.empty(n_tree)
+    start[0] = 0
+    stop[0] = n_tree
+    # nodes in breadth-first order: a parent is split before its children are boxed
+    for node in range(n_nodes):
+        a = start[node]
+        b = stop[node]
+        for j in range(n_feat):
+            lo[node, j] = np.inf
+            hi[node, j] = -np.inf
+        for t in range(a, b):
+            s = perm[t]
+            for j in range(n_feat):
+                v = keys_t[j, s]
+                lo[node, j] = min(lo[node, j], v)
+                hi[node, j] = max(hi[node, j], v)
+        if node >= n_internal:
+            continue
+        dim = 0
+        for j in range(1, n_feat):
+            if hi[node, j] - lo[node, j] > hi[node, dim] - lo[node, dim]:
+                dim = j
+        for t in range(a, b):
+            vals[t] = keys_t[dim, perm[t]]
+        mid = (a + b) // 2
+        _select(vals, perm, a, b, mid)
+        start[2 * node + 1] = a
+        stop[2 * node + 1] = mid
+        start[2 * node + 2] = mid
+        stop[2 * node + 2] = b
+    tkeys = np.empty((n_feat, n_tree))
+    for j in range(n_feat):
+        for t in range(n_tree):
+            tkeys[j, t] = keys_t[j, perm[t]]
+    return (tkeys, perm, start, stop, lo, hi)
+
+
+@numba.njit(cache=True)
+def index_knn(
+    tree: KDTree,
+    keys_t: np.ndarray,
+    count: int,
+    q_key: np.ndarray,
+    k: int,
+    d2: np.ndarray,
+    idx_out: np.ndarray,
+    dist_out: np.ndarray,
+) -> int:
+    """Exact k nearest neighbours of ``q_key`` among the first ``count`` keys, with the tree.
+
+    The same result as ``knn(keys_t, count, q_key, k, ...)``, bit for bit: the tree answers for
+    its samples ``0 : n_tree`` and the columns ``n_tree : count`` of ``keys_t`` are scanned.
+
+    Parameters
+    ----------
+    tree : KDTree
+        :func:`build_tree` of these keys; samples ``0 : n_tree`` must not have changed since.
+    keys_t : ndarray, shape (n_features, capacity)
+        Keys, one column per sample.
+    count : int
+        Number of stored samples, ``>= n_tree``.
+    q_key : ndarray, shape (n_features,)
+        The query's key.
+    k : int
+        Number of neighbours wanted.
+    d2 : ndarray, shape (>= min(count, KNN_BLOCK),)
+        Scratch space for the squared distances of one leaf or block (as for :func:`knn`).
+    idx_out, dist_out : ndarray, shape (>= k,)
+        Receive the neighbour indices and their Euclidean key-space distances, nearest first.
+        Equal distances keep the lower index first.
+
+    Returns
+    -------
+    int
+        The number of neighbours found, ``min(k, count)``.
+    """
+    tkeys, perm, start, stop, lo, hi = tree
+    n_tree = perm.shape[0]
+    n_nodes = start.shape[0]
+    n_internal = (n_nodes - 1) // 2
+    if k <= 0:
+        return 0
+    n_feat = q_key.shape[0]
+    m = 0
+    # the k-th of the top-k: a candidate enters iff it is smaller in (distance, index). Until
+    # the top-k is full, (inf, count) lets every sample in, even one at an overflowed inf.
+    worst = np.inf
+    worst_s = count
+    # Depth-first, nearer child first. Each entry keeps its box distance, checked again when
+    # popped, because the k-th distance may have shrunk meanwhile. The buffer is the entry
+    # BUFFER at the bottom, with box distance 0: it is scanned last, when the k-th distance is
+    # smallest.
+    stack = np.empty(_MAX_DEPTH, np.int64)
+    stack_d = np.empty(_MAX_DEPTH)
+    stack[0] = _BUFFER
+    stack_d[0] = 0.0
+    top = 1
+    if n_tree > 0:
+        stack[1] = 0
+        stack_d[1] = 0.0
+        top = 2
+    while top > 0:
+        top -= 1
+        # strict: a box at exactly the k-th distance may hold a tie with a lower index
+        if stack_d[top] > worst:
+            continue
+        node = stack[top]
+        if node >= n_internal or node == _BUFFER:
+            buffer = node == _BUFFER
+            if buffer:
+                a = n_tree
+                b = count
+            else:
+                a = start[node]
+                b = stop[node]
+            # blocks of the buffer (a leaf is one block): their squared distances by the
+            # brute-force search's own code, vectorised, so they are its doubles
+            for blk in range(a, b, KNN_BLOCK):
+                nb = min(KNN_BLOCK, b - blk)
+                if buffer:
+                    _block_d2(keys_t, blk, nb, q_key, d2)
+                else:
+                    _block_d2(tkeys, blk, nb, q_key, d2)
+                # a vectorised count skips a block with no candidate, as knn does
+                hits = 0
+                for t in range(nb):
+                    hits += d2[t] <= worst
+                if hits == 0:
+                    continue
+                for t in range(nb):
+                    d = d2[t]
+                    if d > worst:
+                        continue
+                    s = blk + t if buffer else perm[blk + t]
+                    if d == worst and s > worst_s:
+                        continue
+                    if m < k:
+                        pos = m
+                        m += 1
+                    else:
+                        pos = k - 1
+                    while pos > 0 and (
+                        dist_out[pos - 1] > d or (dist_out[pos - 1] == d and idx_out[pos - 1] > s)
+                    ):
+                        dist_out[pos] = dist_out[pos - 1]
+                        idx_out[pos] = idx_out[pos - 1]
+                        pos -= 1
+                    dist_out[pos] = d
+                    idx_out[pos] = s
+                    if m == k:
+                        worst = dist_out[k - 1]
+                        worst_s = idx_out[k - 1]
+            continue
+        left = 2 * node + 1
+        right = left + 1
+        # the box distances of both children, each summed as _block_d2 sums: every gap is
+        # lo - q or q - hi (or 0), at most |p - q| of a point p inside, after rounding too, and
+        # squares and sums round monotonically, so a box is never farther than its points
+        dl = 0.0
+        dr = 0.0
+        for j in range(n_feat):
+            q = q_key[j]
+            # max() rather than branches: the same value (one of the two is <= 0 in a box),
+            # without the mispredictions
+            g = max(lo[left, j] - q, q - hi[left, j], 0.0)
+            dl += g * g
+            g = max(lo[right, j] - q, q - hi[right, j], 0.0)
+            dr += g * g
+        if dl <= dr:
+            stack[top] = right
+            stack_d[top] = dr
+            stack[top + 1] = left
+            stack_d[top + 1] = dl
+        else:
+            stack[top] = left
+            stack_d[top] = dl
+            stack[top + 1] = right
+            stack_d[top + 1] = dr
+        top += 2
+    for i in range(m):
+        dist_out[i] = np.sqrt(dist_out[i])
+    return m
