@@ -21,6 +21,7 @@ Usage::
     python benchmarks/bench_index.py            # all tables (about a minute)
     python benchmarks/bench_index.py --quick    # a few rows
     python benchmarks/bench_index.py --keys uniform --leaf
+    python benchmarks/bench_index.py --plot docs/figures/index_scaling.png
 """
 
 from __future__ import annotations
@@ -164,8 +165,11 @@ def bench_row(
     return {"build": t_build, "brute": t_brute, "index": t_index}
 
 
-def table_n(kind: str, ns: tuple[int, ...], ds: tuple[int, ...], ks: tuple[int, ...]) -> None:
-    """Query time against N, and the crossover N per (d, k)."""
+Rows = dict[tuple[int, int, int], dict[str, float]]
+
+
+def table_n(kind: str, ns: tuple[int, ...], ds: tuple[int, ...], ks: tuple[int, ...]) -> Rows:
+    """Query time against N, and the crossover N per (d, k); returns the rows by (N, d, k)."""
     rng = np.random.default_rng(0)
     print(f"\nquery time, tree over all N samples (keys: {kind}, leaf {LEAF_SIZE})")
     head = f"{'N':>6} {'d':>2} {'k':>3} | {'build':>8} | {'brute':>8} {'index':>8} {'ratio':>6}"
@@ -173,11 +177,12 @@ def table_n(kind: str, ns: tuple[int, ...], ds: tuple[int, ...], ks: tuple[int, 
     print("-" * len(head))
     # the crossover: the smallest N from which the index wins at every larger N measured
     crossover: dict[tuple[int, int], int | None] = {}
+    rows: Rows = {}
     for d in ds:
         for k in ks:
             crossover[d, k] = None
             for n in ns:
-                r = bench_row(kind, n, d, k, rng)
+                r = rows[n, d, k] = bench_row(kind, n, d, k, rng)
                 print(
                     f"{n:>6} {d:>2} {k:>3} | {r['build'] * 1e3:>6.2f}ms |"
                     f" {r['brute'] * 1e6:>6.2f}us {r['index'] * 1e6:>6.2f}us"
@@ -191,6 +196,32 @@ def table_n(kind: str, ns: tuple[int, ...], ds: tuple[int, ...], ks: tuple[int, 
     print("\ncrossover: the smallest N from which the index is faster (None: not at the largest N)")
     for (d, k), n_win in crossover.items():
         print(f"  d={d} k={k}: {n_win}")
+    return rows
+
+
+def plot_scaling(rows: Rows, k: int, kind: str, path: str) -> None:
+    """Query time against N on log-log axes, brute force and index per d, at ``k``."""
+    import matplotlib  # deferred: only --plot draws
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for color, d in zip(
+        ("tab:blue", "tab:orange", "tab:green"), sorted({d for _, d, _ in rows}), strict=False
+    ):
+        ns = sorted(n for n, dd, kk in rows if dd == d and kk == k)
+        for key, style, label in (("brute", "--", "brute force"), ("index", "-", "k-d tree")):
+            t = [rows[n, d, k][key] * 1e6 for n in ns]
+            ax.loglog(ns, t, style, marker="o", ms=3, color=color, label=f"{label}, d = {d}")
+    ax.set_xlabel("samples in memory N")
+    ax.set_ylabel("query time [us]")
+    ax.set_title(f"Exact kNN, k = {k}, one thread ({kind} keys)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    print(f"\nplot: {path}")
 
 
 def table_buffer(
@@ -237,16 +268,19 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a few rows only")
     parser.add_argument("--keys", choices=("episodes", "uniform"), default="episodes")
     parser.add_argument("--leaf", action="store_true", help="also the leaf-size table")
+    parser.add_argument("--plot", metavar="PNG", help="draw query time against N (k = 30)")
     args = parser.parse_args()
     if args.quick:
-        table_n(args.keys, (1000, 9500, 20000), (4, 8), (30,))
+        rows = table_n(args.keys, (1000, 9500, 20000), (4, 8), (30,))
         table_buffer(args.keys, (9500,), (4,), (0, 500, 2000))
     else:
         ns = (250, 500, 1000, 2000, 5000, 10000, 20000, 50000)
-        table_n(args.keys, ns, (2, 4, 8), (9, 30))
+        rows = table_n(args.keys, ns, (2, 4, 8), (9, 30))
         table_buffer(args.keys, (2000, 10000, 20000), (4, 8), (0, 100, 500, 2000))
     if args.leaf:
         table_leaf(args.keys, (2000, 10000, 50000), (2, 4, 8), (8, 16, 32, 64))
+    if args.plot:
+        plot_scaling(rows, 30, args.keys, args.plot)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,12 @@ Usage::
 
     python benchmarks/bench_llr.py            # the full table (about 15 s)
     python benchmarks/bench_llr.py --quick    # three rows
+    python benchmarks/bench_llr.py --crossover    # where the k-d tree beats the scan
+
+``--crossover`` times ``LLR.query`` with ``index="brute"`` against ``index="kdtree"`` on the
+same samples (a fresh tree, an empty buffer), alternately, for growing N: the smallest N from
+which the tree is faster is the crossover that ``index="auto"`` uses
+(``flexhdp.llr.memory.crossover``).
 """
 
 from __future__ import annotations
@@ -176,13 +182,46 @@ def bench_step_calls(rng: np.random.Generator, n: int = 9500, n_in: int = 4, k: 
     print(f"{'add(x, y, query)':<22}{t_add * 1e6:>8.2f}us{'-':>10}")
 
 
+def bench_crossover(rng: np.random.Generator, k: int = 27) -> None:
+    """``LLR.query`` with the tree against the scan, by N and n_features, and the crossover."""
+    sizes = (100, 200, 300, 400, 500, 700, 1000, 1400, 2000)
+    print(f"\nLLR.query, k={k}: brute / kdtree (fresh tree), microseconds")
+    print(f"{'n_in':>4} " + " ".join(f"{n:>12}" for n in sizes) + "   crossover")
+    for d in (2, 4, 6, 8):
+        cells, cross = [], None
+        for n in sizes:
+            scales = rng.uniform(0.5, 6.0, d)
+            x = rng.normal(size=(n, d)) * scales
+            llrs = [LLR(d, 2, k=k, capacity=n, scales=scales, index=m) for m in ("brute", "kdtree")]
+            for llr in llrs:
+                for xi in x:
+                    llr.insert(xi, xi[:2])
+            llrs[1]._mem.refresh_index()  # a tree over all N, no buffer
+            xq = rng.normal(size=(1000, d)) * scales
+            t_b, t_t = _interleaved(
+                lambda i, a=llrs[0], q=xq: a.query_unchecked(q[i % 1000]),
+                lambda i, b=llrs[1], q=xq: b.query_unchecked(q[i % 1000]),
+                500,
+                500,
+                8,
+            )
+            cells.append(f"{t_b * 1e6:>5.1f}/{t_t * 1e6:<5.1f}")
+            if cross is None and t_t < t_b:
+                cross = n
+        print(f"{d:>4} " + " ".join(f"{c:>12}" for c in cells) + f"   {cross}")
+
+
 def main() -> None:
     """Print the latency table (microseconds) with the reference/ours ratios."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="three rows only")
+    parser.add_argument("--crossover", action="store_true", help="the tree/scan crossover only")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
+    if args.crossover:
+        bench_crossover(rng)
+        return
     if args.quick:
         rows = [(1000, 2, 9), (6600, 4, 21), (9500, 4, 30)]
     else:

@@ -32,6 +32,12 @@ pivots), so the same keys always give the same tree; it costs O(N log N).
 
 The tree is a plain tuple (:data:`KDTree`, as the kernels' records of :mod:`flexhdp.llr.kernels`)
 and never looks at ``keys_t`` after the build; the query reads the buffer from ``keys_t``.
+
+The kernels take a :data:`NeighbourIndex` record, the tree packed into two flat arrays by
+:func:`neighbour_index` (fewer arrays to unbox on every call), and search through
+:func:`search`, which runs :func:`index_knn` when the record holds a tree and the brute-force
+:func:`~flexhdp.llr._search.knn` otherwise. Without a tree the record holds two empty arrays of
+the same types, so one compiled specialisation of each kernel serves both.
 """
 
 from __future__ import annotations
@@ -39,9 +45,20 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from flexhdp.llr._search import KNN_BLOCK, _block_d2
+from flexhdp.llr._search import KNN_BLOCK, _block_d2, knn
 
-__all__ = ["LEAF_SIZE", "KDTree", "build_tree", "index_knn", "tree_size"]
+__all__ = [
+    "LEAF_SIZE",
+    "NO_INDEX",
+    "KDTree",
+    "NeighbourIndex",
+    "build_tree",
+    "compact_tree",
+    "index_knn",
+    "neighbour_index",
+    "search",
+    "tree_size",
+]
 
 #: Default maximum samples per leaf (chosen by benchmarks/bench_index.py).
 LEAF_SIZE = 64
@@ -50,6 +67,9 @@ LEAF_SIZE = 64
 #: n_tree); their sample indices, shape (n_tree,); each node's range ``start[i] : stop[i]`` of
 #: those; and each node's bounding box ``lo[i], hi[i]``, shape (n_nodes, n_features).
 KDTree = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: ``(ints, floats)``: a tree packed by :func:`neighbour_index`, or two empty arrays (no tree).
+NeighbourIndex = tuple[np.ndarray, np.ndarray]
 
 #: Room of the query's stack: a depth-first walk holds at most one entry per level, plus one;
 #: 64 levels are far more than any memory (2**63 samples).
@@ -314,3 +334,119 @@ def index_knn(
     for i in range(m):
         dist_out[i] = np.sqrt(dist_out[i])
     return m
+
+
+@numba.njit(cache=True)
+def compact_tree(tree: KDTree, keep_idx: np.ndarray) -> KDTree:
+    """The tree after the memory kept only the samples ``keep_idx`` (ascending), renumbered.
+
+    A purge removes a few per cent of the samples; rebuilding costs O(N log N), this O(N). The
+    tree drops the removed samples from its leaves, renumbers the rest as the compaction does
+    (``keep_idx[i]`` becomes ``i``) and keeps its nodes' boxes. A box then may be larger than
+    its samples, never smaller, and the pruning of :func:`index_knn` needs only that it holds
+    them, so the answers stay exact; a leaf may shrink or empty. Samples of the old buffer that
+    survive get the numbers after the tree's, so they stay the buffer.
+
+    Parameters
+    ----------
+    tree : KDTree
+        The tree before the compaction.
+    keep_idx : ndarray, shape (n,), int64
+        The samples kept, ascending, in the old numbering.
+
+    Returns
+    -------
+    KDTree
+        The tree over the kept samples among the old tree's.
+    """
+    tkeys, perm, start, stop, lo, hi = tree
+    n_feat = tkeys.shape[0]
+    n_old = perm.shape[0]
+    # new number of each old tree sample (-1: removed); the kept ones of the tree come first
+    renum = np.full(n_old, -1, np.int64)
+    n_tree = 0
+    for i in range(keep_idx.shape[0]):
+        s = keep_idx[i]
+        if s >= n_old:
+            break
+        renum[s] = i
+        n_tree += 1
+    # position of each old leaf-order slot in the new leaf order, by a prefix count
+    newpos = np.empty(n_old + 1, np.int64)
+    new_perm = np.empty(n_tree, np.int64)
+    new_keys = np.empty((n_feat, n_tree))
+    c = 0
+    for t in range(n_old):
+        newpos[t] = c
+        r = renum[perm[t]]
+        if r >= 0:
+            new_perm[c] = r
+            for j in range(n_feat):
+                new_keys[j, c] = tkeys[j, t]
+            c += 1
+    newpos[n_old] = c
+    new_start = np.empty_like(start)
+    new_stop = np.empty_like(stop)
+    for node in range(start.shape[0]):
+        new_start[node] = newpos[start[node]]
+        new_stop[node] = newpos[stop[node]]
+    return (new_keys, new_perm, new_start, new_stop, lo.copy(), hi.copy())
+
+
+def neighbour_index(tree: KDTree | None) -> NeighbourIndex:
+    """The kernels' index record: ``tree`` packed into two flat arrays, or none (empty ones).
+
+    Numba unboxes each array argument of a call on its own, about 0.15 us apiece, so the six
+    arrays of a tree are packed into one int64 array ``[n_tree, n_nodes | perm | start | stop]``
+    and one float64 array ``[tkeys | lo | hi]`` (each flattened in C order); :func:`search`
+    takes views of them. Without a tree both arrays are empty.
+    """
+    if tree is None:
+        return NO_INDEX
+    tkeys, perm, start, stop, lo, hi = tree
+    head = np.array([perm.shape[0], start.shape[0]], np.int64)
+    ints = np.concatenate((head, perm, start, stop))
+    floats = np.concatenate((tkeys.ravel(), lo.ravel(), hi.ravel()))
+    return (ints, floats)
+
+
+#: The record without a tree.
+NO_INDEX: NeighbourIndex = (np.empty(0, np.int64), np.empty(0))
+
+
+@numba.njit(cache=True)
+def _unpack(index: NeighbourIndex, n_feat: int) -> KDTree:
+    """The tree of a :func:`neighbour_index` record, as views of its two arrays."""
+    ints, floats = index
+    n_tree = ints[0]
+    n_nodes = ints[1]
+    perm = ints[2 : 2 + n_tree]
+    start = ints[2 + n_tree : 2 + n_tree + n_nodes]
+    stop = ints[2 + n_tree + n_nodes : 2 + n_tree + 2 * n_nodes]
+    a = n_feat * n_tree
+    b = a + n_nodes * n_feat
+    tkeys = floats[:a].reshape((n_feat, n_tree))
+    lo = floats[a:b].reshape((n_nodes, n_feat))
+    hi = floats[b : b + n_nodes * n_feat].reshape((n_nodes, n_feat))
+    return (tkeys, perm, start, stop, lo, hi)
+
+
+@numba.njit(cache=True)
+def search(
+    index: NeighbourIndex,
+    keys_t: np.ndarray,
+    count: int,
+    q_key: np.ndarray,
+    k: int,
+    d2: np.ndarray,
+    idx_out: np.ndarray,
+    dist_out: np.ndarray,
+) -> int:
+    """Exact k nearest neighbours, through the tree of ``index`` when it holds one.
+
+    Arguments and result as :func:`flexhdp.llr._search.knn`, which gives the same bits.
+    """
+    if index[0].shape[0] > 0:
+        tree = _unpack(index, keys_t.shape[0])
+        return index_knn(tree, keys_t, count, q_key, k, d2, idx_out, dist_out)
+    return knn(keys_t, count, q_key, k, d2, idx_out, dist_out)

@@ -12,8 +12,10 @@ the age of a sample counted from its last use as a neighbour, and the age-weight
 The memory is flexible (Sec. IV): it gains and loses inputs and outputs, and gains and loses
 higher-order terms of its inputs, keeping its samples (:mod:`flexhdp.llr.structure`).
 
-The search is exact brute force in key space (``key = x / scales``), which replaces the KD-tree of
-Sec. III.E: the neighbours are the same, with no rebuild after each insertion.
+The search is exact in key space (``key = x / scales``): a k-d tree with a scanned buffer of the
+samples inserted since its build, or brute force on small memories (the ``index`` switch). It
+replaces the KD-tree of Sec. III.E, which is rebuilt after each insertion; the neighbours are the
+same, bit for bit, whichever search runs.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from flexhdp._validation import (
     fail,
 )
 from flexhdp.llr._arguments import as_bounds, as_float64, as_indices, as_int64, as_names, as_vector
-from flexhdp.llr._search import knn
+from flexhdp.llr._index import search
 from flexhdp.llr._updates import (
     BAD_DELTA,
     BAD_INDEX,
@@ -54,7 +56,7 @@ from flexhdp.llr.kernels import (
     knn_fit,
     try_insert,
 )
-from flexhdp.llr.memory import SampleMemory
+from flexhdp.llr.memory import INDEX_MODES, SampleMemory
 from flexhdp.llr.query import LLRQuery
 from flexhdp.llr.structure import SLACK, Structure
 
@@ -104,6 +106,12 @@ class LLR(Structure):
         changes.
     traces : bool, default False
         Keep an eligibility trace per sample ([P] eq. 13).
+    index : {"auto", "kdtree", "brute"}, default "auto"
+        The neighbour search: ``"kdtree"`` always searches an exact k-d tree (rebuilt after a
+        purge, a clear or a structural change, and when the samples inserted since its build
+        pass max(512, N / 16)); ``"brute"`` always scans every key; ``"auto"`` uses the tree
+        from ``100 * 1.5**n_features`` samples on, where it is faster. All three give the same
+        neighbours, distances and fits, bit for bit: the choice changes only the speed.
 
     Notes
     -----
@@ -126,6 +134,7 @@ class LLR(Structure):
         input_names: Sequence[str] | None = None,
         output_names: Sequence[str] | None = None,
         traces: bool = False,
+        index: str = "auto",
     ) -> None:
         n_in = check_int(n_inputs, "n_inputs", _OWNER, low=1)
         n_out = check_int(n_outputs, "n_outputs", _OWNER, low=1)
@@ -143,6 +152,7 @@ class LLR(Structure):
         names_in = as_names(input_names, "input_names", n_in, "x", _OWNER)
         names_out = as_names(output_names, "output_names", n_out, "y", _OWNER)
         has_traces = check_bool(traces, "traces", _OWNER)
+        index = check_choice(index, "index", _OWNER, INDEX_MODES)
 
         self._k = k
         self._capacity = capacity
@@ -154,7 +164,7 @@ class LLR(Structure):
         self._input_names = names_in
         self._output_names = names_out
         self._derived = ()
-        self._mem = SampleMemory(n_in, n_out, w, has_traces, capacity + SLACK)
+        self._mem = SampleMemory(n_in, n_out, w, has_traces, capacity + SLACK, index)
         self._step = np.empty(1)  # a scalar step of update_by_traces, as the kernel takes it
         self._refresh_derived()
 
@@ -172,6 +182,11 @@ class LLR(Structure):
     def has_traces(self) -> bool:
         """Whether samples carry eligibility traces."""
         return self._mem.has_traces
+
+    @property
+    def index(self) -> str:
+        """The neighbour search: ``"auto"``, ``"kdtree"`` or ``"brute"`` (speed only)."""
+        return self._mem.index_mode
 
     @staticmethod
     def _ro(a: np.ndarray) -> np.ndarray:
@@ -243,7 +258,16 @@ class LLR(Structure):
         idx = np.empty(kk, np.int64)
         dist = np.empty(kk)
         status = knn_fit(
-            mem.arrays, mem.count, self._feature_map, self._fit_settings, xq, value, jac, idx, dist
+            mem.arrays,
+            mem.index,
+            mem.count,
+            self._feature_map,
+            self._fit_settings,
+            xq,
+            value,
+            jac,
+            idx,
+            dist,
         )
         if status < 0:
             if status == BAD_X:
@@ -269,7 +293,7 @@ class LLR(Structure):
         kk = min(self._k, mem.count)
         idx = np.empty(kk, dtype=np.int64)
         dist = np.empty(kk)
-        knn(mem.keys_t, mem.count, key, self._k, mem.d2, idx, dist)
+        search(mem.index, mem.keys_t, mem.count, key, self._k, mem.d2, idx, dist)
         return idx, dist
 
     # ------------------------------------------------------------------ insertion
@@ -293,6 +317,7 @@ class LLR(Structure):
             q_dist = as_float64(query.distances)
         status = try_insert(
             mem.arrays,
+            mem.index,
             mem.count,
             self._feature_map,
             self._insert_settings,

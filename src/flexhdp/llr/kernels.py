@@ -3,18 +3,22 @@
 [P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134.
 
 One query is one call of :func:`knn_fit`: the feature vector and key of the query, the exact
-k-nearest-neighbour search in key space (:mod:`flexhdp.llr._search`), then the local affine model
-on the physical inputs of the neighbours (eq. 9-11, fitted by :mod:`flexhdp.llr._linalg`): the
-saturated prediction and the Jacobian d y_hat / d x_q. The search and the fit meet only in the
-neighbour indices, so another exact search gives the same model. One insertion is one call of
-:func:`try_insert`, which applies the insertion rule of Sec. III.D and writes the sample.
+k-nearest-neighbour search in key space (:func:`flexhdp.llr._index.search`: the memory's k-d tree
+when it has one, else the brute-force scan of :mod:`flexhdp.llr._search`, with the same bits), then
+the local affine model on the physical inputs of the neighbours (eq. 9-11, fitted by
+:mod:`flexhdp.llr._linalg`): the saturated prediction and the Jacobian d y_hat / d x_q. The search
+and the fit meet only in the neighbour indices, so another exact search gives the same model. One
+insertion is one call of :func:`try_insert`, which applies the insertion rule of Sec. III.D and
+writes the sample.
 
-The kernels take their arguments as a few records, each a plain tuple built by one function of
-this module, whose parameters name the fields in order; a kernel unpacks a record in that order.
-Plain tuples rather than namedtuples because numba types a plain tuple argument in C and a
-namedtuple by a Python-level lookup, about 2 us more on every call of a kernel that takes ~20 us.
+The kernels take their arguments as a few records, each a plain tuple built by one function of this
+module (the index's by :mod:`flexhdp.llr._index`), whose parameters name the fields in order; a
+kernel unpacks a record in that order. Plain tuples rather than namedtuples because numba types a
+plain tuple argument in C and a namedtuple by a Python-level lookup, about 2 us more on every call
+of a kernel that takes ~20 us.
 
 - :func:`sample_arrays`: the memory's arrays (keys, inputs, outputs, ages, search scratch).
+- :func:`flexhdp.llr._index.neighbour_index`: the memory's neighbour index (a tree, or none).
 - :func:`feature_map`: the map from base inputs to features and keys (scales, derived terms).
 - :func:`fit_settings` and :func:`insert_settings`: the settings of a query and of an insertion.
 
@@ -27,8 +31,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from flexhdp.llr._index import NeighbourIndex, search
 from flexhdp.llr._linalg import affine_fit
-from flexhdp.llr._search import find_duplicate, knn
+from flexhdp.llr._search import find_duplicate
 
 __all__ = [
     "ADDED",
@@ -177,6 +182,7 @@ def features(
 @numba.njit(cache=True)
 def try_insert(
     samples: SampleArrays,
+    index: NeighbourIndex,
     count: int,
     fmap: FeatureMap,
     settings: InsertSettings,
@@ -200,6 +206,8 @@ def try_insert(
     ----------
     samples : SampleArrays
         The memory (:func:`sample_arrays`); the new sample is written into it.
+    index : NeighbourIndex
+        The memory's neighbour index (:func:`flexhdp.llr._index.neighbour_index`).
     count : int
         Number of stored samples N.
     fmap : FeatureMap
@@ -251,7 +259,7 @@ def try_insert(
     elif tolerance_rule:
         idx = np.empty(kk, np.int64)
         dist = np.empty(kk)
-        knn(keys_t, count, key, k, d2, idx, dist)
+        search(index, keys_t, count, key, k, d2, idx, dist)
     else:
         idx = np.empty(0, np.int64)
         dist = np.empty(0)
@@ -282,6 +290,7 @@ def try_insert(
 @numba.njit(cache=True)
 def knn_fit(
     samples: SampleArrays,
+    index: NeighbourIndex,
     count: int,
     fmap: FeatureMap,
     settings: FitSettings,
@@ -299,6 +308,8 @@ def knn_fit(
     ----------
     samples : SampleArrays
         The memory (:func:`sample_arrays`).
+    index : NeighbourIndex
+        The memory's neighbour index (:func:`flexhdp.llr._index.neighbour_index`).
     count : int
         Number of stored samples N.
     fmap : FeatureMap
@@ -336,7 +347,7 @@ def knn_fit(
     if not features(x_base, fmap, xq, q_key):
         return BAD_X
     kk = min(k, count)
-    knn(keys_t, count, q_key, k, d2, idx, dist)
+    search(index, keys_t, count, q_key, k, d2, idx, dist)
     status = FITTED if count >= k else FEWER_THAN_K
     jac[:, :] = 0.0
     if kk == 0 or (status == FEWER_THAN_K and not fit_fewer):
