@@ -16,7 +16,16 @@ import numpy as np
 
 from flexhdp._validation import check_array, fail
 
-__all__ = ["as_bounds", "as_float64", "as_indices", "as_int64", "as_names", "as_vector"]
+__all__ = [
+    "as_bounds",
+    "as_delta",
+    "as_float64",
+    "as_indices",
+    "as_int64",
+    "as_names",
+    "as_step",
+    "as_vector",
+]
 
 _F64 = np.dtype(np.float64)
 _I64 = np.dtype(np.int64)
@@ -63,6 +72,28 @@ def as_indices(value: Any, owner: str) -> np.ndarray:
     if idx.ndim != 1 or (idx.size and not np.issubdtype(idx.dtype, np.integer)):
         fail("indices", owner, "a 1-D array of int", value, TypeError)
     return np.ascontiguousarray(idx, dtype=np.int64)
+
+
+def as_delta(value: Any, n: int, m: int, owner: str) -> np.ndarray:
+    """An output increment as the C-contiguous (1, m) or (n, m) float64 array the kernel takes:
+    one row for every one of ``n`` samples, or a row per sample (finiteness left to the kernel)."""
+    d = np.asarray(value, dtype=np.float64)  # keeps a scalar 0-d, so that it is rejected
+    if d.shape == (m,):
+        d = d.reshape(1, m)
+    elif d.shape != (n, m):
+        fail("delta", owner, f"an array of shape ({m},) or ({n}, {m})", d)
+    return np.ascontiguousarray(d)
+
+
+def as_step(value: Any, m: int, owner: str) -> np.ndarray:
+    """A trace-update step as the C-contiguous (1,) (one step for every output) or (m,) float64
+    array the kernel takes (finiteness left to the kernel)."""
+    s = np.asarray(value, dtype=np.float64)
+    if s.shape == ():
+        s = np.full(1, float(s))
+    elif s.shape != (m,):
+        fail("step", owner, f"a finite scalar or shape ({m},)", value)
+    return np.ascontiguousarray(s)
 
 
 def as_names(value: Any, param: str, n: int, prefix: str, owner: str) -> tuple[str, ...]:

@@ -35,8 +35,16 @@ from flexhdp._validation import (
     check_real,
     fail,
 )
-from flexhdp.llr._arguments import as_bounds, as_float64, as_indices, as_int64, as_names, as_vector
+from flexhdp.llr._arguments import (
+    as_bounds,
+    as_delta,
+    as_indices,
+    as_names,
+    as_step,
+    as_vector,
+)
 from flexhdp.llr._index import search
+from flexhdp.llr._insertion import Insertion
 from flexhdp.llr._updates import (
     BAD_DELTA,
     BAD_INDEX,
@@ -47,32 +55,30 @@ from flexhdp.llr._updates import (
     update_live,
 )
 from flexhdp.llr.kernels import (
-    ADDED,
     BAD_X,
-    BAD_Y,
     FITTED,
-    REJECTED,
     features,
     knn_fit,
-    try_insert,
 )
 from flexhdp.llr.memory import INDEX_MODES, SampleMemory
 from flexhdp.llr.query import LLRQuery
-from flexhdp.llr.structure import SLACK, Structure
+from flexhdp.llr.structure import SLACK
 
 __all__ = ["LLR"]
 
 _OWNER = "LLR"
-# Placeholders passed to the insertion kernel when no query is reused (never written).
-_NO_INDICES = np.empty(0, dtype=np.int64)
-_NO_DISTANCES = np.empty(0)
 _FLOATS = (float, np.float64)
+_INF = math.inf
+# module globals, not np.empty / np.int64 looked up per call (0.1-0.2 us per array of a query)
+_empty = np.empty
+_I64 = np.dtype(np.int64)
+_F64 = np.dtype(np.float64)
 # tuple.__new__ skips the generated keyword-argument __new__ of the NamedTuple (a few tenths of a
 # microsecond on every query)
 _new_tuple = tuple.__new__
 
 
-class LLR(Structure):
+class LLR(Insertion):
     """Flexible Local Linear Regression memory with kNN affine fits ([P] Sec. III.A).
 
     Parameters
@@ -239,28 +245,32 @@ class LLR(Structure):
             ``value`` (n_outputs,), ``jacobian`` (n_outputs, n_inputs), ``indices`` and
             ``distances`` (min(k, N),), ``fitted``.
         """
-        return self._query(as_vector(x, "x", len(self._input_names), "LLR.query"))
+        return self._query(as_vector(x, "x", len(self._input_names), "LLR.query"), False)
 
-    def query_unchecked(self, x: np.ndarray) -> LLRQuery:
+    def query_unchecked(self, x: np.ndarray, reset_age: bool = False) -> LLRQuery:
         """:meth:`query` without the conversion and shape check, for hot loops.
 
         ``x`` must already be a C-contiguous float64 array (other dtypes or layouts compile
         another specialisation of the kernel). A wrong length or a non-finite value is still
-        rejected, by the kernel.
+        rejected, by the kernel. ``reset_age`` True also does ``reset_age(indices)`` of the
+        result, in the same kernel call.
         """
-        return self._query(x)
+        return self._query(x, reset_age)
 
-    def _query(self, xq: np.ndarray) -> LLRQuery:
+    def _query(self, xq: np.ndarray, reset_age: bool) -> LLRQuery:
         mem = self._mem
-        kk = min(self._k, mem.count)
-        value = np.empty(mem.y.shape[1])
-        jac = np.empty((value.shape[0], xq.shape[0]))
-        idx = np.empty(kk, np.int64)
-        dist = np.empty(kk)
+        count = mem.count
+        k = self._k
+        kk = k if k < count else count
+        m = mem.y.shape[1]
+        value = _empty(m)
+        jac = _empty((m, xq.shape[0]))
+        idx = _empty(kk, _I64)
+        dist = _empty(kk)
         status = knn_fit(
             mem.arrays,
             mem.index,
-            mem.count,
+            count,
             self._feature_map,
             self._fit_settings,
             xq,
@@ -268,6 +278,7 @@ class LLR(Structure):
             jac,
             idx,
             dist,
+            reset_age,
         )
         if status < 0:
             if status == BAD_X:
@@ -296,85 +307,6 @@ class LLR(Structure):
         search(mem.index, mem.keys_t, mem.count, key, self._k, mem.d2, idx, dist)
         return idx, dist
 
-    # ------------------------------------------------------------------ insertion
-    def _insert(
-        self, x: Any, y: Any, query: LLRQuery | None, tolerance_rule: bool, owner: str
-    ) -> bool:
-        xq = as_vector(x, "x", len(self._input_names), owner)
-        yq = as_vector(y, "y", len(self._output_names), owner)
-        mem = self._mem
-        if mem.count >= mem.ages.shape[0]:  # no free slot
-            mem.reserve_one()
-        if query is None:
-            have = False
-            q_idx = _NO_INDICES
-            q_dist = _NO_DISTANCES
-        else:
-            if not isinstance(query, LLRQuery):
-                fail("query", owner, "an LLRQuery or None", query, TypeError)
-            have = True
-            q_idx = as_int64(query.indices)
-            q_dist = as_float64(query.distances)
-        status = try_insert(
-            mem.arrays,
-            mem.index,
-            mem.count,
-            self._feature_map,
-            self._insert_settings,
-            xq,
-            yq,
-            tolerance_rule,
-            have,
-            q_idx,
-            q_dist,
-        )
-        if status == ADDED:
-            mem.insert_slot()
-            return True
-        if status == REJECTED:
-            return False
-        if status == BAD_X:
-            fail("x", owner, "finite", xq)
-        if status == BAD_Y:
-            fail("y", owner, "finite", yq)
-        fail(
-            "query",
-            owner,
-            f"the LLRQuery of this x on this memory ({min(self._k, len(self))} neighbours "
-            "with matching distances)",
-            query,
-        )
-
-    def add(self, x: Any, y: Any, query: LLRQuery | None = None) -> bool:
-        """Insert ``[x | y]`` by the actor/critic rule of [P] Sec. III.D.
-
-        The sample is added iff its minimum neighbour distance is > 0 (no exact duplicate key)
-        and its mean distance to the ``min(k, N)`` nearest samples is
-        ``>= tolerance * sqrt(n_features)`` or ``N < k``. The new sample has age 0, trace 0 and
-        outputs clipped to the bounds; it is stored at index ``len(self) - 1``.
-
-        Parameters
-        ----------
-        x : array_like, shape (n_inputs,)
-        y : array_like, shape (n_outputs,)
-        query : LLRQuery, optional
-            The result of ``query(x)`` on this memory in its current state; its neighbours are
-            reused instead of a second search (checked for consistency).
-
-        Returns
-        -------
-        bool
-            Whether the sample was added.
-        """
-        return self._insert(x, y, query, True, "LLR.add")
-
-    def insert(self, x: Any, y: Any, query: LLRQuery | None = None) -> bool:
-        """Insert ``[x | y]`` unless its key is an exact duplicate ([P] Sec. III.D).
-
-        The caller applies the prediction-error rule first. Parameters and result as :meth:`add`.
-        """
-        return self._insert(x, y, query, False, "LLR.insert")
-
     # ------------------------------------------------------------------ output updates
     def update(self, indices: Any, delta: Any) -> None:
         """``outputs[indices] += delta``, then clip to the bounds ([P] eq. 12).
@@ -388,12 +320,15 @@ class LLR(Structure):
         """
         idx = as_indices(indices, "LLR.update")
         m = len(self._output_names)
-        d = np.asarray(delta, dtype=np.float64)  # keeps a scalar 0-d, so that it is rejected
-        if d.shape == (m,):
-            d = d.reshape(1, m)
-        elif d.shape != (idx.shape[0], m):
-            fail("delta", "LLR.update", f"an array of shape ({m},) or ({idx.shape[0]}, {m})", d)
-        d = np.ascontiguousarray(d)
+        if (
+            type(delta) is np.ndarray
+            and delta.shape == (m,)
+            and delta.dtype is _F64
+            and delta.flags.c_contiguous
+        ):
+            d = delta.reshape(1, m)  # the usual increment, as as_delta returns it, without a call
+        else:
+            d = as_delta(delta, idx.shape[0], m, "LLR.update")
         # the kernel checks that delta is finite, then the indices, before changing anything
         status = add_rows_clip(self._mem.y, self._mem.count, idx, d, self._bounds)
         if status == BAD_DELTA:
@@ -413,7 +348,10 @@ class LLR(Structure):
         mem = self._mem
         if not mem.has_traces:
             self._need_traces("set_traces")
-        v = check_real(value, "value", "LLR.set_traces")
+        if type(value) is float and -_INF < value < _INF:  # check_real's accepted floats
+            v = value
+        else:
+            v = check_real(value, "value", "LLR.set_traces")
         idx = as_indices(indices, "LLR.set_traces")
         if not mem.set_traces(idx, v):
             self._bad_index(idx, "set_traces")
@@ -423,7 +361,10 @@ class LLR(Structure):
         mem = self._mem
         if not mem.has_traces:
             self._need_traces("decay_traces")
-        f = check_real(factor, "factor", "LLR.decay_traces", low=0.0)
+        if type(factor) is float and 0.0 <= factor < _INF:  # check_real's accepted floats
+            f = factor
+        else:
+            f = check_real(factor, "factor", "LLR.decay_traces", low=0.0)
         decay_live(mem.traces, mem.live, mem.n_live, f)
 
     def clear_traces(self) -> None:
@@ -447,12 +388,7 @@ class LLR(Structure):
             s = self._step
             s[0] = step
         else:
-            s = np.asarray(step, dtype=np.float64)
-            if s.shape == ():
-                s = np.full(1, float(s))
-            elif s.shape != (m,):
-                fail("step", "LLR.update_by_traces", f"a finite scalar or shape ({m},)", step)
-            s = np.ascontiguousarray(s)
+            s = as_step(step, m, "LLR.update_by_traces")
         if not update_live(mem.y, mem.traces, mem.live, mem.n_live, s, self._bounds):
             fail("step", "LLR.update_by_traces", f"a finite scalar or shape ({m},)", step)
 
@@ -465,7 +401,10 @@ class LLR(Structure):
 
     def age(self, dt: float) -> None:
         """Every sample ages by ``dt`` seconds."""
-        d = check_real(dt, "dt", "LLR.age", low=0.0)
+        if type(dt) is float and 0.0 <= dt < _INF:  # check_real's accepted floats
+            d = dt
+        else:
+            d = check_real(dt, "dt", "LLR.age", low=0.0)
         mem = self._mem
         add_scalar(mem.ages, mem.count, d)
 

@@ -299,10 +299,13 @@ def knn_fit(
     jac: np.ndarray,
     idx: np.ndarray,
     dist: np.ndarray,
+    reset_age: bool,
 ) -> int:
     """One LLR query: features, kNN, affine fit, saturated prediction and Jacobian.
 
-    The caller provides the result arrays (cheaper than returning new ones to Python).
+    The caller provides the result arrays (cheaper than returning new ones to Python). With
+    ``reset_age`` the ages of the neighbours are set to 0, the reset that an agent makes after
+    most queries, in the same call (a second kernel call costs about 1 us of dispatch).
 
     Parameters
     ----------
@@ -327,6 +330,8 @@ def knn_fit(
         Receives the neighbour indices, nearest first.
     dist : ndarray, shape (min(k, N),)
         Receives their key-space Euclidean distances.
+    reset_age : bool
+        Set the ages of the neighbours to 0 (not done when the status is negative).
 
     Returns
     -------
@@ -334,7 +339,7 @@ def knn_fit(
         ``FITTED``, ``FEWER_THAN_K`` (the ``fit_fewer`` rule applied), ``BAD_X`` or
         ``BAD_SHAPE`` (the outputs are undefined for the last two).
     """
-    keys_t, x_phys, y, _ages, d2 = samples
+    keys_t, x_phys, y, ages, d2 = samples
     k, fit_fewer, ridge, bounds = settings
     scales, derived = fmap
     m = y.shape[1]
@@ -348,6 +353,9 @@ def knn_fit(
         return BAD_X
     kk = min(k, count)
     search(index, keys_t, count, q_key, k, d2, idx, dist)
+    if reset_age:
+        for r in range(kk):
+            ages[idx[r]] = 0.0
     status = FITTED if count >= k else FEWER_THAN_K
     jac[:, :] = 0.0
     if kk == 0 or (status == FEWER_THAN_K and not fit_fewer):

@@ -310,13 +310,12 @@ class MLACAgent:
         """
         v = self._vars
         s = s_t[v.s_idx]
-        q_ac = self.actor.query_unchecked(s)
+        # the ages of the neighbours reset (when the actor learns) in the query's kernel call
+        q_ac = self.actor.query_unchecked(s, self._learn_actor)
         if len(self.actor) < self.actor.k:
             a = random_action(v.a_center, v.sigma_init, v.a_low, v.a_high, self.rng)
         else:
             a = q_ac.value
-        if self._learn_actor:
-            self.actor.reset_age(q_ac.indices)
         self._s_act = s
         self._q_ac = q_ac
         self._a_act = a
@@ -378,14 +377,12 @@ class MLACAgent:
         # 4. V_t = critic(s_t); the ages of K_cr reset (their replacing traces z(p) = 1 are set
         #    with the new sample's in step 9: no trace is read in between)
         if learn_critic:
-            q_cr = critic.query_unchecked(s)
+            q_cr = critic.query_unchecked(s, True)  # True: reset_age(q_cr.indices) in the query
             v_t = q_cr.value[0]
-            critic.reset_age(q_cr.indices)
         # 5. s_hat' = s_t + model(s_t, a_t) and G = d delta / d a (eq. 14); the ages of K_pm
         #    reset. The model's prediction for a_l is the same unless a_l = a_exec.
         x_pm = v.model_input(s_t, a)
-        q_pm = model.query_unchecked(x_pm)
-        model.reset_age(q_pm.indices)
+        q_pm = model.query_unchecked(x_pm, True)  # and reset_age(q_pm.indices)
         s_hat = v.next_state(s, q_pm.value)
         if policy_action:
             x_l, q_l, s_hat_l = x_pm, q_pm, s_hat
@@ -402,11 +399,11 @@ class MLACAgent:
             delta = td_error(r_l, self.gamma, v_next, v_t)
         # 8. plant-model insertion by prediction error (spec 3.2)
         if model_sample_needed(v.wrap(s_hat_l - s_true), self.eps_pm, len(model), model.k):
-            model.insert(x_l, v.wrap(s_true - s), query=q_l)
+            model.insert_unchecked(x_l, v.wrap(s_true - s), q_l)
         # 9. critic: add [s_t | V_t] (q_cr.value is [V_t]: every query returns new arrays),
         #    set the traces of the samples visited at s_t, then the TD update (eq. 13)
         if learn_critic:
-            if critic.add(s, q_cr.value, query=q_cr):
+            if critic.add_unchecked(s, q_cr.value, q_cr):
                 visited = with_index(q_cr.indices, len(critic) - 1)
             else:
                 visited = q_cr.indices
@@ -420,7 +417,7 @@ class MLACAgent:
             step = self.alpha_actor * policy_gradient(g_reward, self.gamma, g_value, g_model)
             self.actor.update(q_ac.indices, step)
             # the LLR clips stored outputs to the action limits: clip(a_t + alpha_ac g)
-            self.actor.add(s, a + step, query=q_ac)
+            self.actor.add_unchecked(s, a + step, q_ac)
         # 12. ageing and trace decay
         dt = self.task.dt
         if learn_actor:
