@@ -77,6 +77,13 @@ def as_indices(value: Any, owner: str) -> np.ndarray:
 def as_delta(value: Any, n: int, m: int, owner: str) -> np.ndarray:
     """An output increment as the C-contiguous (1, m) or (n, m) float64 array the kernel takes:
     one row for every one of ``n`` samples, or a row per sample (finiteness left to the kernel)."""
+    if (
+        type(value) is np.ndarray
+        and value.shape == (m,)
+        and value.dtype == np.float64
+        and value.flags.c_contiguous
+    ):
+        return value.reshape(1, m)  # the per-step increment: a view, nothing converted
     d = np.asarray(value, dtype=np.float64)  # keeps a scalar 0-d, so that it is rejected
     if d.shape == (m,):
         d = d.reshape(1, m)

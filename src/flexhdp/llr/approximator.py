@@ -68,11 +68,9 @@ __all__ = ["LLR"]
 
 _OWNER = "LLR"
 _FLOATS = (float, np.float64)
-_INF = math.inf
 # module globals, not np.empty / np.int64 looked up per call (0.1-0.2 us per array of a query)
 _empty = np.empty
 _I64 = np.dtype(np.int64)
-_F64 = np.dtype(np.float64)
 # tuple.__new__ skips the generated keyword-argument __new__ of the NamedTuple (a few tenths of a
 # microsecond on every query)
 _new_tuple = tuple.__new__
@@ -320,15 +318,7 @@ class LLR(Insertion):
         """
         idx = as_indices(indices, "LLR.update")
         m = len(self._output_names)
-        if (
-            type(delta) is np.ndarray
-            and delta.shape == (m,)
-            and delta.dtype is _F64
-            and delta.flags.c_contiguous
-        ):
-            d = delta.reshape(1, m)  # the usual increment, as as_delta returns it, without a call
-        else:
-            d = as_delta(delta, idx.shape[0], m, "LLR.update")
+        d = as_delta(delta, idx.shape[0], m, "LLR.update")
         # the kernel checks that delta is finite, then the indices, before changing anything
         status = add_rows_clip(self._mem.y, self._mem.count, idx, d, self._bounds)
         if status == BAD_DELTA:
@@ -348,10 +338,7 @@ class LLR(Insertion):
         mem = self._mem
         if not mem.has_traces:
             self._need_traces("set_traces")
-        if type(value) is float and -_INF < value < _INF:  # check_real's accepted floats
-            v = value
-        else:
-            v = check_real(value, "value", "LLR.set_traces")
+        v = check_real(value, "value", "LLR.set_traces")
         idx = as_indices(indices, "LLR.set_traces")
         if not mem.set_traces(idx, v):
             self._bad_index(idx, "set_traces")
@@ -361,10 +348,7 @@ class LLR(Insertion):
         mem = self._mem
         if not mem.has_traces:
             self._need_traces("decay_traces")
-        if type(factor) is float and 0.0 <= factor < _INF:  # check_real's accepted floats
-            f = factor
-        else:
-            f = check_real(factor, "factor", "LLR.decay_traces", low=0.0)
+        f = check_real(factor, "factor", "LLR.decay_traces", low=0.0)
         decay_live(mem.traces, mem.live, mem.n_live, f)
 
     def clear_traces(self) -> None:
@@ -401,10 +385,7 @@ class LLR(Insertion):
 
     def age(self, dt: float) -> None:
         """Every sample ages by ``dt`` seconds."""
-        if type(dt) is float and 0.0 <= dt < _INF:  # check_real's accepted floats
-            d = dt
-        else:
-            d = check_real(dt, "dt", "LLR.age", low=0.0)
+        d = check_real(dt, "dt", "LLR.age", low=0.0)
         mem = self._mem
         add_scalar(mem.ages, mem.count, d)
 
