@@ -40,12 +40,21 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=-1)
     parser.add_argument("--seed", type=int, default=2018)
     parser.add_argument("--out", type=Path, help="keep the results here (default: a temp dir)")
+    parser.add_argument(
+        "--evaluation-interval",
+        type=int,
+        help="greedy evaluation after every n-th episode (default: the presets'; 0: none, "
+        "the study as it was timed before the greedy evaluation existed)",
+    )
     args = parser.parse_args()
 
+    overrides = [f"episodes={args.episodes}"]
+    if args.evaluation_interval is not None:
+        overrides.append(f"evaluation_interval={args.evaluation_interval}")
     configs = {
-        name: apply_overrides(load_config(name), [f"episodes={args.episodes}"])
-        for name in ("paper-sfa", "paper-ffa")
+        name: apply_overrides(load_config(name), overrides) for name in ("paper-sfa", "paper-ffa")
     }
+    interval = configs["paper-ffa"].evaluation_interval
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp) / "study"
         t0 = time.perf_counter()
@@ -58,6 +67,7 @@ def main() -> None:
     total_compute = sum(compute.values())
     rows = [
         ("agents x trials x episodes", f"2 x {args.trials} x {args.episodes}"),
+        ("greedy evaluation", f"after every {interval} episode(s)" if interval else "none"),
         ("workers (loky)", f"{workers} of {os.cpu_count()} CPUs"),
         ("failed trials", f"{len(summary.failures)}"),
         ("wall time", f"{wall:.1f} s"),

@@ -29,6 +29,7 @@ LAYERS: dict[str, int] = {
     "flexhdp.results": 1,
     "flexhdp.mlac": 2,
     "flexhdp.reference": 2,
+    "flexhdp.evaluation": 2,
     "flexhdp.training": 3,
     "flexhdp.experiment": 4,
     "flexhdp.plotting": 5,

@@ -525,3 +525,25 @@ def test_file_errors_name_the_file_and_the_table(tmp_path: Path) -> None:
     path.write_text(tomli_w.dumps(d))
     with pytest.raises(ValueError, match=r"Unknown configuration key 'agent.alpha' in .*mine.toml"):
         load_config(path)
+
+
+def test_original_sfa_is_the_x0_of_the_original_tuning_script() -> None:
+    """scripts/skopt_static_model.py's x0: memories 82/55 (x100), exploration 3 (+1 from 76),
+    k 20/32/12, tolerances 1.8336910594205316e-05 and 1.6651259798120438e-06, alpha_a
+    0.8019620350814548 and alpha_c 0.035751093142586697; the rest is paper-sfa's."""
+    cfg, paper = load_config("original-sfa"), load_config("paper-sfa")
+    ag = cfg.agent
+    assert (ag.actor.capacity, ag.critic.capacity, ag.model.capacity) == (8200, 8200, 5500)
+    assert (ag.actor.k, ag.critic.k, ag.model.k) == (20, 32, 12)
+    assert ag.actor.tolerance == ag.critic.tolerance == 1.8336910594205316e-05
+    assert ag.model.tolerance == 1.6651259798120438e-06
+    assert (ag.alpha_actor, ag.alpha_critic) == (0.8019620350814548, 0.035751093142586697)
+    assert (ag.gamma, ag.lambda_) == (0.9482052385222811, 0.7505569299945841)
+    assert cfg.curriculum.exploration_interval == 3
+    (phase,) = cfg.curriculum.phases
+    assert (phase.start_episode, phase.exploration_interval, phase.changes) == (76, 4, ())
+    assert cfg.curriculum.states == paper.curriculum.states
+    assert cfg.curriculum.actions == paper.curriculum.actions
+    for key in ("scales", "model_bounds", "model_inputs", "transition", "td_target", "max_age"):
+        assert getattr(ag, key) == getattr(paper.agent, key), key
+    assert cfg.env == paper.env

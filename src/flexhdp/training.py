@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from flexhdp._validation import check_instance, check_int, fail, type_name
 from flexhdp.config import ExperimentConfig
 from flexhdp.envs import make as make_registered_env
+from flexhdp.evaluation import evaluation_episodes, greedy_return
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
@@ -46,7 +47,8 @@ class TrialResult:
     memory_sizes : dict of str to ndarray of int, shape (episodes,)
         Sizes of the "actor", "critic" and "model" memories after the end-of-episode purge.
     wall_time : ndarray, shape (episodes,)
-        Wall-clock time of each episode [s], including its curriculum changes and purge.
+        Wall-clock time of each episode [s], including its curriculum changes, purge and greedy
+        evaluation.
     phase : ndarray of int, shape (episodes,)
         Curriculum phase of each episode (1 = the initial variable set).
     trajectories : dict of int to dict of str to ndarray
@@ -55,6 +57,9 @@ class TrialResult:
         action vectors.
     state_names, action_names : tuple of str
         Names of the full state and action vectors.
+    greedy_returns : ndarray, shape (episodes,)
+        The greedy return measured after the episode (:mod:`flexhdp.evaluation`), NaN after the
+        episodes with no evaluation (all NaN when not given).
     """
 
     returns: NDArray[np.float64]
@@ -65,6 +70,12 @@ class TrialResult:
     trajectories: dict[int, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
     state_names: tuple[str, ...] = ()
     action_names: tuple[str, ...] = ()
+    greedy_returns: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
+
+    def __post_init__(self) -> None:
+        # a learner of its own (a trial_fn of the study runner) may measure no greedy return
+        if self.greedy_returns is None:
+            object.__setattr__(self, "greedy_returns", np.full(self.returns.shape, np.nan))
 
 
 def train(
@@ -76,6 +87,9 @@ def train(
     *,
     record_episodes: Iterable[int] = (),
     env_seed: int | None = None,
+    evaluation_env: gym.Env[Any, Any] | None = None,
+    evaluation_interval: int = 1,
+    evaluation_seed: int = 0,
 ) -> TrialResult:
     """Train ``agent`` on ``env`` for ``episodes`` episodes following ``curriculum``.
 
@@ -95,6 +109,12 @@ def train(
         1-based episodes whose trajectories are kept.
     env_seed : int, optional
         Seed of the first ``env.reset`` (later resets continue the env's own stream).
+    evaluation_env : gymnasium.Env, optional
+        A second instance of ``env`` for the greedy evaluation (none without it).
+    evaluation_interval : int, default 1
+        Measure the greedy return after every n-th episode and after the last (0: never).
+    evaluation_seed : int, default 0
+        Seed of every evaluation's reset, so each starts from the same s0.
 
     Returns
     -------
@@ -105,13 +125,18 @@ def train(
     built_for = (curriculum.task.state_names, curriculum.task.action_names)
     if built_for != names:
         fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
+    check_int(evaluation_interval, "evaluation_interval", "train", low=0)
     record = {int(e) for e in record_episodes}
+    evaluate = (
+        evaluation_episodes(episodes, evaluation_interval) if evaluation_env is not None else ()
+    )
     terminal_step = agent.task.transition is not None
     returns = np.zeros(episodes)
     steps = np.zeros(episodes, dtype=np.int64)
     sizes = {name: np.zeros(episodes, dtype=np.int64) for name in ("actor", "critic", "model")}
     wall = np.zeros(episodes)
     phase = np.zeros(episodes, dtype=np.int64)
+    greedy = np.full(episodes, np.nan)
     trajectories: dict[int, dict[str, NDArray[np.float64]]] = {}
 
     for episode in range(1, episodes + 1):
@@ -161,6 +186,15 @@ def train(
             s_t = s_tp1
         # end of episode: purge all memories (max age, then eq. 15)
         agent.purge(rng)
+        # the policy the next episode starts with, measured without exploration or learning
+        if episode in evaluate:
+            greedy[episode - 1] = greedy_return(
+                evaluation_env,  # type: ignore[arg-type]
+                agent.greedy_action,
+                agent.reward,
+                agent.task.transition,
+                evaluation_seed,
+            )
         returns[episode - 1] = episode_return
         steps[episode - 1] = t
         for name, mem in agent.memories().items():
@@ -180,6 +214,7 @@ def train(
         memory_sizes=sizes,
         wall_time=wall,
         phase=phase,
+        greedy_returns=greedy,
         trajectories=trajectories,
         state_names=tuple(agent.task.state_names),
         action_names=tuple(agent.task.action_names),
@@ -267,8 +302,9 @@ def run_trial(
     """Run one trial of ``config``: build env, agent and curriculum, then :func:`train`.
 
     A pure function of (config, seed): the agent's Generator (random initial actions,
-    exploration), the trial's Generator (expansions, purges) and the env's reset seed are all
-    derived from ``seed``.
+    exploration), the trial's Generator (expansions, purges), the env's reset seed and the
+    greedy evaluation's reset seed are all derived from ``seed``. The greedy evaluation
+    (``config.evaluation_interval``) runs on a second env and changes nothing else.
 
     Parameters
     ----------
@@ -285,6 +321,7 @@ def run_trial(
     _check_config_type(config, "run_trial")
     check_instance(seed, "seed", "run_trial", np.random.SeedSequence)
     env = make_env(config)
+    eval_env = make_env(config) if config.evaluation_interval else None
     try:
         _, curriculum, agent = _build(config, env, np.random.default_rng(_child(seed, 0)))
         train_rng = np.random.default_rng(_child(seed, 1))
@@ -297,6 +334,11 @@ def run_trial(
             train_rng,
             record_episodes=config.record_episodes if record_episodes is None else record_episodes,
             env_seed=env_seed,
+            evaluation_env=eval_env,
+            evaluation_interval=config.evaluation_interval,
+            evaluation_seed=int(_child(seed, 3).generate_state(1)[0]),
         )
     finally:
         env.close()
+        if eval_env is not None:
+            eval_env.close()

@@ -66,7 +66,7 @@ def test_fit_equals_numpy_pinv_formula(
         elif defect == "scaled_copy":
             x[:, -1] = 2.0 * x[:, 0]
     y = rng.normal(size=(k, m))
-    got = affine_fit(x, y, ridge)
+    got = affine_fit(x, y, ridge, np.ones(x.shape[0]))
     want = pinv_fit(x, y, ridge)
     scale = max(1.0, np.abs(want).max())
     if ridge == 0.0:

@@ -37,6 +37,7 @@ def assert_same_records(a, b) -> None:
     np.testing.assert_array_equal(a.returns, b.returns)
     np.testing.assert_array_equal(a.steps, b.steps)
     np.testing.assert_array_equal(a.phase, b.phase)
+    np.testing.assert_array_equal(a.greedy_returns, b.greedy_returns)  # NaN == NaN here
     assert a.memory_sizes.keys() == b.memory_sizes.keys()
     for k in a.memory_sizes:
         np.testing.assert_array_equal(a.memory_sizes[k], b.memory_sizes[k])

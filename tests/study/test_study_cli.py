@@ -89,8 +89,15 @@ def test_report_numbers_equal_those_recomputed_from_curves(study):
             row[3]
             == f"{format_return(np.median(last))} [{format_return(llo)}, {format_return(lhi)}]"
         )
-        assert row[4].startswith({"paper-sfa": "-800.0", "paper-ffa": "-240.0"}[agent])
-        assert row[5] == first
+        greedy = curves.matrix(agent, "greedy_return")[:, -1]  # measured after every episode
+        glo, ghi = np.percentile(greedy, [32, 68])
+        assert not np.isnan(curves.matrix(agent, "greedy_return")).any()
+        assert (
+            row[4]
+            == f"{format_return(np.median(greedy))} [{format_return(glo)}, {format_return(ghi)}]"
+        )
+        assert row[5].startswith({"paper-sfa": "-800.0", "paper-ffa": "-240.0"}[agent])
+        assert row[6] == first
     bounds = results.read_bounds(out / "bounds.json")
     (task,) = bounds["tasks"].values()
     assert f"| {format_return(task['do_nothing'])} |" in report
@@ -272,8 +279,8 @@ def test_reproduce_takes_a_tuned_preset_and_keeps_the_paper_comparison(tmp_path)
     code = main([*argv, "--out", str(out), "--quiet", "--threshold", "-30000", *SETS])
     assert code == 0
     report = (out / "report.md").read_text()
-    assert _row(report, "paper-ffa-tuned")[4].startswith(format_return(-240.0))
-    assert _row(report, "paper-sfa")[4].startswith(format_return(-800.0))
+    assert _row(report, "paper-ffa-tuned")[5].startswith(format_return(-240.0))
+    assert _row(report, "paper-sfa")[5].startswith(format_return(-800.0))
     assert paper_final_median("paper-ffa-tuned") == -240.0
     assert paper_final_median("paper-ffab") is None
     assert paper_final_median("pendulum") is None

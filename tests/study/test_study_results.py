@@ -22,6 +22,8 @@ def _record(agent: str = "a", trial: int = 3, episodes: int = 5) -> TrialRecord:
         phase=np.array([1] * (episodes - 2) + [2, 2]),
         memory_sizes={k: rng.integers(0, 9000, episodes) for k in ("actor", "critic", "model")},
         wall_time=rng.uniform(0, 1, episodes),
+        # measured after every 2nd episode and the last
+        greedy_returns=np.where(np.arange(1, episodes + 1) % 2 == 0, -100.0 - trial, np.nan),
         trajectories={
             episodes: {
                 "states": rng.normal(size=(11, 6)),
@@ -66,6 +68,45 @@ def test_curves_round_trip_is_exact(tmp_path):
     np.testing.assert_array_equal(curves.episodes("a"), np.arange(1, 6))
     with pytest.raises(KeyError, match="agent 'c'"):
         curves.matrix("c")
+
+
+def test_curves_keep_the_greedy_returns_and_their_gaps(tmp_path):
+    recs = [_record("a", 0), _record("a", 1)]
+    recs[0].greedy_returns[-1] = -0.1 + 1e-17  # a value repr must round-trip
+    results.write_curves(tmp_path / "curves.csv", recs)
+    text = (tmp_path / "curves.csv").read_text().splitlines()
+    assert text[0].split(",")[3:5] == ["return", "greedy_return"]
+    assert text[1].split(",")[4] == ""  # episode 1: not measured, left empty
+    greedy = results.read_curves(tmp_path / "curves.csv").matrix("a", "greedy_return")
+    np.testing.assert_array_equal(greedy, np.stack([r.greedy_returns for r in recs]))
+
+
+def test_curves_of_a_study_without_greedy_returns_read_as_nan(tmp_path):
+    """Files written before the greedy evaluation existed have no greedy_return column."""
+    rec = _record("a", 0)
+    results.write_curves(tmp_path / "curves.csv", [rec])
+    rows = [line.split(",") for line in (tmp_path / "curves.csv").read_text().splitlines()]
+    old = "\n".join(",".join(r[:4] + r[5:]) for r in rows) + "\n"
+    (tmp_path / "old.csv").write_text(old)
+    curves = results.read_curves(tmp_path / "old.csv")
+    np.testing.assert_array_equal(curves.matrix("a"), rec.returns[None])
+    assert np.isnan(curves.matrix("a", "greedy_return")).all()
+    # an empty training return is still damage, not a missing measurement
+    rows[1][3] = ""
+    (tmp_path / "bad.csv").write_text("\n".join(",".join(r) for r in rows) + "\n")
+    with pytest.raises(ValueError, match=r"bad\.csv"):
+        results.read_curves(tmp_path / "bad.csv")
+
+
+def test_trial_files_without_greedy_returns_read_as_nan(tmp_path):
+    rec = _record()
+    path = tmp_path / "t.npz"
+    results.write_trial(path, rec)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k != "greedy_returns"}
+    np.savez_compressed(path, **arrays)
+    back = results.read_trial(path)
+    assert back.greedy_returns.shape == rec.returns.shape and np.isnan(back.greedy_returns).all()
 
 
 def test_read_curves_rejects_other_csv(tmp_path):

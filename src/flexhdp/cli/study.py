@@ -19,7 +19,7 @@ from typing import Any
 from flexhdp import results as _results
 from flexhdp.argtypes import int_at_least, jobs
 from flexhdp.cli.results import print_headline
-from flexhdp.config import ExperimentConfig, apply_overrides, load_config
+from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
 from flexhdp.errors import InputError
 from flexhdp.experiment import StudySummary, run_study
 
@@ -216,7 +216,7 @@ def add_experiment(sub: Any) -> None:
         "experiment",
         help="a study of any preset(s) or TOML file(s)",
         description="Run trials of one or more agents, given as preset names "
-        "(paper-sfa, paper-ffa, pendulum) or TOML files, into a results directory; then draw "
+        f"({', '.join(list_presets())}) or TOML files, into a results directory; then draw "
         "the figures and write the report.",
     )
     p.add_argument("configs", nargs="+", metavar="CONFIG", help="preset name or TOML file")

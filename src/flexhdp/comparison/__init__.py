@@ -5,14 +5,18 @@ day) should give the same *distribution* of returns as the original. On the same
 the same seeds, it gives the same returns to the last bit; elsewhere the trials usually part
 ways after a while (the learning loop is chaotic and amplifies last-bit differences of the
 numerical libraries, see :mod:`flexhdp.provenance`), and only a statistical statement is
-possible. This package makes it, per agent and for two per-trial numbers (:data:`METRICS`):
+possible. This package makes it, per agent and for two or three per-trial numbers
+(:data:`METRICS`):
 
 ``final``
     the return of the trial's final episode (the paper's headline number);
 ``last10``
     the trial's mean return over its last :data:`LAST_EPISODES` episodes (all of them when
     there are fewer), the "last 10 episodes" column of the report. The mean, not the median,
-    so that the compared number is the one the report prints.
+    so that the compared number is the one the report prints;
+``greedy``
+    the greedy return after the final episode (:mod:`flexhdp.evaluation`), where both
+    directories measured it for every trial.
 
 Choice of test
 --------------
@@ -41,12 +45,12 @@ says "differ" less often than its level.
 
 Multiple comparisons
 --------------------
-With several agents and two metrics, the p-values of all tests of a comparison are corrected
+With several agents and metrics, the p-values of all tests of a comparison are corrected
 together by **Holm's step-down procedure**, which controls the family-wise error rate: when
 all agents agree, the probability that any of them is reported to differ is at most ``alpha``
-(default :data:`DEFAULT_ALPHA`, 0.01), under any dependence between the tests (the two metrics
-of one agent are strongly dependent). Holm is uniformly more powerful than Bonferroni with the
-same guarantee. An agent "differs" when at least one of its two tests rejects.
+(default :data:`DEFAULT_ALPHA`, 0.01), under any dependence between the tests (the metrics of
+one agent are strongly dependent). Holm is uniformly more powerful than Bonferroni with the
+same guarantee. An agent "differs" when at least one of its tests rejects.
 
 Intervals
 ---------

@@ -67,7 +67,8 @@ class AgentComparison:
     ----------
     agent : str
     metrics : dict of str to SampleComparison
-        Keys of :data:`METRICS`.
+        Keys of :data:`METRICS`: "final" and "last10", and "greedy" where both directories
+        measured a greedy return after every trial's final episode.
     adjusted_p : dict of str to float
         Holm-adjusted p-value of each metric (over all tests of the comparison).
     differ : dict of str to bool
@@ -231,8 +232,8 @@ def compare_directories(
         Results directories (``curves.csv``; ``config.toml`` and ``manifest.json`` are used
         when present and readable).
     alpha : float
-        Family-wise level of the verdicts, in (0, 1); Holm's correction over the
-        ``2 x n_agents`` tests.
+        Family-wise level of the verdicts, in (0, 1); Holm's correction over all tests (two
+        or, with greedy returns on both sides, three per agent).
     confidence, n_resamples, seed
         Bootstrap intervals, as in :func:`compare_samples`. Each agent's generator is seeded
         from ``seed`` and the agent's name, so that adding an agent changes no other output.
@@ -260,14 +261,23 @@ def compare_directories(
             f"'{a}' (agents {curves_a.agents}) and '{b}' (agents {curves_b.agents}) have no "
             "agent in common: nothing to compare."
         )
-    n_tests = len(METRICS) * len(common)
-    needed = min_trials(alpha, n_tests)
     data: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    greedy: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for agent in common:
         try:
             ra, rb = curves_a.matrix(agent), curves_b.matrix(agent)
+            ga = curves_a.matrix(agent, "greedy_return")
+            gb = curves_b.matrix(agent, "greedy_return")
         except (KeyError, ValueError) as exc:
             raise ComparisonError(str(exc)) from exc
+        if not (np.isnan(ga[:, -1]).any() or np.isnan(gb[:, -1]).any()):
+            greedy[agent] = (ga, gb)
+        data[agent] = (curves_a.trials(agent), ra, curves_b.trials(agent), rb)
+    tested = {a: [m for m in METRICS if m != "greedy" or a in greedy] for a in common}
+    n_tests = sum(len(ms) for ms in tested.values())
+    needed = min_trials(alpha, n_tests)
+    for agent in common:
+        _, ra, _, rb = data[agent]
         if ra.shape[1] != rb.shape[1]:
             raise ComparisonError(
                 f"Agent {agent!r} has {ra.shape[1]} episodes per trial in '{a}' and "
@@ -279,25 +289,24 @@ def compare_directories(
                 f"Agent {agent!r} has {ra.shape[0]} trial(s) in '{a}' and {rb.shape[0]} in "
                 f"'{b}': too few to test. The smallest p-value the Mann-Whitney test can give "
                 f"with these is {best:.2g}, above Holm's first level alpha / {n_tests} = "
-                f"{alpha / n_tests:.2g} ({len(common)} agent(s) x {len(METRICS)} metrics); at "
+                f"{alpha / n_tests:.2g} ({n_tests} tests of {len(common)} agent(s)); at "
                 f"least {needed} trials per directory are needed."
             )
-        data[agent] = (curves_a.trials(agent), ra, curves_b.trials(agent), rb)
 
     samples: dict[str, dict[str, SampleComparison]] = {}
     for agent, (_, ra, _, rb) in data.items():
         agent_seed = [seed, zlib.crc32(agent.encode())]
         samples[agent] = {
             m: compare_samples(
-                metric_values(ra, m),
-                metric_values(rb, m),
+                metric_values(greedy[agent][0] if m == "greedy" else ra, m),
+                metric_values(greedy[agent][1] if m == "greedy" else rb, m),
                 confidence=confidence,
                 n_resamples=n_resamples,
                 seed=int(np.random.SeedSequence(agent_seed).generate_state(1)[0]),
             )
-            for m in METRICS
+            for m in tested[agent]
         }
-    keys = [(agent, m) for agent in common for m in METRICS]
+    keys = [(agent, m) for agent in common for m in tested[agent]]
     adjusted, reject = holm([samples[agent][m].p_value for agent, m in keys], alpha)
     adj = {k: float(p) for k, p in zip(keys, adjusted, strict=True)}
     rej = {k: bool(r) for k, r in zip(keys, reject, strict=True)}
@@ -308,12 +317,12 @@ def compare_directories(
     for agent in common:
         ta, ra, tb, rb = data[agent]
         n_common, n_same = identical_trials(ta, ra, tb, rb)
-        differ = {m: rej[(agent, m)] for m in METRICS}
+        differ = {m: rej[(agent, m)] for m in tested[agent]}
         agents.append(
             AgentComparison(
                 agent=agent,
                 metrics=samples[agent],
-                adjusted_p={m: adj[(agent, m)] for m in METRICS},
+                adjusted_p={m: adj[(agent, m)] for m in tested[agent]},
                 differ=differ,
                 verdict="differ" if any(differ.values()) else "agree",
                 episodes=int(ra.shape[1]),

@@ -44,6 +44,8 @@ LAST_EPISODES = 10
 METRICS = {
     "final": "final-episode return",
     "last10": f"mean return of the last {LAST_EPISODES} episodes",
+    # compared only where both directories measured it after every trial's final episode
+    "greedy": "greedy return after the final episode",
 }
 #: Family-wise level of the verdict.
 DEFAULT_ALPHA = 0.01
@@ -111,9 +113,9 @@ def metric_values(returns: np.ndarray, metric: str) -> np.ndarray:
     Parameters
     ----------
     returns : ndarray, shape (n_trials, n_episodes)
-    metric : {"final", "last10"}
+    metric : {"final", "last10", "greedy"}
         The final episode's return, or the mean of the last :data:`LAST_EPISODES` (all of
-        them when there are fewer).
+        them when there are fewer); "greedy" is "final" of the greedy returns.
 
     Returns
     -------
@@ -125,7 +127,7 @@ def metric_values(returns: np.ndarray, metric: str) -> np.ndarray:
             "The 'returns' parameter of metric_values must be a (n_trials, n_episodes) array "
             f"with at least one episode. Got shape {r.shape} instead."
         )
-    if metric == "final":
+    if metric in ("final", "greedy"):
         return r[:, -1].copy()
     if metric == "last10":
         return r[:, -min(LAST_EPISODES, r.shape[1]) :].mean(axis=1)

@@ -102,7 +102,9 @@ def format_comparison(result: StudyComparison) -> str:
             )
         lines += _table(rows)
         lines.append("")
-    lines.append("metrics: " + "; ".join(f"{k} = {v} of each trial" for k, v in METRICS.items()))
+    tested = {m for ac in result.agents for m in ac.metrics}
+    described = [f"{k} = {v} of each trial" for k, v in METRICS.items() if k in tested]
+    lines.append("metrics: " + "; ".join(described))
     for side, names in (("A", result.only_a), ("B", result.only_b)):
         if names:
             lines.append(f"only in {side} (not compared): {', '.join(names)}")

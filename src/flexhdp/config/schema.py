@@ -12,6 +12,7 @@ it is built directly, the table and file (``"[agent] of paper-ffa.toml"``) when 
 
 from __future__ import annotations
 
+import math
 import typing
 from dataclasses import KW_ONLY, InitVar, dataclass, field
 from typing import Any
@@ -35,6 +36,7 @@ from flexhdp.config._ranges import (
 __all__ = [
     "ACTION_METHODS",
     "CHANGE_OPS",
+    "EXTRAPOLATIONS",
     "HOLD_FREEZES",
     "MEMORY_NAMES",
     "MODEL_INPUTS",
@@ -42,6 +44,7 @@ __all__ = [
     "TD_TARGETS",
     "TRANSITIONS",
     "UPDATE_ORDERS",
+    "WEIGHTINGS",
     "AgentConfig",
     "CurriculumConfig",
     "EnvConfig",
@@ -59,6 +62,8 @@ HOLD_FREEZES = ("actor_critic", "actor")
 TRANSITIONS = ("auto", "counterfactual", "executed")
 UPDATE_ORDERS = ("code", "paper")
 MODEL_INPUTS = ("rates", "states")
+WEIGHTINGS = ("uniform", "tricube")
+EXTRAPOLATIONS = ("linear", "nearest")
 CHANGE_OPS = ("add_state", "add_action", "remove_state", "remove_action")
 STATE_METHODS = ("clone", "gauss", "zero")
 ACTION_METHODS = ("gauss", "zero")
@@ -176,6 +181,12 @@ class AgentConfig:
         jump of one period. Empty for the quadrotor, whose pitch is not wrapped.
     ridge : float
         Ridge regularisation of the local fits (0: plain pseudo-inverse as in the paper).
+    weighting, extrapolation, max_condition
+        The robustness switches of every memory's local fit, as in :class:`flexhdp.llr.LLR`
+        ("uniform", "linear" and inf: the paper's fit).
+    actor_step_limit : float
+        Largest actor step |alpha_actor g| per action, as a fraction of the action's half-range
+        (a trust region on eq. 12; inf: unbounded, the paper).
     model_bounds : dict of str to (float, float)
         Saturation [low, high] of the plant model's predicted increment, by state name (states
         not named are unbounded). The original implementation saturates the increment to the
@@ -210,6 +221,14 @@ class AgentConfig:
     model_inputs: str = field(default="rates", metadata=ranged(Choice(MODEL_INPUTS)))
     periodic: dict[str, float] = field(default_factory=dict, metadata=ranged(Table(_POSITIVE)))
     ridge: float = field(default=0.0, metadata=ranged(_NONNEGATIVE))
+    weighting: str = field(default="uniform", metadata=ranged(Choice(WEIGHTINGS)))
+    extrapolation: str = field(default="linear", metadata=ranged(Choice(EXTRAPOLATIONS)))
+    max_condition: float = field(
+        default=math.inf, metadata=ranged(Real(low=1.0, low_inclusive=False, allow_inf=True))
+    )
+    actor_step_limit: float = field(
+        default=math.inf, metadata=ranged(Real(low=0.0, low_inclusive=False, allow_inf=True))
+    )
     model_bounds: dict[str, tuple[float, float]] = field(
         default_factory=dict, metadata=ranged(Table(Interval()))
     )
@@ -427,6 +446,11 @@ class ExperimentConfig:
     record_episodes : tuple of int
         1-based episodes whose trajectories every trial records (those > ``episodes`` are
         ignored).
+    evaluation_interval : int
+        n: after every n-th episode, and after the last, a trial measures the greedy return,
+        one rollout of the unperturbed policy from s0 with learning off
+        (:mod:`flexhdp.evaluation`); 0 measures none. The training itself is the same either
+        way.
     description : str
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
@@ -443,6 +467,7 @@ class ExperimentConfig:
     # Episodes beyond `episodes` are allowed (and never recorded) so that a preset can be run
     # shorter with a single override.
     record_episodes: tuple[int, ...] = field(default=(), metadata=ranged(Items(Int(low=1))))
+    evaluation_interval: int = field(default=1, metadata=ranged(Int(low=0)))
     description: str = field(default="", metadata=ranged(Text()))
     _: KW_ONLY
     owner: InitVar[str] = "ExperimentConfig"

@@ -117,6 +117,7 @@ def _to_record(
         phase=np.asarray(result.phase, dtype=np.int64),
         memory_sizes={k: np.asarray(v, dtype=np.int64) for k, v in result.memory_sizes.items()},
         wall_time=np.asarray(result.wall_time, dtype=np.float64),
+        greedy_returns=np.asarray(result.greedy_returns, dtype=np.float64),
         trajectories={
             int(ep): {k: np.asarray(v, dtype=np.float64) for k, v in traj.items()}
             for ep, traj in result.trajectories.items()

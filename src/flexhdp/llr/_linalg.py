@@ -20,6 +20,15 @@ SVD comes from a one-sided (Hestenes) Jacobi iteration; both are exact to roundi
 ``r > 0`` the solution is ``Y X^T (X X^T + r I)^-1`` (every coefficient, bias included, penalised),
 i.e. the filter ``sigma / (sigma^2 + r)`` on every singular value.
 
+Two variants serve the fit's robustness switches (:mod:`flexhdp.llr.kernels`). A weighted fit
+scales the rows of ``A`` and ``Y^T`` by the square roots of the neighbours' weights; with unit
+weights that multiplies by 1.0, which is exact, so the unweighted fit keeps its bits. The
+conditioned fit (:func:`centred_fit`) fits the slopes on the neighbours' keys centred at their
+weighted mean, so that the singular values measure how well the neighbours span each direction of
+key space, in the units the distances use, and drops every direction whose singular value is
+below ``max(sigma) / max_condition``: along a direction the neighbours do not span, the slope is
+0 rather than a ratio of rounding errors.
+
 Every loop runs in index order and is compiled without ``fastmath``, so the result is the same bit
 for bit on every CPU (no BLAS, whose kernels are chosen by CPU).
 """
@@ -29,7 +38,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["PINV_RCOND", "affine_fit"]
+__all__ = ["PINV_RCOND", "affine_fit", "centred_fit"]
 
 #: numpy's default ``rcond`` of ``np.linalg.pinv``, applied to the singular values of X X^T.
 PINV_RCOND = 1e-15
@@ -80,13 +89,21 @@ def _householder_qr(a: np.ndarray, c: np.ndarray, rows: int, cols: int) -> None:
 
 @numba.njit(cache=True)
 def _jacobi_min_norm(
-    a: np.ndarray, c: np.ndarray, rows: int, cols: int, ridge: float, out: np.ndarray
+    a: np.ndarray,
+    c: np.ndarray,
+    rows: int,
+    cols: int,
+    ridge: float,
+    out: np.ndarray,
+    rcond2: float = PINV_RCOND,
+    cut_with_ridge: bool = False,
 ) -> None:
     """Minimum-norm solution ``out`` (cols x n_rhs) of ``a x = c`` by one-sided Jacobi SVD.
 
     ``a[:rows, :cols]`` is overwritten with ``U Sigma``. Singular values with
-    ``sigma^2 <= PINV_RCOND * max(sigma)^2`` are dropped (no ridge) or every one is filtered by
-    ``sigma / (sigma^2 + ridge)`` (ridge > 0).
+    ``sigma^2 <= rcond2 * max(sigma)^2`` are dropped (no ridge) or every one is filtered by
+    ``sigma / (sigma^2 + ridge)`` (ridge > 0; with ``cut_with_ridge`` those below the cut are
+    dropped first).
     """
     n_rhs = c.shape[1]
     tol = max(rows, 1) * _EPS
@@ -137,9 +154,11 @@ def _jacobi_min_norm(
         if s > smax2:
             smax2 = s
     out[:, :] = 0.0
-    cut = PINV_RCOND * smax2
+    cut = rcond2 * smax2
     for p in range(cols):
         if ridge > 0.0:
+            if cut_with_ridge and sig2[p] <= cut:
+                continue
             denom = sig2[p] + ridge
         elif sig2[p] > cut and sig2[p] > 0.0:
             denom = sig2[p]
@@ -156,7 +175,7 @@ def _jacobi_min_norm(
 
 
 @numba.njit(cache=True)
-def affine_fit(x_nb: np.ndarray, y_nb: np.ndarray, ridge: float) -> np.ndarray:
+def affine_fit(x_nb: np.ndarray, y_nb: np.ndarray, ridge: float, sqrt_w: np.ndarray) -> np.ndarray:
     """Affine least-squares coefficients ``beta`` of eq. 10, ``Y X^T pinv(X X^T)``.
 
     Parameters
@@ -167,6 +186,8 @@ def affine_fit(x_nb: np.ndarray, y_nb: np.ndarray, ridge: float) -> np.ndarray:
         Neighbour outputs.
     ridge : float
         Ridge (Tikhonov) weight; 0 gives the pseudo-inverse solution.
+    sqrt_w : ndarray, shape (k,)
+        Square roots of the neighbours' weights (ones: the unweighted fit of eq. 10).
 
     Returns
     -------
@@ -179,11 +200,12 @@ def affine_fit(x_nb: np.ndarray, y_nb: np.ndarray, ridge: float) -> np.ndarray:
     a = np.empty((max(kk, p), p))
     c = np.zeros((max(kk, p), m))
     for i in range(kk):
+        w = sqrt_w[i]
         for j in range(n):
-            a[i, j] = x_nb[i, j]
-        a[i, n] = 1.0
+            a[i, j] = w * x_nb[i, j]
+        a[i, n] = w
         for j in range(m):
-            c[i, j] = y_nb[i, j]
+            c[i, j] = w * y_nb[i, j]
     sol = np.empty((p, m))
     if kk >= p:
         _householder_qr(a, c, kk, p)
@@ -191,3 +213,80 @@ def affine_fit(x_nb: np.ndarray, y_nb: np.ndarray, ridge: float) -> np.ndarray:
     else:
         _jacobi_min_norm(a, c, kk, p, ridge, sol)
     return sol.T.copy()
+
+
+@numba.njit(cache=True)
+def centred_fit(
+    x_nb: np.ndarray,
+    y_nb: np.ndarray,
+    ridge: float,
+    sqrt_w: np.ndarray,
+    scales: np.ndarray,
+    max_condition: float,
+) -> np.ndarray:
+    """Affine coefficients like :func:`affine_fit`, with the slopes fitted on centred keys.
+
+    The slopes solve the weighted least squares of ``Y - mean(Y)`` on the keys
+    ``(x - mean(x)) / scales`` by a truncated SVD: singular values below
+    ``max(sigma) / max_condition`` are dropped, the others inverted (or filtered by
+    ``sigma / (sigma^2 + ridge)``); the intercept makes the fit pass through the weighted means.
+    With full rank, no ridge and an infinite ``max_condition`` it is the least-squares fit of
+    eq. 10, computed in another order.
+
+    Parameters
+    ----------
+    x_nb, y_nb, ridge, sqrt_w
+        As in :func:`affine_fit`.
+    scales : ndarray, shape (n,)
+        Key divisors of the inputs.
+    max_condition : float
+        Largest condition number of the centred key design that is inverted (> 1).
+
+    Returns
+    -------
+    ndarray, shape (m, n + 1)
+        ``beta`` in physical units; column ``n`` is the bias.
+    """
+    kk, n = x_nb.shape
+    m = y_nb.shape[1]
+    w_sum = 0.0
+    x_mean = np.zeros(n)
+    y_mean = np.zeros(m)
+    for i in range(kk):
+        w = sqrt_w[i] * sqrt_w[i]
+        w_sum += w
+        for j in range(n):
+            x_mean[j] += w * x_nb[i, j]
+        for j in range(m):
+            y_mean[j] += w * y_nb[i, j]
+    beta = np.zeros((m, n + 1))
+    if w_sum == 0.0:
+        return beta
+    for j in range(n):
+        x_mean[j] /= w_sum
+    for j in range(m):
+        y_mean[j] /= w_sum
+    rows = max(kk, n)
+    a = np.zeros((rows, n))
+    c = np.zeros((rows, m))
+    for i in range(kk):
+        w = sqrt_w[i]
+        for j in range(n):
+            a[i, j] = w * (x_nb[i, j] - x_mean[j]) / scales[j]
+        for j in range(m):
+            c[i, j] = w * (y_nb[i, j] - y_mean[j])
+    sol = np.empty((n, m))
+    rcond2 = 1.0 / (max_condition * max_condition)
+    if kk >= n:
+        _householder_qr(a, c, kk, n)
+        _jacobi_min_norm(a, c, n, n, ridge, sol, rcond2, True)
+    else:
+        _jacobi_min_norm(a, c, kk, n, ridge, sol, rcond2, True)
+    for o in range(m):
+        bias = y_mean[o]
+        for j in range(n):
+            slope = sol[j, o] / scales[j]
+            beta[o, j] = slope
+            bias -= slope * x_mean[j]
+        beta[o, n] = bias
+    return beta

@@ -62,7 +62,7 @@ from flexhdp.llr.kernels import (
 )
 from flexhdp.llr.memory import INDEX_MODES, SampleMemory
 from flexhdp.llr.query import LLRQuery
-from flexhdp.llr.structure import SLACK
+from flexhdp.llr.structure import EXTRAPOLATIONS, SLACK, WEIGHTINGS
 
 __all__ = ["LLR"]
 
@@ -101,6 +101,16 @@ class LLR(Insertion):
         outputs clipped to them.
     ridge : float, default 0.0
         Ridge weight r of ``beta = Y X^T (X X^T + r I)^-1``; 0 gives the pseudo-inverse of eq. 10.
+    weighting : {"uniform", "tricube"}, default "uniform"
+        Weights of the neighbours in the fit: equal (eq. 10), or the tricube kernel
+        ``(1 - (d / d_k)^3)^3`` of the key distance relative to the k-th neighbour's.
+    extrapolation : {"linear", "nearest"}, default "linear"
+        Outside the box the neighbours' inputs span: the affine model (eq. 9), or the nearest
+        neighbour's output with a zero Jacobian (Grondman's robust LLR).
+    max_condition : float, default inf
+        Conditioning guard: when finite (> 1), the slopes are fitted on the neighbours' keys
+        centred at their mean, by an SVD truncated at ``max(sigma) / max_condition``, so that a
+        direction of key space the neighbours do not span gets slope 0. inf is eq. 10's fit.
     fewer_than_k : {"zero", "fit"}, default "zero"
         With fewer than ``k`` stored samples a query returns value 0 and Jacobian 0 (``"zero"``,
         [P]) or fits the samples there are (``"fit"``). Either way ``fitted`` is
@@ -134,6 +144,9 @@ class LLR(Insertion):
         tolerance: float = 0.0,
         output_bounds: Any = None,
         ridge: float = 0.0,
+        weighting: str = "uniform",
+        extrapolation: str = "linear",
+        max_condition: float = math.inf,
         fewer_than_k: str = "zero",
         input_names: Sequence[str] | None = None,
         output_names: Sequence[str] | None = None,
@@ -152,6 +165,11 @@ class LLR(Insertion):
         tol = check_real(tolerance, "tolerance", _OWNER, low=0.0)
         bounds = as_bounds(output_bounds, n_out, _OWNER)
         ridge = check_real(ridge, "ridge", _OWNER, low=0.0)
+        weighting = check_choice(weighting, "weighting", _OWNER, WEIGHTINGS)
+        extrapolation = check_choice(extrapolation, "extrapolation", _OWNER, EXTRAPOLATIONS)
+        max_condition = check_real(
+            max_condition, "max_condition", _OWNER, low=1.0, low_inclusive=False, allow_inf=True
+        )
         mode = check_choice(fewer_than_k, "fewer_than_k", _OWNER, ("zero", "fit"))
         names_in = as_names(input_names, "input_names", n_in, "x", _OWNER)
         names_out = as_names(output_names, "output_names", n_out, "y", _OWNER)
@@ -162,6 +180,9 @@ class LLR(Insertion):
         self._capacity = capacity
         self._tolerance = tol
         self._ridge = ridge
+        self._weighting = weighting
+        self._extrapolation = extrapolation
+        self._max_condition = max_condition
         self._fewer_than_k = mode
         self._fit_fewer = mode == "fit"
         self._bounds = bounds

@@ -7,7 +7,22 @@ k-nearest-neighbour search in key space (:func:`flexhdp.llr._index.search`: the 
 when it has one, else the brute-force scan of :mod:`flexhdp.llr._search`, with the same bits), then
 the local affine model on the physical inputs of the neighbours (eq. 9-11, fitted by
 :mod:`flexhdp.llr._linalg`): the saturated prediction and the Jacobian d y_hat / d x_q. The search
-and the fit meet only in the neighbour indices, so another exact search gives the same model. One
+and the fit meet only in the neighbour indices, so another exact search gives the same model.
+
+Three switches of the fit, each off by default (the paper's fit), make it robust where the
+neighbour set is poor:
+
+- weighting ``TRICUBE``: the neighbours are weighted by the tricube kernel of their key
+  distance, ``(1 - (d / d_k)^3)^3`` with ``d_k`` the k-th neighbour's distance (LOESS, Cleveland
+  1979), so that the far edge of the neighbourhood counts less;
+- extrapolation ``NEAREST``: a query outside the box the neighbours' inputs span (in any input)
+  gets the nearest neighbour's output and a zero Jacobian, Grondman's "robust" LLR: no linear
+  extrapolation from a neighbour set on one side;
+- a finite ``max_condition``: the slopes are fitted on the centred keys with a truncated SVD
+  (:func:`flexhdp.llr._linalg.centred_fit`), so that a direction the neighbours do not span gets
+  no slope.
+
+One
 insertion is one call of :func:`try_insert`, which applies the insertion rule of Sec. III.D and
 writes the sample.
 
@@ -32,7 +47,15 @@ import numba
 import numpy as np
 
 from flexhdp.llr._index import NeighbourIndex, search
-from flexhdp.llr._linalg import affine_fit
+from flexhdp.llr._local_model import (
+    LINEAR,
+    NEAREST,
+    TRICUBE,
+    UNIFORM,
+    local_model,
+    neighbour_weights,
+    outside_neighbours,
+)
 from flexhdp.llr._search import find_duplicate
 
 __all__ = [
@@ -43,7 +66,11 @@ __all__ = [
     "BAD_Y",
     "FEWER_THAN_K",
     "FITTED",
+    "LINEAR",
+    "NEAREST",
     "REJECTED",
+    "TRICUBE",
+    "UNIFORM",
     "FeatureMap",
     "FitSettings",
     "InsertSettings",
@@ -79,7 +106,8 @@ BAD_QUERY = -3
 
 SampleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 FeatureMap = tuple[np.ndarray, np.ndarray]
-FitSettings = tuple[int, bool, float, np.ndarray]
+FitSettings = tuple[int, bool, float, np.ndarray, int, int, float]
+
 InsertSettings = tuple[int, float, np.ndarray]
 
 
@@ -118,7 +146,15 @@ def feature_map(scales: np.ndarray, derived: np.ndarray) -> FeatureMap:
     return (scales, derived)
 
 
-def fit_settings(k: int, fit_fewer: bool, ridge: float, bounds: np.ndarray) -> FitSettings:
+def fit_settings(
+    k: int,
+    fit_fewer: bool,
+    ridge: float,
+    bounds: np.ndarray,
+    weighting: int = UNIFORM,
+    extrapolation: int = LINEAR,
+    max_condition: float = np.inf,
+) -> FitSettings:
     """The query's settings record.
 
     Parameters
@@ -131,8 +167,15 @@ def fit_settings(k: int, fit_fewer: bool, ridge: float, bounds: np.ndarray) -> F
         Ridge weight (0: pseudo-inverse).
     bounds : ndarray, shape (2, n_outputs)
         Output bounds, low then high (+-inf for none).
+    weighting : int
+        ``UNIFORM`` or ``TRICUBE``.
+    extrapolation : int
+        ``LINEAR`` or ``NEAREST``.
+    max_condition : float
+        Largest condition number of the centred key design whose directions all get a slope
+        (inf: the fit of eq. 10).
     """
-    return (k, fit_fewer, ridge, bounds)
+    return (k, fit_fewer, ridge, bounds, weighting, extrapolation, max_condition)
 
 
 def insert_settings(k: int, eps_eff: float, bounds: np.ndarray) -> InsertSettings:
@@ -340,7 +383,7 @@ def knn_fit(
         ``BAD_SHAPE`` (the outputs are undefined for the last two).
     """
     keys_t, x_phys, y, ages, d2 = samples
-    k, fit_fewer, ridge, bounds = settings
+    k, fit_fewer, ridge, bounds, weighting, extrapolation, max_condition = settings
     scales, derived = fmap
     m = y.shape[1]
     n_base = x_base.shape[0]
@@ -362,56 +405,13 @@ def knn_fit(
         for j in range(m):
             value[j] = min(max(0.0, bounds[0, j]), bounds[1, j])
         return status
-    _local_model(x_phys, y, idx, kk, derived, ridge, bounds, x_base, xq, value, jac)
-    return status
-
-
-@numba.njit(cache=True)
-def _local_model(
-    x_phys: np.ndarray,
-    y: np.ndarray,
-    idx: np.ndarray,
-    kk: int,
-    derived: np.ndarray,
-    ridge: float,
-    bounds: np.ndarray,
-    x_base: np.ndarray,
-    xq: np.ndarray,
-    value: np.ndarray,
-    jac: np.ndarray,
-) -> None:
-    """The affine model of eq. 9-11 on the neighbours ``idx[:kk]``, evaluated at the query.
-
-    ``xq`` holds the query's features; ``value`` receives the saturated prediction and ``jac``
-    (zeroed by the caller) the Jacobian with respect to the base inputs ``x_base``.
-    """
-    m = y.shape[1]
-    n_base = x_base.shape[0]
-    n_feat = xq.shape[0]
-    n_der = n_feat - n_base
-    x_nb = np.empty((kk, n_feat))
-    y_nb = np.empty((kk, m))
-    for r in range(kk):
-        s = idx[r]
-        for j in range(n_feat):
-            x_nb[r, j] = x_phys[s, j]
+    if extrapolation == NEAREST and outside_neighbours(x_phys, idx, kk, xq):
+        # Grondman's robust LLR: no extrapolation; the Jacobian stays 0
         for j in range(m):
-            y_nb[r, j] = y[s, j]
-    beta = affine_fit(x_nb, y_nb, ridge)
-    for o in range(m):
-        acc = beta[o, n_feat]
-        for j in range(n_feat):
-            acc += beta[o, j] * xq[j]
-        value[o] = min(max(acc, bounds[0, o]), bounds[1, o])
-        for j in range(n_base):
-            jac[o, j] = beta[o, j]
-        for d in range(n_der):
-            g = beta[o, n_base + d]
-            i0 = derived[0, d]
-            j0 = derived[1, d]
-            if j0 >= 0:
-                jac[o, i0] += g * x_base[j0]
-                jac[o, j0] += g * x_base[i0]
-            else:
-                p = derived[2, d]
-                jac[o, i0] += g * p * x_base[i0] ** (p - 1)
+            value[j] = min(max(y[idx[0], j], bounds[0, j]), bounds[1, j])
+        return status
+    sqrt_w = neighbour_weights(dist, kk, weighting)
+    local_model(
+        x_phys, y, idx, kk, fmap, ridge, sqrt_w, max_condition, bounds, x_base, xq, value, jac
+    )
+    return status

@@ -49,10 +49,14 @@ from flexhdp.llr.kernels import (
 )
 from flexhdp.llr.memory import SampleMemory
 
-__all__ = ["SLACK", "Structure"]
+__all__ = ["EXTRAPOLATIONS", "SLACK", "WEIGHTINGS", "Structure"]
 
 #: Spare slots above the capacity: the samples added during one episode before the purge.
 SLACK = 512
+#: The fit's weightings and extrapolations, in the order of the kernels' codes
+#: (:data:`flexhdp.llr.kernels.UNIFORM`, ``TRICUBE``; ``LINEAR``, ``NEAREST``).
+WEIGHTINGS = ("uniform", "tricube")
+EXTRAPOLATIONS = ("linear", "nearest")
 
 
 class _Derived(NamedTuple):
@@ -74,6 +78,9 @@ class Structure:
     _tolerance: float
     _eps_eff: float
     _ridge: float
+    _weighting: str
+    _extrapolation: str
+    _max_condition: float
     _fewer_than_k: str
     _fit_fewer: bool
     #: (2, n_outputs): low then high bounds of the outputs.
@@ -102,7 +109,15 @@ class Structure:
         # the kernel arguments that change only with the structure or the settings, built once
         # so that a query or an insertion does not look each of them up
         self._feature_map = feature_map(self._mem.scales, self._derived_table)
-        self._fit_settings = fit_settings(self._k, self._fit_fewer, self._ridge, self._bounds)
+        self._fit_settings = fit_settings(
+            self._k,
+            self._fit_fewer,
+            self._ridge,
+            self._bounds,
+            WEIGHTINGS.index(self._weighting),
+            EXTRAPOLATIONS.index(self._extrapolation),
+            self._max_condition,
+        )
         self._insert_settings = insert_settings(self._k, self._eps_eff, self._bounds)
 
     # ------------------------------------------------------------------ settings
@@ -151,6 +166,21 @@ class Structure:
     def ridge(self) -> float:
         """Ridge weight of the fit."""
         return self._ridge
+
+    @property
+    def weighting(self) -> str:
+        """Weights of the neighbours in the fit: ``"uniform"`` or ``"tricube"``."""
+        return self._weighting
+
+    @property
+    def extrapolation(self) -> str:
+        """Outside the neighbours' box: ``"linear"`` or ``"nearest"``."""
+        return self._extrapolation
+
+    @property
+    def max_condition(self) -> float:
+        """The conditioning guard of the fit (inf: none)."""
+        return self._max_condition
 
     @property
     def fewer_than_k(self) -> str:

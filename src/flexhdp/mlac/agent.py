@@ -11,8 +11,8 @@ One control step, in the order of the original code (spec mlac_llr.md section 4)
 7.  delta = r_{t+1} + gamma V' - V_t (eq. 5), with V' at s_hat' (code) or at s'_true (paper text).
 8.  Plant-model insertion iff ||s_hat' - s'_true||^2 > eps_pm or the model holds fewer than k.
 9.  Critic: add [s_t | V_t]; if N_cr >= k_cr, v_p += alpha_cr delta z(p) (eq. 13).
-10. Actor: g = d rho / d a + gamma G^T dV/ds' (eq. 4), from the memories as they stood before
-    steps 8-9; a_p += alpha_ac g on K_ac (eq. 12); add [s_t | clip(a_t + alpha_ac g)].
+10. Actor: g = d rho / d a + gamma G^T dV/ds' (eq. 4), from the memories before steps 8-9;
+    a_p += alpha_ac g on K_ac (eq. 12); add [s_t | clip(a_t + alpha_ac g)].
 11. (in :func:`flexhdp.training.train`) exploration every j-th step, then the plant transition.
 12. Every sample ages by dt; traces decay by gamma lambda.
 
@@ -41,6 +41,7 @@ from flexhdp.mlac.variables import (
     check_active,
     check_inactive,
     check_variables,
+    fit_options,
     model_states,
     scales,
 )
@@ -122,7 +123,7 @@ class MLACAgent:
             scales=scales(config, states),
             tolerance=config.actor.tolerance,
             output_bounds=action_bounds(task, actions),
-            ridge=config.ridge,
+            **fit_options(config),
             input_names=tuple(states),
             output_names=tuple(actions),
         )
@@ -134,7 +135,7 @@ class MLACAgent:
             scales=scales(config, states),
             tolerance=config.critic.tolerance,
             output_bounds=np.array([config.critic_bounds], dtype=np.float64),
-            ridge=config.ridge,
+            **fit_options(config),
             input_names=tuple(states),
             output_names=("V",),
             traces=True,
@@ -147,7 +148,7 @@ class MLACAgent:
             capacity=config.model.capacity,
             scales=scales(config, model_in),
             tolerance=0.0,
-            ridge=config.ridge,
+            **fit_options(config),
             input_names=tuple(model_in),
             output_names=tuple(states),
         )
@@ -414,7 +415,8 @@ class MLACAgent:
         if learn_actor:
             g_model, g_value = self._gradient_terms(s, x_pm, q_pm, q_next)
             g_reward = self._drho_da(s_t, a_t)[v.a_idx]
-            step = self.alpha_actor * policy_gradient(g_reward, self.gamma, g_value, g_model)
+            g = policy_gradient(g_reward, self.gamma, g_value, g_model)
+            step = v.bounded_step(self.alpha_actor * g)  # bounded by agent.actor_step_limit
             self.actor.update(q_ac.indices, step)
             # the LLR clips stored outputs to the action limits: clip(a_t + alpha_ac g)
             self.actor.add_unchecked(s, a + step, q_ac)
@@ -462,7 +464,17 @@ class MLACAgent:
         return g_model, self.critic.query_unchecked(v.next_state(s, q.value)).jacobian[0]
 
     # ----------------------------------------------------------------------------------------
-    # read-only evaluations (no ages or traces change), for inspection and tests
+    # read-only evaluations (no ages or traces change), for inspection, tests and the greedy
+    # evaluation
+
+    def greedy_action(self, s_t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The unperturbed policy pi(s_t) (full action vector) as :meth:`act`, changing nothing:
+        no age reset, nothing remembered for :meth:`learn`, no random number (while the actor
+        holds fewer than k samples, the centre of the action range: the mean of act's draw)."""
+        v = self._vars
+        if len(self.actor) < self.actor.k:
+            return v.full_action(v.a_center)
+        return v.full_action(self.actor.query_unchecked(s_t[v.s_idx]).value)
 
     def policy_gradient(
         self, s_t: NDArray[np.float64], a: NDArray[np.float64]

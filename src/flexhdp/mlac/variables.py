@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +28,7 @@ __all__ = [
     "check_inactive",
     "check_known",
     "check_variables",
+    "fit_options",
     "model_states",
     "scales",
 ]
@@ -88,6 +90,16 @@ def scales(config: AgentConfig, names: Sequence[str]) -> NDArray[np.float64]:
     return np.array([config.scales[n] for n in names], dtype=np.float64)
 
 
+def fit_options(config: AgentConfig) -> dict[str, Any]:
+    """The local-fit settings every memory shares, as :class:`flexhdp.llr.LLR` keywords."""
+    return {
+        "ridge": config.ridge,
+        "weighting": config.weighting,
+        "extrapolation": config.extrapolation,
+        "max_condition": config.max_condition,
+    }
+
+
 def action_bounds(task: TaskSpec, actions: Sequence[str]) -> NDArray[np.float64]:
     """The limits of ``actions``, shape (n, 2): one [low, high] row per action."""
     idx = [task.action_names.index(n) for n in actions]
@@ -137,6 +149,10 @@ class ActiveVariables:
     bounded: bool
     increment_low: NDArray[np.float64]
     increment_high: NDArray[np.float64]
+    #: Whether the actor step is bounded, and the bound per action (``actor_step_limit`` times
+    #: the half range).
+    step_bounded: bool
+    step_bound: NDArray[np.float64]
 
     @classmethod
     def of(
@@ -174,6 +190,8 @@ class ActiveVariables:
             bounded=any(n in bounds for n in states),
             increment_low=np.array([bounds.get(n, unbounded)[0] for n in states]),
             increment_high=np.array([bounds.get(n, unbounded)[1] for n in states]),
+            step_bounded=config.actor_step_limit < np.inf,
+            step_bound=config.actor_step_limit * half,
         )
 
     def full_action(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -197,6 +215,12 @@ class ActiveVariables:
             i = self.p_idx
             d[i] = np.mod(d[i] - self.p_low, self.p_len) + self.p_low
         return d
+
+    def bounded_step(self, step: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The actor step clipped to +-``step_bound`` (unchanged when it is unbounded)."""
+        if self.step_bounded:
+            return np.maximum(np.minimum(step, self.step_bound), -self.step_bound)
+        return step
 
     def next_state(
         self, s: NDArray[np.float64], increment: NDArray[np.float64]

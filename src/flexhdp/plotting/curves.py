@@ -3,8 +3,10 @@
 The median episode return over the trials of an agent is drawn with the band between the 32nd
 and 68th percentiles (the original plots' "1 sigma conf.", spec mlac_llr.md §9), one figure per
 agent and one with all agents, on the paper's y-range 0 to -12000 by default. The episode at
-which the curriculum changes phase is marked. Beside them: the curves on a symmetric-log axis
-against the task's reference returns, and the number of samples in each memory.
+which the curriculum changes phase is marked. Where the study measured greedy returns
+(:mod:`flexhdp.evaluation`), their median is drawn beside the training return's, dotted. Beside
+them: the curves on a symmetric-log axis against the task's reference returns, and the number of
+samples in each memory.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from flexhdp.results import Curves
 __all__ = [
     "band",
     "check_ylim",
+    "greedy_median",
     "plot_against_references",
     "plot_learning_curves",
     "plot_memory_sizes",
@@ -61,6 +64,20 @@ def _phase_changes(curves: Curves, agent: str) -> list[int]:
     phase = curves.matrix(agent, "phase")[0]
     episodes = curves.episodes(agent)
     return [int(episodes[i]) for i in range(1, phase.size) if phase[i] != phase[i - 1]]
+
+
+def greedy_median(curves: Curves, agent: str) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The episodes after which every trial of ``agent`` measured a greedy return, and the
+    median greedy return over trials at each (both empty when none was measured)."""
+    greedy = curves.matrix(agent, "greedy_return")
+    measured = ~np.isnan(greedy).any(axis=0)
+    return curves.episodes(agent)[measured], np.median(greedy[:, measured], axis=0)
+
+
+def _draw_greedy(ax: object, curves: Curves, agent: str, color: str, label: str) -> None:
+    episodes, med = greedy_median(curves, agent)
+    if episodes.size:
+        ax.plot(episodes, med, color=color, linestyle=":", linewidth=1.4, label=label)  # type: ignore[attr-defined]
 
 
 def _draw_curve(ax: object, curves: Curves, agent: str, color: str, label: str) -> None:
@@ -111,6 +128,7 @@ def plot_learning_curves(
             episodes, low, high, color=color, alpha=0.3, linewidth=0, label="32-68 percentile"
         )
         ax.plot(episodes, med, color=color, linewidth=1.5, label="Median")
+        _draw_greedy(ax, curves, agent, "k", "Greedy median")
         for e in _phase_changes(curves, agent):
             ax.axvline(e - 0.5, color="0.4", linestyle="--", linewidth=0.8)
         n = curves.trials(agent).size
@@ -154,6 +172,7 @@ def plot_against_references(
     for i, agent in enumerate(curves.agents):
         color = _COLORS[i % len(_COLORS)]
         _draw_curve(ax, curves, agent, color, agent)
+        _draw_greedy(ax, curves, agent, color, f"{agent} greedy median")
         paper = paper_final_median(agent)
         if paper is not None:
             ax.plot(

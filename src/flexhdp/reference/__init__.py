@@ -5,9 +5,14 @@ same plant, reward, start state and horizon as the training episodes, and what t
 controller earns under the training's exploration:
 
 * :mod:`~flexhdp.reference.plants`: the plant s_{t+1} = f(s_t, a_t) with its rollout and
-  Jacobians (linear, any transition function, the compiled quadrotor);
+  Jacobians (linear, any transition function, the compiled quadrotor and pendulum);
 * :mod:`~flexhdp.reference.adjoint`: the best open-loop action sequence by L-BFGS-B with the
   adjoint gradient;
+* :mod:`~flexhdp.reference.ilqr`: the same by box-limited iterative LQR, for a plant whose open
+  loop is unstable along the optimum (the pendulum held upright);
+* :mod:`~flexhdp.reference.value_iteration`: the pendulum's optimal value by dynamic
+  programming on a (theta, thetadot) grid;
+* :mod:`~flexhdp.reference.swing_up`: the pendulum's optimal swing-up, by both, cross-checked;
 * :mod:`~flexhdp.reference.pd`: the PD laws and their gain grids;
 * :mod:`~flexhdp.reference.bounds`: the task's references (:func:`task_bounds`,
   :func:`exploration_reference`), each stepped through the Gymnasium environment itself.
@@ -22,20 +27,40 @@ from flexhdp.reference.bounds import (
     exploration_reference,
     task_bounds,
 )
+from flexhdp.reference.ilqr import solve_ilqr
 from flexhdp.reference.pd import pd_actions
-from flexhdp.reference.plants import FunctionPlant, LinearPlant, Plant, QuadrotorPlant
+from flexhdp.reference.plants import (
+    FunctionPlant,
+    LinearPlant,
+    PendulumPlant,
+    Plant,
+    QuadrotorPlant,
+)
+from flexhdp.reference.swing_up import SwingUpOptimum, swing_up_optimum
+from flexhdp.reference.value_iteration import (
+    PendulumValueFunction,
+    greedy_actions,
+    pendulum_value_iteration,
+)
 
 __all__ = [
     "FunctionPlant",
     "LinearPlant",
     "OpenLoopSolution",
+    "PendulumPlant",
+    "PendulumValueFunction",
     "Plant",
     "QuadrotorPlant",
+    "SwingUpOptimum",
     "TaskBounds",
     "adjoint_gradient",
     "episode_return",
     "exploration_reference",
+    "greedy_actions",
     "pd_actions",
+    "pendulum_value_iteration",
+    "solve_ilqr",
     "solve_open_loop",
+    "swing_up_optimum",
     "task_bounds",
 ]

@@ -6,16 +6,22 @@ FFA about -240 after 150 episodes) but gives no reference for what is attainable
 training episodes (paper Section V, eq. 18):
 
 * **do nothing**: a = 0 at every step; on the quadrotor it hovers at the start altitude
-  (z = -9 m, 1 m below the goal) and earns 150 x (-5) = -750.
+  (z = -9 m, 1 m below the goal) and earns 150 x (-5) = -750; the pendulum hangs at rest and
+  earns 100 x (-5 pi^2) = -4935.
 * **PD**: the best proportional-derivative altitude controller on a small gain grid
-  (:mod:`flexhdp.reference.pd`).
+  (:mod:`flexhdp.reference.pd`). An altitude law means nothing for the pendulum's swing-up,
+  which has none (``pd`` is None there).
 * **optimal**: the best open-loop action sequence a_0 .. a_{T-1} (T = 150, 300 variables on the
-  quadrotor), by L-BFGS-B with the adjoint gradient (:mod:`flexhdp.reference.adjoint`).
+  quadrotor), by L-BFGS-B with the adjoint gradient (:mod:`flexhdp.reference.adjoint`). The
+  pendulum's comes from :mod:`flexhdp.reference.swing_up`: dynamic programming on a grid, and
+  box-limited iLQR from the DP policy and from grid-free swing-up guesses, the DP value at the
+  start kept as a cross-check.
 
 The plant is deterministic and the start state fixed, so the best open-loop sequence is as good
 as the best closed-loop policy: no controller can earn more from this start state. The
-optimiser is started from both the do-nothing and the PD action sequences and the better end
-point is kept, so the reported optimum is at least as good as either. It is therefore an
+optimiser is started from both the do-nothing and the PD action sequences (on the pendulum: the
+DP policy's) and the better end point is kept, so the reported optimum is at least as good as
+either. It is therefore an
 *achieved* return; the true supremum can only be higher.
 
 The return of each reference is finally computed by stepping the Gymnasium environment itself
@@ -34,10 +40,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexhdp._validation import check_int, check_real, fail
-from flexhdp.envs import Quadrotor2DEnv, make
+from flexhdp.envs import MotorPendulumEnv, Quadrotor2DEnv, make
 from flexhdp.reference.adjoint import OpenLoopSolution, solve_open_loop
 from flexhdp.reference.pd import best_pd, best_pitch_gains, noisy_pd_returns
 from flexhdp.reference.plants import FunctionPlant, Plant, QuadrotorPlant
+from flexhdp.reference.swing_up import DP_TOLERANCE, swing_up_optimum
 
 __all__ = ["TaskBounds", "episode_return", "exploration_reference", "task_bounds"]
 
@@ -80,9 +87,10 @@ class TaskBounds:
     ----------
     do_nothing : float
         Return with a = 0 throughout.
-    pd : float
-        Return of the best PD altitude controller on the gain grid.
-    pd_gains : tuple of float
+    pd : float or None
+        Return of the best PD altitude controller on the gain grid; None for a task without
+        an altitude (the pendulum).
+    pd_gains : tuple of float, or None
         Its (k_p, k_d).
     optimal : float
         Return of the optimal open-loop action sequence, stepped through the env.
@@ -96,11 +104,16 @@ class TaskBounds:
     horizon : int
     reward : dict
         The task's reward: ``s_desired``, ``Ws``, ``Wa`` (lists) and the variable names.
+    optimizer_method : str
+        How ``solution`` was found.
+    dynamic_programming : dict or None
+        The pendulum's cross-check: the DP value V_0(s_0), the DP policy's return, the grid,
+        the tolerance and run times; None where no DP was run.
     """
 
     do_nothing: float
-    pd: float
-    pd_gains: tuple[float, float]
+    pd: float | None
+    pd_gains: tuple[float, float] | None
     optimal: float
     optimal_actions: NDArray[np.float64]
     optimal_states: NDArray[np.float64]
@@ -110,28 +123,39 @@ class TaskBounds:
     env_kwargs: dict[str, Any]
     horizon: int
     reward: dict[str, Any] = field(default_factory=dict)
+    optimizer_method: str = "L-BFGS-B, adjoint gradient"
+    dynamic_programming: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable summary (for ``bounds.json``)."""
-        return {
+        """JSON-serialisable summary (for ``bounds.json``).
+
+        ``pd`` and ``pd_gains`` are null where the task has no PD reference, and the check
+        against it is then left out; ``dynamic_programming`` is present only where a DP was run.
+        """
+        # The optimiser starts from these sequences, so anything else would be a defect.
+        checks = {"optimal_at_least_do_nothing": self.optimal >= self.do_nothing}
+        if self.pd is not None:
+            checks["optimal_at_least_pd"] = self.optimal >= self.pd
+        if self.dynamic_programming is not None:
+            dp = self.dynamic_programming
+            checks["optimal_at_least_dp_policy"] = self.optimal >= dp["policy_return"]
+            gap = abs(dp["value"] - self.optimal)
+            checks["dp_value_within_tolerance"] = gap <= dp["tolerance"] * abs(self.optimal)
+        out = {
             "env_id": self.env_id,
             "env_kwargs": self.env_kwargs,
             "horizon": self.horizon,
             "reward": self.reward,
             "do_nothing": self.do_nothing,
             "pd": self.pd,
-            "pd_gains": list(self.pd_gains),
+            "pd_gains": None if self.pd_gains is None else list(self.pd_gains),
             "optimal": self.optimal,
             "optimal_in_bounds": self.optimal_in_bounds,
-            # The optimiser starts from both sequences, so anything else would be a defect.
-            "checks": {
-                "optimal_at_least_do_nothing": self.optimal >= self.do_nothing,
-                "optimal_at_least_pd": self.optimal >= self.pd,
-            },
+            "checks": checks,
             "optimal_start": self.solution.start,
             "optimal_starts": self.solution.starts,
             "optimizer": {
-                "method": "L-BFGS-B, adjoint gradient",
+                "method": self.optimizer_method,
                 "success": self.solution.success,
                 "message": self.solution.message,
                 "iterations": self.solution.n_iterations,
@@ -141,6 +165,9 @@ class TaskBounds:
             "optimal_actions": self.optimal_actions.tolist(),
             "optimal_states": self.optimal_states.tolist(),
         }
+        if self.dynamic_programming is not None:
+            out["dynamic_programming"] = self.dynamic_programming
+        return out
 
 
 def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> TaskBounds:
@@ -151,7 +178,9 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
     env_id : str
         A registered id whose ``unwrapped`` is a :class:`flexhdp.envs.ModelBasedTask`
         with a quadratic ``reward_function`` (``s_desired``, ``Ws``, ``Wa``) and a deterministic
-        reset, e.g. ``"flexhdp/Quadrotor2D-v0"``.
+        reset, e.g. ``"flexhdp/Quadrotor2D-v0"``; the motor pendulum
+        (``"flexhdp/MotorPendulum-v0"``) gets do-nothing and optimal only, the optimal by
+        :func:`flexhdp.reference.swing_up.swing_up_optimum` with its DP cross-check.
     env_kwargs : mapping, optional
         Keyword arguments of :func:`flexhdp.envs.make` (``gymnasium.make``).
 
@@ -162,7 +191,8 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
     Raises
     ------
     ValueError
-        If the environment's reward is not quadratic or its state has no "z"/"zdot" (PD law).
+        If the environment's reward is not quadratic, or, except for the motor pendulum, its
+        state has no "z"/"zdot" (PD law).
     """
     kwargs = dict(env_kwargs or {})
     env = make(env_id, **kwargs)
@@ -176,7 +206,8 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
                     f"{env_id!r} is {type(reward).__name__}."
                 )
         names = list(task.state_names)  # type: ignore[attr-defined]
-        if "z" not in names or "zdot" not in names:
+        pendulum = isinstance(task, MotorPendulumEnv)
+        if not pendulum and ("z" not in names or "zdot" not in names):
             raise ValueError(
                 f"task_bounds' PD baseline needs states 'z' and 'zdot'; {env_id!r} has {names}."
             )
@@ -188,33 +219,58 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
         n_a = int(env.action_space.shape[0])  # type: ignore[index]
         s0, _ = env.reset(seed=0)
         s0 = np.asarray(s0, dtype=np.float64)
-        z_goal = float(reward.s_desired[names.index("z")])
 
         zero = np.zeros((horizon, n_a))
         do_nothing, _, _ = episode_return(env, zero)
-        pd, pd_gains, pd_sequence = best_pd(env, z_goal, horizon)
-
-        plant: Plant
-        if isinstance(task, Quadrotor2DEnv):
-            plant = QuadrotorPlant(task.params.as_array())
+        pd: float | None = None
+        pd_gains: tuple[float, float] | None = None
+        method = "L-BFGS-B, adjoint gradient"
+        dynamic_programming: dict[str, Any] | None = None
+        if pendulum:
+            assert isinstance(task, MotorPendulumEnv)
+            best = swing_up_optimum(task)
+            solution = best.solution
+            vf = best.value_function
+            policy_return, _, _ = episode_return(env, best.dp_policy_actions)
+            method = "box-limited iLQR on the compiled plant"
+            dynamic_programming = {
+                "value": best.dp_value,
+                "policy_return": float(policy_return),
+                "tolerance": DP_TOLERANCE,
+                "grid": {
+                    "n_theta": int(vf.thetas.shape[0]),
+                    "n_rate": int(vf.rates.shape[0]),
+                    "rate_limit": float(vf.rates[-1]),
+                    "n_actions": int(vf.voltages.shape[0]),
+                },
+                "largest_successor_rate": best.largest_successor_rate,
+                "wall_time_s": vf.wall_time,
+            }
         else:
-            plant = FunctionPlant(task.transition, len(names), n_a)  # type: ignore[attr-defined]
-        solution = solve_open_loop(
-            plant,
-            s0,
-            reward.s_desired,
-            reward.Ws,
-            reward.Wa,
-            horizon=horizon,
-            action_low=env.action_space.low,  # type: ignore[attr-defined]
-            action_high=env.action_space.high,  # type: ignore[attr-defined]
-            initial_guesses={"do-nothing": zero, "pd": pd_sequence},
-        )
+            z_goal = float(reward.s_desired[names.index("z")])
+            pd_return, gains, pd_sequence = best_pd(env, z_goal, horizon)
+            pd, pd_gains = float(pd_return), (float(gains[0]), float(gains[1]))
+            plant: Plant
+            if isinstance(task, Quadrotor2DEnv):
+                plant = QuadrotorPlant(task.params.as_array())
+            else:
+                plant = FunctionPlant(task.transition, len(names), n_a)  # type: ignore[attr-defined]
+            solution = solve_open_loop(
+                plant,
+                s0,
+                reward.s_desired,
+                reward.Ws,
+                reward.Wa,
+                horizon=horizon,
+                action_low=env.action_space.low,  # type: ignore[attr-defined]
+                action_high=env.action_space.high,  # type: ignore[attr-defined]
+                initial_guesses={"do-nothing": zero, "pd": pd_sequence},
+            )
         optimal, steps, states = episode_return(env, solution.actions)
         return TaskBounds(
             do_nothing=float(do_nothing),
-            pd=float(pd),
-            pd_gains=(float(pd_gains[0]), float(pd_gains[1])),
+            pd=pd,
+            pd_gains=pd_gains,
             optimal=float(optimal),
             optimal_actions=solution.actions,
             optimal_states=states,
@@ -230,6 +286,8 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
                 "state_names": names,
                 "action_names": list(task.action_names),  # type: ignore[attr-defined]
             },
+            optimizer_method=method,
+            dynamic_programming=dynamic_programming,
         )
     finally:
         env.close()

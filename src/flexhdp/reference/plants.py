@@ -5,7 +5,9 @@ trajectory of an action sequence and the Jacobians A_t = df/ds, B_t = df/da alon
 plants provide them: a linear one with exact Jacobians (for tests with known answers), any pure
 transition function with central differences (generic, slow), and the 2D quadrotor's compiled
 one-step map, whose central differences run in one numba kernel (16 one-step evaluations per
-time step, so a gradient costs about as much as 17 rollouts).
+time step, so a gradient costs about as much as 17 rollouts). The motor pendulum's compiled map
+wraps its angle, so its central differences take the angle difference modulo 2 pi: the wrap is a
+relabelling of the same physical angle and has derivative one wherever it is defined.
 """
 
 from __future__ import annotations
@@ -18,9 +20,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from flexhdp.envs.pendulum import pendulum_step_kernel
 from flexhdp.envs.quadrotor_dynamics import step_kernel
 
-__all__ = ["FunctionPlant", "LinearPlant", "Plant", "QuadrotorPlant"]
+__all__ = ["FunctionPlant", "LinearPlant", "PendulumPlant", "Plant", "QuadrotorPlant"]
 
 
 class Plant(Protocol):
@@ -212,6 +215,87 @@ class QuadrotorPlant:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Central-difference Jacobians (T, 6, 6) and (T, 6, 2)."""
         return _quad_linearize(
+            np.ascontiguousarray(states, dtype=np.float64),
+            np.ascontiguousarray(actions, dtype=np.float64),
+            self.params,
+            self.step,
+        )
+
+
+@numba.njit(cache=True)
+def _pendulum_rollout(
+    s0: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    horizon = actions.shape[0]
+    states = np.empty((horizon + 1, 2))
+    states[0] = s0
+    for t in range(horizon):
+        states[t + 1] = pendulum_step_kernel(states[t], actions[t], p)
+    return states
+
+
+@numba.njit(cache=True)
+def _pendulum_linearize(
+    states: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64], rel: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    horizon = actions.shape[0]
+    jac_s = np.empty((horizon, 2, 2))
+    jac_a = np.empty((horizon, 2, 1))
+    x = np.empty(3)
+    two_pi = 2.0 * np.pi
+    for t in range(horizon):
+        x[:2] = states[t]
+        x[2] = actions[t, 0]
+        for i in range(3):
+            h = rel * max(1.0, abs(x[i]))
+            keep = x[i]
+            x[i] = keep + h
+            fp = pendulum_step_kernel(x[:2].copy(), x[2:].copy(), p)
+            x[i] = keep - h
+            fm = pendulum_step_kernel(x[:2].copy(), x[2:].copy(), p)
+            x[i] = keep
+            # the two successors may lie either side of the cut at +-pi
+            d0 = (fp[0] - fm[0] + np.pi) % two_pi - np.pi
+            jac = jac_s[t] if i < 2 else jac_a[t]
+            col = i if i < 2 else 0
+            jac[0, col] = d0 / (2.0 * h)
+            jac[1, col] = (fp[1] - fm[1]) / (2.0 * h)
+    return jac_s, jac_a
+
+
+@dataclass(frozen=True)
+class PendulumPlant:
+    """The motor pendulum's one-step map, compiled, angle wrapped to [-pi, pi).
+
+    The map is :func:`flexhdp.envs.pendulum.pendulum_step_kernel`, the one the env steps with
+    (the env clips the voltage first; keep the actions in the box).
+
+    Parameters
+    ----------
+    params : ndarray, shape (6,)
+        ``PendulumParams.as_array()`` (integrator and dt included).
+    step : float
+        Relative central-difference step for the Jacobians.
+    """
+
+    params: NDArray[np.float64]
+    step: float = 1e-6
+    n_states: int = 2
+    n_actions: int = 1
+
+    def rollout(self, s0: NDArray[np.float64], actions: NDArray[np.float64]) -> NDArray[np.float64]:
+        """States (T+1, 2)."""
+        return _pendulum_rollout(
+            np.ascontiguousarray(s0, dtype=np.float64),
+            np.ascontiguousarray(actions, dtype=np.float64),
+            self.params,
+        )
+
+    def linearize(
+        self, states: NDArray[np.float64], actions: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Central-difference Jacobians (T, 2, 2) and (T, 2, 1), angle differences wrapped."""
+        return _pendulum_linearize(
             np.ascontiguousarray(states, dtype=np.float64),
             np.ascontiguousarray(actions, dtype=np.float64),
             self.params,

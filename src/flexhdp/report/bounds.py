@@ -1,10 +1,11 @@
 """The reference returns of every task in a study, computed once and cached in ``bounds.json``.
 
 The references themselves (doing nothing, the best PD controller, optimal control, and the PD
-controller under each agent's final exploration) come from :mod:`flexhdp.reference`; this
-module decides which tasks and exploration settings a study needs and keeps the cache. A task
-is keyed by the JSON of its env id and kwargs (:func:`task_key`), so agents on one task share
-its references.
+controller under each agent's final exploration) come from :mod:`flexhdp.reference`; a task
+without a PD controller (the motor pendulum) has null ``pd`` and ``pd_gains`` and no
+exploration reference. This module decides which tasks and exploration settings a study needs
+and keeps the cache. A task is keyed by the JSON of its env id and kwargs (:func:`task_key`), so
+agents on one task share its references.
 """
 
 from __future__ import annotations
@@ -65,7 +66,9 @@ def compute_bounds(results_dir: str | os.PathLike[str], *, force: bool = False) 
     for agent, cfg in study["agents"].items():
         b = cached["tasks"].get(task_key(cfg["env"]["id"], cfg["env"].get("kwargs", {})), {})
         settings = _final_exploration(cfg)
-        if "pd_gains" not in b or explore.get(agent, {}).get("settings") == settings:
+        # no PD controller (the pendulum, or a task whose references failed): no exploration
+        # reference either, as it is that controller under noise
+        if b.get("pd_gains") is None or explore.get(agent, {}).get("settings") == settings:
             continue
         try:
             ref = exploration_reference(

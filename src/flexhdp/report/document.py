@@ -95,7 +95,7 @@ def write_report(
         *attitude_section(root, study, summaries),
         *_figures(root, manifest, summaries),
         *_failures(manifest),
-        *_method(),
+        *_method(any(a.greedy_median is not None for a in summaries)),
     ]
     write_json(root / SUMMARY, {"threshold": threshold, "agents": [asdict(s) for s in summaries]})
     path = root / REPORT
@@ -103,7 +103,7 @@ def write_report(
     return path
 
 
-def _band(median: float, low: float, high: float) -> str:
+def _band(median: float | None, low: float | None, high: float | None) -> str:
     return f"{format_return(median)} [{format_return(low)}, {format_return(high)}]"
 
 
@@ -148,16 +148,26 @@ def _header(
 
 def _headline(summaries: Sequence[AgentSummary], threshold: float) -> list[str]:
     """One row per agent: the study's medians next to the paper's and the references."""
+    # the greedy column only where a study measured greedy returns (older studies: none)
+    greedy = any(a.greedy_median is not None for a in summaries)
     lines = [
         "## Headline numbers",
         "",
         "Episode return = sum of rho(s_t, a_t) over the episode (paper eq. 18); medians and "
-        "[32nd, 68th] percentiles over trials (the band of the paper's Figures 6-7).",
+        "[32nd, 68th] percentiles over trials (the band of the paper's Figures 6-7)."
+        + (
+            " 'Greedy' is the return of the unperturbed policy after the final episode, with "
+            "learning off."
+            if greedy
+            else ""
+        ),
         "",
-        "| Agent | Trials (failed) | Final episode | Last 10 episodes | Paper (final median) "
+        "| Agent | Trials (failed) | Final episode | Last 10 episodes "
+        + ("| Greedy after final episode " if greedy else "")
+        + "| Paper (final median) "
         f"| First episode with median >= {threshold:g} | Gap to optimal | Normalised score "
         "| Compute time |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|" + ("---|" if greedy else ""),
     ]
     for a in summaries:
         paper = format_return(a.paper_final_median)
@@ -171,7 +181,8 @@ def _headline(summaries: Sequence[AgentSummary], threshold: float) -> list[str]:
             f"| {a.agent} | {a.trials} ({a.failed}) "
             f"| {_band(a.final_median, a.final_low, a.final_high)} "
             f"| {_band(a.last10_median, a.last10_low, a.last10_high)} "
-            f"| {paper} | {first} | {format_return(a.gap_to_optimal)} | {score} "
+            + (f"| {_band(a.greedy_median, a.greedy_low, a.greedy_high)} " if greedy else "")
+            + f"| {paper} | {first} | {format_return(a.gap_to_optimal)} | {score} "
             f"| {_duration(a.compute_time_s)} ({_duration(a.mean_trial_time_s)} per trial) |"
         )
     return lines
@@ -213,29 +224,46 @@ def _references(refs: Mapping[str, Any] | None) -> list[str]:
         return [*lines, "Not computed.", ""]
     lines += [
         "Same plant, reward, start state and episode length as the training episodes "
-        "(quadrotor: s0 = [0, -9, 0, 0, 0, 0], 150 steps), computed by stepping the "
-        "environment:",
+        "(quadrotor: s0 = [0, -9, 0, 0, 0, 0], 150 steps; pendulum: hanging down at rest, "
+        "100 steps), computed by stepping the environment:",
         "",
-        "| Task | Do nothing (a = 0) | Best PD altitude controller | Optimal control "
-        "(open loop, L-BFGS-B) |",
+        "| Task | Do nothing (a = 0) | Best PD altitude controller | Optimal control (open loop) |",
         "|---|---|---|---|",
     ]
+    dp_lines = []
     for key, b in refs.get("tasks", {}).items():
         task = json.loads(key)
         name = task["id"] + (f" {task['kwargs']}" if task["kwargs"] else "")
         if "error" in b:
             lines.append(f"| {name} | — | — | not available: {b['error']} |")
             continue
-        kp, kd = b["pd_gains"]
+        if b.get("pd") is None or b.get("pd_gains") is None:
+            pd = "— (the task has no altitude)"
+        else:
+            kp, kd = b["pd_gains"]
+            pd = f"{format_return(b['pd'])} (k_p = {kp:g}, k_d = {kd:g})"
+        method = b.get("optimizer", {}).get("method", "L-BFGS-B, adjoint gradient")
         lines.append(
-            f"| {name} | {format_return(b['do_nothing'])} "
-            f"| {format_return(b['pd'])} (k_p = {kp:g}, k_d = {kd:g}) "
-            f"| {format_return(b['optimal'])} "
-            f"({'stays in bounds' if b['optimal_in_bounds'] else 'LEAVES THE BOUNDS'}) |"
+            f"| {name} | {format_return(b['do_nothing'])} | {pd} "
+            f"| {format_return(b['optimal'])} ({method}; "
+            f"{'stays in bounds' if b['optimal_in_bounds'] else 'LEAVES THE BOUNDS'}) |"
         )
         failed = [k for k, ok in b.get("checks", {}).items() if not ok]
         if failed:
             lines.append(f"| WARNING: optimiser check failed: {', '.join(failed)} | | | |")
+        dp = b.get("dynamic_programming")
+        if dp:
+            g = dp["grid"]
+            dp_lines.append(
+                f"- {name}: dynamic programming on a {g['n_theta']} x {g['n_rate']} "
+                f"(theta, thetadot) grid (|thetadot| <= {g['rate_limit']:g} rad/s) with "
+                f"{g['n_actions']} voltages gives V_0(s_0) = {format_return(dp['value'])}, "
+                f"{abs(dp['value'] - b['optimal']) / abs(b['optimal']):.2%} from the optimal "
+                f"return (tolerance {dp['tolerance']:.1%}, the grid's interpolation error); its "
+                f"policy earns {format_return(dp['policy_return'])}."
+            )
+    if dp_lines:
+        lines += ["", "Cross-check of the optimum by dynamic programming:", "", *dp_lines]
     explore = refs.get("exploration", {})
     if explore:
         lines += [
@@ -262,11 +290,14 @@ def _references(refs: Mapping[str, Any] | None) -> list[str]:
             )
     lines += [
         "",
-        "The optimal return is the best found by L-BFGS-B over the whole action sequence "
-        "(adjoint gradient), started from the do-nothing and the PD sequences; since the "
-        "plant is deterministic and the start fixed, no policy can earn more than the true "
-        "optimum, and the value shown is a tight lower estimate of it (restarts from "
-        "perturbed optima do not improve it).",
+        "The optimal return is the best found over the whole action sequence: on the "
+        "quadrotor by L-BFGS-B (adjoint gradient), started from the do-nothing and the PD "
+        "sequences; on the pendulum by box-limited iLQR, started from the DP policy and from "
+        "grid-free swing-up guesses (the open-loop gradient is too ill-conditioned over the "
+        "upright hold for L-BFGS-B). Since the plant is deterministic and the start fixed, no "
+        "policy can earn more than the true optimum, and the value shown is a tight lower "
+        "estimate of it (quadrotor: restarts from perturbed optima do not improve it; "
+        "pendulum: dynamic programming over all policies agrees within its grid error).",
         "",
     ]
     return lines
@@ -307,7 +338,8 @@ def _figures(
                 root,
                 f"learning_curve_{a.agent}",
                 f"{a.agent}: median and 32-68 percentile band over {a.trials} trials; the "
-                "dashed line marks a phase change.",
+                "dashed line marks a phase change; the dotted line, where drawn, is the greedy "
+                "median.",
             )
         )
     for f in manifest.get("flights", []):
@@ -344,8 +376,8 @@ def _failures(manifest: Mapping[str, Any]) -> list[str]:
     return lines
 
 
-def _method() -> list[str]:
-    """How every number of the report is computed."""
+def _method(greedy: bool) -> list[str]:
+    """How every number of the report is computed (``greedy``: with the greedy returns)."""
     return [
         "## How the numbers are computed",
         "",
@@ -355,6 +387,13 @@ def _method() -> list[str]:
         "use numpy's linear interpolation. 'Normalised score' = (final median - do nothing) / "
         "(optimal - do nothing). 'Compute time' sums the trials' episode wall times (divide by "
         "the number of workers for the elapsed time). The training returns include the "
-        "exploration perturbations, as in the paper's figures.",
+        "exploration perturbations, as in the paper's figures."
+        + (
+            " A greedy return (column `greedy_return`) is one rollout from s0 of the "
+            "unperturbed policy after the episode, with nothing learned or changed; it counts "
+            "the same rewards as a training return."
+            if greedy
+            else ""
+        ),
         "",
     ]

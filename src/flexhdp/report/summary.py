@@ -5,7 +5,9 @@ curves file only: the final episode's median over the trials with its 32nd-68th 
 (the band of the paper's Figures 6-7), the same for each trial's mean over its last
 :data:`LAST_EPISODES` episodes, the first episode at which the median curve reaches a threshold,
 the compute time, and, next to the task's reference returns, the gap to optimal control and the
-normalised score (median - do-nothing) / (optimal - do-nothing).
+normalised score (median - do-nothing) / (optimal - do-nothing). Where the study measured greedy
+returns (:mod:`flexhdp.evaluation`), the median and band of the greedy return after the final
+episode too: training returns are the paper's metric, greedy returns the policy's quality.
 """
 
 from __future__ import annotations
@@ -74,6 +76,9 @@ class AgentSummary:
         optimal - final_median (>= 0 unless the optimiser failed).
     normalised_score : float or None
         (final_median - do_nothing) / (optimal - do_nothing).
+    greedy_median, greedy_low, greedy_high : float
+        Median and 32nd/68th percentiles over trials of the greedy return after the final
+        episode; None when it was not measured.
     """
 
     agent: str
@@ -95,6 +100,9 @@ class AgentSummary:
     do_nothing: float | None
     gap_to_optimal: float | None
     normalised_score: float | None
+    greedy_median: float | None = None
+    greedy_low: float | None = None
+    greedy_high: float | None = None
 
 
 def summarize(
@@ -180,6 +188,11 @@ def summarize(
         if optimal is not None and nothing is not None and optimal != nothing:
             score = (final_median - nothing) / (optimal - nothing)
         compute = float(math.fsum(wall.ravel()))
+        greedy = curves.matrix(agent, "greedy_return")[:, -1]
+        g_med = g_lo = g_hi = None
+        if not np.isnan(greedy).any():
+            g_med = float(np.median(greedy))
+            g_lo, g_hi = (float(v) for v in np.percentile(greedy, BAND_PERCENTILES))
         out.append(
             AgentSummary(
                 agent=agent,
@@ -201,6 +214,9 @@ def summarize(
                 do_nothing=nothing,
                 gap_to_optimal=None if optimal is None else optimal - final_median,
                 normalised_score=score,
+                greedy_median=g_med,
+                greedy_low=g_lo,
+                greedy_high=g_hi,
             )
         )
     return out

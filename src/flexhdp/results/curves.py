@@ -21,13 +21,17 @@ __all__ = ["CURVE_COLUMNS", "Curves", "read_curves", "write_curves"]
 
 
 #: Columns of ``curves.csv``, in order. ``episode`` is 1-based (the paper's "training episode
-#: number"); ``return`` is the episode's sum of rho(s_t, a_t); the memory sizes are counted after
-#: the end-of-episode purge; ``wall_time_s`` is the episode's wall-clock time in seconds.
+#: number"); ``return`` is the episode's training return, the sum of rho(s_t, a_t) while the
+#: agent explores and learns; ``greedy_return`` is the greedy return measured after the episode
+#: (:mod:`flexhdp.evaluation`), empty after an episode with no evaluation; the memory sizes are
+#: counted after the end-of-episode purge; ``wall_time_s`` is the episode's wall-clock time in
+#: seconds.
 CURVE_COLUMNS = (
     "agent",
     "trial",
     "episode",
     "return",
+    "greedy_return",
     "steps",
     "phase",
     "actor_size",
@@ -35,6 +39,15 @@ CURVE_COLUMNS = (
     "model_size",
     "wall_time_s",
 )
+
+# The columns of the files written before the greedy evaluation existed; read with an empty
+# greedy_return.
+_COLUMNS_WITHOUT_GREEDY = tuple(c for c in CURVE_COLUMNS if c != "greedy_return")
+
+
+def _float_cell(value: float) -> str:
+    """``repr`` (exact round trip), or empty for NaN (a value not measured)."""
+    return "" if np.isnan(value) else repr(value)
 
 
 def write_curves(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -> None:
@@ -55,6 +68,7 @@ def write_curves(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -
                         rec.trial,
                         e + 1,
                         repr(float(rec.returns[e])),
+                        _float_cell(float(rec.greedy_returns[e])),
                         int(rec.steps[e]),
                         int(rec.phase[e]),
                         *("" if s is None else int(s[e]) for s in sizes),
@@ -72,7 +86,7 @@ class Curves:
     columns : dict of str to ndarray, each shape (n_rows,)
         ``agent`` is an object array of str; ``trial``, ``episode``, ``steps``, ``phase`` and the
         memory sizes are int64 (memory sizes -1 where missing); ``return`` and ``wall_time_s``
-        are float64.
+        are float64, ``greedy_return`` NaN where it was not measured.
     """
 
     columns: dict[str, np.ndarray]
@@ -128,29 +142,35 @@ def read_curves(path: str | os.PathLike[str]) -> Curves:
     Raises
     ------
     ResultsFileError
-        If the header is not :data:`CURVE_COLUMNS`, or a row is short or not numeric.
+        If the header is not :data:`CURVE_COLUMNS` (or those of a file without greedy returns),
+        or a row is short or not numeric.
     """
     with open(path, encoding="utf-8", newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
-        if header is None or tuple(header) != CURVE_COLUMNS:
+        if header is None or tuple(header) not in (CURVE_COLUMNS, _COLUMNS_WITHOUT_GREEDY):
             raise ResultsFileError(
                 f"'{path}' is not a curves file: expected the columns {', '.join(CURVE_COLUMNS)}."
             )
         rows = list(reader)
     for line, row in enumerate(rows, start=2):
-        if len(row) != len(CURVE_COLUMNS):
+        if len(row) != len(header):
             raise ResultsFileError(
-                f"'{path}' line {line} has {len(row)} values instead of {len(CURVE_COLUMNS)}; "
+                f"'{path}' line {line} has {len(row)} values instead of {len(header)}; "
                 "the file is truncated or damaged."
             )
     cols: dict[str, np.ndarray] = {}
-    for j, name in enumerate(CURVE_COLUMNS):
+    for name in CURVE_COLUMNS:
+        if name not in header:
+            cols[name] = np.full(len(rows), np.nan)
+            continue
+        j = header.index(name)
         raw = [r[j] for r in rows]
         if name == "agent":
             cols[name] = np.array(raw, dtype=object)
         elif name in _INT_COLUMNS:
             cols[name] = np.array([int(v) if v != "" else -1 for v in raw], dtype=np.int64)
         else:
-            cols[name] = np.array([float(v) for v in raw], dtype=np.float64)
+            empty = "" if name == "greedy_return" else None  # only a greedy return may be absent
+            cols[name] = np.array([np.nan if v == empty else float(v) for v in raw])
     return Curves(cols)

@@ -66,6 +66,9 @@ class TrialRecord:
         Names of the state and action components of the trajectories.
     dt : float
         Control step of the trajectories [s].
+    greedy_returns : ndarray, shape (n_episodes,)
+        Greedy return measured after each episode (:mod:`flexhdp.evaluation`), NaN where none
+        was; all NaN when not given (and in the files of studies that measured none).
     """
 
     agent: str
@@ -81,6 +84,11 @@ class TrialRecord:
     state_names: tuple[str, ...] = ()
     action_names: tuple[str, ...] = ()
     dt: float = float("nan")
+    greedy_returns: np.ndarray = None  # type: ignore[assignment]  # NaN, set in __post_init__
+
+    def __post_init__(self) -> None:
+        if self.greedy_returns is None:
+            object.__setattr__(self, "greedy_returns", np.full(self.returns.shape, np.nan))
 
     @property
     def n_episodes(self) -> int:
@@ -146,6 +154,7 @@ def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
         "steps": np.asarray(record.steps, dtype=np.int64),
         "phase": np.asarray(record.phase, dtype=np.int64),
         "wall_time": np.asarray(record.wall_time, dtype=np.float64),
+        "greedy_returns": np.asarray(record.greedy_returns, dtype=np.float64),
     }
     for name, sizes in record.memory_sizes.items():
         arrays[f"memory_{name}"] = np.asarray(sizes, dtype=np.int64)
@@ -185,6 +194,12 @@ def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
             phase=data["phase"],
             memory_sizes={name: data[f"memory_{name}"] for name in meta["memories"]},
             wall_time=data["wall_time"],
+            # absent from the files of studies that measured no greedy return
+            greedy_returns=(
+                data["greedy_returns"]
+                if "greedy_returns" in data.files
+                else np.full(data["returns"].shape, np.nan)
+            ),
             trajectories=dict(sorted(trajectories.items())),
             state_names=tuple(meta["state_names"]),
             action_names=tuple(meta["action_names"]),

@@ -19,6 +19,7 @@ agent tuned with that seed) through the experiment runner's parallel executor
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -270,6 +271,15 @@ def make_training_evaluator(
     return evaluate
 
 
+#: Agent keys that joined the configuration after tuning format 1, with their defaults.
+_LATER_AGENT_KEYS: dict[str, Any] = {
+    "weighting": "uniform",
+    "extrapolation": "linear",
+    "max_condition": math.inf,
+    "actor_step_limit": math.inf,
+}
+
+
 def tuning_settings(
     config: ExperimentConfig,
     space: SearchSpace,
@@ -292,9 +302,19 @@ def tuning_settings(
     check_int(seed, "seed", "tune_config", low=0)
     space.validate_for(config)
     start = space.values_in(config) if use_start else None
+    # The objective reads training returns only, which the greedy evaluation does not change
+    # (flexhdp.evaluation): its interval is not a setting, and the tuner's trials skip it.
+    evaluated = config_to_dict(config)
+    evaluated.pop("evaluation_interval", None)
+    # Keys added to the schema after a history format was fixed are left out at their
+    # defaults (which reproduce the behaviour from before they existed), so that a history
+    # written before them still resumes; an infinite default has no JSON form either.
+    for key, default in _LATER_AGENT_KEYS.items():
+        if evaluated["agent"].get(key) == default:
+            del evaluated["agent"][key]
     return {
         "space": space.to_dict(),
-        "config": config_to_dict(config),
+        "config": evaluated,
         "objective": objective.to_dict(),
         "trials": trials,
         "seed": seed,
@@ -372,7 +392,7 @@ def tune_config(
     history = TuningHistory(out / HISTORY_FILE, settings)
     write_space(space, out / SPACE_FILE)
     evaluate = make_training_evaluator(
-        config,
+        dataclasses.replace(config, evaluation_interval=0),  # see tuning_settings
         space,
         objective,
         evaluation_seeds(seed, trials),
