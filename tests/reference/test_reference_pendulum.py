@@ -97,3 +97,35 @@ def test_bounds_json_and_the_report_of_a_pendulum_study(bounds, tmp_path, monkey
     row = next(line for line in text.splitlines() if line.startswith(f"| {PENDULUM}"))
     assert "| -4934.8 |" in row and "no altitude" in row and "iLQR" in row
     assert "dynamic programming on a 360 x 401" in text
+    # a pendulum study is not titled for the quadrotor, and its swing angle is not a pitch
+    assert text.startswith("# Study report: pendulum on flexhdp/MotorPendulum-v0")
+    assert "Flights that pitch past 80 degrees" not in text
+
+
+def test_the_shooting_objective_is_that_of_the_returned_actions():
+    """L-BFGS-B stops abnormally on the pendulum (see flexhdp.reference.ilqr); the objective it
+    reports must still be the return of the actions it returns, not of a rejected trial point
+    (from this start scipy's last value is off by 6e-10 relative, from the DP policy by 60 %)."""
+    from flexhdp.reference.adjoint import solve_open_loop
+    from flexhdp.reference.plants import PendulumPlant
+    from flexhdp.reference.swing_up import bang_bang_actions
+
+    env = make(PENDULUM)
+    task = env.unwrapped
+    reward = task.reward_function
+    sol = solve_open_loop(
+        PendulumPlant(task.params.as_array()),
+        task.initial_state,
+        reward.s_desired,
+        reward.Ws,
+        reward.Wa,
+        horizon=100,
+        action_low=[-3.0],
+        action_high=[3.0],
+        initial_guesses={"bang-bang": bang_bang_actions(task, 3, 14)},
+        maxiter=200,
+    )
+    got, _, _ = episode_return(env, sol.actions)
+    # the plant and the env step the same compiled kernel: equal up to the order of the sum
+    assert sol.objective == pytest.approx(got, rel=1e-12)
+    assert sol.starts["bang-bang"] == sol.objective

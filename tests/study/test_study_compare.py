@@ -330,3 +330,18 @@ def test_bad_alpha_exits_2(same, alpha, capsys):
         main(["compare", str(a), str(b), "--alpha", alpha])
     assert exc.value.code == 2
     assert "--alpha" in capsys.readouterr().err
+
+
+def test_a_key_left_out_compares_as_its_default():
+    """A config.toml written before a key existed equals one with the key at its default."""
+    from flexhdp.comparison.manifests import agent_config_differences
+    from flexhdp.config import config_to_dict, load_config
+
+    new = config_to_dict(load_config("paper-ffa"))
+    old = {**new, "agent": {k: v for k, v in new["agent"].items() if k != "weighting"}}
+    del old["evaluation_interval"]
+    assert agent_config_differences({"agents": {"a": old}}, {"agents": {"a": new}}, "a") == []
+    other = {**new, "agent": {**new["agent"], "weighting": "tricube"}}
+    assert agent_config_differences({"agents": {"a": old}}, {"agents": {"a": other}}, "a") == [
+        "agent.weighting"
+    ]

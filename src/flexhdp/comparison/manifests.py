@@ -15,6 +15,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from flexhdp.config import config_from_dict, config_to_dict
+
 __all__ = ["NOT_RECORDED", "agent_config_differences", "has_provenance", "provenance_differences"]
 
 NOT_RECORDED = "not recorded"
@@ -147,11 +149,24 @@ def agent_config_differences(
         return None
     if ca is None or cb is None:
         return None
-    fa, fb = _flatten(ca), _flatten(cb)
+    fa, fb = _flatten(_with_defaults(ca)), _flatten(_with_defaults(cb))
     return [k for k in sorted(set(fa) | set(fb)) if fa.get(k, _MISSING) != fb.get(k, _MISSING)]
 
 
 _MISSING = object()
+
+
+def _with_defaults(cfg: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``cfg`` with every key it leaves out at its default, where this version can read it.
+
+    A configuration written before a key existed then compares equal to one that gives the key
+    its default, which reproduces the older behaviour. One this version cannot read (a key it
+    does not know) is compared as written.
+    """
+    try:
+        return config_to_dict(config_from_dict(cfg))
+    except (TypeError, ValueError):
+        return cfg
 
 
 def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:

@@ -235,9 +235,12 @@ def solve_open_loop(
             )
         n_it += int(res.nit)
         n_ev += int(res.nfev)
-        starts[name] = -float(res.fun)
-        if best is None or -float(res.fun) > best[0]:
-            best = (-float(res.fun), name, res)
+        # the objective at the returned point: after an abnormal stop of the line search,
+        # res.fun can belong to a rejected trial point instead
+        value = -fun(np.clip(res.x, np.tile(low, horizon), np.tile(high, horizon)))[0]
+        starts[name] = value
+        if best is None or value > best[0]:
+            best = (value, name, res)
     assert best is not None
     objective, name, res = best
     actions = np.clip(res.x.reshape(horizon, n_a), low, high)

@@ -7,10 +7,14 @@ computed two independent ways:
   over the T steps on a fine (theta, thetadot) grid with a fine voltage grid. Its V_0(s_0) is an
   estimate of the optimum with a grid error; its one-step-lookahead policy, run on the exact
   plant, gives an action sequence with an achieved return.
-* **direct shooting** (:func:`flexhdp.reference.adjoint.solve_open_loop`): L-BFGS-B over the
-  T voltages with the adjoint gradient, on the compiled plant
-  (:class:`flexhdp.reference.plants.PendulumPlant`), started from the DP policy's sequence and
-  from two energy-pumping swing-ups (one each way), which need no grid at all.
+* **direct shooting** (:func:`flexhdp.reference.ilqr.solve_ilqr`): box-limited iterative LQR
+  over the T voltages on the compiled plant (:class:`flexhdp.reference.plants.PendulumPlant`),
+  started from the DP policy's sequence, from two energy-pumping swing-ups (one each way) and
+  from bang-bang guesses, which need no grid at all. Plain gradient descent on the voltages
+  (L-BFGS-B with the adjoint gradient, as for the quadrotor) does not move here: the optimal
+  path balances the pendulum upright for the last 2.25 s, where a change of an early voltage
+  grows about 1e10-fold, and its first line search fails. iLQR searches with feedback and
+  returns an open-loop sequence all the same.
 
 The optimum reported is the best *achieved* return (the shooting's best end point, which is
 never worse than its DP start). The DP value is the cross-check: the two come from different

@@ -41,6 +41,10 @@ def _episode_length(cfg: Mapping[str, Any]) -> int | None:
     return None if steps is None else int(steps)
 
 
+def _is_quadrotor(cfg: Mapping[str, Any]) -> bool:
+    return "Quadrotor" in str(cfg["env"]["id"])
+
+
 def attitude_section(
     root: Path, study: Mapping[str, Any], summaries: Sequence[AgentSummary]
 ) -> list[str]:
@@ -55,7 +59,9 @@ def attitude_section(
     if not path.is_file():
         return []
     stats = read_flight_stats(path)
-    if "max_abs_theta" not in stats:
+    # a pitch angle only on the quadrotor (the pendulum's theta is its swing angle)
+    vehicles = [a for a in summaries if _is_quadrotor(study["agents"][a.agent])]
+    if "max_abs_theta" not in stats or not vehicles:
         return []
     lines = [
         "## Flights that pitch past 80 degrees",
@@ -68,7 +74,7 @@ def attitude_section(
         "| Ended early (out of bounds) |",
         "|---|---|---|---|---|---|",
     ]
-    for a in summaries:
+    for a in vehicles:
         mask = (stats["agent"] == a.agent) & (stats["episode"] == a.episodes)
         if not np.any(mask):
             continue

@@ -127,8 +127,14 @@ def _header(
     wall = sum(float(x.get("wall_time_s", 0.0)) for x in sessions) if sessions else None
     last = sessions[-1] if sessions else {}
     episodes = {a.agent: a.episodes for a in summaries}
+    env_ids = sorted({str(study["agents"][a]["env"]["id"]) for a in s["agents"]})
+    title = (
+        "# Reproduction report: flexible vs static MLAC on the 2D quadrotor hover task"
+        if env_ids == ["flexhdp/Quadrotor2D-v0"]
+        else f"# Study report: {', '.join(s['agents'])} on {', '.join(env_ids)}"
+    )
     return [
-        "# Reproduction report: flexible vs static MLAC on the 2D quadrotor hover task",
+        title,
         "",
         f"{CITATION}, Section VI and Figures 6-9.",
         "",
