@@ -86,3 +86,17 @@ def test_parse_and_round_trip():
 def test_bad_objectives(text, match):
     with pytest.raises(ValueError, match=match):
         ObjectiveSpec.parse(text)
+
+
+def test_greedy_metric_scores_the_greedy_returns_of_the_window():
+    returns = np.arange(-100.0, 0.0)
+    greedy = np.full(100, np.nan)
+    greedy[-5:] = [-50.0, -40.0, -30.0, -20.0, -10.0]
+    result = _result(returns)
+    object.__setattr__(result, "greedy_returns", greedy)
+    spec = ObjectiveSpec.parse("greedy,window=5,trial_statistic=median")
+    assert spec.trial_score(result) == -30.0
+    assert "greedy return" in spec.describe()
+    # a window with an episode that was not evaluated is an error, not a silent NaN
+    with pytest.raises(ValueError, match="evaluation_interval must be 1"):
+        ObjectiveSpec.parse("greedy,window=6").trial_score(result)

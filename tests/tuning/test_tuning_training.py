@@ -268,3 +268,23 @@ def test_tuning_on_a_dask_cluster_gives_the_local_history(tmp_path, tiny_sfa, sm
     assert [(r.params, r.objective) for r in remote.records] == [
         (r.params, r.objective) for r in local.records
     ]
+
+
+def test_a_greedy_objective_gets_greedy_returns_and_others_skip_them(
+    tmp_path, tiny_sfa, small_sfa_space
+):
+    """The tuner measures the greedy return exactly when its objective reads it."""
+    space = load_space(small_sfa_space)
+    seen = []
+
+    def recording_trial(config, seed, *, record_episodes=None):
+        seen.append(config.evaluation_interval)
+        return run_trial(config, seed, record_episodes=record_episodes)
+
+    kw = {"evaluations": 1, "initial": 1, "trials": 1, "n_jobs": 1, "trial_fn": recording_trial}
+    greedy = tune_config(
+        tiny_sfa, space, tmp_path / "g", objective=ObjectiveSpec.parse("greedy,window=2"), **kw
+    )
+    assert seen == [1] and math.isfinite(greedy.records[0].objective)
+    tune_config(tiny_sfa, space, tmp_path / "r", objective=ObjectiveSpec(), **kw)
+    assert seen == [1, 0]

@@ -93,8 +93,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--objective",
         default="return",
         metavar="SPEC",
-        help="'return' (default) or 'abs_error:z=-10' (the original code's |z| error), with "
-        "options ',window=20,trial_statistic=mean,statistic=median'",
+        help="'return' (default), 'greedy' (the greedy return after each episode) or "
+        "'abs_error:z=-10' (the original code's |z| error), with options "
+        "',window=20,trial_statistic=mean,statistic=median'",
     )
     p.add_argument(
         "--xi", type=float, default=0.01, help="expected-improvement margin (default 0.01)"

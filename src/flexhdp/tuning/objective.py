@@ -27,7 +27,7 @@ from flexhdp.training import TrialResult
 
 __all__ = ["EvaluationOutcome", "ObjectiveSpec"]
 
-_METRICS = ("return", "abs_error")
+_METRICS = ("return", "abs_error", "greedy")
 _STATISTICS = ("mean", "median")
 
 
@@ -37,8 +37,10 @@ class ObjectiveSpec:
 
     Parameters
     ----------
-    metric : {"return", "abs_error"}
+    metric : {"return", "abs_error", "greedy"}
         ``"return"``: the episode return (sum of rho(s_t, a_t), spec §4).
+        ``"greedy"``: the greedy return measured after the episode (:mod:`flexhdp.evaluation`),
+        the policy's own quality; the tuner then measures it after every episode.
         ``"abs_error"``: minus the cumulative ``|s_t[state] - target|`` over the visited
         states of an episode (the author's BO objective with ``state="z"``); needs the window's
         trajectories, which the tuner asks training to record.
@@ -128,11 +130,10 @@ class ObjectiveSpec:
 
     def describe(self) -> str:
         """One line for summaries, e.g. 'median over trials of the mean return, last 20 ep.'."""
-        what = (
-            "return"
-            if self.metric == "return"
-            else f"-sum |{self.state} - ({self.target:g})| per episode"
-        )
+        what = {
+            "return": "return",
+            "greedy": "greedy return (after each episode)",
+        }.get(self.metric, f"-sum |{self.state} - ({self.target:g})| per episode")
         return (
             f"{self.statistic} over trials of the {self.trial_statistic} {what} "
             f"over the last {self.window} episodes (maximised)"
@@ -152,6 +153,15 @@ class ObjectiveSpec:
         n = returns.shape[0]
         if self.metric == "return":
             return returns[max(0, n - self.window) :]
+        if self.metric == "greedy":
+            greedy = np.asarray(result.greedy_returns, dtype=np.float64)[max(0, n - self.window) :]
+            if np.isnan(greedy).any():
+                raise ValueError(
+                    "The 'greedy' objective needs a greedy return after each of the last "
+                    f"{self.window} episodes; the trial measured none after some "
+                    "(evaluation_interval must be 1)."
+                )
+            return greedy
         # TrialResult.trajectories is keyed by 1-based episode numbers.
         episodes = range(max(1, n - self.window + 1), n + 1)
         names = tuple(result.state_names)

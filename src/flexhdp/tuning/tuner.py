@@ -302,8 +302,9 @@ def tuning_settings(
     check_int(seed, "seed", "tune_config", low=0)
     space.validate_for(config)
     start = space.values_in(config) if use_start else None
-    # The objective reads training returns only, which the greedy evaluation does not change
-    # (flexhdp.evaluation): its interval is not a setting, and the tuner's trials skip it.
+    # The greedy evaluation changes no training return (flexhdp.evaluation), and the tuner
+    # measures it after every episode exactly when the objective reads it: the interval of
+    # the configuration is not a setting.
     evaluated = config_to_dict(config)
     evaluated.pop("evaluation_interval", None)
     # Keys added to the schema after a history format was fixed are left out at their
@@ -391,8 +392,10 @@ def tune_config(
     out = Path(out_dir)
     history = TuningHistory(out / HISTORY_FILE, settings)
     write_space(space, out / SPACE_FILE)
+    # the greedy evaluation only where the objective reads it (see tuning_settings)
+    interval = 1 if objective.metric == "greedy" else 0
     evaluate = make_training_evaluator(
-        dataclasses.replace(config, evaluation_interval=0),  # see tuning_settings
+        dataclasses.replace(config, evaluation_interval=interval),
         space,
         objective,
         evaluation_seeds(seed, trials),

@@ -1,0 +1,70 @@
+"""Frozen greedy flight against a flight without exploration but with learning on.
+
+For the first N trials of a preset on root seed 7001 (the seeds of the robustness studies), train
+as `flexhdp reproduce` does, then fly once more from s0 twice from the final policy: frozen (the
+greedy return of `flexhdp.evaluation`) and with learning on but no exploration (on a copy of the
+agent). It separates what exploration and what online learning contribute to a training return.
+
+    python docs/results/robustness/diagnostics/learning_on.py paper-ffa 12
+
+Output of that command: learning_on.txt beside this file.
+"""
+
+from __future__ import annotations
+
+import copy
+import sys
+import zlib
+
+import numpy as np
+
+from flexhdp.config import load_config
+from flexhdp.training import _build, _child, make_env, train  # run_trial's own seed scheme
+
+cfg = load_config(sys.argv[1] if len(sys.argv) > 1 else "paper-ffa")
+n_trials = int(sys.argv[2]) if len(sys.argv) > 2 else 12
+rows = []
+for t in range(n_trials):
+    seed = np.random.SeedSequence(7001, spawn_key=(zlib.crc32(cfg.name.encode()), t))
+    env, eval_env = make_env(cfg), make_env(cfg)
+    eval_seed = int(_child(seed, 3).generate_state(1)[0])
+    _, curriculum, agent = _build(cfg, env, np.random.default_rng(_child(seed, 0)))
+    result = train(
+        agent,
+        env,
+        curriculum,
+        cfg.episodes,
+        np.random.default_rng(_child(seed, 1)),
+        env_seed=int(_child(seed, 2).generate_state(1)[0]),
+        evaluation_env=eval_env,
+        evaluation_interval=cfg.episodes,
+        evaluation_seed=eval_seed,
+    )
+    learner = copy.deepcopy(agent)
+    learner.exploration_interval = 10**9  # never perturbed
+    learner.start_episode()
+    s, _ = eval_env.reset(seed=eval_seed)
+    total = 0.0
+    while True:
+        a = learner.act(s)
+        s_next, _, terminated, truncated, _ = eval_env.step(a)
+        total += learner.learn(s, a, a, s_next)
+        if terminated:  # the out-of-bounds step counts, as in training
+            a = learner.act(s_next)
+            total += learner.learn(s_next, a, a, learner.task.transition(s_next, a))
+            break
+        if truncated:
+            break
+        s = s_next
+    rows.append((result.returns[-1], result.greedy_returns[-1], total))
+    print(
+        f"trial {t}: final training {rows[-1][0]:.0f}, frozen {rows[-1][1]:.0f}, "
+        f"learning without exploration {total:.0f}",
+        flush=True,
+    )
+r = np.array(rows)
+print("medians: training %.0f, frozen %.0f, learning without exploration %.0f" % tuple(np.median(r, 0)))
+print(
+    "worse than doing nothing (-750): frozen %d, learning without exploration %d, of %d"
+    % ((r[:, 1] < -750).sum(), (r[:, 2] < -750).sum(), len(r))
+)
