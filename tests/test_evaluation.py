@@ -119,3 +119,20 @@ def test_evaluation_leaves_the_training_unchanged() -> None:
 def test_evaluation_interval_is_checked() -> None:
     with pytest.raises(ValueError, match=r"evaluation_interval.*-1"):
         apply_overrides(load_config("paper-ffa"), ["evaluation_interval=-1"])
+
+
+def test_train_refuses_an_evaluation_env_that_is_not_one() -> None:
+    from flexhdp.mlac import Curriculum
+    from flexhdp.training import train
+
+    cfg = _short_ffa()
+    env = gym.make(cfg.env.id, disable_env_checker=True, **cfg.env.kwargs)
+    task = TaskSpec.from_env(env)
+    curriculum = Curriculum(cfg.curriculum, task)
+    agent = MLACAgent(
+        task, cfg.agent, curriculum.states, curriculum.actions, np.random.default_rng(0)
+    )
+    with pytest.raises(TypeError, match="evaluation_env"):
+        train(agent, env, curriculum, 2, np.random.default_rng(1), evaluation_env="env")
+    with pytest.raises(ValueError, match=r"evaluation_interval.*>= 0.*-2"):
+        train(agent, env, curriculum, 2, np.random.default_rng(1), evaluation_interval=-2)

@@ -126,6 +126,8 @@ def train(
     if built_for != names:
         fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
     check_int(evaluation_interval, "evaluation_interval", "train", low=0)
+    if evaluation_env is not None:
+        check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
     record = {int(e) for e in record_episodes}
     evaluate = (
         evaluation_episodes(episodes, evaluation_interval) if evaluation_env is not None else ()

@@ -6,9 +6,19 @@ Given the k neighbours a search found (:mod:`flexhdp.llr.kernels`), :func:`local
 affine model on their physical inputs (eq. 10, :mod:`flexhdp.llr._linalg`) and evaluates it at
 the query: the prediction, saturated to the output bounds, and its Jacobian with respect to the
 base inputs, by the chain rule through the derived features. The switches of the fit
-(:func:`flexhdp.llr.kernels.fit_settings`) are applied here: the neighbours' weights
-(:func:`neighbour_weights`), the test of Grondman's robust mode (:func:`outside_neighbours`) and
-the conditioned fit.
+(:func:`flexhdp.llr.kernels.fit_settings`), each off by default (the paper's fit), are applied
+here:
+
+- weighting ``TRICUBE``: the neighbours are weighted by the tricube kernel of their key
+  distance, ``(1 - (d / d_k)^3)^3`` with ``d_k`` the k-th neighbour's distance (LOESS, Cleveland
+  1979), so that the far edge of the neighbourhood counts less (:func:`neighbour_weights`);
+- extrapolation ``NEAREST``: a query outside the box the neighbours' features span gets the
+  nearest neighbour's output and a zero Jacobian, Grondman's "robust" LLR: no linear
+  extrapolation from a neighbour set on one side (:func:`outside_neighbours`; applied by the
+  query kernel before any fit);
+- a finite ``max_condition``: the slopes are fitted on the centred keys with a truncated SVD
+  (:func:`flexhdp.llr._linalg.centred_fit`), so that a direction the neighbours do not span gets
+  no slope.
 """
 
 from __future__ import annotations

@@ -9,22 +9,10 @@ the local affine model on the physical inputs of the neighbours (eq. 9-11, fitte
 :mod:`flexhdp.llr._linalg`): the saturated prediction and the Jacobian d y_hat / d x_q. The search
 and the fit meet only in the neighbour indices, so another exact search gives the same model.
 
-Three switches of the fit, each off by default (the paper's fit), make it robust where the
-neighbour set is poor:
-
-- weighting ``TRICUBE``: the neighbours are weighted by the tricube kernel of their key
-  distance, ``(1 - (d / d_k)^3)^3`` with ``d_k`` the k-th neighbour's distance (LOESS, Cleveland
-  1979), so that the far edge of the neighbourhood counts less;
-- extrapolation ``NEAREST``: a query outside the box the neighbours' inputs span (in any input)
-  gets the nearest neighbour's output and a zero Jacobian, Grondman's "robust" LLR: no linear
-  extrapolation from a neighbour set on one side;
-- a finite ``max_condition``: the slopes are fitted on the centred keys with a truncated SVD
-  (:func:`flexhdp.llr._linalg.centred_fit`), so that a direction the neighbours do not span gets
-  no slope.
-
-One
-insertion is one call of :func:`try_insert`, which applies the insertion rule of Sec. III.D and
-writes the sample.
+The fit's robustness switches (weights, Grondman's nearest-neighbour mode outside the
+neighbours' box, the conditioning guard; :func:`fit_settings`) are applied by
+:mod:`flexhdp.llr._local_model`, each off by default. One insertion is one call of
+:func:`try_insert`, which applies the insertion rule of Sec. III.D and writes the sample.
 
 The kernels take their arguments as a few records, each a plain tuple built by one function of this
 module (the index's by :mod:`flexhdp.llr._index`), whose parameters name the fields in order; a
@@ -107,7 +95,6 @@ BAD_QUERY = -3
 SampleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 FeatureMap = tuple[np.ndarray, np.ndarray]
 FitSettings = tuple[int, bool, float, np.ndarray, int, int, float]
-
 InsertSettings = tuple[int, float, np.ndarray]
 
 
