@@ -63,8 +63,13 @@ for t in range(n_trials):
         flush=True,
     )
 r = np.array(rows)
-print("medians: training %.0f, frozen %.0f, learning without exploration %.0f" % tuple(np.median(r, 0)))
+train_med, frozen_med, learning_med = np.median(r, axis=0)
 print(
-    "worse than doing nothing (-750): frozen %d, learning without exploration %d, of %d"
-    % ((r[:, 1] < -750).sum(), (r[:, 2] < -750).sum(), len(r))
+    f"medians: training {train_med:.0f}, frozen {frozen_med:.0f}, "
+    f"learning without exploration {learning_med:.0f}"
+)
+frozen_bad, learning_bad = int((r[:, 1] < -750).sum()), int((r[:, 2] < -750).sum())
+print(
+    f"worse than doing nothing (-750): frozen {frozen_bad}, "
+    f"learning without exploration {learning_bad}, of {len(r)}"
 )
