@@ -6,29 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from _lq_oracle import lq_solution
 
 from flexhdp.envs import MotorPendulumEnv, Quadrotor2DEnv
 from flexhdp.reference import FunctionPlant, LinearPlant, PendulumPlant, solve_ilqr
 from flexhdp.reference.swing_up import bang_bang_actions, energy_pump_actions, swing_up_optimum
-
-
-def _lq_solution(A, B, s0, s_des, W, R, horizon):
-    """Closed-form maximiser of -1/2 sum_t (e_t' W e_t + a_t' R a_t): a linear system."""
-    n_s, n_a = B.shape
-    G = np.zeros((horizon * n_s, horizon * n_a))
-    h = np.zeros(horizon * n_s)
-    power = np.eye(n_s)
-    for t in range(horizon):
-        h[t * n_s : (t + 1) * n_s] = power @ s0
-        power = A @ power
-        for k in range(t):
-            G[t * n_s : (t + 1) * n_s, k * n_a : (k + 1) * n_a] = (
-                np.linalg.matrix_power(A, t - 1 - k) @ B
-            )
-    Wb = np.kron(np.eye(horizon), np.diag(W))
-    Rb = np.kron(np.eye(horizon), np.diag(R))
-    a = np.linalg.solve(G.T @ Wb @ G + Rb, G.T @ Wb @ (np.tile(s_des, horizon) - h))
-    return a.reshape(horizon, n_a)
 
 
 def test_linear_quadratic_problem_matches_the_closed_form():
@@ -37,7 +19,7 @@ def test_linear_quadratic_problem_matches_the_closed_form():
     B = np.array([[0.5 * dt**2], [dt]])
     s0, s_des = np.array([1.0, 0.0]), np.array([0.0, 0.0])
     W, R = np.array([10.0, 1.0]), np.array([0.5])
-    expected = _lq_solution(A, B, s0, s_des, W, R, 15)
+    expected = lq_solution(A, B, s0, s_des, W, R, 15)
     sol = solve_ilqr(
         LinearPlant(A, B),
         s0,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _lq_oracle import lq_solution
 
 from flexhdp.envs.quadrotor2d import paper_reward
 from flexhdp.envs.quadrotor_params import QuadrotorParams
@@ -17,26 +18,6 @@ from flexhdp.reference import (
 )
 
 
-def _lq_solution(A, B, s0, s_des, W, R, horizon):
-    """Closed-form maximiser of -1/2 sum_t (e_t' W e_t + a_t' R a_t): a linear system."""
-    n_s, n_a = B.shape
-    G = np.zeros((horizon * n_s, horizon * n_a))
-    h = np.zeros(horizon * n_s)
-    power = np.eye(n_s)
-    for t in range(horizon):
-        h[t * n_s : (t + 1) * n_s] = power @ s0
-        power = A @ power
-        for k in range(t):
-            G[t * n_s : (t + 1) * n_s, k * n_a : (k + 1) * n_a] = (
-                np.linalg.matrix_power(A, t - 1 - k) @ B
-            )
-    Wb = np.kron(np.eye(horizon), np.diag(W))
-    Rb = np.kron(np.eye(horizon), np.diag(R))
-    target = np.tile(s_des, horizon) - h
-    a = np.linalg.solve(G.T @ Wb @ G + Rb, G.T @ Wb @ target)
-    return a.reshape(horizon, n_a)
-
-
 def test_linear_quadratic_problem_matches_the_closed_form():
     dt = 0.1
     A = np.array([[1.0, dt], [0.0, 1.0]])  # double integrator
@@ -44,7 +25,7 @@ def test_linear_quadratic_problem_matches_the_closed_form():
     s0, s_des = np.array([1.0, 0.0]), np.array([0.0, 0.0])
     W, R = np.array([10.0, 1.0]), np.array([0.5])
     horizon = 15
-    expected = _lq_solution(A, B, s0, s_des, W, R, horizon)
+    expected = lq_solution(A, B, s0, s_des, W, R, horizon)
     sol = solve_open_loop(
         LinearPlant(A, B), s0, s_des, W, R, horizon=horizon, action_low=[-1e3], action_high=[1e3]
     )
