@@ -46,10 +46,12 @@ def optimiser_random_state(seed: int, index: int) -> np.random.RandomState:
     return np.random.RandomState(np.random.MT19937(sequence))
 
 
-def _pbounds(space: SearchSpace) -> dict[str, tuple[float, float] | tuple[int, int, type]]:
-    out: dict[str, tuple[float, float] | tuple[int, int, type]] = {}
+def _pbounds(space: SearchSpace) -> dict[str, tuple[Any, ...]]:
+    out: dict[str, tuple[Any, ...]] = {}
     for p in space.parameters:
-        if p.is_library_int:
+        if p.is_choice:
+            out[p.name] = p.choices  # bayes_opt's categorical parameter, one-hot in the kernel
+        elif p.is_library_int:
             out[p.name] = (int(p.low), int(p.high), int)
         else:
             lo, hi = p.bounds
@@ -74,7 +76,13 @@ def _build(space: SearchSpace, random_state: np.random.RandomState, xi: float) -
             verbose=0,
             allow_duplicate_points=False,
         )
-    ranges = np.diff(space.bounds, axis=1)[:, 0]
+    # One length scale per kernel input: a choice of n settings is n one-hot inputs of range 1.
+    ranges = np.concatenate(
+        [
+            np.ones(len(p.choices)) if p.is_choice else np.diff([p.bounds])[0]
+            for p in space.parameters
+        ]
+    )
     kernel = ConstantKernel(1.0, (1e-2, 1e3)) * Matern(
         length_scale=ranges,
         length_scale_bounds=np.column_stack([1e-2 * ranges, 1e2 * ranges]),
@@ -85,16 +93,29 @@ def _build(space: SearchSpace, random_state: np.random.RandomState, xi: float) -
     return optimizer
 
 
-def _library_params(space: SearchSpace, x: NDArray[np.float64]) -> dict[str, float]:
-    return {name: float(u) for name, u in zip(space.names, x, strict=True)}
+def _library_params(space: SearchSpace, x: NDArray[np.float64]) -> dict[str, float | str]:
+    """Search coordinates as ``bayes_opt`` takes them: a choice by its name, the rest as floats."""
+    return {
+        p.name: p.choices[int(u)] if p.is_choice else float(u)
+        for p, u in zip(space.parameters, x, strict=True)
+    }
+
+
+def _coordinates(space: SearchSpace, point: Mapping[str, Any]) -> NDArray[np.float64]:
+    """Search coordinates of a ``bayes_opt`` point (a choice comes back as its name)."""
+    return np.array(
+        [
+            p.to_coordinate(point[p.name]) if p.is_choice else float(point[p.name])
+            for p in space.parameters
+        ]
+    )
 
 
 def propose_random(space: SearchSpace, random_state: np.random.RandomState) -> dict[str, Value]:
     """A uniform random point in search coordinates (log-uniform for log parameters)."""
     optimizer = _build(space, random_state, xi=0.0)
     point = optimizer.random_sample(1)[0]
-    x = np.array([float(point[name]) for name in space.names])
-    return space.from_coordinates(x)
+    return space.from_coordinates(_coordinates(space, point))
 
 
 def _key(space: SearchSpace, params: Mapping[str, Value]) -> tuple[float, ...]:
@@ -158,7 +179,7 @@ def propose_expected_improvement(
         # busy machine), and a fixed thread count keeps the proposals bit-reproducible.
         warnings.simplefilter("ignore")
         suggestion = optimizer.suggest()
-    proposal = space.from_coordinates(np.array([float(suggestion[n]) for n in space.names]))
+    proposal = space.from_coordinates(_coordinates(space, suggestion))
     for _ in range(_MAX_REDRAWS):
         if _key(space, proposal) not in seen:
             break

@@ -23,11 +23,21 @@ A space is written in TOML as an array of ``[[parameter]]`` tables::
     low = 0.01
     high = 1.0
     log = true                       # optional, default false
+
+    [[parameter]]
+    key = "agent.extrapolation"      # a switch: one of a few named settings
+    type = "choice"
+    choices = ["linear", "nearest"]
+
+A ``"choice"`` parameter has no bounds. Its search coordinate is the index of the choice, and the
+optimisation library encodes it one-hot (``bayes_opt``'s categorical parameter), so the Gaussian
+process assumes no order among the choices.
 """
 
 from __future__ import annotations
 
 import difflib
+import json
 import math
 import tomllib
 import typing
@@ -51,11 +61,11 @@ __all__ = [
     "load_space",
 ]
 
-Value = int | float
+Value = int | float | str
 
-_PARAMETER_FIELDS = frozenset({"name", "key", "keys", "type", "low", "high", "log"})
+_PARAMETER_FIELDS = frozenset({"name", "key", "keys", "type", "low", "high", "log", "choices"})
 _SPACE_FIELDS = frozenset({"description", "parameter"})
-_TYPES = ("float", "int")
+_TYPES = ("float", "int", "choice")
 
 
 def _is_int(value: object) -> bool:
@@ -77,11 +87,14 @@ class Parameter:
     keys : tuple of str
         Dotted configuration keys that all receive the searched value.
     low, high : int or float
-        Inclusive bounds, ``low < high``, in the unit of the configuration value.
-    type : {"float", "int"}
-        Value type; it must match the type of the configuration value.
+        Inclusive bounds, ``low < high``, in the unit of the configuration value. For a
+        ``"choice"`` they are the first and last index, ``0`` and ``len(choices) - 1``.
+    type : {"float", "int", "choice"}
+        Value type; it must match the type of the configuration value (a str for a choice).
     log : bool
         Search ``log10(value)`` uniformly instead of the value (``low > 0`` required).
+    choices : tuple of str
+        The settings of a ``"choice"`` parameter (at least two, distinct); empty otherwise.
     """
 
     name: str
@@ -90,6 +103,7 @@ class Parameter:
     high: Value
     type: str = "float"
     log: bool = False
+    choices: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         check_name(self.name, "name", "a search-space parameter")
@@ -110,13 +124,17 @@ class Parameter:
             fail("keys", who, "a list without a repeated key", list(self.keys))
         check_choice(self.type, "type", who, _TYPES)
         object.__setattr__(self, "log", check_bool(self.log, "log", who))
+        if self.type == "choice":
+            self._check_choices(who)
+        elif self.choices:
+            fail("choices", who, "no choices unless type = 'choice'", list(self.choices))
         # The checks return plain ints or floats, so equality and the fingerprint do not depend
         # on whether TOML spelled a real bound as an integer.
         for bound in ("low", "high"):
             value = getattr(self, bound)
             checked = (
                 check_int(value, bound, who)
-                if self.type == "int"
+                if self.type in ("int", "choice")
                 else check_real(value, bound, who)
             )
             object.__setattr__(self, bound, checked)
@@ -125,12 +143,31 @@ class Parameter:
         if self.log and self.low <= 0:
             fail("low", who, "> 0 on a log scale", self.low)
 
+    def _check_choices(self, who: str) -> None:
+        choices = self.choices
+        if (
+            not isinstance(choices, tuple)
+            or len(choices) < 2
+            or not all(isinstance(c, str) and c for c in choices)
+            or len(set(choices)) != len(choices)
+        ):
+            fail("choices", who, "a list of at least two distinct non-empty str", choices)
+        if self.log:
+            fail("log", who, "false for a 'choice' parameter", self.log)
+        if (self.low, self.high) != (0, len(choices) - 1):
+            fail("low", who, f"the index bounds (0, {len(choices) - 1})", (self.low, self.high))
+
     # -- search coordinates ----------------------------------------------------------------
 
     @property
     def is_library_int(self) -> bool:
         """True when the optimisation library handles the parameter as an integer."""
         return self.type == "int" and not self.log
+
+    @property
+    def is_choice(self) -> bool:
+        """True for a ``"choice"`` parameter (categorical in the optimisation library)."""
+        return self.type == "choice"
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -142,16 +179,24 @@ class Parameter:
     def to_value(self, coordinate: float) -> Value:
         """Map a search coordinate to the configuration value (rounded, clipped to the bounds)."""
         raw = 10.0**coordinate if self.log else float(coordinate)
+        if self.is_choice:
+            return self.choices[int(min(max(round(raw), 0), len(self.choices) - 1))]
         if self.type == "int":
             return int(min(max(round(raw), self.low), self.high))
         return float(min(max(raw, self.low), self.high))
 
     def to_coordinate(self, value: Value) -> float:
         """Map a configuration value to its search coordinate."""
+        if self.is_choice:
+            return float(self.choices.index(str(value)))
         return math.log10(value) if self.log else float(value)
 
     def check_value(self, value: object) -> Value:
         """Validate one value of this parameter (from a history file or a start point)."""
+        if self.is_choice:
+            if not isinstance(value, str) or value not in self.choices:
+                fail(self.name, "the search space", f"one of {list(self.choices)}", value)
+            return str(value)
         ok = _is_int(value) if self.type == "int" else _is_real(value)
         number = typing.cast(float, value)
         if not ok or not (self.low <= number <= self.high):
@@ -163,10 +208,19 @@ class Parameter:
         """The TOML literal of ``value`` as :func:`flexhdp.config.apply_overrides` parses it."""
         # The repr of a float always has a fraction or an exponent ("0.01", "1e-05"), so TOML
         # reads it back as the same float, never as an int.
+        if self.is_choice:
+            return json.dumps(str(value))  # a TOML basic string for these plain names
         return str(int(value)) if self.type == "int" else repr(float(value))
 
     def to_dict(self) -> dict[str, Any]:
         """TOML-serialisable form (the inverse of :meth:`SearchSpace.from_dict`)."""
+        if self.is_choice:
+            return {
+                "name": self.name,
+                "keys": list(self.keys),
+                "type": self.type,
+                "choices": list(self.choices),
+            }
         return {
             "name": self.name,
             "keys": list(self.keys),
@@ -330,7 +384,7 @@ class SearchSpace:
                     # Before a bound is applied: a float bound at an int key would fail there
                     # without saying that the declared type is what is wrong.
                     _check_type(p, key, current)
-                for bound in (p.low, p.high):
+                for bound in p.choices or (p.low, p.high):
                     try:
                         applied = apply_overrides(config, [f"{key}={p.literal(bound)}"])
                     except (ValueError, TypeError, KeyError) as exc:
@@ -354,12 +408,14 @@ def _value_at(config: ExperimentConfig, key: str) -> Any:
 def _check_type(p: Parameter, key: str, value: object) -> None:
     """The declared type of ``p`` must be the type of the config's value at ``key``."""
     who = f"search-space parameter {p.name!r}"
-    if _is_int(value):
+    if isinstance(value, str):
+        held = "choice"
+    elif _is_int(value):
         held = "int"
     elif isinstance(value, float | np.floating):
         held = "float"
     else:
-        fail("keys", who, "keys of numeric configuration values", key, TypeError)
+        fail("keys", who, "keys of numeric or str configuration values", key, TypeError)
     if held != p.type:
         fail("type", who, f"{held!r}, the type of {key!r} = {value!r}", p.type, TypeError)
 
@@ -399,6 +455,28 @@ def _parameter_from_dict(entry: object, *, where: str) -> Parameter:
         if len(keys) != 1:
             raise ValueError(f"The {where} sets several keys and must therefore have a 'name'.")
         name = keys[0]
+    if entry.get("type") == "choice":
+        for field in ("low", "high", "log"):
+            if field in entry:
+                raise ValueError(
+                    f"The {where} ({name!r}) is a 'choice' and takes 'choices', not {field!r}."
+                )
+        choices_raw = entry.get("choices")
+        if not isinstance(choices_raw, list):
+            raise ValueError(
+                f"The {where} ({name!r}) must give its settings as 'choices', a list of str. "
+                f"Got {choices_raw!r} instead."
+            )
+        return Parameter(
+            name=name,
+            keys=keys,
+            low=0,
+            high=max(len(choices_raw) - 1, 0),
+            type="choice",
+            choices=tuple(choices_raw),
+        )
+    if "choices" in entry:
+        raise ValueError(f"The {where} ({name!r}) takes 'choices' only with type = 'choice'.")
     for field in ("low", "high"):
         if field not in entry:
             raise ValueError(f"The {where} ({name!r}) must give the bound {field!r}.")
