@@ -16,6 +16,7 @@ from flexhdp.argtypes import int_at_least, jobs
 from flexhdp.config import ExperimentConfig, apply_overrides, load_config
 from flexhdp.errors import InputError
 from flexhdp.tuning import (
+    WARPS,
     AgentSetup,
     ObjectiveSpec,
     SearchSpace,
@@ -99,6 +100,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--xi", type=float, default=0.01, help="expected-improvement margin (default 0.01)"
+    )
+    p.add_argument(
+        "--warp",
+        choices=WARPS,
+        default="none",
+        help="fit the Gaussian process to the objective itself ('none', default) or to "
+        "sign(y) log(1 + |y|) ('symlog'), for heavy-tailed returns",
     )
     p.add_argument(
         "--no-start",
@@ -221,6 +229,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": seed,
         "use_start": not args.no_start,
         "xi": args.xi,
+        "warp": args.warp,
         "n_jobs": args.jobs,
         "backend": backend,
         "scheduler": args.scheduler,

@@ -10,6 +10,7 @@ can tune several agents under the same goal and budget (:func:`tune_fair`).
 from flexhdp.tuning.convergence import plot_convergence
 from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
+from flexhdp.tuning.optimiser import WARPS
 from flexhdp.tuning.protocol import AgentSetup, tune_fair
 from flexhdp.tuning.space import (
     Parameter,
@@ -21,6 +22,7 @@ from flexhdp.tuning.space import (
 from flexhdp.tuning.tuner import evaluation_seeds, tune, tune_config, tune_function
 
 __all__ = [
+    "WARPS",
     "AgentSetup",
     "EvaluationOutcome",
     "EvaluationRecord",

@@ -104,9 +104,7 @@ def summary_lines(
     for p in space.parameters:
         scale = ", log" if p.log else ""
         span = " / ".join(p.choices) if p.is_choice else f"[{_fmt(p.low)}, {_fmt(p.high)}]{scale}"
-        lines.append(
-            f"| {p.name} | {current[p.name]} | {_fmt(best.params[p.name])} | {span} |"
-        )
+        lines.append(f"| {p.name} | {current[p.name]} | {_fmt(best.params[p.name])} | {span} |")
     return lines
 
 

@@ -12,6 +12,13 @@ Every proposal is a *pure function* of the registered history, the tuning seed a
 the evaluation: a fresh optimiser is built for each proposal, the history is registered into it,
 and its random state is derived from ``SeedSequence(seed, spawn_key=(1, index))``. A tuning run
 that is killed and started again therefore proposes exactly what an uninterrupted run would have.
+
+The returns of a learning agent are heavy-tailed: one candidate that crashes the vehicle scores
+-15,000 where good ones score -200 to -400. A Gaussian process fitted to such values spends its
+amplitude on the crashes and sees no structure among the good candidates. The ``"symlog"`` warp
+fits the process to ``sign(y) log(1 + |y|)`` instead: a monotone map, so the best candidate is
+the same, but -400 and -300 now differ by as much as -15,000 and -11,000 do. The margin ``xi``
+is then in warped units (0.01 is about 1 % of a return).
 """
 
 from __future__ import annotations
@@ -27,7 +34,16 @@ from threadpoolctl import threadpool_limits
 
 from flexhdp.tuning.space import SearchSpace, Value
 
-__all__ = ["optimiser_random_state", "propose_expected_improvement", "propose_random"]
+__all__ = [
+    "WARPS",
+    "optimiser_random_state",
+    "propose_expected_improvement",
+    "propose_random",
+    "warp_objective",
+]
+
+#: Maps of the objective the Gaussian process may be fitted to (see the module docstring).
+WARPS = ("none", "symlog")
 
 #: spawn_key stream of the optimiser's random states (the trial seeds use stream 0).
 OPTIMISER_STREAM = 1
@@ -44,6 +60,13 @@ def optimiser_random_state(seed: int, index: int) -> np.random.RandomState:
     """
     sequence = np.random.SeedSequence(seed, spawn_key=(OPTIMISER_STREAM, index))
     return np.random.RandomState(np.random.MT19937(sequence))
+
+
+def warp_objective(value: float, warp: str) -> float:
+    """The value the Gaussian process is fitted to for objective ``value``."""
+    if warp == "symlog":
+        return math.copysign(math.log1p(abs(value)), value)
+    return value
 
 
 def _pbounds(space: SearchSpace) -> dict[str, tuple[Any, ...]]:
@@ -129,6 +152,7 @@ def propose_expected_improvement(
     random_state: np.random.RandomState,
     *,
     xi: float = 0.01,
+    warp: str = "none",
 ) -> dict[str, Value]:
     """The maximiser of expected improvement given the evaluated points.
 
@@ -144,7 +168,9 @@ def propose_expected_improvement(
     random_state : numpy.random.RandomState
         Drives the GP hyper-parameter restarts and the acquisition search.
     xi : float
-        Expected-improvement margin, in objective units (``bayes_opt``'s ``xi``).
+        Expected-improvement margin, in units of the warped objective (``bayes_opt``'s ``xi``).
+    warp : {"none", "symlog"}
+        The map of the objective the Gaussian process is fitted to.
 
     Returns
     -------
@@ -168,7 +194,7 @@ def propose_expected_improvement(
         if key in seen:
             continue
         seen.add(key)
-        target = value if math.isfinite(value) else worst
+        target = warp_objective(value if math.isfinite(value) else worst, warp)
         with warnings.catch_warnings():
             # Coordinates of clipped log values may sit an ulp outside the bounds.
             warnings.simplefilter("ignore")

@@ -58,6 +58,7 @@ def tune_fair(
     seed: int = 0,
     use_start: bool = True,
     xi: float = 0.01,
+    warp: str = "none",
     n_jobs: int = -1,
     backend: str = "loky",
     scheduler: str | None = None,
@@ -71,7 +72,7 @@ def tune_fair(
         At least two agents; names become sub-directories of ``out_dir``.
     out_dir : str or Path
         Output directory.
-    objective, evaluations, initial, trials, seed, use_start, xi, n_jobs, backend, scheduler
+    objective, evaluations, initial, trials, seed, use_start, xi, warp, n_jobs, backend, scheduler
         Shared by all agents; see :func:`flexhdp.tuning.tune_config`.
     log : callable, optional
         Receives progress lines.
@@ -109,6 +110,7 @@ def tune_fair(
             initial=initial,
             use_start=use_start,
             xi=xi,
+            warp=warp,
         )
         TuningHistory.check(out / name / HISTORY_FILE, settings)
     results: dict[str, TuningResult] = {}
@@ -126,6 +128,7 @@ def tune_fair(
             seed=seed,
             use_start=use_start,
             xi=xi,
+            warp=warp,
             n_jobs=n_jobs,
             backend=backend,
             scheduler=scheduler,

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from flexhdp._validation import check_int, check_real
+from flexhdp._validation import check_choice, check_int, check_real
 from flexhdp.config import ExperimentConfig, config_to_dict
 from flexhdp.experiment.parallel import map_trials
 from flexhdp.tuning.convergence import plot_convergence
@@ -36,6 +36,7 @@ from flexhdp.tuning.export import write_best_preset, write_space, write_summary
 from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
 from flexhdp.tuning.optimiser import (
+    WARPS,
     optimiser_random_state,
     propose_expected_improvement,
     propose_random,
@@ -84,6 +85,7 @@ def propose(
     initial: int,
     start: Mapping[str, Value] | None,
     xi: float,
+    warp: str = "none",
 ) -> tuple[dict[str, Value], str]:
     """The candidate of evaluation ``index`` and how it was proposed.
 
@@ -105,6 +107,7 @@ def propose(
         [r.objective for r in records[:index]],
         rs,
         xi=xi,
+        warp=warp,
     )
     return params, "expected-improvement"
 
@@ -119,6 +122,7 @@ def tune(
     seed: int = 0,
     start: Mapping[str, Value] | None = None,
     xi: float = 0.01,
+    warp: str = "none",
     on_evaluation: Callable[[EvaluationRecord, TuningHistory], None] | None = None,
 ) -> TuningResult:
     """Run (or continue) Bayesian optimisation until the history has ``evaluations`` entries.
@@ -141,7 +145,10 @@ def tune(
     start : dict, optional
         Evaluate this assignment first (the preset's own values).
     xi : float
-        Expected-improvement margin in objective units.
+        Expected-improvement margin, in units of the warped objective.
+    warp : {"none", "symlog"}
+        The map of the objective the Gaussian process is fitted to
+        (:func:`flexhdp.tuning.optimiser.warp_objective`).
     on_evaluation : callable, optional
         Called after each new evaluation has been written.
 
@@ -153,13 +160,21 @@ def tune(
     check_int(initial, "initial", "tune", low=0)
     check_int(seed, "seed", "tune", low=0)
     check_real(xi, "xi", "tune", low=0.0)
+    check_choice(warp, "warp", "tune", WARPS)
     for record in history.records:
         space.check_params(record.params)
     new = 0
     while len(history) < evaluations:
         index = len(history)
         params, source = propose(
-            space, history.records, index, seed=seed, initial=initial, start=start, xi=xi
+            space,
+            history.records,
+            index,
+            seed=seed,
+            initial=initial,
+            start=start,
+            xi=xi,
+            warp=warp,
         )
         t0 = time.perf_counter()
         try:
@@ -192,6 +207,7 @@ def tune_function(
     seed: int = 0,
     start: Mapping[str, Value] | None = None,
     xi: float = 0.01,
+    warp: str = "none",
     name: str | None = None,
 ) -> TuningResult:
     """Maximise a plain function ``function(params) -> float`` (NaN or an exception = failure).
@@ -209,6 +225,8 @@ def tune_function(
         "start": dict(start) if start is not None else None,
         "xi": xi,
     }
+    if warp != "none":
+        settings["warp"] = warp
     history = TuningHistory(Path(out_dir) / HISTORY_FILE, settings)
     return tune(
         lambda params, _index: EvaluationOutcome.from_value(function(params)),
@@ -219,6 +237,7 @@ def tune_function(
         seed=seed,
         start=start,
         xi=xi,
+        warp=warp,
     )
 
 
@@ -290,6 +309,7 @@ def tuning_settings(
     initial: int,
     use_start: bool,
     xi: float,
+    warp: str = "none",
 ) -> dict[str, Any]:
     """Validate the inputs of :func:`tune_config` and return the history's settings.
 
@@ -300,6 +320,7 @@ def tuning_settings(
     check_int(trials, "trials", "tune_config", low=1)
     check_int(initial, "initial", "tune_config", low=0)
     check_int(seed, "seed", "tune_config", low=0)
+    check_choice(warp, "warp", "tune_config", WARPS)
     space.validate_for(config)
     start = space.values_in(config) if use_start else None
     # The greedy evaluation changes no training return (flexhdp.evaluation), and the tuner
@@ -313,7 +334,7 @@ def tuning_settings(
     for key, default in _LATER_AGENT_KEYS.items():
         if evaluated["agent"].get(key) == default:
             del evaluated["agent"][key]
-    return {
+    settings = {
         "space": space.to_dict(),
         "config": evaluated,
         "objective": objective.to_dict(),
@@ -323,6 +344,10 @@ def tuning_settings(
         "start": start,
         "xi": xi,
     }
+    # Only a warp changes the proposals, so histories written before it existed still resume.
+    if warp != "none":
+        settings["warp"] = warp
+    return settings
 
 
 def tune_config(
@@ -337,6 +362,7 @@ def tune_config(
     seed: int = 0,
     use_start: bool = True,
     xi: float = 0.01,
+    warp: str = "none",
     n_jobs: int = -1,
     backend: str = "loky",
     scheduler: str | None = None,
@@ -357,7 +383,7 @@ def tune_config(
         ``summary.md`` and ``convergence.png`` (at the end).
     objective : ObjectiveSpec, optional
         Default: median over trials of the mean return of the last 20 episodes.
-    evaluations, initial, seed, xi
+    evaluations, initial, seed, xi, warp
         See :func:`tune`.
     trials : int
         Training trials per evaluation, on the seeds of :func:`evaluation_seeds`.
@@ -387,6 +413,7 @@ def tune_config(
         initial=initial,
         use_start=use_start,
         xi=xi,
+        warp=warp,
     )
     start = settings["start"]
     out = Path(out_dir)
@@ -424,6 +451,7 @@ def tune_config(
         seed=seed,
         start=start,
         xi=xi,
+        warp=warp,
         on_evaluation=on_evaluation,
     )
     if result.best is not None:
