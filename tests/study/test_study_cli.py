@@ -138,6 +138,33 @@ def test_plot_and_report_commands_work_from_the_files(study, capsys):
     assert "paper-ffa: final-episode median" in capsys.readouterr().out
 
 
+def test_the_report_gives_the_first_episode_at_every_threshold(study):
+    out, _, _ = study
+    curves = results.read_curves(out / "curves.csv")
+    median = np.median(curves.matrix("paper-sfa", "return"), axis=0)
+    # Two thresholds the tiny study's median curve reaches at different episodes, and one it
+    # never reaches.
+    low, high = float(np.min(median)) - 1.0, float(np.max(median))
+    first_high = int(np.flatnonzero(median >= high)[0]) + 1
+    argv = ["report", str(out), "--no-bounds"]
+    assert main([*argv, "--threshold", str(low), "--threshold", str(high), "--threshold=1"]) == 0
+    headline = (out / "report.md").read_text().split("## Headline numbers", 1)[1]
+    assert f"First episode with median >= {low:g} " in headline
+    assert f"First episode with median >= {high:g} " in headline
+    row = _row((out / "report.md").read_text(), "paper-sfa")
+    header = [ln for ln in headline.splitlines() if ln.startswith("| Agent |")][0]
+    cells = [c.strip() for c in header.strip("|").split("|")]
+    firsts = [row[i] for i, c in enumerate(cells) if c.startswith("First episode")]
+    assert firsts == ["1", str(first_high), "never"]
+    summary = results.read_json(out / "summary.json")
+    assert summary["thresholds"] == [low, high, 1.0]
+    sfa = next(a for a in summary["agents"] if a["agent"] == "paper-sfa")
+    assert sfa["first_episodes"] == [1, first_high, None]
+    # Without --threshold: -1000 and -300.
+    assert main(argv) == 0
+    assert results.read_json(out / "summary.json")["thresholds"] == [-1000.0, -300.0]
+
+
 def _snapshot(root):
     return {p.relative_to(root): p.read_bytes() for p in root.rglob("*") if p.is_file()}
 

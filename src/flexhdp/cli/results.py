@@ -27,19 +27,36 @@ def require_results(path: Path) -> None:
             raise InputError(f"'{path}' is not a results directory: {name} is missing.")
 
 
-def print_headline(out: Path, threshold: float) -> None:
+def print_headline(out: Path, thresholds: tuple[float, ...] | None = None) -> None:
     """Print each agent's final-episode median and interval, next to the paper's."""
     # Deferred: flexhdp.report imports scipy.optimize and the compiled plants (about 2 s),
     # which `flexhdp --help` and the commands that report nothing do not need.
     from flexhdp.report import format_return, summarize
 
-    for s in summarize(out, threshold=threshold):
+    for s in summarize(out, thresholds=thresholds):
         paper = "" if s.paper_final_median is None else f" (paper {s.paper_final_median:.0f})"
         print(
             f"{s.agent}: final-episode median {format_return(s.final_median)} "
             f"[{format_return(s.final_low)}, {format_return(s.final_high)}]{paper} "
             f"over {s.trials} trials"
         )
+
+
+def add_threshold(p: argparse.ArgumentParser) -> None:
+    """The repeatable ``--threshold`` option of the commands that write a report."""
+    p.add_argument(
+        "--threshold",
+        type=float,
+        action="append",
+        metavar="RETURN",
+        help="the report gives the first episode at which the median return reaches this; "
+        "repeatable (default: -1000 and -300)",
+    )
+
+
+def thresholds_of(args: argparse.Namespace) -> tuple[float, ...] | None:
+    """The thresholds given, or None for the report's defaults (``DEFAULT_THRESHOLDS``)."""
+    return tuple(args.threshold) if args.threshold else None
 
 
 def add_plot(sub: Any) -> None:
@@ -97,12 +114,7 @@ def add_report(sub: Any) -> None:
         "bound (computed once and cached in bounds.json).",
     )
     p.add_argument("results", type=Path, metavar="RESULTS_DIR")
-    p.add_argument(
-        "--threshold",
-        type=float,
-        default=-1000.0,
-        help="report the first episode at which the median return reaches this (default -1000)",
-    )
+    add_threshold(p)
     p.add_argument(
         "--no-bounds", action="store_true", help="skip the reference returns (no optimisation)"
     )
@@ -114,8 +126,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from flexhdp.report import write_report
 
     require_results(args.results)
-    path = write_report(args.results, threshold=args.threshold, bounds=not args.no_bounds)
-    print_headline(args.results, args.threshold)
+    thresholds = thresholds_of(args)
+    path = write_report(args.results, thresholds=thresholds, bounds=not args.no_bounds)
+    print_headline(args.results, thresholds)
     print(f"report: {path}")
     return 0
 

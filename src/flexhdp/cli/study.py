@@ -18,7 +18,7 @@ from typing import Any
 
 from flexhdp import results as _results
 from flexhdp.argtypes import int_at_least, jobs
-from flexhdp.cli.results import print_headline
+from flexhdp.cli.results import add_threshold, print_headline, thresholds_of
 from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
 from flexhdp.errors import InputError
 from flexhdp.experiment import StudySummary, run_study
@@ -77,12 +77,7 @@ def _add_run_options(p: argparse.ArgumentParser, *, default_trials: str) -> None
     p.add_argument(
         "--retry-failed", action="store_true", help="run again trials that failed in an earlier run"
     )
-    p.add_argument(
-        "--threshold",
-        type=float,
-        default=-1000.0,
-        help="the report gives the first episode whose median return reaches this (default -1000)",
-    )
+    add_threshold(p)
     p.add_argument(
         "--no-report",
         action="store_true",
@@ -159,8 +154,8 @@ def _run(
     _say(args, "figures ...")
     plot_study(out)
     _say(args, "report ...")
-    report = write_report(out, threshold=args.threshold)
-    print_headline(out, args.threshold)
+    report = write_report(out, thresholds=thresholds_of(args))
+    print_headline(out, thresholds_of(args))
     print(f"report: {report}")
     if summary.failures:
         print(f"{len(summary.failures)} trial(s) failed:", file=sys.stderr)

@@ -29,7 +29,7 @@ from flexhdp.report.bounds import compute_bounds
 from flexhdp.report.breakdown import cost_breakdown
 from flexhdp.report.document import write_report
 from flexhdp.report.summary import (
-    DEFAULT_THRESHOLD,
+    DEFAULT_THRESHOLDS,
     LAST_EPISODES,
     AgentSummary,
     format_return,
@@ -37,7 +37,7 @@ from flexhdp.report.summary import (
 )
 
 __all__ = [
-    "DEFAULT_THRESHOLD",
+    "DEFAULT_THRESHOLDS",
     "LAST_EPISODES",
     "PAPER_FINAL_MEDIAN",
     "AgentSummary",

@@ -26,7 +26,6 @@ from flexhdp.report.attitude import attitude_section
 from flexhdp.report.bounds import compute_bounds
 from flexhdp.report.breakdown import breakdown_section
 from flexhdp.report.summary import (
-    DEFAULT_THRESHOLD,
     AgentSummary,
     format_return,
     summarize,
@@ -53,7 +52,7 @@ SUMMARY = "summary.json"
 def write_report(
     results_dir: str | os.PathLike[str],
     *,
-    threshold: float = DEFAULT_THRESHOLD,
+    thresholds: Sequence[float] | None = None,
     bounds: bool | Mapping[str, Any] = True,
 ) -> Path:
     """Write ``report.md`` (and ``summary.json``) into a results directory.
@@ -63,7 +62,7 @@ def write_report(
     results_dir : path-like
         A results directory (``config.toml``, ``curves.csv``, optionally ``manifest.json``,
         ``bounds.json`` and ``figures/``).
-    threshold : float
+    thresholds : sequence of float
         See :func:`~flexhdp.report.summary.summarize`.
     bounds : bool or mapping
         True: read ``bounds.json``, computing it first if needed (seconds); False: no
@@ -81,14 +80,14 @@ def write_report(
         refs = None
     else:
         refs = bounds
-    summaries = summarize(root, threshold=threshold, bounds=refs)
+    summaries = summarize(root, thresholds=thresholds, bounds=refs)
     manifest: dict[str, Any] = {}
     if (root / MANIFEST).is_file():
         manifest = read_json(root / MANIFEST)
     study = read_study_config(root / CONFIG)
     lines = [
         *_header(study, manifest, summaries),
-        *_headline(summaries, threshold),
+        *_headline(summaries),
         *_milestones(root, summaries),
         *_references(refs),
         *breakdown_section(root, study, refs),
@@ -97,7 +96,10 @@ def write_report(
         *_failures(manifest),
         *_method(any(a.greedy_median is not None for a in summaries)),
     ]
-    write_json(root / SUMMARY, {"threshold": threshold, "agents": [asdict(s) for s in summaries]})
+    write_json(
+        root / SUMMARY,
+        {"thresholds": list(summaries[0].thresholds), "agents": [asdict(s) for s in summaries]},
+    )
     path = root / REPORT
     atomic_write_text(path, "\n".join(lines).rstrip() + "\n")
     return path
@@ -152,7 +154,7 @@ def _header(
     ]
 
 
-def _headline(summaries: Sequence[AgentSummary], threshold: float) -> list[str]:
+def _headline(summaries: Sequence[AgentSummary]) -> list[str]:
     """One row per agent: the study's medians next to the paper's and the references."""
     # the greedy column only where a study measured greedy returns (older studies: none)
     greedy = any(a.greedy_median is not None for a in summaries)
@@ -171,17 +173,17 @@ def _headline(summaries: Sequence[AgentSummary], threshold: float) -> list[str]:
         "| Agent | Trials (failed) | Final episode | Last 10 episodes "
         + ("| Greedy after final episode " if greedy else "")
         + "| Paper (final median) "
-        f"| First episode with median >= {threshold:g} | Gap to optimal | Normalised score "
-        "| Compute time |",
-        "|---|---|---|---|---|---|---|---|---|" + ("---|" if greedy else ""),
+        + "".join(f"| First episode with median >= {t:g} " for t in summaries[0].thresholds)
+        + "| Gap to optimal | Normalised score | Compute time |",
+        "|---|---|---|---|---|---|---|---|"
+        + "---|" * len(summaries[0].thresholds)
+        + ("---|" if greedy else ""),
     ]
     for a in summaries:
         paper = format_return(a.paper_final_median)
         if a.paper_final_median is not None and a.trials:
             paper += f" (study - paper: {a.final_median - a.paper_final_median:+.1f})"
-        first = (
-            "never" if a.first_episode_at_threshold is None else str(a.first_episode_at_threshold)
-        )
+        first = " | ".join("never" if e is None else str(e) for e in a.first_episodes)
         score = "—" if a.normalised_score is None else f"{a.normalised_score:.3f}"
         lines.append(
             f"| {a.agent} | {a.trials} ({a.failed}) "

@@ -3,7 +3,7 @@
 Every number is an episode return (sum of rho over the episode, paper eq. 18) read from the
 curves file only: the final episode's median over the trials with its 32nd-68th percentile band
 (the band of the paper's Figures 6-7), the same for each trial's mean over its last
-:data:`LAST_EPISODES` episodes, the first episode at which the median curve reaches a threshold,
+:data:`LAST_EPISODES` episodes, the first episode at which the median curve reaches each threshold,
 the compute time, and, next to the task's reference returns, the gap to optimal control and the
 normalised score (median - do-nothing) / (optimal - do-nothing). Where the study measured greedy
 returns (:mod:`flexhdp.evaluation`), the median and band of the greedy return after the final
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,15 +28,16 @@ from flexhdp.report.bounds import task_key
 from flexhdp.results import CONFIG, CURVES, MANIFEST, read_curves, read_json, read_study_config
 
 __all__ = [
-    "DEFAULT_THRESHOLD",
+    "DEFAULT_THRESHOLDS",
     "LAST_EPISODES",
     "AgentSummary",
     "format_return",
     "summarize",
 ]
 
-#: Default threshold for "the episode at which the median first reaches it".
-DEFAULT_THRESHOLD = -1000.0
+#: Default thresholds for "the episode at which the median first reaches it". On the quadrotor
+#: task, doing nothing earns about -750 and the paper's flexible agent ends at about -240.
+DEFAULT_THRESHOLDS = (-1000.0, -300.0)
 
 
 def format_return(value: float | None) -> str:
@@ -62,9 +63,9 @@ class AgentSummary:
         Median and 32nd/68th percentiles over trials of the final episode's return.
     last10_median, last10_low, last10_high : float
         The same for each trial's mean return over its last 10 episodes.
-    threshold : float
-    first_episode_at_threshold : int or None
-        First 1-based episode whose median return is >= threshold; None if never.
+    thresholds : tuple of float
+    first_episodes : tuple of (int or None)
+        Per threshold, the first 1-based episode whose median return is >= it; None if never.
     compute_time_s : float
         Sum of the episode wall times of all trials [s].
     mean_trial_time_s : float
@@ -91,8 +92,8 @@ class AgentSummary:
     last10_median: float
     last10_low: float
     last10_high: float
-    threshold: float
-    first_episode_at_threshold: int | None
+    thresholds: tuple[float, ...]
+    first_episodes: tuple[int | None, ...]
     compute_time_s: float
     mean_trial_time_s: float
     paper_final_median: float | None
@@ -108,7 +109,7 @@ class AgentSummary:
 def summarize(
     results_dir: str | os.PathLike[str],
     *,
-    threshold: float = DEFAULT_THRESHOLD,
+    thresholds: Sequence[float] | None = None,
     bounds: Mapping[str, Any] | None = None,
 ) -> list[AgentSummary]:
     """Headline numbers of every agent, from ``curves.csv`` (and ``bounds``).
@@ -116,8 +117,9 @@ def summarize(
     Parameters
     ----------
     results_dir : path-like
-    threshold : float
-        Return the median curve must reach (see :class:`AgentSummary`).
+    thresholds : sequence of float
+        Returns the median curve must reach (see :class:`AgentSummary`), at least one; None
+        gives :data:`DEFAULT_THRESHOLDS`.
     bounds : mapping, optional
         As returned by :func:`compute_bounds`; None leaves the references empty.
 
@@ -126,7 +128,13 @@ def summarize(
     list of AgentSummary
         In the order of the agents in the study.
     """
-    check_real(threshold, "threshold", "summarize", allow_inf=True)
+    thresholds = DEFAULT_THRESHOLDS if thresholds is None else thresholds
+    if isinstance(thresholds, str) or not isinstance(thresholds, Sequence) or not thresholds:
+        raise TypeError(
+            "The 'thresholds' parameter of summarize must be a non-empty sequence of floats. "
+            f"Got {thresholds!r} instead."
+        )
+    levels = tuple(check_real(t, "thresholds", "summarize", allow_inf=True) for t in thresholds)
     root = Path(results_dir)
     curves = read_curves(root / CURVES)
     study = read_study_config(root / CONFIG)
@@ -152,8 +160,8 @@ def summarize(
                     nan,
                     nan,
                     nan,
-                    float(threshold),
-                    None,
+                    levels,
+                    (None,) * len(levels),
                     0.0,
                     nan,
                     paper_final_median(agent),
@@ -172,9 +180,11 @@ def summarize(
         f_lo, f_hi = np.percentile(final, BAND_PERCENTILES)
         l_lo, l_hi = np.percentile(last, BAND_PERCENTILES)
         med_curve = np.median(returns, axis=0)
-        reached = np.flatnonzero(med_curve >= threshold)
         episodes = curves.episodes(agent)
-        first = int(episodes[reached[0]]) if reached.size else None
+        firsts = []
+        for level in levels:
+            reached = np.flatnonzero(med_curve >= level)
+            firsts.append(int(episodes[reached[0]]) if reached.size else None)
         cfg = study["agents"][agent]
         ref: Mapping[str, Any] = {}
         if bounds is not None:
@@ -205,8 +215,8 @@ def summarize(
                 last10_median=float(np.median(last)),
                 last10_low=float(l_lo),
                 last10_high=float(l_hi),
-                threshold=float(threshold),
-                first_episode_at_threshold=first,
+                thresholds=levels,
+                first_episodes=tuple(firsts),
                 compute_time_s=compute,
                 mean_trial_time_s=compute / n_trials,
                 paper_final_median=paper_final_median(agent),

@@ -17,7 +17,7 @@ The returns of a learning agent are heavy-tailed: one candidate that crashes the
 -15,000 where good ones score -200 to -400. A Gaussian process fitted to such values spends its
 amplitude on the crashes and sees no structure among the good candidates. The ``"symlog"`` warp
 fits the process to ``sign(y) log(1 + |y|)`` instead: a monotone map, so the best candidate is
-the same, but -400 and -300 now differ by as much as -15,000 and -11,000 do. The margin ``xi``
+the same, but -400 and -300 now differ by as much as -16,000 and -12,000 do. The margin ``xi``
 is then in warped units (0.01 is about 1 % of a return).
 """
 

@@ -62,6 +62,7 @@ __all__ = [
 ]
 
 Value = int | float | str
+Bound = int | float
 
 _PARAMETER_FIELDS = frozenset({"name", "key", "keys", "type", "low", "high", "log", "choices"})
 _SPACE_FIELDS = frozenset({"description", "parameter"})
@@ -99,8 +100,8 @@ class Parameter:
 
     name: str
     keys: tuple[str, ...]
-    low: Value
-    high: Value
+    low: Bound
+    high: Bound
     type: str = "float"
     log: bool = False
     choices: tuple[str, ...] = ()
@@ -189,7 +190,7 @@ class Parameter:
         """Map a configuration value to its search coordinate."""
         if self.is_choice:
             return float(self.choices.index(str(value)))
-        return math.log10(value) if self.log else float(value)
+        return math.log10(float(value)) if self.log else float(value)
 
     def check_value(self, value: object) -> Value:
         """Validate one value of this parameter (from a history file or a start point)."""

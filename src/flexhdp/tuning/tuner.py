@@ -216,6 +216,7 @@ def tune_function(
     the proposal settings and ``name`` (default: the function's qualified name), which
     identifies the objective when a run is resumed.
     """
+    check_choice(warp, "warp", "tune", WARPS)  # before the history file is written
     label = name if name is not None else getattr(function, "__qualname__", repr(function))
     settings = {
         "space": space.to_dict(),
