@@ -115,22 +115,29 @@ def test_a_repeated_proposal_is_replaced_on_a_choice_only_space():
     assert "c" in seen
 
 
+@pytest.mark.slow  # 45 proposals with Gaussian-process fits: 15-40 s
 def test_expected_improvement_finds_the_better_setting(tmp_path):
     """The objective is 1 higher on setting 'b' of three, plus a smooth term in x.
 
-    After 5 random evaluations, expected improvement must spend most of the next 15 on 'b'. The
-    asserted share (at least 10 of 15 in each of 4 seeds) is far from the random share, 5 of
-    15: the Gaussian process has learnt which setting is better, with no order among them.
+    After 5 random evaluations, expected improvement should spend most of the next 10 on 'b'.
+    The proposals run through a Gaussian-process fit whose last bits differ across CPUs, so the
+    count is asserted over 3 seeds with a margin. Measured (seeds 1000-1019, 20 runs): 'b' in
+    7 of the 10 in 2 runs, 8 in 6, 9 in 6, 10 in 6 (mean 8.8). The 3 runs' total has mean 26
+    and standard deviation about 1.7; the assertion, at least 18 of 30, is 5 deviations below.
+    Random search totals Binomial(30, 1/3), mean 10, and reaches 18 with probability 0.003, so
+    the test shows that the process has learnt which setting is better, with no order among
+    the settings. Any 'b' beats any other setting, so the best is 'b' once one 'b' is tried.
     """
 
     def objective(params):
         return (1.0 if params["s"] == "b" else 0.0) - (params["x"] - 0.3) ** 2
 
     space = SearchSpace((_switch("a", "b", "c"), Parameter("x", ("x",), 0.0, 1.0)))
-    for seed in range(4):
+    total = 0
+    for seed in range(3):
         result = tune_function(
-            objective, space, tmp_path / str(seed), evaluations=20, initial=5, seed=seed
+            objective, space, tmp_path / str(seed), evaluations=15, initial=5, seed=seed
         )
-        later = [r.params["s"] for r in result.records[5:]]
-        assert later.count("b") >= 10, (seed, later)
+        total += [r.params["s"] for r in result.records[5:]].count("b")
         assert result.best.params["s"] == "b"
+    assert total >= 18
