@@ -12,13 +12,8 @@ from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
 from flexhdp.tuning.optimiser import WARPS
 from flexhdp.tuning.protocol import AgentSetup, tune_fair
-from flexhdp.tuning.space import (
-    Parameter,
-    SearchSpace,
-    default_space,
-    list_default_spaces,
-    load_space,
-)
+from flexhdp.tuning.space import Parameter, SearchSpace
+from flexhdp.tuning.space_files import default_space, list_default_spaces, load_space
 from flexhdp.tuning.tuner import evaluation_seeds, tune, tune_config, tune_function
 
 __all__ = [
