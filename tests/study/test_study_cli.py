@@ -152,7 +152,7 @@ def test_the_report_gives_the_first_episode_at_every_threshold(study):
     assert f"First episode with median >= {low:g} " in headline
     assert f"First episode with median >= {high:g} " in headline
     row = _row((out / "report.md").read_text(), "paper-sfa")
-    header = [ln for ln in headline.splitlines() if ln.startswith("| Agent |")][0]
+    header = next(ln for ln in headline.splitlines() if ln.startswith("| Agent |"))
     cells = [c.strip() for c in header.strip("|").split("|")]
     firsts = [row[i] for i, c in enumerate(cells) if c.startswith("First episode")]
     assert firsts == ["1", str(first_high), "never"]
