@@ -31,14 +31,15 @@ LAYERS: dict[str, int] = {
     "flexhdp.reference": 2,
     "flexhdp.evaluation": 2,
     "flexhdp.training": 3,
-    "flexhdp.experiment": 4,
-    "flexhdp.plotting": 5,
-    "flexhdp.comparison": 5,
-    "flexhdp.report": 6,
-    "flexhdp.tuning": 7,
-    "flexhdp.cli": 8,
-    "flexhdp.__main__": 9,
-    "flexhdp": 10,
+    "flexhdp.baselines": 4,
+    "flexhdp.experiment": 5,
+    "flexhdp.plotting": 6,
+    "flexhdp.comparison": 6,
+    "flexhdp.report": 7,
+    "flexhdp.tuning": 8,
+    "flexhdp.cli": 9,
+    "flexhdp.__main__": 10,
+    "flexhdp": 11,
 }
 
 #: Source files allowed past MAX_LINES, each one concept that reads better whole.

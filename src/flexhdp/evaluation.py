@@ -14,7 +14,9 @@ no insertion, age reset or trace change), summed like a training return:
   starts from the same s0 each time and draws nothing from the training's random streams.
 
 An agent without learning (a baseline, a fixed controller) is evaluated the same way through its
-policy function, which makes the greedy returns of different agents comparable.
+policy function, which makes the greedy returns of different agents comparable. On an
+environment without the task's rho (a plain Gymnasium env), ``reward=None`` sums the rewards
+the environment returns, which on flexhdp's environments are the same numbers.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ def evaluation_episodes(episodes: int, interval: int) -> frozenset[int]:
 def greedy_return(
     env: gym.Env[Any, Any],
     policy: Policy,
-    reward: Reward,
+    reward: Reward | None,
     transition: Transition | None,
     seed: int,
 ) -> float:
@@ -59,11 +61,11 @@ def greedy_return(
         A separate instance of the training environment (its own random stream).
     policy : callable
         ``policy(s) -> a`` over the full state and action vectors; it must change nothing.
-    reward : callable
-        ``reward(s, a) -> float``, the task's rho.
+    reward : callable or None
+        ``reward(s, a) -> float``, the task's rho; None: the reward ``env.step`` returns.
     transition : callable or None
-        ``transition(s, a) -> s'``, the pure dynamics; with them the out-of-bounds state's step
-        is counted, as in training.
+        ``transition(s, a) -> s'``, the pure dynamics; with them (and ``reward``) the
+        out-of-bounds state's step is counted, as in training.
     seed : int
         Seed of the reset, the same in every evaluation of a trial.
 
@@ -77,10 +79,10 @@ def greedy_return(
     total = 0.0
     while True:
         a_t = policy(s_t)
-        s_tp1, _, terminated, truncated, _ = env.step(a_t)
-        total += reward(s_t, a_t)
+        s_tp1, r_tp1, terminated, truncated, _ = env.step(a_t)
+        total += reward(s_t, a_t) if reward is not None else float(r_tp1)
         if terminated:
-            if transition is not None:
+            if transition is not None and reward is not None:
                 s_end = np.asarray(s_tp1, dtype=np.float64)
                 total += reward(s_end, policy(s_end))
             return total

@@ -28,7 +28,7 @@ from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
 
-__all__ = ["TrialResult", "check_config", "make_env", "run_trial", "train"]
+__all__ = ["TrialResult", "check_config", "child_seed", "make_env", "run_trial", "train"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,6 +252,17 @@ def _check_config_type(config: Any, owner: str) -> None:
         fail("config", owner, expected, type_name(config), TypeError)
 
 
+def _check_mlac_config(config: Any, owner: str) -> None:
+    """``config`` is an ExperimentConfig of the MLAC agent (a baseline's runs elsewhere)."""
+    _check_config_type(config, owner)
+    if config.baseline is not None:
+        expected = (
+            "a configuration of the MLAC agent ([agent] and [curriculum]); a baseline's trial "
+            "is flexhdp.baselines.run_baseline_trial, which run_study picks by itself"
+        )
+        fail("config", owner, expected, f"the {config.baseline.algorithm} baseline {config.name!r}")
+
+
 def check_config(config: ExperimentConfig) -> TaskSpec:
     """Build what a trial of ``config`` builds (environment, curriculum, agent), without training.
 
@@ -269,7 +280,7 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
         On an unknown env id or env keyword, a curriculum that names variables the environment
         lacks, missing scales, and the like.
     """
-    _check_config_type(config, "check_config")
+    _check_mlac_config(config, "check_config")
     env = make_env(config)
     try:
         return _build(config, env, np.random.default_rng(0))[0]
@@ -281,13 +292,16 @@ def _build(
     config: ExperimentConfig, env: gym.Env[Any, Any], agent_rng: np.random.Generator
 ) -> tuple[TaskSpec, Curriculum, MLACAgent]:
     """The task, curriculum (checked against the task) and agent of ``config`` on ``env``."""
+    assert config.agent is not None and config.curriculum is not None  # _check_mlac_config
     task = TaskSpec.from_env(env)
     curriculum = Curriculum(config.curriculum, task)
     agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
     return task, curriculum, agent
 
 
-def _child(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
+def child_seed(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
+    """Child ``i`` of a trial's seed: 0 the learner, 1 the trial's Generator, 2 the env's reset
+    seed, 3 the greedy evaluation's reset seed (the same scheme for MLAC and the baselines)."""
     # Children derived from the spawn key rather than seed.spawn(), which would advance the
     # SeedSequence's counter and make a second call with the same object differ.
     return np.random.SeedSequence(
@@ -320,14 +334,14 @@ def run_trial(
     -------
     TrialResult
     """
-    _check_config_type(config, "run_trial")
+    _check_mlac_config(config, "run_trial")
     check_instance(seed, "seed", "run_trial", np.random.SeedSequence)
     env = make_env(config)
     eval_env = make_env(config) if config.evaluation_interval else None
     try:
-        _, curriculum, agent = _build(config, env, np.random.default_rng(_child(seed, 0)))
-        train_rng = np.random.default_rng(_child(seed, 1))
-        env_seed = int(_child(seed, 2).generate_state(1)[0])
+        _, curriculum, agent = _build(config, env, np.random.default_rng(child_seed(seed, 0)))
+        train_rng = np.random.default_rng(child_seed(seed, 1))
+        env_seed = int(child_seed(seed, 2).generate_state(1)[0])
         return train(
             agent,
             env,
@@ -338,7 +352,7 @@ def run_trial(
             env_seed=env_seed,
             evaluation_env=eval_env,
             evaluation_interval=config.evaluation_interval,
-            evaluation_seed=int(_child(seed, 3).generate_state(1)[0]),
+            evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
         )
     finally:
         env.close()

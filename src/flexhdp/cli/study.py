@@ -115,6 +115,8 @@ def _study(configs: dict[str, ExperimentConfig], out: Path, **kwargs: Any) -> St
         raise
     except (ValueError, TypeError) as exc:  # StudyMismatchError included
         raise InputError(str(exc)) from exc
+    except ImportError as exc:  # a baseline without the [baselines] extra: says what to install
+        raise InputError(str(exc)) from exc
 
 
 def _run(

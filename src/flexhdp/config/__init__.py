@@ -2,14 +2,17 @@
 
 One :class:`ExperimentConfig` describes a whole study of one agent: the environment, the
 learning parameters of the Model-Learning Actor-Critic (paper Section III, Tables 1-2), the
-three LLR memories, the flexible curriculum (Section IV, Section V.C) and the run sizes.
-Presets live in ``flexhdp/presets/*.toml`` (``paper-sfa``, ``paper-ffa``, ``pendulum``).
+three LLR memories, the flexible curriculum (Section IV, Section V.C) and the run sizes; or,
+instead of the agent and curriculum, a Stable-Baselines3 baseline (``[baseline]``,
+docs/baselines.md). Presets live in ``flexhdp/presets/*.toml`` (``paper-sfa``, ``paper-ffa``,
+``pendulum``, ``sac-default``, ...).
 
 Episode numbers are 1-based everywhere in a configuration, as in the paper ("after 75 episodes
 phase two starts" means ``start_episode = 76``).
 
-The package holds the dataclasses, each checking its own values (:mod:`.schema`, with the
-ranges declared in :mod:`._ranges`), the dict form (:mod:`.serialization`, built by
+The package holds the dataclasses, each checking its own values (:mod:`.schema` for the
+environment and the agent, :mod:`.baseline` for a baseline, :mod:`.experiment` for the whole,
+with the ranges declared in :mod:`._ranges`), the dict form (:mod:`.serialization`, built by
 :mod:`._builder`), the presets and TOML loading (:mod:`.presets`) and dotted keys
 (:mod:`.overrides`: :func:`apply_overrides` and :func:`lookup`).
 
@@ -24,6 +27,8 @@ Examples
 0.2
 """
 
+from flexhdp.config.baseline import ALGORITHMS, BaselineConfig
+from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.overrides import apply_overrides, lookup
 from flexhdp.config.presets import list_presets, load_config
 from flexhdp.config.schema import (
@@ -31,7 +36,6 @@ from flexhdp.config.schema import (
     AgentConfig,
     CurriculumConfig,
     EnvConfig,
-    ExperimentConfig,
     MemoryConfig,
     PhaseConfig,
     VariableChange,
@@ -39,8 +43,10 @@ from flexhdp.config.schema import (
 from flexhdp.config.serialization import config_from_dict, config_to_dict
 
 __all__ = [
+    "ALGORITHMS",
     "MEMORY_NAMES",
     "AgentConfig",
+    "BaselineConfig",
     "CurriculumConfig",
     "EnvConfig",
     "ExperimentConfig",

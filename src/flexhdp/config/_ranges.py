@@ -164,15 +164,17 @@ class Interval(Range):
 
 
 class Instance(Range):
-    """An instance of ``cls`` (a nested configuration dataclass, checked by its own fields)."""
+    """An instance of ``cls`` (a nested configuration dataclass, checked by its own fields);
+    ``optional`` also accepts None (a table the configuration may leave out)."""
 
-    __slots__ = ("cls",)
+    __slots__ = ("cls", "optional")
 
-    def __init__(self, cls: type) -> None:
-        self.cls = cls
+    def __init__(self, cls: type, *, optional: bool = False) -> None:
+        self.cls, self.optional = cls, optional
 
     def check(self, value: Any, param: str, owner: str) -> None:
-        check_instance(value, param, owner, self.cls)
+        if not (self.optional and value is None):
+            check_instance(value, param, owner, self.cls)
 
 
 class Table(Range):

@@ -18,7 +18,7 @@ from typing import Any
 
 from flexhdp.config._builder import hints, join, unknown_key_message
 from flexhdp.config._ranges import fields_by_key, table_keys
-from flexhdp.config.schema import ExperimentConfig
+from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.serialization import config_from_dict, config_to_dict
 
 __all__ = ["apply_overrides", "lookup"]

@@ -16,7 +16,7 @@ from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from flexhdp.config._builder import build
-from flexhdp.config.schema import ExperimentConfig
+from flexhdp.config.experiment import ExperimentConfig
 
 __all__ = ["list_presets", "load_config"]
 

@@ -1,4 +1,8 @@
-"""The configuration's dataclasses, each checking its own values when it is built.
+"""The dataclasses of the environment and the MLAC agent, each checking its own values when built.
+
+The whole experiment (:class:`~flexhdp.config.experiment.ExperimentConfig`) and the
+Stable-Baselines3 alternative to the agent (:mod:`flexhdp.config.baseline`) have modules of
+their own.
 
 Every field declares its range once, beside the field (``field(metadata=ranged(...))``, see
 :mod:`flexhdp.config._ranges`); ``__post_init__`` applies the declared ranges and then the rules
@@ -48,7 +52,6 @@ __all__ = [
     "AgentConfig",
     "CurriculumConfig",
     "EnvConfig",
-    "ExperimentConfig",
     "MemoryConfig",
     "PhaseConfig",
     "VariableChange",
@@ -424,76 +427,3 @@ def _track(
             expected = f"an active {kind} to remove (active: {', '.join(names)})"
             fail(param, owner, f"{expected} in phase {phase!r}", ch.variable)
         names.remove(ch.variable)
-
-
-@dataclass(frozen=True)
-class ExperimentConfig:
-    """A whole experiment of one agent: environment, agent, curriculum and run sizes.
-
-    Parameters
-    ----------
-    name : str
-        Name of the agent/experiment (used in result files).
-    env : EnvConfig
-    agent : AgentConfig
-    curriculum : CurriculumConfig
-    episodes : int
-        Training episodes per trial (150 in the paper).
-    trials : int
-        Independent trials (64 in the paper).
-    seed : int
-        Root seed of the study.
-    record_episodes : tuple of int
-        1-based episodes whose trajectories every trial records (those > ``episodes`` are
-        ignored).
-    evaluation_interval : int
-        n: after every n-th episode, and after the last, a trial measures the greedy return,
-        one rollout of the unperturbed policy from s0 with learning off
-        (:mod:`flexhdp.evaluation`); 0 measures none. The training itself is the same either
-        way.
-    description : str
-    owner : str, keyword-only
-        What error messages name as the owner of a bad value (the class name when built
-        directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
-    """
-
-    name: str = field(metadata=ranged(Name()))
-    env: EnvConfig = field(metadata=ranged(Instance(EnvConfig)))
-    agent: AgentConfig = field(metadata=ranged(Instance(AgentConfig)))
-    curriculum: CurriculumConfig = field(metadata=ranged(Instance(CurriculumConfig)))
-    episodes: int = field(default=150, metadata=ranged(Int(low=1)))
-    trials: int = field(default=64, metadata=ranged(Int(low=1)))
-    seed: int = field(default=0, metadata=ranged(Int(low=0)))
-    # Episodes beyond `episodes` are allowed (and never recorded) so that a preset can be run
-    # shorter with a single override.
-    record_episodes: tuple[int, ...] = field(default=(), metadata=ranged(Items(Int(low=1))))
-    evaluation_interval: int = field(default=1, metadata=ranged(Int(low=0)))
-    description: str = field(default="", metadata=ranged(Text()))
-    _: KW_ONLY
-    owner: InitVar[str] = "ExperimentConfig"
-
-    def __post_init__(self, owner: str) -> None:
-        check_fields(self, owner)
-        self._check_memory_sizes(owner)
-
-    def _check_memory_sizes(self, owner: str) -> None:
-        """k <= capacity of every memory at every phase and change (capacities change first)."""
-        k = {m: self.agent.memory(m).k for m in MEMORY_NAMES}
-        cap = {m: self.agent.memory(m).capacity for m in MEMORY_NAMES}
-        for i, ph in enumerate(self.curriculum.phases):
-            k.update(ph.k)
-            cap.update(ph.capacity)
-            where = f"curriculum.phases.{i}"
-            for m in MEMORY_NAMES:
-                if k[m] <= cap[m]:
-                    continue
-                if m in ph.k:
-                    expected = f"an int <= the {m} capacity ({cap[m]}) in phase {ph.name!r}"
-                    fail(f"{where}.k.{m}", owner, expected, k[m])
-                fail(f"{where}.capacity.{m}", owner, f"an int >= the {m} k ({k[m]})", cap[m])
-            for j, ch in enumerate(ph.changes):
-                cap.update(ch.capacity)
-                for m, c in ch.capacity.items():
-                    if k[m] > c:
-                        expected = f"an int >= the {m} k ({k[m]}) in phase {ph.name!r}"
-                        fail(f"{where}.changes.{j}.capacity.{m}", owner, expected, c)

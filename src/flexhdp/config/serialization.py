@@ -13,7 +13,7 @@ from typing import Any
 
 from flexhdp.config._builder import build
 from flexhdp.config._ranges import toml_key
-from flexhdp.config.schema import ExperimentConfig
+from flexhdp.config.experiment import ExperimentConfig
 
 __all__ = ["config_from_dict", "config_to_dict", "dump"]
 

@@ -22,8 +22,9 @@ import joblib
 import numpy as np
 from tqdm.auto import tqdm
 
-from flexhdp import training
+from flexhdp import baselines, training
 from flexhdp._validation import check_choice, check_instance, fail
+from flexhdp.config import ExperimentConfig
 
 __all__ = [
     "BACKENDS",
@@ -32,15 +33,30 @@ __all__ = [
     "check_execution",
     "effective_n_jobs",
     "map_trials",
+    "run_config_trial",
 ]
 
 BACKENDS = ("loky", "dask")
 
 TrialFunction = Callable[..., Any]
 """``trial_fn(config, seed, *, record_episodes=...) -> TrialResult``; default
-:func:`flexhdp.training.run_trial`."""
+:func:`run_config_trial`."""
 
 _DASK_MISSING = "backend='dask' needs dask.distributed: pip install 'flexhdp[dask]'"
+
+
+def run_config_trial(
+    config: Any, seed: np.random.SeedSequence, *, record_episodes: Sequence[int] | None = None
+) -> Any:
+    """The trial of ``config``'s learner: :func:`flexhdp.baselines.run_baseline_trial` for a
+    ``[baseline]`` configuration, :func:`flexhdp.training.run_trial` for any other.
+
+    Both are looked up at each call, not bound at import, so that a replaced
+    ``flexhdp.training.run_trial`` (a test's stand-in) is the one that runs.
+    """
+    if isinstance(config, ExperimentConfig) and config.baseline is not None:
+        return baselines.run_baseline_trial(config, seed, record_episodes=record_episodes)
+    return training.run_trial(config, seed, record_episodes=record_episodes)
 
 
 @dataclass(frozen=True)
@@ -190,9 +206,10 @@ def map_trials(
     progress : bool
         Show a tqdm progress bar on stderr.
     trial_fn : callable, optional
-        ``trial_fn(config, seed, *, record_episodes=...)``; default
-        :func:`flexhdp.training.run_trial`. Must be picklable by reference (a module-level
-        function of an importable module).
+        ``trial_fn(config, seed, *, record_episodes=...)``; default :func:`run_config_trial`
+        (:func:`flexhdp.training.run_trial`, or the baseline's trial for a ``[baseline]``
+        configuration). Must be picklable by reference (a module-level function of an
+        importable module).
     desc : str
         Label of the progress bar.
 
@@ -215,8 +232,7 @@ def map_trials(
         if len(task) not in (2, 3):
             fail(f"tasks[{i}]", "map_trials", shape, task)
         check_instance(task[1], f"tasks[{i}][1]", "map_trials", np.random.SeedSequence)
-    # Looked up at each call, not bound at import: flexhdp.training.run_trial as it is now.
-    fn = trial_fn if trial_fn is not None else training.run_trial
+    fn = trial_fn if trial_fn is not None else run_config_trial
     return _map_trials(list(tasks), n_jobs, backend, scheduler, progress, fn, desc)
 
 

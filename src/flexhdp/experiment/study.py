@@ -25,6 +25,7 @@ import numpy as np
 
 from flexhdp import results as _results
 from flexhdp._validation import check_int, fail
+from flexhdp.baselines import check_baseline
 from flexhdp.config import ExperimentConfig
 from flexhdp.experiment.assembly import assemble_study
 from flexhdp.experiment.directory import finished, prepare_out_dir, record_episodes, study_dict
@@ -84,7 +85,8 @@ class StudySummary:
 
 
 def _check_config(name: str, config: Any) -> float:
-    """Build agent ``name``'s environment, curriculum and agent once; its control step dt."""
+    """Build agent ``name``'s environment, curriculum and agent (or its baseline's model) once;
+    its control step dt."""
     if not isinstance(config, ExperimentConfig):
         fail(
             "configs",
@@ -94,6 +96,8 @@ def _check_config(name: str, config: Any) -> float:
             TypeError,
         )
     try:
+        if config.baseline is not None:
+            return check_baseline(config)
         task = check_config(config)
     except TypeError as exc:
         raise TypeError(f"Agent {name!r}: {exc}") from exc
@@ -196,9 +200,12 @@ def run_study(
     ValueError, TypeError
         On invalid parameters, an unknown env id or env keyword, or a curriculum or agent that
         does not fit the environment: each configuration's environment, curriculum and agent
-        are built once (:func:`flexhdp.training.check_config`) before anything is written.
+        are built once (:func:`flexhdp.training.check_config`) before anything is written; a
+        baseline's model once (:func:`flexhdp.baselines.check_baseline`: unknown
+        hyperparameters, spaces the baseline cannot handle).
     ImportError
-        If backend="dask" and dask.distributed is not installed (before anything is written).
+        If backend="dask" and dask.distributed is not installed, or a configuration names a
+        baseline and Stable-Baselines3 is not installed (before anything is written).
     OSError
         If a file cannot be written; the trials finished before are kept.
 

@@ -64,6 +64,10 @@ def compute_bounds(results_dir: str | os.PathLike[str], *, force: bool = False) 
         changed = True
     explore = cached.setdefault("exploration", {})
     for agent, cfg in study["agents"].items():
+        if "baseline" in cfg:
+            # the PD-under-exploration reference imitates MLAC's exploration (every j-th step
+            # perturbed), which a baseline's algorithm does not have
+            continue
         b = cached["tasks"].get(task_key(cfg["env"]["id"], cfg["env"].get("kwargs", {})), {})
         settings = _final_exploration(cfg)
         # no PD controller (the pendulum, or a task whose references failed): no exploration

@@ -1,0 +1,135 @@
+"""Stable-Baselines3's algorithms by name, and the check of their hyperparameters.
+
+Stable-Baselines3 and torch are the optional ``[baselines]`` extra, so nothing here imports
+them at module level: :func:`algorithm_class` imports ``stable_baselines3`` when a baseline is
+checked or trained, and says how to install it when it is missing.
+
+The hyperparameters of a ``[baseline]`` table are the keyword arguments of the algorithm's
+constructor, read from its signature, less the ones the runner sets itself
+(:data:`RUNNER_SET`) and the ones whose value is a Python object that a TOML file cannot hold
+(:data:`OBJECT_VALUED`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+import inspect
+from collections.abc import Mapping
+from typing import Any
+
+from flexhdp._validation import fail
+from flexhdp.config import ALGORITHMS
+
+__all__ = [
+    "INSTALL_HINT",
+    "OBJECT_VALUED",
+    "RUNNER_SET",
+    "algorithm_class",
+    "check_hyperparameters",
+    "constructor_kwargs",
+    "hyperparameter_names",
+]
+
+INSTALL_HINT = (
+    "Baselines need Stable-Baselines3 and torch: pip install 'flexhdp[baselines]' (on a machine "
+    "without a GPU, install the CPU build of torch first, e.g. pip install torch "
+    "--index-url https://download.pytorch.org/whl/cpu)"
+)
+
+#: Constructor arguments the runner sets, and why: a trial is a pure function of its seed and
+#: runs on one CPU thread, silently, on the env the configuration names.
+RUNNER_SET: dict[str, str] = {
+    "policy": "'MlpPolicy', the policy of a flat Box observation",
+    "env": "the configured [env], wrapped as docs/baselines.md describes",
+    "seed": "derived from the trial's seed",
+    "device": "'cpu'",
+    "verbose": "0: the study runner reports progress",
+    "tensorboard_log": "None: a study writes its own results files",
+    "_init_setup_model": "True: the model is built at once",
+}
+
+#: Constructor arguments whose value is a Python object (a class or an instance), which a TOML
+#: table cannot spell.
+OBJECT_VALUED: frozenset[str] = frozenset(
+    {"action_noise", "replay_buffer_class", "rollout_buffer_class"}
+)
+
+
+def algorithm_class(algorithm: str) -> Any:
+    """The Stable-Baselines3 class named ``algorithm`` (one of :data:`ALGORITHMS`).
+
+    Raises
+    ------
+    ValueError
+        If ``algorithm`` is not one of :data:`flexhdp.config.ALGORITHMS`.
+    ImportError
+        If Stable-Baselines3 is not installed (the message says how to install it).
+    """
+    if algorithm not in ALGORITHMS:
+        fail("algorithm", "[baseline]", "one of " + ", ".join(map(repr, ALGORITHMS)), algorithm)
+    try:
+        sb3 = importlib.import_module("stable_baselines3")
+    except ImportError as exc:
+        raise ImportError(INSTALL_HINT) from exc
+    return getattr(sb3, algorithm)
+
+
+def hyperparameter_names(algorithm: str) -> tuple[str, ...]:
+    """The hyperparameters a ``[baseline]`` table may give ``algorithm``, sorted.
+
+    The keyword arguments of the installed Stable-Baselines3 class's constructor, less
+    :data:`RUNNER_SET` and :data:`OBJECT_VALUED`.
+    """
+    params = inspect.signature(algorithm_class(algorithm).__init__).parameters
+    return tuple(
+        sorted(
+            name
+            for name, p in params.items()
+            if name != "self"
+            and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+            and name not in RUNNER_SET
+            and name not in OBJECT_VALUED
+        )
+    )
+
+
+def check_hyperparameters(algorithm: str, hyperparameters: Mapping[str, Any]) -> None:
+    """Refuse a hyperparameter name that ``algorithm``'s constructor does not take.
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown key, its close matches and every valid name; or a key the runner
+        sets itself, or one that needs a Python object, with the reason.
+    """
+    owner = "[baseline]"
+    valid = hyperparameter_names(algorithm)
+    for key, value in hyperparameters.items():
+        if key in RUNNER_SET:
+            expected = f"left out: the runner sets {key!r} itself ({RUNNER_SET[key]})"
+            fail(f"hyperparameters.{key}", owner, expected, value)
+        if key in OBJECT_VALUED:
+            expected = (
+                f"left out: {key!r} takes a Python object, which a configuration file cannot "
+                "hold (SB3's default is used)"
+            )
+            fail(f"hyperparameters.{key}", owner, expected, value)
+        if key not in valid:
+            close = difflib.get_close_matches(key, valid, n=3, cutoff=0.5)
+            hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
+            expected = (
+                f"a table of keyword arguments of stable_baselines3.{algorithm}{hint}; "
+                f"valid names: {', '.join(valid)}"
+            )
+            fail("hyperparameters", owner, expected, key)
+
+
+def constructor_kwargs(hyperparameters: Mapping[str, Any]) -> dict[str, Any]:
+    """The hyperparameters as constructor keywords: a top-level list becomes a tuple.
+
+    TOML has lists, not tuples, and SB3 tells ``train_freq = [1, "episode"]`` (a (frequency,
+    unit) pair) from a bare frequency by ``isinstance(train_freq, tuple)``. Nested values
+    (``policy_kwargs = {net_arch = [64, 64]}``) are passed as they are.
+    """
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in hyperparameters.items()}

@@ -1,0 +1,255 @@
+"""One trial of a Stable-Baselines3 baseline, recorded like a trial of MLAC.
+
+:func:`run_baseline_trial` is to a ``[baseline]`` configuration what
+:func:`flexhdp.training.run_trial` is to an MLAC one: a pure function of (config, seed) that
+returns a :class:`~flexhdp.training.TrialResult`, so the study runner, the results files, the
+report and ``compare`` treat both alike. The seeds come from the trial's seed as in
+``run_trial`` (:func:`flexhdp.training.child_seed`): child 0 seeds SB3 (``seed=``: Python's,
+numpy's global and torch's generators and the action space), child 2 the training env's first
+reset (later resets continue the env's own stream), child 3 every greedy evaluation's reset.
+
+Training runs ``model.learn`` with ``StopTrainingOnMaxEpisodes(episodes)``; ``total_timesteps``
+is ``episodes`` times the env's step limit, the most the episodes can take, so that the
+algorithms' schedules (a decaying learning rate or clip range) span the trial's budget.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from flexhdp._validation import check_instance, fail, type_name
+from flexhdp.baselines.algorithms import algorithm_class, check_hyperparameters, constructor_kwargs
+from flexhdp.baselines.wrappers import BaselineEnv, check_spaces, wrap_env
+from flexhdp.config import BaselineConfig, ExperimentConfig
+from flexhdp.envs import ModelBasedTask
+from flexhdp.evaluation import evaluation_episodes, greedy_return
+from flexhdp.mlac.task import reward_functions
+from flexhdp.training import TrialResult, child_seed, make_env
+
+__all__ = ["BaselineRun", "check_baseline", "run_baseline_trial", "train_baseline"]
+
+
+@dataclass(frozen=True, eq=False)
+class BaselineRun:
+    """A trained baseline: its trial record and the SB3 model as training left it.
+
+    Attributes
+    ----------
+    result : TrialResult
+    model : stable_baselines3.common.base_class.BaseAlgorithm
+        The model; its env is the training env (``model.get_env()``), still open.
+    """
+
+    result: TrialResult
+    model: Any
+
+
+def _baseline(config: Any, owner: str) -> BaselineConfig:
+    """``config``'s [baseline], refusing anything but an ExperimentConfig that has one."""
+    if not isinstance(config, ExperimentConfig):
+        expected = "an ExperimentConfig with a [baseline], e.g. load_config('sac-default')"
+        fail("config", owner, expected, type_name(config), TypeError)
+    if config.baseline is None:
+        expected = (
+            "a configuration with a [baseline] table; an MLAC configuration's trial is "
+            "flexhdp.training.run_trial"
+        )
+        fail("config", owner, expected, f"the MLAC configuration {config.name!r}")
+    return config.baseline
+
+
+def _step_limit(env: gym.Env[Any, Any], algorithm: str) -> int:
+    """The env's ``max_episode_steps`` (its TimeLimit), which bounds the trial's steps."""
+    limit = env.spec.max_episode_steps if env.spec is not None else None
+    if limit is None:
+        fail(
+            "env",
+            f"the {algorithm} baseline",
+            "an env with a step limit (max_episode_steps), which bounds the steps of a trial",
+            env.spec.id if env.spec is not None else type_name(env.unwrapped),
+        )
+    return int(limit)
+
+
+def _task(env: gym.Env[Any, Any]) -> tuple[Any, Any, tuple[str, ...], tuple[str, ...], float]:
+    """Reward, pure transition, state and action names, and dt of the greedy evaluation.
+
+    On an env with flexhdp's :class:`~flexhdp.envs.ModelBasedTask` (both of flexhdp's envs) the
+    greedy return is summed exactly as MLAC's: the task's rho, and the out-of-bounds step
+    counted through the pure dynamics. On any other env it is the sum of the env's rewards.
+    """
+    base = env.unwrapped
+    obs, act = env.observation_space, env.action_space
+    assert isinstance(obs, gym.spaces.Box) and isinstance(act, gym.spaces.Box)
+    if isinstance(base, ModelBasedTask):
+        rho = reward_functions(base.reward_function)[0]
+        return rho, base.transition, base.state_names, base.action_names, float(base.dt)
+    states = tuple(f"s{i}" for i in range(obs.shape[0]))
+    actions = tuple(f"a{i}" for i in range(int(np.prod(act.shape))))
+    return None, None, states, actions, float(getattr(base, "dt", math.nan))
+
+
+def _model(baseline: BaselineConfig, wrapped: BaselineEnv, seed: int | None) -> Any:
+    cls = algorithm_class(baseline.algorithm)
+    return cls(
+        "MlpPolicy",
+        wrapped.env,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        **constructor_kwargs(baseline.hyperparameters),
+    )
+
+
+def check_baseline(config: ExperimentConfig) -> float:
+    """Build what a trial of the baseline ``config`` builds, without training; its dt.
+
+    Every error a trial would raise before its first step is raised here, so that a study
+    refuses a configuration before it writes anything: the installation, the hyperparameter
+    names, the env's spaces and step limit, and whatever SB3's constructor refuses.
+
+    Returns
+    -------
+    float
+        The env's control step [s] (NaN where the env has no ``dt``).
+
+    Raises
+    ------
+    ImportError
+        If Stable-Baselines3 is not installed.
+    TypeError, ValueError
+        On an unknown hyperparameter (with the valid names), an env whose spaces the wrappers
+        cannot handle (a Discrete action space, say), an env without a step limit, or a value
+        SB3 refuses.
+    """
+    baseline = _baseline(config, "check_baseline")
+    check_hyperparameters(baseline.algorithm, baseline.hyperparameters)
+    env = make_env(config)
+    try:
+        check_spaces(env, baseline.algorithm)
+        _step_limit(env, baseline.algorithm)
+        dt = _task(env)[4]
+        wrapped = wrap_env(env)
+        try:
+            _model(baseline, wrapped, seed=0)
+        except (AssertionError, TypeError, ValueError) as exc:
+            raise ValueError(
+                f"stable_baselines3.{baseline.algorithm} refuses the [baseline] hyperparameters "
+                f"{baseline.hyperparameters!r}: {exc}"
+            ) from exc
+    finally:
+        env.close()
+    return dt
+
+
+def train_baseline(
+    config: ExperimentConfig,
+    seed: np.random.SeedSequence,
+    *,
+    record_episodes: Iterable[int] | None = None,
+) -> BaselineRun:
+    """Train the baseline of ``config`` for ``config.episodes`` episodes from trial seed ``seed``.
+
+    Torch runs on one thread (``torch.set_num_threads(1)``), as each worker of a study has one
+    core; in this process that setting stays.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        A configuration with a ``[baseline]`` table.
+    seed : numpy.random.SeedSequence
+        The trial's seed.
+    record_episodes : iterable of int, optional
+        1-based episodes whose flights are kept; ``config.record_episodes`` when None.
+
+    Returns
+    -------
+    BaselineRun
+        The trial's record and the trained model.
+    """
+    baseline = _baseline(config, "train_baseline")
+    check_instance(seed, "seed", "train_baseline", np.random.SeedSequence)
+    check_hyperparameters(baseline.algorithm, baseline.hyperparameters)
+    import torch  # the optional [baselines] extra, which SB3 has just been found to bring
+    from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
+
+    from flexhdp.baselines._callback import EpisodeLog
+
+    torch.set_num_threads(1)
+    record = set(config.record_episodes if record_episodes is None else record_episodes)
+    env = make_env(config)
+    eval_env = make_env(config) if config.evaluation_interval else None
+    try:
+        check_spaces(env, baseline.algorithm)
+        limit = _step_limit(env, baseline.algorithm)
+        rho, transition, states, actions, _ = _task(env)
+        wrapped = wrap_env(env)
+        model = _model(baseline, wrapped, seed=int(child_seed(seed, 0).generate_state(1)[0]))
+        # SB3's seed= also seeds the env's next reset; the env's own seed replaces it, as in
+        # run_trial. It applies to the first reset only.
+        model.get_env().seed(int(child_seed(seed, 2).generate_state(1)[0]))
+        evaluation_seed = int(child_seed(seed, 3).generate_state(1)[0])
+        policy = wrapped.policy(model)
+
+        def greedy() -> float:
+            assert eval_env is not None
+            return greedy_return(eval_env, policy, rho, transition, evaluation_seed)
+
+        evaluate = evaluation_episodes(config.episodes, config.evaluation_interval)
+        log = EpisodeLog(
+            wrapped, config.episodes, evaluate if eval_env is not None else (), greedy, record
+        )
+        stop = StopTrainingOnMaxEpisodes(max_episodes=config.episodes)
+        model.learn(total_timesteps=config.episodes * limit, callback=CallbackList([log, stop]))
+    except BaseException:
+        env.close()
+        raise
+    finally:
+        if eval_env is not None:
+            eval_env.close()
+    if log.done != config.episodes:  # pragma: no cover - the step bound is never reached first
+        raise RuntimeError(f"training stopped after {log.done} of {config.episodes} episodes")
+    result = TrialResult(
+        returns=log.returns,
+        steps=log.steps,
+        memory_sizes={},
+        wall_time=log.wall_time,
+        phase=np.ones(config.episodes, dtype=np.int64),
+        trajectories=log.trajectories,
+        state_names=states,
+        action_names=actions,
+        greedy_returns=log.greedy_returns,
+    )
+    return BaselineRun(result=result, model=model)
+
+
+def run_baseline_trial(
+    config: ExperimentConfig,
+    seed: np.random.SeedSequence,
+    *,
+    record_episodes: Iterable[int] | None = None,
+) -> TrialResult:
+    """Run one trial of the baseline ``config``: :func:`train_baseline`, keeping the record.
+
+    The study runner's trial function for ``[baseline]`` configurations
+    (:func:`flexhdp.experiment.map_trials` picks it). A pure function of (config, seed).
+
+    Returns
+    -------
+    TrialResult
+        ``returns``: each episode's sum of env rewards, earned with the algorithm's own
+        exploration; ``greedy_returns``: as for MLAC (:mod:`flexhdp.evaluation`), measured
+        after every ``config.evaluation_interval``-th episode and the last; ``steps``: env
+        steps per episode; ``wall_time``: seconds per episode, its learning updates and greedy
+        evaluation included; ``memory_sizes``: empty (a baseline has no LLR memories);
+        ``phase``: 1 throughout (its variables never change).
+    """
+    run = train_baseline(config, seed, record_episodes=record_episodes)
+    run.model.get_env().close()
+    return run.result

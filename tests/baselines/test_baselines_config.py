@@ -1,0 +1,137 @@
+"""The [baseline] table: presets, round trips, exclusivity with [agent], MLAC configs unchanged.
+
+Nothing here needs Stable-Baselines3: a baseline configuration loads, round-trips and is
+refused by name without the [baselines] extra.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+from flexhdp.config import (
+    ALGORITHMS,
+    BaselineConfig,
+    ExperimentConfig,
+    apply_overrides,
+    config_from_dict,
+    config_to_dict,
+    list_presets,
+    load_config,
+    lookup,
+)
+from flexhdp.experiment import study_fingerprint
+from flexhdp.experiment.directory import study_dict
+from flexhdp.training import check_config, run_trial
+
+ROOT = Path(__file__).resolve().parents[2]
+BASELINE_PRESETS = ["sac-default", "td3-default", "ppo-default"]
+
+
+@pytest.mark.parametrize("name", BASELINE_PRESETS)
+def test_presets_run_paper_ffa_task_and_budget_with_sb3_defaults(name: str) -> None:
+    assert name in list_presets()
+    cfg, ffa = load_config(name), load_config("paper-ffa")
+    assert cfg.is_baseline and not ffa.is_baseline
+    assert cfg.agent is None and cfg.curriculum is None
+    assert cfg.baseline == BaselineConfig(algorithm=name.split("-")[0].upper())
+    assert cfg.env == ffa.env
+    assert (cfg.episodes, cfg.trials, cfg.seed, cfg.record_episodes) == (
+        ffa.episodes,
+        ffa.trials,
+        ffa.seed,
+        ffa.record_episodes,
+    )
+    assert cfg.evaluation_interval == ffa.evaluation_interval
+
+
+@pytest.mark.parametrize("name", BASELINE_PRESETS)
+def test_round_trip(name: str, tmp_path: Path) -> None:
+    cfg = apply_overrides(
+        load_config(name),
+        [
+            "baseline.hyperparameters.policy_kwargs={net_arch = [64, 64]}",
+            "baseline.hyperparameters.learning_rate=1e-3",
+        ],
+    )
+    d = config_to_dict(cfg)
+    assert "agent" not in d and "curriculum" not in d
+    assert config_from_dict(d) == cfg
+    path = tmp_path / "mine.toml"
+    path.write_text(tomli_w.dumps(d))
+    assert load_config(path) == cfg
+    assert config_from_dict(tomllib.loads(path.read_text())) == cfg
+    assert lookup(cfg, "baseline.hyperparameters.policy_kwargs") == {"net_arch": [64, 64]}
+
+
+def test_mlac_configs_and_study_fingerprints_are_unchanged() -> None:
+    # The committed study's fingerprint, from the presets as they load now.
+    manifest = json.loads((ROOT / "docs/results/manifest.json").read_text())["study"]
+    configs = {name: load_config(name) for name in manifest["agents"]}
+    study = study_dict(configs, manifest["trials"], manifest["root_seed"])
+    assert study_fingerprint(study) == manifest["fingerprint"]
+    for cfg in configs.values():
+        assert "baseline" not in config_to_dict(cfg)
+        assert cfg.baseline is None
+    # positional construction, as before baselines existed
+    ffa = configs["paper-ffa"]
+    assert ExperimentConfig(ffa.name, ffa.env, ffa.agent, ffa.curriculum, ffa.episodes) == (
+        dataclasses.replace(ffa, trials=64, seed=0, record_episodes=(), description="")
+    )
+
+
+def test_unknown_algorithm_names_the_valid_ones(tmp_path: Path) -> None:
+    d = config_to_dict(load_config("sac-default"))
+    d["baseline"]["algorithm"] = "SAC2"
+    path = tmp_path / "mine.toml"
+    path.write_text(tomli_w.dumps(d))
+    valid = ", ".join(repr(a) for a in ALGORITHMS)
+    with pytest.raises(ValueError) as info:
+        load_config(path)
+    assert str(info.value) == (
+        f"The 'algorithm' parameter of [baseline] of {path} must be one of {valid}. "
+        "Got 'SAC2' instead."
+    )
+    with pytest.raises(ValueError, match=r"Unknown configuration key 'baseline.algo'.*algorithm"):
+        config_from_dict({**d, "baseline": {"algo": "SAC"}})
+
+
+def test_agent_and_baseline_are_exclusive() -> None:
+    ffa = config_to_dict(load_config("paper-ffa"))
+    with pytest.raises(ValueError) as info:
+        config_from_dict({**ffa, "baseline": {"algorithm": "SAC"}})
+    assert str(info.value) == (
+        "The 'agent' parameter of the configuration must be absent when [baseline] names a "
+        "baseline (SAC): a baseline has no MLAC agent or curriculum. Got AgentConfig instead."
+    )
+    sac = config_to_dict(load_config("sac-default"))
+    with pytest.raises(ValueError, match=r"'curriculum' parameter .* must be absent"):
+        config_from_dict({**sac, "curriculum": ffa["curriculum"]})
+    del sac["baseline"]
+    with pytest.raises(ValueError) as info:
+        config_from_dict(sac)
+    assert str(info.value).startswith(
+        "The 'agent' parameter of the configuration is required but missing"
+    )
+    with pytest.raises(ValueError, match=r"'curriculum' parameter of ExperimentConfig is req"):
+        dataclasses.replace(load_config("paper-ffa"), curriculum=None)
+
+
+def test_hyperparameters_must_be_a_table() -> None:
+    with pytest.raises(TypeError, match=r"'hyperparameters' parameter of BaselineConfig"):
+        BaselineConfig(algorithm="SAC", hyperparameters=[1, 2])  # type: ignore[arg-type]
+
+
+def test_mlac_trial_functions_refuse_a_baseline() -> None:
+    cfg = load_config("sac-default")
+    for fn in (check_config, lambda c: run_trial(c, np.random.SeedSequence(0))):
+        with pytest.raises(ValueError) as info:
+            fn(cfg)
+        assert "flexhdp.baselines.run_baseline_trial" in str(info.value)
+        assert str(info.value).endswith("""Got "the SAC baseline 'sac-default'" instead.""")
