@@ -304,7 +304,7 @@ def test_unknown_constructor_argument_raises() -> None:
         ({"max_episode_steps": 0}, "max_episode_steps"),
         ({"start_std": [1, 1, 1, 1, 1, -1]}, "start_std"),
         ({"initial_state": [0, -9, 0]}, "initial_state"),
-        ({"render_mode": "human"}, "render_mode"),
+        ({"render_mode": "rgb"}, "render_mode"),
     ],
 )
 def test_bad_constructor_values_raise(kwargs: dict[str, object], name: str) -> None:

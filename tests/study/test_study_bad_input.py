@@ -339,4 +339,4 @@ def test_plot_study_refuses_a_bad_ylim(copy_of, ylim):
     with pytest.raises(ValueError, match=r"'ylim' parameter of plot_study must be None or a pair"):
         plot_study(copy_of, ylim=ylim)
     assert not (copy_of / results.FIGURES_DIR).exists()
-    assert plot_study(copy_of, ylim=(-12000.0, 0.0), formats=("png",))
+    assert plot_study(copy_of, ylim=(-12000.0, 0.0), formats=("png",), animations=False)

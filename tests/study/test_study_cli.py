@@ -57,6 +57,8 @@ def test_reproduce_writes_every_file_and_figure(study):
             assert path.is_file() and path.stat().st_size > 1000, path
     assert (out / "figures" / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (out / "figures" / "learning_curves.pdf").read_bytes()[:5] == b"%PDF-"
+    for agent in ("paper-sfa", "paper-ffa"):  # each agent's flight, animated
+        assert (out / "figures" / f"flight_{agent}.gif").read_bytes()[:6] == b"GIF89a"
     report = (out / "report.md").read_text()
     for link in re.findall(r"\]\((figures/[^)]+)\)", report):
         assert (out / link).is_file(), link

@@ -65,7 +65,8 @@ def add_plot(sub: Any) -> None:
         "plot",
         help="figures of a results directory",
         description="Draw the learning curves (Figures 6-7), the flight's motion (Figure 8) and "
-        "time histories (Figure 9) from the files of a results directory, into its figures/.",
+        "time histories (Figure 9), and an animation (GIF) of each agent's flight, from the "
+        "files of a results directory, into its figures/.",
     )
     p.add_argument("results", type=Path, metavar="RESULTS_DIR")
     p.add_argument(
@@ -79,6 +80,9 @@ def add_plot(sub: Any) -> None:
     p.add_argument("--auto-ylim", action="store_true", help="fit the y-range to the data")
     p.add_argument(
         "--formats", default="png,pdf", help="comma-separated: png, pdf, svg (default png,pdf)"
+    )
+    p.add_argument(
+        "--no-animations", action="store_true", help="skip the flights' GIFs (flight_AGENT.gif)"
     )
     p.set_defaults(func=_cmd_plot)
 
@@ -99,7 +103,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if bad or not formats:
         raise InputError(f"--formats must list png, pdf or svg. Got {args.formats!r} instead.")
     ylim = None if args.auto_ylim else tuple(args.ylim)
-    for path in plot_study(args.results, ylim=ylim, formats=formats):
+    paths = plot_study(args.results, ylim=ylim, formats=formats, animations=not args.no_animations)
+    for path in paths:
         print(path)
     return 0
 

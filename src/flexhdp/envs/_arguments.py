@@ -1,7 +1,7 @@
 """The argument checks that belong to the environments, on top of :mod:`flexhdp._validation`.
 
 Plant parameters given as a dataclass or as constructor keywords, the ``options`` of ``reset``,
-the ``render_mode`` (none is supported), and the shape and finiteness errors of ``transition``,
+the ``render_mode``, and the shape and finiteness errors of ``transition``,
 ``step`` and the pure dynamics functions. The per-step paths test shape inline and finiteness in
 their compiled kernels, and call the ``raise_*`` helpers only to report a failure.
 """
@@ -97,10 +97,12 @@ def check_reset_options(
     return options
 
 
-def check_render_mode(render_mode: Any, owner: str) -> None:
-    """Raise ``ValueError`` unless ``render_mode`` is None (the environments do not render)."""
-    if render_mode is not None:
-        fail("render_mode", owner, "None (no rendering)", render_mode)
+def check_render_mode(render_mode: Any, owner: str, modes: Iterable[str]) -> str | None:
+    """Return ``render_mode`` if it is None or one of ``modes``, else raise ``ValueError``."""
+    known = tuple(modes)
+    if render_mode is None or (isinstance(render_mode, str) and render_mode in known):
+        return render_mode
+    fail("render_mode", owner, "None or one of " + ", ".join(repr(m) for m in known), render_mode)
 
 
 def raise_shape(

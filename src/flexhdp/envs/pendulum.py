@@ -33,6 +33,7 @@ from flexhdp.envs._arguments import (
     raise_shape,
     resolve_params,
 )
+from flexhdp.envs.rendering import RENDER_MODES, PendulumScene, StateRendering
 from flexhdp.envs.reward import QuadraticReward
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "pendulum_derivative",
     "pendulum_derivative_kernel",
     "pendulum_reward",
+    "pendulum_scene",
     "pendulum_step",
     "pendulum_step_kernel",
     "pendulum_transition_kernel",
@@ -232,6 +234,11 @@ def pendulum_reward() -> QuadraticReward:
     return QuadraticReward((0.0, 0.0), (10.0, 0.2), (2.0,))
 
 
+def pendulum_scene(params: PendulumParams | None = None) -> PendulumScene:
+    """The front view of the pendulum of ``params`` (default Grondman's)."""
+    return PendulumScene(length=(PendulumParams() if params is None else params).length)
+
+
 # ------------------------------------------------------------------------------------------------
 # Environment
 # ------------------------------------------------------------------------------------------------
@@ -239,7 +246,7 @@ _ENV_OWNER = "MotorPendulumEnv"
 _ENV_ARGS = ("params", "initial_state", "max_episode_steps")
 
 
-class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
+class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     """Swing-up of an underactuated motor-driven pendulum (Grondman et al. 2012).
 
     ## Description
@@ -289,6 +296,14 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     - Termination: never (the state space is unbounded in thetadot, the angle wraps).
     - Truncation: after ``max_episode_steps`` steps (100, i.e. 3 s).
 
+    ## Rendering
+
+    ``render_mode="rgb_array"``: ``render()`` returns a 400 x 400 x 3 uint8 front view: the
+    motor, the rod at its angle (counter-clockwise from the dashed upright) and the weight
+    (:class:`~flexhdp.envs.rendering.PendulumScene`). ``"human"`` draws it in a matplotlib
+    window after every ``reset`` and ``step``, at ``render_fps = 1 / dt`` (33.3 Hz); it needs a
+    display and an interactive backend, and raises ``RuntimeError`` without one.
+
     ## Arguments
 
     ```python
@@ -302,11 +317,16 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
       overrides it.
     - ``initial_state`` (array (2,), default ``(pi, 0)``).
     - ``max_episode_steps`` (int, default 100).
+    - ``render_mode`` (None, "human" or "rgb_array"; default None).
 
     The environment also implements :class:`flexhdp.envs.protocol.ModelBasedTask`.
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 33}  # noqa: RUF012
+    # render_fps is the control rate; the constructor sets it from the plant's dt.
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 1.0 / PendulumParams.dt,
+    }
 
     state_names: tuple[str, ...] = STATE_NAMES
     action_names: tuple[str, ...] = ACTION_NAMES
@@ -322,10 +342,10 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     ) -> None:
         owner = _ENV_OWNER
         params = resolve_params(params, param_overrides, owner, PendulumParams, _ENV_ARGS)
-        check_render_mode(render_mode, owner)
-        self.render_mode = None
+        mode = check_render_mode(render_mode, owner, RENDER_MODES)
         self.params: PendulumParams = params
         self.dt: float = params.dt
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / params.dt}
         self.rate_of: dict[str, str] = {"theta": "thetadot"}
         self.reward_function: QuadraticReward = pendulum_reward()
         s0 = check_vector(initial_state, "initial_state", owner, size=2)
@@ -343,6 +363,7 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         self._tp.setflags(write=False)
         self._state: NDArray[np.float64] | None = None
         self._elapsed = 0
+        self._start_rendering(pendulum_scene(params), mode)
 
     # -- ModelBasedTask -------------------------------------------------------------------------
     def transition(self, s: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
@@ -378,6 +399,8 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
             s0 = self.initial_state.copy()
         self._state = s0
         self._elapsed = 0
+        if self.render_mode == "human":
+            self.render()
         return s0.copy(), {}
 
     def step(
@@ -397,6 +420,8 @@ class MotorPendulumEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         self._state = s_tp1
         self._elapsed += 1
         truncated = self._elapsed >= self.max_episode_steps
+        if self.render_mode == "human":
+            self.render()
         return s_tp1.copy(), r_tp1, False, truncated, {}
 
     @property

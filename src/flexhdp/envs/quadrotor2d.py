@@ -26,12 +26,14 @@ from flexhdp.envs._arguments import (
 )
 from flexhdp.envs.quadrotor_dynamics import env_step_kernel, rotor_speeds_kernel, transition_kernel
 from flexhdp.envs.quadrotor_params import QuadrotorParams
+from flexhdp.envs.rendering import RENDER_MODES, HoverScene, StateRendering
 from flexhdp.envs.reward import QuadraticReward
 
 __all__ = [
     "ACTION_NAMES",
     "STATE_NAMES",
     "Quadrotor2DEnv",
+    "hover_scene",
     "is_out_of_bounds",
     "observation",
     "paper_reward",
@@ -72,6 +74,18 @@ def paper_reward() -> QuadraticReward:
     return QuadraticReward(PAPER_S_DESIRED, PAPER_WS, PAPER_WA)
 
 
+def hover_scene(params: QuadrotorParams | None = None) -> HoverScene:
+    """The side view of the hover task: the airframe of ``params`` (default the AR.Drone's)
+    and the goal of the paper's reward."""
+    p = QuadrotorParams() if params is None else params
+    return HoverScene(
+        arm_length=p.arm_length,
+        rotor_radius=p.rotor_radius,
+        goal_x=PAPER_S_DESIRED[0],
+        goal_z=PAPER_S_DESIRED[1],
+    )
+
+
 # ------------------------------------------------------------------------------------------------
 # Environment
 # ------------------------------------------------------------------------------------------------
@@ -79,7 +93,7 @@ _ENV_OWNER = "Quadrotor2DEnv"
 _ENV_ARGS = ("params", "initial_state", "random_start", "start_std", "max_episode_steps")
 
 
-class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
+class Quadrotor2DEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     """Hover of a 2D longitudinal Parrot AR.Drone 2.0 at 10 m (Helmer et al. 2018, Section V).
 
     ## Description
@@ -139,6 +153,14 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     ``info["rotor_speeds"]`` holds the four rotor speeds [RPM] of the executed action
     (of the zero action after ``reset``).
 
+    ## Rendering
+
+    ``render_mode="rgb_array"``: ``render()`` returns a 450 x 600 x 3 uint8 side view of the
+    x-z plane, altitude (-z) up: the airframe at its pitch (front rotor red), the goal and the
+    ground (:class:`~flexhdp.envs.rendering.HoverScene`). ``"human"`` draws the same picture in
+    a matplotlib window after every ``reset`` and ``step``, at ``render_fps = 1 / dt`` (50 Hz);
+    it needs a display and an interactive backend, and raises ``RuntimeError`` without one.
+
     ## Arguments
 
     ```python
@@ -156,13 +178,15 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     - ``random_start`` (bool, default False) and ``start_std`` (array (6,) >= 0, default
       ``[0.5, 0.5, 0.2, 0.2, 0.05, 0.1]``): Gaussian start-state noise.
     - ``max_episode_steps`` (int, default 150).
+    - ``render_mode`` (None, "human" or "rgb_array"; default None).
 
     Unknown keywords raise ``TypeError``; non-physical values raise ``ValueError``.
 
     The environment also implements :class:`flexhdp.envs.protocol.ModelBasedTask`.
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 50}  # noqa: RUF012
+    # render_fps is the control rate; the constructor sets it from the plant's dt.
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 50}  # noqa: RUF012
 
     state_names: tuple[str, ...] = STATE_NAMES
     action_names: tuple[str, ...] = ACTION_NAMES
@@ -180,10 +204,10 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     ) -> None:
         owner = _ENV_OWNER
         params = resolve_params(params, param_overrides, owner, QuadrotorParams, _ENV_ARGS)
-        check_render_mode(render_mode, owner)
-        self.render_mode = None
+        mode = check_render_mode(render_mode, owner, RENDER_MODES)
         self.params: QuadrotorParams = params
         self.dt: float = params.dt
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / params.dt}
         self.rate_of: dict[str, str] = {"x": "xdot", "z": "zdot", "theta": "thetadot"}
         self.reward_function: QuadraticReward = paper_reward()
         self.initial_state = check_vector(initial_state, "initial_state", owner, size=6)
@@ -204,6 +228,7 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         self._tp.setflags(write=False)
         self._state: NDArray[np.float64] | None = None
         self._elapsed = 0
+        self._start_rendering(hover_scene(params), mode)
 
     # -- ModelBasedTask -------------------------------------------------------------------------
     def transition(self, s: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
@@ -245,6 +270,8 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         self._state = s0
         self._elapsed = 0
         info = {"rotor_speeds": rotor_speeds_kernel(np.zeros(2), self._p)}
+        if self.render_mode == "human":
+            self.render()
         return observation(s0), info
 
     def step(
@@ -266,6 +293,8 @@ class Quadrotor2DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         terminated = is_out_of_bounds(s_tp1)
         truncated = self._elapsed >= self.max_episode_steps
         info = {"rotor_speeds": omega}
+        if self.render_mode == "human":
+            self.render()
         return observation(s_tp1), r_tp1, terminated, truncated, info
 
     @property

@@ -5,6 +5,8 @@
   memory sizes;
 * :mod:`~flexhdp.plotting.flights`: one flight's motion (Figure 8) and time histories
   (Figure 9);
+* :mod:`~flexhdp.plotting.animation`: a flight's GIF, drawn by the environment's rendering
+  code;
 * :mod:`~flexhdp.plotting.study`: every figure of a results directory (:func:`plot_study`);
 * :mod:`~flexhdp.plotting.files`: writing a figure atomically, without timestamps.
 
@@ -15,6 +17,7 @@ percentiles) live in :mod:`flexhdp.paper`.
 from __future__ import annotations
 
 from flexhdp.paper import BAND_PERCENTILES, PAPER_FINAL_MEDIAN, PAPER_YLIM, paper_final_median
+from flexhdp.plotting.animation import animation_frames, flight_scene, plot_animation
 from flexhdp.plotting.curves import (
     band,
     plot_against_references,
@@ -34,10 +37,13 @@ __all__ = [
     "BAND_PERCENTILES",
     "PAPER_FINAL_MEDIAN",
     "PAPER_YLIM",
+    "animation_frames",
     "band",
+    "flight_scene",
     "motion_figure",
     "paper_final_median",
     "plot_against_references",
+    "plot_animation",
     "plot_learning_curves",
     "plot_memory_sizes",
     "plot_motion",

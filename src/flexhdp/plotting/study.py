@@ -2,7 +2,8 @@
 
 :func:`plot_study` reads ``curves.csv``, ``trajectories.npz`` and ``bounds.json`` of a results
 directory and writes every figure the report shows into its ``figures/`` folder: the learning
-curves (:mod:`flexhdp.plotting.curves`) and each stored flight (:mod:`flexhdp.plotting.flights`).
+curves (:mod:`flexhdp.plotting.curves`), each stored flight (:mod:`flexhdp.plotting.flights`)
+and its animation (:mod:`flexhdp.plotting.animation`).
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from flexhdp._validation import check_bool
 from flexhdp.paper import PAPER_YLIM
+from flexhdp.plotting.animation import plot_animation
 from flexhdp.plotting.curves import (
     check_ylim,
     plot_against_references,
@@ -37,8 +40,14 @@ def plot_study(
     *,
     ylim: tuple[float, float] | None = PAPER_YLIM,
     formats: Sequence[str] = ("png", "pdf"),
+    animations: bool = True,
 ) -> list[Path]:
     """All figures of a results directory, into ``results_dir/figures``.
+
+    Each flight of ``trajectories.npz`` (per agent, the final episode of the trial closest to
+    the median) gets its motion and time-history figures and, with ``animations``, its GIF
+    ``flight_<agent>.gif``. An agent with no stored flight (no trial recorded its final
+    episode, or the study has no ``trajectories.npz``) gets none of the three.
 
     Parameters
     ----------
@@ -47,6 +56,8 @@ def plot_study(
     ylim : (float, float) or None
         y-range of the learning curves.
     formats : sequence of str
+    animations : bool
+        Also write each flight's GIF (a second or two per agent).
 
     Returns
     -------
@@ -62,6 +73,7 @@ def plot_study(
         If a results file is truncated or damaged.
     """
     check_ylim(ylim, "plot_study")
+    check_bool(animations, "animations", "plot_study")
     root = Path(results_dir)
     curves_path = root / CURVES
     if not curves_path.is_file():
@@ -81,6 +93,8 @@ def plot_study(
             if {"x", "z", "theta"} <= set(flight.state_names):
                 paths += plot_motion(flight, out, formats=formats)
             paths += plot_time_histories(flight, out, formats=formats)
+            if animations:
+                paths += plot_animation(flight, out)
     return paths
 
 

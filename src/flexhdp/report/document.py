@@ -321,6 +321,14 @@ def _figure(root: Path, stem: str, caption: str) -> str:
     return f"![{caption}]({png.as_posix()})\n\n*{caption}*{link}\n\n"
 
 
+def _animation(root: Path, stem: str, caption: str) -> str:
+    """A flight's GIF with its caption, or "" when it was not drawn."""
+    gif = Path(FIGURES_DIR) / f"{stem}.gif"
+    if not (root / gif).is_file():
+        return ""
+    return f"![{caption}]({gif.as_posix()})\n\n*{caption}*\n\n"
+
+
 def _figures(
     root: Path, manifest: Mapping[str, Any], summaries: Sequence[AgentSummary]
 ) -> list[str]:
@@ -366,6 +374,14 @@ def _figures(
                 f"time_histories_{f['agent']}",
                 f"{f['agent']}, trial {f['trial']}, episode {f['episode']}: states and actions "
                 "over time (Figure 9).",
+            )
+        )
+        lines.append(
+            _animation(
+                root,
+                f"flight_{f['agent']}",
+                f"{f['agent']}, trial {f['trial']}, episode {f['episode']}: the same flight "
+                "animated in real time, drawn by the environment's render code.",
             )
         )
     lines.append(_figure(root, "memory_sizes", "Samples in each memory (median over trials)."))
