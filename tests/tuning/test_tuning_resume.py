@@ -112,3 +112,25 @@ def test_history_files_get_ordinary_permissions(tmp_path, synthetic_space):
     mode = (tmp_path / "history.jsonl").stat().st_mode & 0o777
     assert mode == 0o666 & ~umask
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # no leftovers
+
+
+def test_a_configuration_holding_infinity_has_a_history(tmp_path):
+    """JSON has no infinity: the pendulum's max_age = inf is written as its text, and the history
+    opens again under the same settings."""
+    from flexhdp.config import apply_overrides, load_config
+    from flexhdp.tuning import ObjectiveSpec, default_space
+    from flexhdp.tuning.tuner import tuning_settings
+
+    config = load_config("pendulum")
+    assert config.agent.max_age == math.inf
+    kw = {"trials": 2, "seed": 1, "initial": 2, "use_start": True, "xi": 0.01}
+    settings = tuning_settings(config, default_space("pendulum"), ObjectiveSpec(), **kw)
+    assert settings["config"]["agent"]["max_age"] == "inf"
+    TuningHistory(tmp_path / "history.jsonl", settings)
+    assert TuningHistory(tmp_path / "history.jsonl", settings).fingerprint
+    other = apply_overrides(config, ["agent.max_age=45.0"])
+    with pytest.raises(ValueError, match=r"different settings \(config.agent.max_age differ\)"):
+        TuningHistory(
+            tmp_path / "history.jsonl",
+            tuning_settings(other, default_space("pendulum"), ObjectiveSpec(), **kw),
+        )

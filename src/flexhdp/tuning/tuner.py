@@ -300,6 +300,22 @@ _LATER_AGENT_KEYS: dict[str, Any] = {
 }
 
 
+def _json_numbers(value: Any) -> Any:
+    """``value`` with every non-finite float written as its text ("inf", "-inf", "nan").
+
+    JSON has no infinity, and a configuration may hold one (the pendulum's ``max_age = inf``);
+    the fingerprint only has to tell configurations apart, which the text does. Finite values
+    are untouched, so the settings of every configuration without one stay as they were.
+    """
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if isinstance(value, dict):
+        return {k: _json_numbers(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_numbers(v) for v in value]
+    return value
+
+
 def tuning_settings(
     config: ExperimentConfig,
     space: SearchSpace,
@@ -332,12 +348,13 @@ def tuning_settings(
     # Keys added to the schema after a history format was fixed are left out at their
     # defaults (which reproduce the behaviour from before they existed), so that a history
     # written before them still resumes; an infinite default has no JSON form either.
+    agent = evaluated.get("agent", {})  # a baseline's configuration has none
     for key, default in _LATER_AGENT_KEYS.items():
-        if evaluated["agent"].get(key) == default:
-            del evaluated["agent"][key]
+        if agent.get(key) == default:
+            del agent[key]
     settings = {
         "space": space.to_dict(),
-        "config": evaluated,
+        "config": _json_numbers(evaluated),
         "objective": objective.to_dict(),
         "trials": trials,
         "seed": seed,
