@@ -104,3 +104,17 @@ def test_warped_proposals_stay_inside_the_space(synthetic_space):
     x = synthetic_space.to_coordinates(proposal)
     bounds = synthetic_space.bounds
     assert np.all(x >= bounds[:, 0]) and np.all(x <= bounds[:, 1])
+
+
+def test_a_warped_run_is_drawn_on_the_scale_it_was_optimised_on(tmp_path, synthetic_space):
+    from flexhdp.tuning import plot_convergence
+    from flexhdp.tuning.convergence import read_warp
+
+    tune_function(
+        synthetic, synthetic_space, tmp_path / "w", evaluations=3, initial=2, warp="symlog"
+    )
+    tune_function(synthetic, synthetic_space, tmp_path / "p", evaluations=3, initial=2)
+    assert read_warp(tmp_path / "w" / "history.jsonl") == "symlog"
+    assert read_warp(tmp_path / "p" / "history.jsonl") == "none"
+    out = plot_convergence(tmp_path / "w" / "history.jsonl", tmp_path / "c.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

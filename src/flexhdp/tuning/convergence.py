@@ -1,6 +1,9 @@
 """Convergence plot of a tuning run: best objective against evaluations, from history files.
 
-Like every figure in flexhdp, the plot reads result files only and never re-runs training.
+Like every figure in flexhdp, the plot reads result files only and never re-runs training. A run
+whose Gaussian process saw the symlog warp (``--warp symlog``) is drawn on a symlog axis, the
+scale on which it was optimised: on a linear one, the crashes at -15,000 flatten the
+differences between the good candidates that the search was about.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_convergence", "read_objectives"]
+__all__ = ["plot_convergence", "read_objectives", "read_warp"]
 
 
 def read_objectives(history_path: str | Path) -> tuple[np.ndarray, list[str]]:
@@ -29,6 +32,13 @@ def read_objectives(history_path: str | Path) -> tuple[np.ndarray, list[str]]:
         values.append(math.nan if objective is None else float(objective))
         sources.append(str(record.get("source", "")))
     return np.asarray(values, dtype=np.float64), sources
+
+
+def read_warp(history_path: str | Path) -> str:
+    """The ``warp`` of a history's settings ("none" when its header has none)."""
+    with Path(history_path).open(encoding="utf-8") as f:
+        header = json.loads(f.readline() or "{}")
+    return str(header.get("settings", {}).get("warp", "none"))
 
 
 def _best_so_far(values: np.ndarray) -> np.ndarray:
@@ -64,7 +74,7 @@ def plot_convergence(
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, SymmetricalLogLocator
 
     runs = {"": histories} if isinstance(histories, str | Path) else dict(histories)
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
@@ -79,9 +89,15 @@ def plot_convergence(
             ax.scatter(x[~explored], values[~explored], s=14, marker="o", color=colour, alpha=0.6)
     ax.plot([], [], "ks", alpha=0.35, label="start / random")
     ax.plot([], [], "ko", alpha=0.6, label="expected improvement")
+    warped = any(read_warp(h) == "symlog" for h in runs.values())
+    if warped:
+        # symlog's linear zone: |y| < 1, below any return of a task (and the warp's own knee)
+        ax.set_yscale("symlog", linthresh=1.0)
+        ax.yaxis.set_major_locator(SymmetricalLogLocator(base=10, linthresh=1.0, subs=(1, 2, 5)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:,.0f}"))
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("Evaluation [-]")
-    ax.set_ylabel("Objective (maximised) [-]")
+    ax.set_ylabel("Objective (maximised) [-]" + (", symlog scale" if warped else ""))
     ax.set_title(title or "Bayesian optimisation convergence")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
