@@ -1,7 +1,8 @@
-"""Environments of flexhdp: the 2D AR.Drone 2.0 hover task and Grondman's motor pendulum.
+"""Environments of flexhdp: the AR.Drone 2.0 hover task in 2D and 3D, Grondman's motor pendulum.
 
-Importing this package registers ``flexhdp/Quadrotor2D-v0`` and ``flexhdp/MotorPendulum-v0``
-with Gymnasium (once; re-importing is harmless), with ``max_episode_steps`` 150 and 100 as
+Importing this package registers ``flexhdp/Quadrotor2D-v0``, ``flexhdp/Quadrotor3D-v0`` and
+``flexhdp/MotorPendulum-v0`` with Gymnasium (once; re-importing is harmless), with
+``max_episode_steps`` 150, 150 and 100 as
 Gymnasium's convention asks. Both environments also truncate their episodes themselves, at
 their ``max_episode_steps`` argument, so the ``TimeLimit`` wrapper that ``gymnasium.make`` adds
 truncates at the same step. ``gymnasium.make(id, max_episode_steps=n)`` sets only the wrapper's
@@ -21,6 +22,8 @@ from gymnasium.envs.registration import EnvSpec
 from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
 from flexhdp.envs.protocol import ModelBasedTask, RewardFunction, UncheckedReward
 from flexhdp.envs.quadrotor2d import Quadrotor2DEnv
+from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
+from flexhdp.envs.quadrotor3d_params import Quadrotor3DParams
 from flexhdp.envs.quadrotor_dynamics import derivative, rotor_speeds, step
 from flexhdp.envs.quadrotor_params import QuadrotorParams
 from flexhdp.envs.reward import QuadraticReward
@@ -28,11 +31,14 @@ from flexhdp.envs.reward import QuadraticReward
 __all__ = [
     "MOTOR_PENDULUM_ID",
     "QUADROTOR2D_ID",
+    "QUADROTOR3D_ID",
     "ModelBasedTask",
     "MotorPendulumEnv",
     "PendulumParams",
     "QuadraticReward",
     "Quadrotor2DEnv",
+    "Quadrotor3DEnv",
+    "Quadrotor3DParams",
     "QuadrotorParams",
     "RewardFunction",
     "UncheckedReward",
@@ -45,17 +51,19 @@ __all__ = [
 ]
 
 QUADROTOR2D_ID = "flexhdp/Quadrotor2D-v0"
+QUADROTOR3D_ID = "flexhdp/Quadrotor3D-v0"
 MOTOR_PENDULUM_ID = "flexhdp/MotorPendulum-v0"
 
 
 #: Registered episode lengths: the environments' own ``max_episode_steps`` defaults.
-_EPISODE_STEPS = {QUADROTOR2D_ID: 150, MOTOR_PENDULUM_ID: 100}
+_EPISODE_STEPS = {QUADROTOR2D_ID: 150, QUADROTOR3D_ID: 150, MOTOR_PENDULUM_ID: 100}
 
 
 def register_envs() -> None:
-    """Register both environment ids with Gymnasium unless they already are."""
+    """Register flexhdp's environment ids with Gymnasium unless they already are."""
     entries = {
         QUADROTOR2D_ID: "flexhdp.envs.quadrotor2d:Quadrotor2DEnv",
+        QUADROTOR3D_ID: "flexhdp.envs.quadrotor3d:Quadrotor3DEnv",
         MOTOR_PENDULUM_ID: "flexhdp.envs.pendulum:MotorPendulumEnv",
     }
     for env_id, entry_point in entries.items():
@@ -94,7 +102,8 @@ def find_spec(env_id: Any, *, param: str = "env_id") -> EnvSpec:
         detail = f" ({exc})" if isinstance(exc, ImportError) else ""
         raise ValueError(
             f"The '{param}' parameter must be a registered Gymnasium environment id: flexhdp's "
-            f"are {QUADROTOR2D_ID!r} and {MOTOR_PENDULUM_ID!r} ('flexhdp/<Name>-v<N>'), "
+            f"are {QUADROTOR2D_ID!r}, {QUADROTOR3D_ID!r} and {MOTOR_PENDULUM_ID!r} "
+            "('flexhdp/<Name>-v<N>'), "
             "Gymnasium's own such as 'Pendulum-v1', or 'module:Name-v0' for an environment "
             f"that importing 'module' registers. Got {env_id!r} instead{detail}.{hint}"
         ) from exc
