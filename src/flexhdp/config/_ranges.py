@@ -110,15 +110,16 @@ class Real(Range):
 
 
 class Choice(Range):
-    """One of the strings ``choices``."""
+    """One of the strings ``choices``; ``optional`` also accepts None."""
 
-    __slots__ = ("choices",)
+    __slots__ = ("choices", "optional")
 
-    def __init__(self, choices: tuple[str, ...]) -> None:
-        self.choices = choices
+    def __init__(self, choices: tuple[str, ...], *, optional: bool = False) -> None:
+        self.choices, self.optional = choices, optional
 
     def check(self, value: Any, param: str, owner: str) -> None:
-        check_choice(value, param, owner, self.choices)
+        if not (self.optional and value is None):
+            check_choice(value, param, owner, self.choices)
 
 
 class Name(Range):

@@ -128,7 +128,8 @@ def _parse_literal(text: str) -> Any:
 
 
 class _Bare(str):
-    """An override value that is not a TOML literal; accepted only where a str is expected."""
+    """An override value that is not a TOML literal; accepted only where a str (or an optional
+    str) is expected."""
 
 
 def apply_overrides(cfg: ExperimentConfig, overrides: Iterable[str]) -> ExperimentConfig:
@@ -178,7 +179,7 @@ def apply_overrides(cfg: ExperimentConfig, overrides: Iterable[str]) -> Experime
         value = _parse_literal(raw.strip())
         tp, _ = _walk(keys, dotted, data, must_exist=False)
         if isinstance(value, _Bare):
-            if tp is not str:
+            if tp is not str and tp != str | None:
                 raise ValueError(
                     f"The value of override {item!r} is not a TOML literal; quote strings, e.g. "
                     f'{dotted}="{raw.strip()}".'

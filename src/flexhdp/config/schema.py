@@ -43,6 +43,7 @@ __all__ = [
     "EXTRAPOLATIONS",
     "HOLD_FREEZES",
     "MEMORY_NAMES",
+    "MODEL_EXPANSIONS",
     "MODEL_INPUTS",
     "STATE_METHODS",
     "TD_TARGETS",
@@ -70,6 +71,9 @@ EXTRAPOLATIONS = ("linear", "nearest")
 CHANGE_OPS = ("add_state", "add_action", "remove_state", "remove_action")
 STATE_METHODS = ("clone", "gauss", "zero")
 ACTION_METHODS = ("gauss", "zero")
+#: What the plant model does with its samples when a variable is added
+#: (:mod:`flexhdp.mlac.model_expansion`).
+MODEL_EXPANSIONS = ("empty", "neutral", "clone")
 
 _NONNEGATIVE = Real(low=0.0)
 _POSITIVE = Real(low=0.0, low_inclusive=False)
@@ -274,13 +278,15 @@ class VariableChange:
         then ``std * w`` (Table 2's sigma_theta 0.106 is 0.244 rad with w = 2.3018). False: in
         the SI unit (the paper's text). See docs/fidelity.md.
     n_clones : int
-        Copies per sample for "clone".
+        Copies per sample for "clone" (also of the plant model's samples with the curriculum's
+        ``model_on_expansion = "clone"``).
     capacity : dict of str to int
         Capacities N_max set just before this change (used by the purge that follows it).
     empty_model : bool
         Empty the plant model before the change (Section IV.B: its samples are ground truth, so
         they cannot be given invented values of a new variable). If False the plant model gains
-        the new input and output with value 0.
+        the new input and output with value 0. The curriculum's ``model_on_expansion``, where
+        set, decides for an addition instead.
     purge : bool
         Purge all three memories right after the change (the original code does).
     owner : str, keyword-only
@@ -377,6 +383,15 @@ class CurriculumConfig:
         j of Section V.D in the first phase: every j-th step is perturbed.
     phases : tuple of PhaseConfig
         Later phases, by increasing ``start_episode``.
+    model_on_expansion : {None, "empty", "neutral", "clone"}
+        What the plant model does with its samples at every addition of a variable. None (the
+        key left out, as in every preset): each change's ``empty_model`` decides, emptied by
+        default (Section IV.B). "empty": emptied. "neutral": the samples stay and gain the new
+        input and output at 0. "clone": the samples stay; where the model gains an input, each
+        becomes ``n_clones`` copies with the new input ~ N(mean, std^2) of the change, as the
+        actor and critic; a new output is 0. Other than None it overrides ``empty_model`` of
+        every addition (removals keep their ``empty_model``). Left out when None, so the dict
+        form and a study's fingerprint are what they were before the key existed.
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
@@ -387,6 +402,9 @@ class CurriculumConfig:
     exploration_interval: int = field(default=2, metadata=ranged(Int(low=1)))
     phases: tuple[PhaseConfig, ...] = field(
         default=(), metadata=ranged(Items(Instance(PhaseConfig)))
+    )
+    model_on_expansion: str | None = field(
+        default=None, metadata=ranged(Choice(MODEL_EXPANSIONS, optional=True))
     )
     _: KW_ONLY
     owner: InitVar[str] = "CurriculumConfig"
@@ -406,6 +424,8 @@ class CurriculumConfig:
             previous = ph.start_episode
             for j, ch in enumerate(ph.changes):
                 _track(active, ch, f"phases.{i}.changes.{j}.variable", owner, ph.name)
+                if self.model_on_expansion == "clone":
+                    _check_model_spread(ch, f"phases.{i}.changes.{j}.std", owner)
             for kind, names in active.items():
                 if not names:
                     done = [f"{ch.op} {ch.variable}" for ch in ph.changes]
@@ -427,3 +447,12 @@ def _track(
             expected = f"an active {kind} to remove (active: {', '.join(names)})"
             fail(param, owner, f"{expected} in phase {phase!r}", ch.variable)
         names.remove(ch.variable)
+
+
+def _check_model_spread(ch: VariableChange, param: str, owner: str) -> None:
+    """With the plant model cloned, copies of one sample must differ in the new input: refuse
+    ``std = 0`` where an action (always a model input) or a cloned state is added."""
+    cloned = ch.op == "add_action" or (ch.op == "add_state" and ch.method in ("", "clone"))
+    if cloned and ch.n_clones > 1 and ch.std == 0.0:
+        expected = "> 0 with model_on_expansion = 'clone' (copies would have identical keys)"
+        fail(param, owner, expected, ch.std)

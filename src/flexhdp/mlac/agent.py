@@ -33,6 +33,7 @@ from flexhdp.config import AgentConfig
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import model_sample_needed, policy_gradient, td_error, with_index
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
+from flexhdp.mlac.model_expansion import expansion_way, gain_variable, lose_variable
 from flexhdp.mlac.task import TaskSpec, reward_functions
 from flexhdp.mlac.transition import learning_transition, uses_counterfactual
 from flexhdp.mlac.variables import (
@@ -202,26 +203,27 @@ class MLACAgent:
         std: float = 1.0,
         n_clones: int = 3,
         empty_model: bool = True,
+        model_expansion: str | None = None,
         rng: np.random.Generator,
     ) -> None:
         """Make state ``name`` active.
 
         The actor and critic gain the input by ``method`` (clone / gauss / zero with the new
         value ~ N(mean, std^2)); the plant model gains the increment of ``name`` as an output and,
-        when ``name`` is a model input, the input itself. With ``empty_model`` the plant model is
-        emptied first (Section IV.B); otherwise its samples get the new input and output at 0.
+        when ``name`` is a model input, the input itself. ``model_expansion`` ("empty",
+        "neutral", "clone"; :mod:`flexhdp.mlac.model_expansion`) says what its samples do; None:
+        emptied first with ``empty_model`` (Section IV.B), else the new input and output at 0.
         """
         check_inactive(name, self.task.state_names, self._states, "add_state")
+        how = expansion_way(empty_model, model_expansion, "MLACAgent.add_state")
         scale = float(scales(self.config, [name])[0])
         for mem in (self.actor, self.critic):
             mem.add_input(
                 name, scale=scale, method=method, mean=mean, std=std, n_clones=n_clones, rng=rng
             )
-        if empty_model:
-            self.model.clear()
-        if model_states([name], self.task, self.config.model_inputs):
-            self.model.add_input(name, scale=scale, method="zero", index=self._vars.n_model_states)
-        self.model.add_output(name, method="zero")
+        is_input = model_states([name], self.task, self.config.model_inputs)
+        at = self._vars.n_model_states if is_input else None
+        gain_variable(self.model, name, how, scale, at, True, (mean, std, n_clones, rng))
         self._states.append(name)
         self._reindex()
 
@@ -230,11 +232,7 @@ class MLACAgent:
         check_active(name, self._states, "remove_state")
         for mem in (self.actor, self.critic):
             mem.remove_input(name)
-        if empty_model:
-            self.model.clear()
-        if name in self.model.input_names:
-            self.model.remove_input(name)
-        self.model.remove_output(name)
+        lose_variable(self.model, name, empty_model, output=True)
         self._states.remove(name)
         self._reindex()
 
@@ -245,18 +243,21 @@ class MLACAgent:
         method: str = "gauss",
         mean: float = 0.0,
         std: float = 1.0,
+        n_clones: int = 3,
         empty_model: bool = True,
+        model_expansion: str | None = None,
         rng: np.random.Generator,
     ) -> None:
         """Make action ``name`` active: a new actor output (zero or ~ N(mean, std^2)) and a new
-        plant-model input (the model is emptied first with ``empty_model``, Section IV.B)."""
+        plant-model input, its samples kept or not by ``model_expansion`` as in
+        :meth:`add_state` ("clone": ``n_clones`` copies with the input ~ N(mean, std^2))."""
         check_inactive(name, self.task.action_names, self._actions, "add_action")
+        how = expansion_way(empty_model, model_expansion, "MLACAgent.add_action")
         bounds = action_bounds(self.task, [name])[0]
         self.actor.add_output(name, method=method, mean=mean, std=std, bounds=bounds, rng=rng)
-        if empty_model:
-            self.model.clear()
         scale = float(scales(self.config, [name])[0])
-        self.model.add_input(name, scale=scale, method="zero")
+        at = self.model.n_inputs  # last, after the actions already there
+        gain_variable(self.model, name, how, scale, at, False, (mean, std, n_clones, rng))
         self._actions.append(name)
         self._reindex()
 
@@ -264,9 +265,7 @@ class MLACAgent:
         """Make action ``name`` inactive (sent to the environment as 0 from now on)."""
         check_active(name, self._actions, "remove_action")
         self.actor.remove_output(name)
-        if empty_model:
-            self.model.clear()
-        self.model.remove_input(name)
+        lose_variable(self.model, name, empty_model, output=False)
         self._actions.remove(name)
         self._reindex()
 

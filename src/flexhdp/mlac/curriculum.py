@@ -8,7 +8,8 @@ in the order of the original code (spec mlac_llr.md section 5.3):
 
 a. set k, capacities and tolerances of the phase;
 b. for each change in order: set its capacities, add or remove the variable in all three
-   memories (emptying the plant model where asked), purge all memories;
+   memories (emptying the plant model, or keeping its samples by ``model_on_expansion``,
+   :mod:`flexhdp.mlac.model_expansion`), purge all memories;
 c. clear the critic's traces (the insertion thresholds follow n_inputs inside the LLR).
 
 From its start episode on, the phase's exploration interval j holds, and the first
@@ -100,11 +101,19 @@ class Curriculum:
 
     def apply_phase(self, agent: MLACAgent, episode: int, rng: np.random.Generator) -> None:
         """Apply the phase that begins with ``episode`` to ``agent`` (steps a-c of the module)."""
-        apply_phase(agent, self._starts[episode], rng)
+        apply_phase(agent, self._starts[episode], rng, self.config.model_on_expansion)
 
 
-def apply_phase(agent: MLACAgent, phase: PhaseConfig, rng: np.random.Generator) -> None:
-    """Apply one phase to an agent: k, capacities, tolerances, then each change and a purge."""
+def apply_phase(
+    agent: MLACAgent,
+    phase: PhaseConfig,
+    rng: np.random.Generator,
+    model_on_expansion: str | None = None,
+) -> None:
+    """Apply one phase to an agent: k, capacities, tolerances, then each change and a purge.
+
+    ``model_on_expansion`` is the curriculum's way for the plant model's samples at every
+    addition (None: each change's ``empty_model``; :mod:`flexhdp.mlac.model_expansion`)."""
     memories = agent.memories()
     for name, k in phase.k.items():
         memories[name].k = k
@@ -118,14 +127,20 @@ def apply_phase(agent: MLACAgent, phase: PhaseConfig, rng: np.random.Generator) 
     for change in phase.changes:
         for name, cap in change.capacity.items():
             memories[name].capacity = cap
-        apply_change(agent, change, rng)
+        apply_change(agent, change, rng, model_on_expansion)
         if change.purge:
             agent.purge(rng)
     agent.critic.clear_traces()
 
 
-def apply_change(agent: MLACAgent, change: VariableChange, rng: np.random.Generator) -> None:
-    """Add or remove one state or action variable in all three memories (Section IV.A)."""
+def apply_change(
+    agent: MLACAgent,
+    change: VariableChange,
+    rng: np.random.Generator,
+    model_on_expansion: str | None = None,
+) -> None:
+    """Add or remove one state or action variable in all three memories (Section IV.A); an
+    addition keeps or empties the plant model's samples by ``model_on_expansion``."""
     if change.op == "add_state":
         # key_space: the original draws the new key column x / w directly, so its spread in
         # the variable's unit is std * w
@@ -137,6 +152,7 @@ def apply_change(agent: MLACAgent, change: VariableChange, rng: np.random.Genera
             std=change.std * w,
             n_clones=change.n_clones,
             empty_model=change.empty_model,
+            model_expansion=model_on_expansion,
             rng=rng,
         )
     elif change.op == "add_action":
@@ -145,7 +161,9 @@ def apply_change(agent: MLACAgent, change: VariableChange, rng: np.random.Genera
             method=change.method or "gauss",
             mean=change.mean,
             std=change.std,
+            n_clones=change.n_clones,
             empty_model=change.empty_model,
+            model_expansion=model_on_expansion,
             rng=rng,
         )
     elif change.op == "remove_state":
