@@ -55,7 +55,7 @@ def copy_of(finished, tmp_path):
     ("override", "message"),
     [
         ('env.id="Nope-v0"', "'env.id' parameter must be a registered Gymnasium environment id"),
-        ('env.id="Quadrotor2D-v0"', "Did you mean 'flexhdp/Quadrotor2D-v0'?"),
+        ('env.id="Quadrotor2D-v0"', "Did you mean 'flexhdp/Quadrotor2D-v0'"),
         ("env.kwargs.bogus=1", "unexpected keyword argument 'bogus'"),
         ('curriculum.states=["x", "wobble"]', "'wobble' does not exist"),
         ("agent.scales.bogus=1", "'agent.scales' parameter of MLACAgent must be one of"),
