@@ -25,7 +25,7 @@ RUNS = [
     ("flexhdp-sfa", "paper-sfa", RESULTS / "robust" / "paper-sfa" / "history.jsonl"),
     ("flexhdp-pendulum", "pendulum", RESULTS / "robust-pendulum" / "history.jsonl"),
 ]
-EVALUATIONS = {"flexhdp-ffa": 40, "flexhdp-sfa": 40, "flexhdp-pendulum": 30}
+EVALUATIONS = {"flexhdp-ffa": 40, "flexhdp-sfa": 40, "flexhdp-pendulum": 40}
 
 
 def _settings(tuned: str, base: str) -> dict:
