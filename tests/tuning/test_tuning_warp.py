@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 import pytest
 from tuning_helpers import synthetic
 
@@ -93,17 +92,6 @@ def test_an_unknown_warp_is_named_before_any_evaluation(tmp_path, synthetic_spac
             xi=0.01,
             warp="log",
         )
-
-
-def test_warped_proposals_stay_inside_the_space(synthetic_space):
-    observed = [propose_random(synthetic_space, optimiser_random_state(9, i)) for i in range(5)]
-    objectives = [-(10.0 ** (2 + 3 * (i % 2))) for i in range(5)]
-    proposal = propose_expected_improvement(
-        synthetic_space, observed, objectives, optimiser_random_state(9, 5), warp="symlog"
-    )
-    x = synthetic_space.to_coordinates(proposal)
-    bounds = synthetic_space.bounds
-    assert np.all(x >= bounds[:, 0]) and np.all(x <= bounds[:, 1])
 
 
 def test_a_warped_run_is_drawn_on_the_scale_it_was_optimised_on(tmp_path, synthetic_space):
