@@ -17,6 +17,7 @@ import tomli_w
 
 from flexhdp.config import (
     ALGORITHMS,
+    ActionNoiseConfig,
     BaselineConfig,
     ExperimentConfig,
     apply_overrides,
@@ -31,24 +32,63 @@ from flexhdp.experiment.directory import study_dict
 from flexhdp.training import check_config, run_trial
 
 ROOT = Path(__file__).resolve().parents[2]
-BASELINE_PRESETS = ["sac-default", "td3-default", "ppo-default"]
+DEFAULT_PRESETS = ["sac-default", "td3-default", "ppo-default"]
+ZOO_PRESETS = ["sac-zoo", "td3-zoo", "ppo-zoo"]
+BASELINE_PRESETS = [*DEFAULT_PRESETS, *ZOO_PRESETS]
 
 
 @pytest.mark.parametrize("name", BASELINE_PRESETS)
-def test_presets_run_paper_ffa_task_and_budget_with_sb3_defaults(name: str) -> None:
+def test_presets_run_paper_ffa_task_and_budget(name: str) -> None:
     assert name in list_presets()
     cfg, ffa = load_config(name), load_config("paper-ffa")
     assert cfg.is_baseline and not ffa.is_baseline
     assert cfg.agent is None and cfg.curriculum is None
-    assert cfg.baseline == BaselineConfig(algorithm=name.split("-")[0].upper())
+    assert cfg.baseline is not None
+    assert cfg.baseline.algorithm == name.split("-")[0].upper()
     assert cfg.env == ffa.env
-    assert (cfg.episodes, cfg.trials, cfg.seed, cfg.record_episodes) == (
+    assert (cfg.episodes, cfg.seed, cfg.record_episodes) == (
         ffa.episodes,
-        ffa.trials,
         ffa.seed,
         ffa.record_episodes,
     )
     assert cfg.evaluation_interval == ffa.evaluation_interval
+    # 16 trials, the least for a deep-RL preset: a SAC trial takes minutes on a core
+    assert cfg.trials == 16
+
+
+@pytest.mark.parametrize("name", DEFAULT_PRESETS)
+def test_default_presets_leave_every_hyperparameter_to_sb3(name: str) -> None:
+    cfg = load_config(name)
+    assert cfg.baseline == BaselineConfig(algorithm=name.split("-")[0].upper())
+
+
+def test_zoo_presets_hold_the_zoo_pendulum_entries() -> None:
+    # rl-baselines3-zoo's hyperparams/{sac,td3,ppo}.yml, the pendulum entries, less the step
+    # budget (the paper's here) and PPO's n_envs (one env here)
+    sac, td3, ppo = (load_config(n).baseline for n in ZOO_PRESETS)
+    assert sac is not None and td3 is not None and ppo is not None
+    assert sac.hyperparameters == {"learning_rate": 1e-3} and sac.action_noise is None
+    assert td3.hyperparameters == {
+        "gamma": 0.98,
+        "buffer_size": 200000,
+        "learning_starts": 10000,
+        "train_freq": [1, "episode"],
+        "gradient_steps": -1,
+        "learning_rate": 1e-3,
+        "policy_kwargs": {"net_arch": [400, 300]},
+    }
+    assert td3.action_noise == ActionNoiseConfig(kind="normal", sigma=0.1)
+    assert ppo.hyperparameters == {
+        "n_steps": 1024,
+        "gae_lambda": 0.95,
+        "gamma": 0.9,
+        "n_epochs": 10,
+        "ent_coef": 0.0,
+        "learning_rate": 1e-3,
+        "clip_range": 0.2,
+        "use_sde": True,
+        "sde_sample_freq": 4,
+    }
 
 
 @pytest.mark.parametrize("name", BASELINE_PRESETS)

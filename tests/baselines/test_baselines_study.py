@@ -132,3 +132,36 @@ def test_cli_smoke_study_killed_and_resumed_gives_the_files_of_an_uninterrupted_
     assert (full / "figures" / "learning_curve_sac-default.png").is_file()
     curves = results.read_curves(full / results.CURVES).columns
     assert len(curves["agent"]) == 3 * 3 and np.all(np.isfinite(curves["greedy_return"]))
+
+
+def test_reproduce_with_baselines_runs_the_paper_agents_and_each_baselines_own_trials(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import tomli_w
+
+    from flexhdp.cli import study as cli_study
+    from flexhdp.config import config_to_dict
+
+    monkeypatch.setattr(cli_study, "REPRODUCE_TRIALS", 2)
+    sac = config_to_dict(tiny_config("SAC", "name=tiny-sac", "trials=1"))
+    path = tmp_path / "tiny-sac.toml"
+    path.write_text(tomli_w.dumps(sac))
+    out = tmp_path / "out"
+    argv = ["reproduce", "--episodes", "2", "--seed", "3", "--jobs", "1", "--no-report"]
+    assert main([*argv, "--quiet", "--baselines", str(path), "--out", str(out)]) == 0
+    study = results.read_study_config(out / results.CONFIG)
+    assert study["study"]["agents"] == ["paper-sfa", "paper-ffa", "tiny-sac"]
+    assert {a: d["trials"] for a, d in study["agents"].items()} == {
+        "paper-sfa": 2,
+        "paper-ffa": 2,
+        "tiny-sac": 1,
+    }
+    assert study["agents"]["tiny-sac"]["baseline"]["algorithm"] == "SAC"
+
+
+def test_reproduce_baselines_defaults_are_baseline_presets() -> None:
+    from flexhdp.cli.study import BASELINE_PRESETS
+    from flexhdp.config import list_presets, load_config
+
+    assert set(BASELINE_PRESETS) <= set(list_presets())
+    assert all(load_config(name).is_baseline for name in BASELINE_PRESETS)

@@ -117,12 +117,14 @@ def test_scheduler_addresses_of_every_form_are_accepted(address):
 # trial counts
 def test_resuming_with_fewer_trials_is_refused_and_changes_nothing(copy_of, capsys):
     before = _snapshot(copy_of)
-    with pytest.raises(StudyMismatchError, match=r"holds 2 trials per agent.*leave trial 1 out"):
+    with pytest.raises(
+        StudyMismatchError, match=r"holds 2 trials of agent 'paper-sfa'.*leave trial 1 out"
+    ):
         _study(copy_of, trials=1)
     argv = ["experiment", "paper-sfa", "--trials", "1", *RUN, "--seed", "3"]
     assert main([*argv, "--out", str(copy_of)]) == 2
     err = capsys.readouterr().err
-    assert "holds 2 trials per agent" in err and "ask for 2 trials or more" in err
+    assert "holds 2 trials of agent 'paper-sfa'" in err and "ask for 2 trials or more" in err
     assert _snapshot(copy_of) == before
     grown = _study(copy_of, trials=3)
     assert (grown.n_run, grown.n_reused) == (1, 2)

@@ -18,13 +18,16 @@ import inspect
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from flexhdp._validation import fail
-from flexhdp.config import ALGORITHMS
+from flexhdp.config import ALGORITHMS, ActionNoiseConfig
 
 __all__ = [
     "INSTALL_HINT",
     "OBJECT_VALUED",
     "RUNNER_SET",
+    "action_noise",
     "algorithm_class",
     "check_hyperparameters",
     "constructor_kwargs",
@@ -50,7 +53,7 @@ RUNNER_SET: dict[str, str] = {
 }
 
 #: Constructor arguments whose value is a Python object (a class or an instance), which a TOML
-#: table cannot spell.
+#: table cannot spell (``action_noise`` has its own table, :func:`action_noise`).
 OBJECT_VALUED: frozenset[str] = frozenset(
     {"action_noise", "replay_buffer_class", "rollout_buffer_class"}
 )
@@ -133,3 +136,21 @@ def constructor_kwargs(hyperparameters: Mapping[str, Any]) -> dict[str, Any]:
     (``policy_kwargs = {net_arch = [64, 64]}``) are passed as they are.
     """
     return {k: tuple(v) if isinstance(v, list) else v for k, v in hyperparameters.items()}
+
+
+def action_noise(noise: ActionNoiseConfig | None, n_actions: int) -> Any:
+    """SB3's action noise for ``[baseline.action_noise]`` on ``n_actions`` actions, or None.
+
+    Zero mean and the same ``sigma`` on every action, in the rescaled action space where SB3's
+    off-policy algorithms add it (before clipping to [-1, 1]). Its draws come from numpy's
+    global generator, which SB3 seeds from the trial's seed.
+    """
+    if noise is None:
+        return None
+    from stable_baselines3.common import noise as sb3_noise
+
+    cls = {
+        "normal": sb3_noise.NormalActionNoise,
+        "ornstein-uhlenbeck": sb3_noise.OrnsteinUhlenbeckActionNoise,
+    }[noise.kind]
+    return cls(mean=np.zeros(n_actions), sigma=np.full(n_actions, noise.sigma))

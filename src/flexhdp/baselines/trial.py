@@ -24,7 +24,12 @@ import gymnasium as gym
 import numpy as np
 
 from flexhdp._validation import check_instance, fail, type_name
-from flexhdp.baselines.algorithms import algorithm_class, check_hyperparameters, constructor_kwargs
+from flexhdp.baselines.algorithms import (
+    action_noise,
+    algorithm_class,
+    check_hyperparameters,
+    constructor_kwargs,
+)
 from flexhdp.baselines.wrappers import BaselineEnv, check_spaces, wrap_env
 from flexhdp.config import BaselineConfig, ExperimentConfig
 from flexhdp.envs import ModelBasedTask
@@ -97,12 +102,17 @@ def _task(env: gym.Env[Any, Any]) -> tuple[Any, Any, tuple[str, ...], tuple[str,
 
 def _model(baseline: BaselineConfig, wrapped: BaselineEnv, seed: int | None) -> Any:
     cls = algorithm_class(baseline.algorithm)
+    # check_spaces made it a flat Box
+    n_actions = int(np.prod(wrapped.env.action_space.shape or (1,)))
+    noise = action_noise(baseline.action_noise, n_actions)
+    extra = {} if noise is None else {"action_noise": noise}
     return cls(
         "MlpPolicy",
         wrapped.env,
         seed=seed,
         device="cpu",
         verbose=0,
+        **extra,
         **constructor_kwargs(baseline.hyperparameters),
     )
 

@@ -24,6 +24,7 @@ from flexhdp.errors import InputError
 from flexhdp.experiment import StudySummary, run_study
 
 __all__ = [
+    "BASELINE_PRESETS",
     "DEFAULT_OUT",
     "PAPER_PRESETS",
     "REPRODUCE_TRIALS",
@@ -34,6 +35,8 @@ __all__ = [
 
 #: Presets run by ``flexhdp reproduce``: the static (Figure 6) and flexible (Figure 7) agents.
 PAPER_PRESETS = ("paper-sfa", "paper-ffa")
+#: Presets ``flexhdp reproduce --baselines`` adds: Stable-Baselines3 on the same task and budget.
+BASELINE_PRESETS = ("sac-default", "td3-default", "ppo-default", "sac-zoo", "td3-zoo", "ppo-zoo")
 #: Default trials of ``flexhdp reproduce``: the paper's 64 (about 3 min on 2 cores).
 REPRODUCE_TRIALS = 64
 DEFAULT_OUT = Path("results")
@@ -61,7 +64,9 @@ def _add_config_options(p: argparse.ArgumentParser) -> None:
 
 def _add_run_options(p: argparse.ArgumentParser, *, default_trials: str) -> None:
     p.add_argument(
-        "--trials", type=_positive_int, help=f"trials per agent (default: {default_trials})"
+        "--trials",
+        type=_positive_int,
+        help=f"trials of every agent (default: {default_trials})",
     )
     p.add_argument(
         "--jobs",
@@ -123,7 +128,7 @@ def _run(
     args: argparse.Namespace,
     configs: dict[str, ExperimentConfig],
     out: Path,
-    trials: int,
+    trials: int | dict[str, int],
     seed: int,
 ) -> int:
     # Deferred: matplotlib, scipy.optimize and the compiled plants (about 2 s), which
@@ -193,6 +198,15 @@ def add_reproduce(sub: Any) -> None:
             "e.g. the best.toml that `flexhdp tune` exports",
         )
     p.add_argument(
+        "--baselines",
+        nargs="*",
+        metavar="CONFIG",
+        help="also run Stable-Baselines3 baselines on the same task, budget and seeds (needs "
+        f"flexhdp[baselines]): the named presets or TOML files, or with no names "
+        f"{', '.join(BASELINE_PRESETS)}; each runs its own config's trials (16 for these "
+        "presets) unless --trials is given. A SAC or TD3 trial takes minutes on one core.",
+    )
+    p.add_argument(
         "--out",
         type=Path,
         default=DEFAULT_OUT / "reproduce",
@@ -202,9 +216,14 @@ def add_reproduce(sub: Any) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    configs = _load([args.sfa, args.ffa], args.overrides, args.episodes)
+    baselines = [] if args.baselines is None else list(args.baselines or BASELINE_PRESETS)
+    configs = _load([args.sfa, args.ffa, *baselines], args.overrides, args.episodes)
     seed = args.seed if args.seed is not None else next(iter(configs.values())).seed
-    return _run(args, configs, args.out, args.trials or REPRODUCE_TRIALS, seed)
+    trials: int | dict[str, int] = args.trials or {
+        name: REPRODUCE_TRIALS if i < len(PAPER_PRESETS) else cfg.trials
+        for i, (name, cfg) in enumerate(configs.items())
+    }
+    return _run(args, configs, args.out, trials, seed)
 
 
 def add_experiment(sub: Any) -> None:
@@ -218,7 +237,7 @@ def add_experiment(sub: Any) -> None:
     )
     p.add_argument("configs", nargs="+", metavar="CONFIG", help="preset name or TOML file")
     _add_config_options(p)
-    _add_run_options(p, default_trials="the config's")
+    _add_run_options(p, default_trials="each config's own")
     p.add_argument("--out", type=Path, help="results directory (default: results/<name>)")
     p.set_defaults(func=_cmd_experiment)
 
@@ -226,7 +245,7 @@ def add_experiment(sub: Any) -> None:
 def _cmd_experiment(args: argparse.Namespace) -> int:
     configs = _load(args.configs, args.overrides, args.episodes)
     first = next(iter(configs.values()))
-    trials = args.trials or max(c.trials for c in configs.values())
+    trials: int | dict[str, int] = args.trials or {n: c.trials for n, c in configs.items()}
     seed = args.seed if args.seed is not None else first.seed
     out = args.out or DEFAULT_OUT / "-".join(configs)
     return _run(args, configs, out, trials, seed)

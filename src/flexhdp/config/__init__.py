@@ -27,7 +27,7 @@ Examples
 0.2
 """
 
-from flexhdp.config.baseline import ALGORITHMS, BaselineConfig
+from flexhdp.config.baseline import ALGORITHMS, NOISE_KINDS, ActionNoiseConfig, BaselineConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.overrides import apply_overrides, lookup
 from flexhdp.config.presets import list_presets, load_config
@@ -45,6 +45,8 @@ from flexhdp.config.serialization import config_from_dict, config_to_dict
 __all__ = [
     "ALGORITHMS",
     "MEMORY_NAMES",
+    "NOISE_KINDS",
+    "ActionNoiseConfig",
     "AgentConfig",
     "BaselineConfig",
     "CurriculumConfig",

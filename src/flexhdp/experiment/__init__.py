@@ -22,7 +22,7 @@ runs such studies:
 """
 
 from flexhdp.experiment.assembly import assemble_study, choose_flight
-from flexhdp.experiment.directory import StudyMismatchError, study_fingerprint
+from flexhdp.experiment.directory import StudyMismatchError, agent_trials, study_fingerprint
 from flexhdp.experiment.parallel import BACKENDS, TrialFailure, map_trials
 from flexhdp.experiment.seeds import SEED_SCHEME, agent_seed_key, trial_seeds
 from flexhdp.experiment.study import StudySummary, run_study
@@ -34,6 +34,7 @@ __all__ = [
     "StudySummary",
     "TrialFailure",
     "agent_seed_key",
+    "agent_trials",
     "assemble_study",
     "choose_flight",
     "map_trials",

@@ -20,7 +20,7 @@ import numpy as np
 
 from flexhdp import provenance
 from flexhdp import results as _results
-from flexhdp.experiment.directory import study_fingerprint
+from flexhdp.experiment.directory import agent_trials, study_fingerprint
 from flexhdp.experiment.seeds import SEED_SCHEME, agent_seed_key
 from flexhdp.results import FailureRecord, Flight, TrialRecord
 
@@ -52,8 +52,10 @@ def choose_flight(records: Sequence[TrialRecord], episode: int) -> TrialRecord |
     return min(candidates, key=lambda r: (abs(float(r.returns[episode - 1]) - median), r.trial))
 
 
-def _previous_sessions(path: Path, fingerprint: str) -> list[Any]:
-    """The run history in the manifest ``path`` of this study; a damaged one is set aside."""
+def _previous_sessions(path: Path, fingerprint: str, agents: Sequence[str]) -> list[Any]:
+    """The run history in the manifest ``path`` of this study, or of the study it grew from by
+    gaining agents (the study runner checked that the agents it held are unchanged); a damaged
+    one is set aside."""
     if not path.is_file():
         return []
     try:
@@ -74,7 +76,9 @@ def _previous_sessions(path: Path, fingerprint: str) -> list[Any]:
             stacklevel=3,
         )
         return []
-    return list(sessions) if study.get("fingerprint") == fingerprint else []
+    same = study.get("fingerprint") == fingerprint
+    grown = isinstance(study.get("agents"), list) and set(study["agents"]) < set(agents)
+    return list(sessions) if same or grown else []
 
 
 def assemble_study(
@@ -98,12 +102,12 @@ def assemble_study(
     out = Path(out_dir)
     study = _results.read_study_config(out / _results.CONFIG)
     agents: list[str] = list(study["study"]["agents"])
-    trials = int(study["study"]["trials"])
+    trials = agent_trials(study)
     records: dict[str, list[TrialRecord]] = {a: [] for a in agents}
     failures: list[FailureRecord] = []
     missing: list[str] = []
     for agent in agents:
-        for t in range(trials):
+        for t in range(trials[agent]):
             ok = _results.trial_path(out, agent, t)
             bad = _results.failure_path(out, agent, t)
             if ok.is_file():
@@ -141,7 +145,7 @@ def assemble_study(
     _results.write_trajectories(out / _results.TRAJECTORIES, flights)
 
     manifest_path = out / _results.MANIFEST
-    previous = _previous_sessions(manifest_path, study_fingerprint(study))
+    previous = _previous_sessions(manifest_path, study_fingerprint(study), agents)
     compute = {
         a: {
             "trials": len(records[a]),
@@ -161,7 +165,8 @@ def assemble_study(
         "format_version": 1,
         "study": {
             "agents": agents,
-            "trials": trials,
+            "trials": int(study["study"]["trials"]),
+            "agent_trials": trials,
             "root_seed": int(study["study"]["root_seed"]),
             "seed_scheme": SEED_SCHEME,
             "seed_keys": {a: agent_seed_key(a) for a in agents},
@@ -170,7 +175,7 @@ def assemble_study(
         },
         "status": "complete" if not failures and not missing else "incomplete",
         "counts": {
-            "expected": trials * len(agents),
+            "expected": sum(trials.values()),
             "succeeded": sum(len(v) for v in records.values()),
             "failed": len(failures),
             "missing": len(missing),

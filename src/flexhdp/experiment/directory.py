@@ -1,9 +1,11 @@
 """The results directory of a study: what it holds, whether a run may resume into it.
 
 A study directory is identified by its ``config.toml``: the resolved configuration of every
-agent, the trial count, the root seed and the episodes recorded. A run may resume into a
-directory only when that file describes the same study (the trial count aside: a study may
-grow); it then finds which trials are finished from the files under ``trials/<agent>/``. A
+agent, each agent's trial count, the root seed and the episodes recorded. A run may resume into
+a directory only when that file describes the same study, with two exceptions that let a study
+grow: more trials of an agent, and agents the directory does not hold yet (a trial's seed
+depends only on the root seed, its agent's name and its number, so neither changes a finished
+trial). It then finds which trials are finished from the files under ``trials/<agent>/``. A
 damaged trial file is set aside and its trial runs again.
 """
 
@@ -26,6 +28,7 @@ from flexhdp.experiment.seeds import SEED_SCHEME
 
 __all__ = [
     "StudyMismatchError",
+    "agent_trials",
     "finished",
     "prepare_out_dir",
     "record_episodes",
@@ -45,19 +48,27 @@ def record_episodes(config: ExperimentConfig) -> tuple[int, ...]:
     )
 
 
-def study_dict(configs: Mapping[str, ExperimentConfig], trials: int, root_seed: int) -> dict:
-    """The contents of ``config.toml``: the study settings and every agent's configuration."""
+def study_dict(
+    configs: Mapping[str, ExperimentConfig], trials: int | Mapping[str, int], root_seed: int
+) -> dict:
+    """The contents of ``config.toml``: the study settings and every agent's configuration.
+
+    ``trials`` is one count for every agent or a count per agent. Each agent's table holds its
+    own (``agents.<name>.trials``); ``study.trials`` is the largest, which is every agent's in a
+    study that runs as many trials of each.
+    """
+    per_agent = {name: trials for name in configs} if isinstance(trials, int) else dict(trials)
     agents = {}
     for name, cfg in configs.items():
         d = config_to_dict(cfg)
-        d["trials"] = trials
+        d["trials"] = per_agent[name]
         d["seed"] = root_seed
         agents[name] = d
     study = {
         "study": {
             "format_version": 1,
             "agents": list(configs),
-            "trials": trials,
+            "trials": max(per_agent.values()),
             "root_seed": root_seed,
             "seed_scheme": SEED_SCHEME,
             "record_episodes": {n: list(record_episodes(c)) for n, c in configs.items()},
@@ -66,6 +77,28 @@ def study_dict(configs: Mapping[str, ExperimentConfig], trials: int, root_seed: 
     }
     # Normalise through TOML so that what is compared is exactly what the file holds.
     return tomllib.loads(tomli_w.dumps(study))
+
+
+def agent_trials(study: Mapping[str, Any]) -> dict[str, int]:
+    """Trials per agent of a study's ``config.toml`` (its ``agents.<name>.trials``; a file
+    without them: ``study.trials`` for every agent)."""
+    s = study["study"]
+    return {
+        str(a): int(study.get("agents", {}).get(a, {}).get("trials", s["trials"]))
+        for a in s["agents"]
+    }
+
+
+def _restricted(study: Mapping[str, Any], agents: set[str]) -> dict[str, Any]:
+    """The study as if it held only ``agents``, its agent list compared as a set."""
+    d = json.loads(json.dumps(study))
+    s = d.get("study", {})
+    s["agents"] = sorted(a for a in s.get("agents", []) if a in agents)
+    for key in ("record_episodes",):
+        if isinstance(s.get(key), dict):
+            s[key] = {a: v for a, v in s[key].items() if a in agents}
+    d["agents"] = {a: v for a, v in d.get("agents", {}).items() if a in agents}
+    return d
 
 
 def _without_trials(study: Mapping[str, Any]) -> dict[str, Any]:
@@ -104,8 +137,8 @@ def prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
     Raises
     ------
     StudyMismatchError
-        If ``out`` is not a directory, holds another study or more trials, or holds files but
-        no study.
+        If ``out`` is not a directory, holds another study, an agent ``study`` does not name,
+        or more trials of an agent, or holds files but no study.
     flexhdp.results.ResultsFileError, OSError
         If its ``config.toml`` cannot be read: a damaged file, not a different study.
     """
@@ -114,7 +147,21 @@ def prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
         raise StudyMismatchError(f"The results directory '{out}' exists and is not a directory.")
     if cfg_path.is_file():
         existing = _results.read_study_config(cfg_path)
-        diffs = _differences(_without_trials(study), _without_trials(existing))
+        held_agents = {str(a) for a in existing.get("study", {}).get("agents", [])}
+        wanted_agents = {str(a) for a in study["study"]["agents"]}
+        dropped = sorted(held_agents - wanted_agents)
+        if dropped:
+            raise StudyMismatchError(
+                f"The results directory '{out}' holds agent(s) {', '.join(dropped)}, which this "
+                "run does not name; its curves and report would leave them out. Nothing was "
+                "changed; name them too (a study may gain agents, not lose them), or use "
+                "another output directory."
+            )
+        # Agents new to the directory are a growth, like more trials: compare the rest.
+        diffs = _differences(
+            _without_trials(_restricted(study, held_agents)),
+            _without_trials(_restricted(existing, held_agents)),
+        )
         if diffs:
             shown = "; ".join(diffs[:8]) + (
                 f"; and {len(diffs) - 8} more" if len(diffs) > 8 else ""
@@ -123,15 +170,19 @@ def prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
                 f"The results directory '{out}' holds a study with a different configuration "
                 f"({shown}). Nothing was changed; use another output directory or remove it."
             )
-        held, wanted = _trials_held(out, existing), int(study["study"]["trials"])
-        if wanted < held:
-            left_out = f"trial {wanted}" if wanted == held - 1 else f"trials {wanted}-{held - 1}"
-            raise StudyMismatchError(
-                f"The results directory '{out}' holds {held} trials per agent; asking for "
-                f"{wanted} would leave {left_out} out of its curves and report. Nothing was "
-                f"changed; ask for {held} trials or more (to resume or grow the study), or use "
-                "another output directory."
-            )
+        wanted_trials = agent_trials(study)
+        for agent, held in _trials_held(out, existing).items():
+            wanted = wanted_trials[agent]
+            if wanted < held:
+                left_out = (
+                    f"trial {wanted}" if wanted == held - 1 else f"trials {wanted}-{held - 1}"
+                )
+                raise StudyMismatchError(
+                    f"The results directory '{out}' holds {held} trials of agent {agent!r}; "
+                    f"asking for {wanted} would leave {left_out} out of its curves and report. "
+                    f"Nothing was changed; ask for {held} trials or more (to resume or grow the "
+                    "study), or use another output directory."
+                )
     elif out.is_dir() and any(p.name != ".gitkeep" for p in out.iterdir()):
         raise StudyMismatchError(
             f"The results directory '{out}' is not empty and holds no study ({_results.CONFIG} is "
@@ -143,19 +194,19 @@ def prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
 _TRIAL_FILE = re.compile(r"^trial-(?P<trial>\d+)\.(?:npz|failed\.json)$")
 
 
-def _trials_held(out: Path, study: Mapping[str, Any]) -> int:
-    """Trials per agent of a study directory: its config's count, or more if files say so."""
+def _trials_held(out: Path, study: Mapping[str, Any]) -> dict[str, int]:
+    """Trials of each agent of a study directory: its config's count, or more if files say so."""
     try:
-        held = int(study["study"]["trials"])
+        held = agent_trials(study)
     except (KeyError, TypeError, ValueError):
-        held = 0
-    for agent in study.get("study", {}).get("agents", []):
-        folder = out / _results.TRIALS_DIR / str(agent)
+        held = {str(a): 0 for a in study.get("study", {}).get("agents", [])}
+    for agent in held:
+        folder = out / _results.TRIALS_DIR / agent
         if folder.is_dir():
             for p in folder.iterdir():
                 m = _TRIAL_FILE.match(p.name)
                 if m:
-                    held = max(held, int(m["trial"]) + 1)
+                    held[agent] = max(held[agent], int(m["trial"]) + 1)
     return held
 
 

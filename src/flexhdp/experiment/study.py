@@ -28,7 +28,12 @@ from flexhdp._validation import check_int, fail
 from flexhdp.baselines import check_baseline
 from flexhdp.config import ExperimentConfig
 from flexhdp.experiment.assembly import assemble_study
-from flexhdp.experiment.directory import finished, prepare_out_dir, record_episodes, study_dict
+from flexhdp.experiment.directory import (
+    finished,
+    prepare_out_dir,
+    record_episodes,
+    study_dict,
+)
 from flexhdp.experiment.parallel import (
     TrialFailure,
     TrialFunction,
@@ -54,7 +59,7 @@ class StudySummary:
     out_dir : Path
     agents : tuple of str
     trials : int
-        Trials per agent.
+        Trials of the agent with the most (every agent's, unless counts were given per agent).
     n_run : int
         Trials run by this call.
     n_reused : int
@@ -72,6 +77,8 @@ class StudySummary:
     n_reused: int
     failures: tuple[FailureRecord, ...] = field(default_factory=tuple)
     wall_time: float = 0.0
+    agent_trials: Mapping[str, int] = field(default_factory=dict)
+    """Trials of each agent."""
 
     @property
     def complete(self) -> bool:
@@ -153,7 +160,7 @@ def run_study(
     configs: Mapping[str, ExperimentConfig],
     out_dir: str | os.PathLike[str],
     *,
-    trials: int,
+    trials: int | Mapping[str, int],
     root_seed: int,
     n_jobs: int = -1,
     backend: str = "loky",
@@ -170,11 +177,14 @@ def run_study(
         Agent name -> configuration; names become file names (letters, digits, ``_.+-``).
     out_dir : path-like
         Results directory: new, empty, or holding this same study (resume).
-    trials : int
-        Trials per agent (>= 1). A directory holding fewer trials of the same study is reused
-        and grows: the missing trials are run. One holding more is refused
-        (:class:`~flexhdp.experiment.StudyMismatchError`): its curves and report would leave
-        trials out.
+    trials : int or mapping of str to int
+        Trials of every agent (>= 1), or of each agent (a count for every name of
+        ``configs``). A directory holding fewer trials of the same study is reused and grows:
+        the missing trials are run. So is one holding some of the agents: the new agents' trials
+        are run (a trial's seed depends only on the root seed, the agent's name and the trial's
+        number). One holding more trials of an agent, or an agent ``configs`` does not name, is
+        refused (:class:`~flexhdp.experiment.StudyMismatchError`): its curves and report would
+        leave trials out.
     root_seed : int
         Root seed; see :func:`~flexhdp.experiment.trial_seeds`.
     n_jobs, backend, scheduler, progress
@@ -240,22 +250,23 @@ def run_study(
                 "keyed by agent names of letters, digits and '_.+-' (they name files)",
                 name,
             )
-    trials = check_int(trials, "trials", "run_study", low=1)
+    per_agent = _agent_trials(trials, configs)
     root_seed = check_int(root_seed, "root_seed", "run_study", low=0)
     check_execution(n_jobs, backend, scheduler, "run_study")
     out = Path(out_dir)
     # Every check comes before the first file is written: a refused study leaves no trace.
     dts = {name: _check_config(name, cfg) for name, cfg in configs.items()}
-    study = study_dict(configs, trials, root_seed)
+    study = study_dict(configs, per_agent, root_seed)
     prepare_out_dir(out, study)
 
     # A study killed while writing leaves a temporary file behind; it is never a result.
     _results.remove_temp_files(out)
-    seeds = trial_seeds(root_seed, list(configs), trials)
+    most = max(per_agent.values())
+    seeds = trial_seeds(root_seed, list(configs), most)
     todo: list[tuple[str, int]] = []
     n_reused = 0
     for name in configs:
-        for t in range(trials):
+        for t in range(per_agent[name]):
             state = finished(out, name, t)
             if state is None or (state == "failed" and retry_failed):
                 todo.append((name, t))
@@ -269,7 +280,7 @@ def run_study(
         scheduler=scheduler,
         progress=progress,
         trial_fn=trial_fn,
-        desc=f"{len(configs)} agent(s) x {trials} trial(s)",
+        desc=f"{len(configs)} agent(s), {sum(per_agent.values())} trial(s)",
     ):
         agent, t = todo[index]
         ok_path = _results.trial_path(out, agent, t)
@@ -297,9 +308,28 @@ def run_study(
     return StudySummary(
         out_dir=out,
         agents=tuple(configs),
-        trials=trials,
+        trials=most,
         n_run=len(todo),
         n_reused=n_reused,
         failures=tuple(failures),
         wall_time=time.perf_counter() - t_start,
+        agent_trials=per_agent,
     )
+
+
+def _agent_trials(trials: object, configs: Mapping[str, ExperimentConfig]) -> dict[str, int]:
+    """``run_study``'s ``trials`` as a count per agent, each checked (>= 1)."""
+    if isinstance(trials, Mapping):
+        if set(trials) != set(configs):
+            fail(
+                "trials",
+                "run_study",
+                f"an int or a mapping with a count for each agent ({', '.join(configs)})",
+                dict(trials),
+            )
+        return {
+            name: check_int(trials[name], f"trials[{name!r}]", "run_study", low=1)
+            for name in configs
+        }
+    n = check_int(trials, "trials", "run_study", low=1)
+    return {name: n for name in configs}

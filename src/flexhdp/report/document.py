@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from flexhdp.experiment import agent_trials
 from flexhdp.paper import CITATION, MILESTONES
 from flexhdp.report.attitude import attitude_section
 from flexhdp.report.bounds import compute_bounds
@@ -129,6 +130,12 @@ def _header(
     wall = sum(float(x.get("wall_time_s", 0.0)) for x in sessions) if sessions else None
     last = sessions[-1] if sessions else {}
     episodes = {a.agent: a.episodes for a in summaries}
+    trials = agent_trials(study)
+    counts = (
+        f"{next(iter(trials.values()))} trials each"
+        if len(set(trials.values())) == 1
+        else "trials: " + ", ".join(f"{a} {n}" for a, n in trials.items())
+    )
     env_ids = sorted({str(study["agents"][a]["env"]["id"]) for a in s["agents"]})
     title = (
         "# Reproduction report: flexible vs static MLAC on the 2D quadrotor hover task"
@@ -140,7 +147,7 @@ def _header(
         "",
         f"{CITATION}, Section VI and Figures 6-9.",
         "",
-        f"- Agents: {', '.join(s['agents'])}; {s['trials']} trials each; episodes: "
+        f"- Agents: {', '.join(s['agents'])}; {counts}; episodes: "
         + ", ".join(f"{a} {e}" for a, e in episodes.items()),
         f"- Root seed {s['root_seed']}; {s.get('seed_scheme', '')}",
         f"- flexhdp {env.get('packages', {}).get('flexhdp', '?')}, git "
