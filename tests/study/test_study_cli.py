@@ -15,7 +15,12 @@ from flexhdp.cli import main
 from flexhdp.report import format_return
 
 SETS = [x for item in TINY if not item.startswith("episodes=") for x in ("--set", item)]
-FIGURES = ["learning_curves", "learning_curves_references", "memory_sizes"] + [
+FIGURES = [
+    "learning_curves",
+    "learning_curves_references",
+    "greedy_curves_references",
+    "memory_sizes",
+] + [
     f"{kind}_{agent}"
     for kind in ("learning_curve", "motion", "time_histories")
     for agent in ("paper-sfa", "paper-ffa")

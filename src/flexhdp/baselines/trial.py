@@ -16,6 +16,7 @@ algorithms' schedules (a decaying learning rate or clip range) span the trial's 
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -38,6 +39,9 @@ from flexhdp.mlac.task import reward_functions
 from flexhdp.training import TrialResult, child_seed, make_env
 
 __all__ = ["BaselineRun", "check_baseline", "run_baseline_trial", "train_baseline"]
+
+#: Held while a baseline trains: SB3 seeds and draws from the process's global generators.
+_GLOBAL_GENERATORS = threading.Lock()
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,6 +173,12 @@ def train_baseline(
     Torch runs on one thread (``torch.set_num_threads(1)``), as each worker of a study has one
     core; in this process that setting stays.
 
+    SB3 draws from the process's global generators (Python's, numpy's and torch's), which its
+    ``seed=`` sets, so two trainings in threads of one process would draw from each other's
+    streams. Trainings in one process therefore run one at a time (a lock), and a trial's
+    numbers do not depend on how many threads a Dask worker has; the parallelism of a study is
+    its processes (loky workers, or Dask workers started with one thread each).
+
     Parameters
     ----------
     config : ExperimentConfig
@@ -187,11 +197,22 @@ def train_baseline(
     check_instance(seed, "seed", "train_baseline", np.random.SeedSequence)
     check_hyperparameters(baseline.algorithm, baseline.hyperparameters)
     import torch  # the optional [baselines] extra, which SB3 has just been found to bring
+
+    torch.set_num_threads(1)
+    with _GLOBAL_GENERATORS:
+        return _train(config, baseline, seed, record_episodes)
+
+
+def _train(
+    config: ExperimentConfig,
+    baseline: BaselineConfig,
+    seed: np.random.SeedSequence,
+    record_episodes: Iterable[int] | None,
+) -> BaselineRun:
     from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
 
     from flexhdp.baselines._callback import EpisodeLog
 
-    torch.set_num_threads(1)
     record = set(config.record_episodes if record_episodes is None else record_episodes)
     env = make_env(config)
     eval_env = make_env(config) if config.evaluation_interval else None

@@ -21,6 +21,7 @@ from flexhdp.plotting.animation import animation_frames, flight_scene, plot_anim
 from flexhdp.plotting.curves import (
     band,
     plot_against_references,
+    plot_greedy_against_references,
     plot_learning_curves,
     plot_memory_sizes,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "paper_final_median",
     "plot_against_references",
     "plot_animation",
+    "plot_greedy_against_references",
     "plot_learning_curves",
     "plot_memory_sizes",
     "plot_motion",

@@ -30,6 +30,7 @@ __all__ = [
     "check_ylim",
     "greedy_median",
     "plot_against_references",
+    "plot_greedy_against_references",
     "plot_learning_curves",
     "plot_memory_sizes",
 ]
@@ -185,15 +186,7 @@ def plot_against_references(
                 linestyle="none",
                 label=f"{agent}: paper's final median ({paper:.0f})",
             )
-    styles = ("--", ":", "-.", (0, (5, 1)))
-    for j, (label, value) in enumerate(references.items()):
-        ax.axhline(
-            value,
-            color="0.2",
-            linestyle=styles[j % len(styles)],
-            linewidth=1.0,
-            label=f"{label} ({value:.0f})",
-        )
+    _draw_references(ax, references)
     # A symmetric-log axis separates -90, -250 and -750 while still showing -12000.
     ax.set_yscale("symlog", linthresh=10.0)
     best = max(references.values(), default=0.0)
@@ -201,6 +194,71 @@ def plot_against_references(
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
     ax.set_title("Against the task's reference returns (symmetric log scale)", fontsize="small")
     return save_figure(fig, out_dir, "learning_curves_references", formats)
+
+
+def plot_greedy_against_references(
+    curves: Curves,
+    out_dir: str | os.PathLike[str],
+    references: Mapping[str, float],
+    *,
+    formats: Sequence[str] = ("png", "pdf"),
+) -> list[Path]:
+    """All agents' greedy medians and bands on a symmetric-log axis, with the task's references.
+
+    The greedy return is the policy's own, without exploration, so its references are the
+    noiseless ones: doing nothing, the PD controller and optimal control.
+
+    Parameters
+    ----------
+    curves : Curves
+    out_dir : path-like
+    references : mapping of str to float
+        Label -> return, drawn as horizontal lines.
+    formats : sequence of str
+
+    Returns
+    -------
+    list of Path
+        ``greedy_curves_references.<fmt>``; none when no agent measured greedy returns.
+    """
+    fig = Figure(figsize=(8.6, 4.0))
+    ax = fig.add_subplot()
+    drawn = False
+    for i, agent in enumerate(curves.agents):
+        greedy = curves.matrix(agent, "greedy_return")
+        measured = ~np.isnan(greedy).any(axis=0)
+        if not measured.any():
+            continue
+        episodes = curves.episodes(agent)[measured]
+        med, low, high = band(greedy[:, measured])
+        color = _COLORS[i % len(_COLORS)]
+        ax.fill_between(episodes, low, high, color=color, alpha=0.18, linewidth=0)
+        ax.plot(episodes, med, color=color, linewidth=1.4, label=f"{agent} greedy median")
+        drawn = True
+    if not drawn:
+        return []
+    _draw_references(ax, references)
+    ax.set_yscale("symlog", linthresh=10.0)
+    best = max(references.values(), default=0.0)
+    _finish_curve_axes(ax, (PAPER_YLIM[0], 0.5 * best if best < 0.0 else 0.0))
+    ax.set_ylabel("Greedy return (policy from s0, learning off) [-]")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
+    ax.set_title(
+        "Greedy medians and 32-68 percentile bands (symmetric log scale)", fontsize="small"
+    )
+    return save_figure(fig, out_dir, "greedy_curves_references", formats)
+
+
+def _draw_references(ax: object, references: Mapping[str, float]) -> None:
+    styles = ("--", ":", "-.", (0, (5, 1)))
+    for j, (label, value) in enumerate(references.items()):
+        ax.axhline(  # type: ignore[attr-defined]
+            value,
+            color="0.2",
+            linestyle=styles[j % len(styles)],
+            linewidth=1.0,
+            label=f"{label} ({value:.0f})",
+        )
 
 
 def check_ylim(ylim: object, owner: str) -> None:

@@ -18,6 +18,7 @@ from flexhdp.plotting.animation import plot_animation
 from flexhdp.plotting.curves import (
     check_ylim,
     plot_against_references,
+    plot_greedy_against_references,
     plot_learning_curves,
     plot_memory_sizes,
 )
@@ -87,6 +88,9 @@ def plot_study(
         refs = _references(root)
         if refs:
             paths += plot_against_references(curves, out, refs, formats=formats)
+        noiseless = _references(root, noiseless=True)
+        if noiseless:
+            paths += plot_greedy_against_references(curves, out, noiseless, formats=formats)
     traj_path = root / TRAJECTORIES
     if traj_path.is_file():
         for flight in read_trajectories(traj_path):
@@ -98,8 +102,10 @@ def plot_study(
     return paths
 
 
-def _references(root: Path) -> dict[str, float]:
-    """Reference returns from ``bounds.json`` when the study has one task."""
+def _references(root: Path, *, noiseless: bool = False) -> dict[str, float]:
+    """Reference returns from ``bounds.json`` when the study has one task: do nothing, PD
+    (``noiseless``: the PD controller itself; else the worst agent's PD under its training
+    exploration) and optimal control."""
     path = root / BOUNDS
     if not path.is_file():
         return {}
@@ -109,7 +115,9 @@ def _references(root: Path) -> dict[str, float]:
         return {}
     refs = {"do nothing": float(tasks[0]["do_nothing"])}
     noisy = [e["median"] for e in bounds.get("exploration", {}).values() if "median" in e]
-    if noisy:
+    if noiseless and tasks[0].get("pd") is not None:
+        refs["PD controller"] = float(tasks[0]["pd"])
+    elif noisy and not noiseless:
         refs["PD under training exploration (worst agent)"] = float(min(noisy))
     refs["optimal control"] = float(tasks[0]["optimal"])
     return refs

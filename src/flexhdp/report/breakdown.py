@@ -20,7 +20,9 @@ from flexhdp.results import TRAJECTORIES, Flight, read_trajectories
 __all__ = ["breakdown_section", "cost_breakdown"]
 
 
-def cost_breakdown(flight: Flight, reward: Mapping[str, Any]) -> dict[str, float]:
+def cost_breakdown(
+    flight: Flight, reward: Mapping[str, Any], *, executed: bool = False
+) -> dict[str, float]:
     """Split a flight's return into the terms of eq. 18, one per weighted variable.
 
     Parameters
@@ -28,13 +30,16 @@ def cost_breakdown(flight: Flight, reward: Mapping[str, Any]) -> dict[str, float
     flight : Flight
     reward : mapping
         ``s_desired``, ``Ws``, ``Wa``, ``state_names``, ``action_names`` (as in ``bounds.json``).
+    executed : bool
+        Charge the executed actions (a baseline's training return counts the rewards of what
+        it executed) rather than the policy's unperturbed ones (MLAC's training return).
 
     Returns
     -------
     dict of str to float
         Variable name -> sum over the steps of -1/2 W_i e_i^2 (states) or -1/2 W_j a_j^2
-        (actions, the policy's unperturbed actions as in the training return); variables with
-        zero weight are left out. The values add up to the flight's return.
+        (actions, those the training return counts); variables with zero weight are left out.
+        The values add up to the flight's return.
     """
     s_names = list(reward["state_names"])
     a_names = list(reward["action_names"])
@@ -46,7 +51,7 @@ def cost_breakdown(flight: Flight, reward: Mapping[str, Any]) -> dict[str, float
     for i, name in enumerate(s_names):
         if reward["Ws"][i] != 0.0:
             out[name] = float(-0.5 * reward["Ws"][i] * np.sum(err[:, i] ** 2))
-    acts = flight.policy_actions[:, idx_a]
+    acts = (flight.actions if executed else flight.policy_actions)[: states.shape[0], idx_a]
     for j, name in enumerate(a_names):
         if reward["Wa"][j] != 0.0:
             out[name] = float(-0.5 * reward["Wa"][j] * np.sum(acts[:, j] ** 2))
@@ -71,7 +76,7 @@ def breakdown_section(
         b = refs.get("tasks", {}).get(task_key(cfg["env"]["id"], cfg["env"].get("kwargs", {})))
         if not b or "reward" not in b:
             continue
-        terms = cost_breakdown(flight, b["reward"])
+        terms = cost_breakdown(flight, b["reward"], executed="baseline" in cfg)
         names = list(terms)
         label = f"{flight.agent}, trial {flight.trial}, episode {flight.episode}"
         rows.append((label, flight.episode_return, terms))
@@ -105,8 +110,9 @@ def breakdown_section(
         "## Where the reward is lost",
         "",
         "The return of each stored flight split into the terms of eq. 18 (sum over the steps "
-        "of -1/2 W e^2 per state, -1/2 W a^2 per action with the policy's actions); the terms "
-        "add up to the return.",
+        "of -1/2 W e^2 per state, -1/2 W a^2 per action with the actions the training return "
+        "counts: MLAC's unperturbed policy actions, a baseline's executed ones); the terms add "
+        "up to the return.",
         "",
         "| Flight | Return | " + " | ".join(names) + " |",
         "|---|---|" + "---|" * len(names),

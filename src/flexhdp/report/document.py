@@ -24,6 +24,7 @@ import numpy as np
 from flexhdp.experiment import agent_trials
 from flexhdp.paper import CITATION, MILESTONES
 from flexhdp.report.attitude import attitude_section
+from flexhdp.report.baselines import baseline_section
 from flexhdp.report.bounds import compute_bounds
 from flexhdp.report.breakdown import breakdown_section
 from flexhdp.report.summary import (
@@ -88,14 +89,15 @@ def write_report(
     study = read_study_config(root / CONFIG)
     lines = [
         *_header(study, manifest, summaries),
-        *_headline(summaries),
+        *_headline(summaries, _has_baselines(study)),
+        *baseline_section(root, study, summaries),
         *_milestones(root, summaries),
         *_references(refs),
         *breakdown_section(root, study, refs),
         *attitude_section(root, study, summaries),
         *_figures(root, manifest, summaries),
         *_failures(manifest),
-        *_method(any(a.greedy_median is not None for a in summaries)),
+        *_method(any(a.greedy_median is not None for a in summaries), _has_baselines(study)),
     ]
     write_json(
         root / SUMMARY,
@@ -104,6 +106,11 @@ def write_report(
     path = root / REPORT
     atomic_write_text(path, "\n".join(lines).rstrip() + "\n")
     return path
+
+
+def _has_baselines(study: Mapping[str, Any]) -> bool:
+    """Whether a study holds Stable-Baselines3 baselines (docs/baselines.md)."""
+    return any("baseline" in cfg for cfg in study["agents"].values())
 
 
 def _band(median: float | None, low: float | None, high: float | None) -> str:
@@ -137,11 +144,14 @@ def _header(
         else "trials: " + ", ".join(f"{a} {n}" for a, n in trials.items())
     )
     env_ids = sorted({str(study["agents"][a]["env"]["id"]) for a in s["agents"]})
-    title = (
-        "# Reproduction report: flexible vs static MLAC on the 2D quadrotor hover task"
-        if env_ids == ["flexhdp/Quadrotor2D-v0"]
-        else f"# Study report: {', '.join(s['agents'])} on {', '.join(env_ids)}"
-    )
+    if env_ids != ["flexhdp/Quadrotor2D-v0"]:
+        title = f"# Study report: {', '.join(s['agents'])} on {', '.join(env_ids)}"
+    elif _has_baselines(study):
+        title = (
+            "# Study report: MLAC and Stable-Baselines3 baselines on the 2D quadrotor hover task"
+        )
+    else:
+        title = "# Reproduction report: flexible vs static MLAC on the 2D quadrotor hover task"
     return [
         title,
         "",
@@ -161,7 +171,7 @@ def _header(
     ]
 
 
-def _headline(summaries: Sequence[AgentSummary]) -> list[str]:
+def _headline(summaries: Sequence[AgentSummary], baselines: bool) -> list[str]:
     """One row per agent: the study's medians next to the paper's and the references."""
     # the greedy column only where a study measured greedy returns (older studies: none)
     greedy = any(a.greedy_median is not None for a in summaries)
@@ -172,8 +182,14 @@ def _headline(summaries: Sequence[AgentSummary]) -> list[str]:
         "[32nd, 68th] percentiles over trials (the band of the paper's Figures 6-7)."
         + (
             " 'Greedy' is the return of the unperturbed policy after the final episode, with "
-            "learning off."
+            "learning off" + (" (a baseline's deterministic policy)." if baselines else ".")
             if greedy
+            else ""
+        )
+        + (
+            " A baseline's training return sums the rewards of the actions it executed while "
+            "exploring its own way (docs/baselines.md)."
+            if baselines
             else ""
         ),
         "",
@@ -351,6 +367,13 @@ def _figures(
         ),
         _figure(
             root,
+            "greedy_curves_references",
+            "Greedy returns (the policy from s0 after each episode, learning off, no "
+            "exploration): medians and bands on a symmetric-log axis against do nothing, the PD "
+            "controller and optimal control.",
+        ),
+        _figure(
+            root,
             "learning_curves",
             "All agents: median episode return and 32-68 percentile band (Figures 6-7).",
         ),
@@ -407,8 +430,9 @@ def _failures(manifest: Mapping[str, Any]) -> list[str]:
     return lines
 
 
-def _method(greedy: bool) -> list[str]:
-    """How every number of the report is computed (``greedy``: with the greedy returns)."""
+def _method(greedy: bool, baselines: bool = False) -> list[str]:
+    """How every number of the report is computed (``greedy``: with the greedy returns;
+    ``baselines``: with Stable-Baselines3 baselines)."""
     return [
         "## How the numbers are computed",
         "",
@@ -418,7 +442,13 @@ def _method(greedy: bool) -> list[str]:
         "use numpy's linear interpolation. 'Normalised score' = (final median - do nothing) / "
         "(optimal - do nothing). 'Compute time' sums the trials' episode wall times (divide by "
         "the number of workers for the elapsed time). The training returns include the "
-        "exploration perturbations, as in the paper's figures."
+        "exploration perturbations, as in the paper's figures"
+        + (
+            "; a baseline's, the exploration of its algorithm (SAC's sampled actions, TD3's "
+            "action noise and random warm-up, PPO's Gaussian policy)."
+            if baselines
+            else "."
+        )
         + (
             " A greedy return (column `greedy_return`) is one rollout from s0 of the "
             "unperturbed policy after the episode, with nothing learned or changed; it counts "
