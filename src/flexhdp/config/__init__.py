@@ -29,6 +29,7 @@ Examples
 
 from flexhdp.config.baseline import ALGORITHMS, NOISE_KINDS, ActionNoiseConfig, BaselineConfig
 from flexhdp.config.experiment import ExperimentConfig
+from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
 from flexhdp.config.overrides import apply_overrides, lookup
 from flexhdp.config.presets import list_presets, load_config
 from flexhdp.config.schema import (
@@ -44,6 +45,7 @@ from flexhdp.config.serialization import config_from_dict, config_to_dict
 
 __all__ = [
     "ALGORITHMS",
+    "GLOBAL_BASES",
     "MEMORY_NAMES",
     "NOISE_KINDS",
     "ActionNoiseConfig",
@@ -52,6 +54,7 @@ __all__ = [
     "CurriculumConfig",
     "EnvConfig",
     "ExperimentConfig",
+    "GlobalModelConfig",
     "MemoryConfig",
     "PhaseConfig",
     "VariableChange",

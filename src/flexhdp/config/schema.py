@@ -36,6 +36,7 @@ from flexhdp.config._ranges import (
     check_fields,
     ranged,
 )
+from flexhdp.config.global_model import GlobalModelConfig
 
 __all__ = [
     "ACTION_METHODS",
@@ -202,6 +203,10 @@ class AgentConfig:
         of the output variables. Only the prediction is saturated (the next-state estimate, the
         TD target and the insertion error use it); stored samples and the Jacobian are not.
         Empty (no saturation) is the paper's text; see docs/fidelity.md.
+    global_model : GlobalModelConfig or None
+        A parametric plant model (recursive least squares on a feature basis) in place of the
+        LLR memory ``model``, whose ``k`` then only says how many samples it learns from before
+        the insertion rule applies (:mod:`flexhdp.config.global_model`); None: the LLR.
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
@@ -238,6 +243,11 @@ class AgentConfig:
     )
     model_bounds: dict[str, tuple[float, float]] = field(
         default_factory=dict, metadata=ranged(Table(Interval()))
+    )
+    # Last, and omitted from the dict form when None, so that every other configuration's
+    # dict and study fingerprints are what they were before it existed.
+    global_model: GlobalModelConfig | None = field(
+        default=None, metadata=ranged(Instance(GlobalModelConfig, optional=True))
     )
     _: KW_ONLY
     owner: InitVar[str] = "AgentConfig"

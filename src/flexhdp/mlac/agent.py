@@ -33,6 +33,7 @@ from flexhdp.config import AgentConfig
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import model_sample_needed, policy_gradient, td_error, with_index
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
+from flexhdp.mlac.global_model import PlantModel, plant_model
 from flexhdp.mlac.model_expansion import expansion_way, gain_variable, lose_variable
 from flexhdp.mlac.task import TaskSpec, reward_functions
 from flexhdp.mlac.transition import learning_transition, uses_counterfactual
@@ -72,10 +73,11 @@ class MLACAgent:
         Active states -> active actions, outputs saturated to the action limits.
     critic : LLR
         Active states -> V, with replacing eligibility traces over samples.
-    model : LLR
+    model : LLR or GlobalPlantModel
         (model input states, active actions) -> increments of every active state. The model
         input states are the active rates (``config.model_inputs == "rates"``, Section III.C) or
-        all active states (``"states"``).
+        all active states (``"states"``). An LLR memory (the paper), or recursive least squares
+        on features with ``[agent.global_model]`` (:mod:`flexhdp.mlac.global_model`).
     exploration_interval : int
         j: every j-th step is perturbed (Section V.D).
     """
@@ -142,17 +144,8 @@ class MLACAgent:
             traces=True,
         )
         model_in = [*model_states(states, task, config.model_inputs), *actions]
-        self.model = LLR(
-            len(model_in),
-            len(states),
-            k=config.model.k,
-            capacity=config.model.capacity,
-            scales=scales(config, model_in),
-            tolerance=0.0,
-            **fit_options(config),
-            input_names=tuple(model_in),
-            output_names=tuple(states),
-        )
+        # the LLR memory of the paper, or the global model of [agent.global_model]
+        self.model = plant_model(config, model_in, states)
         self._reindex()
 
     # ----------------------------------------------------------------------------------------
@@ -183,7 +176,7 @@ class MLACAgent:
         """Whether the agent learns from the counterfactual transition Plant(s_t, a_t)."""
         return self._counterfactual
 
-    def memories(self) -> dict[str, LLR]:
+    def memories(self) -> dict[str, LLR | PlantModel]:
         """The three memories by name: ``{"actor": ..., "critic": ..., "model": ...}``."""
         return {"actor": self.actor, "critic": self.critic, "model": self.model}
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from flexhdp._validation import check_choice
 from flexhdp.config.schema import MODEL_EXPANSIONS
-from flexhdp.llr import LLR
+from flexhdp.mlac.global_model import PlantModel
 
 __all__ = ["expansion_way", "gain_variable", "lose_variable"]
 
@@ -41,7 +41,7 @@ def expansion_way(empty_model: bool, how: str | None, owner: str) -> str:
 
 
 def gain_variable(
-    model: LLR,
+    model: PlantModel,
     name: str,
     how: str,
     scale: float,
@@ -53,7 +53,9 @@ def gain_variable(
 
     Parameters
     ----------
-    model : LLR
+    model : LLR or GlobalPlantModel
+        The plant model; a global one keeps its weights in every way but "empty" (its "clone"
+        is "neutral": it holds no samples to copy).
     name : str
     how : {"empty", "neutral", "clone"}
     scale : float
@@ -87,7 +89,7 @@ def gain_variable(
         model.add_output(name, method="zero")
 
 
-def lose_variable(model: LLR, name: str, empty_model: bool, *, output: bool) -> None:
+def lose_variable(model: PlantModel, name: str, empty_model: bool, *, output: bool) -> None:
     """Take variable ``name`` out of the plant model: emptied first with ``empty_model``, else
     its samples are projected onto the other inputs (duplicates merged, as the LLR does) and the
     output of a state is dropped."""
