@@ -180,7 +180,7 @@ def test_bad_shapes_and_zero_quaternion_raise() -> None:
         ({"inertia_zz": 0.0}, ValueError, "'inertia_zz' parameter of Quadrotor3DParams"),
         ({"rotor_torque_factor": -0.5}, ValueError, "'rotor_torque_factor' parameter"),
         ({"mass": -1.0}, ValueError, "'mass' parameter of Quadrotor3DParams must be"),
-        ({"render_mode": "rgb_array"}, ValueError, "'render_mode' parameter of Quadrotor3DEnv"),
+        ({"render_mode": "rgb"}, ValueError, "'render_mode' parameter of Quadrotor3DEnv"),
         ({"start_std": [0.1] * 6}, ValueError, "'start_std' parameter of Quadrotor3DEnv"),
         ({"max_episode_steps": 0}, ValueError, "'max_episode_steps' parameter"),
     ],

@@ -32,6 +32,8 @@ from flexhdp.envs.quadrotor3d_dynamics import (
     transition_kernel,
 )
 from flexhdp.envs.quadrotor3d_params import Quadrotor3DParams
+from flexhdp.envs.rendering import RENDER_MODES, StateRendering
+from flexhdp.envs.rendering3d import Hover3DScene
 from flexhdp.envs.reward import QuadraticReward
 
 __all__ = [
@@ -39,6 +41,7 @@ __all__ = [
     "ATTITUDES",
     "EulerStateReward",
     "Quadrotor3DEnv",
+    "hover3d_scene",
     "is_out_of_bounds",
     "paper_reward_3d",
     "state_names",
@@ -101,6 +104,14 @@ def paper_reward_3d() -> QuadraticReward:
     return QuadraticReward(PAPER_S_DESIRED_3D, PAPER_WS_3D, PAPER_WA_3D)
 
 
+def hover3d_scene(params: Quadrotor3DParams | None = None) -> Hover3DScene:
+    """The three views of the hover task: the airframe of ``params`` (default the AR.Drone's)
+    and the goal of the reward, with a track of its own."""
+    p = Quadrotor3DParams() if params is None else params
+    goal = (PAPER_S_DESIRED_3D[0], PAPER_S_DESIRED_3D[1], PAPER_S_DESIRED_3D[2])
+    return Hover3DScene(arm_length=p.arm_length, rotor_radius=p.rotor_radius, goal=goal)
+
+
 class EulerStateReward:
     """A reward on the Euler 12-state, evaluated on the quaternion 13-state.
 
@@ -148,7 +159,7 @@ _ENV_ARGS = (
 )
 
 
-class Quadrotor3DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
+class Quadrotor3DEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     """Hover of the 3D Parrot AR.Drone 2.0 at 10 m: the original's full model.
 
     ## Description
@@ -207,17 +218,29 @@ class Quadrotor3DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     Termination: z leaves [-25, 0] m, or a velocity component exceeds 15 m/s. Truncation: after
     ``max_episode_steps`` (150). ``info["rotor_speeds"]`` holds the executed rotor speeds [RPM].
 
+    ## Rendering
+
+    ``render_mode="rgb_array"``: ``render()`` returns a 450 x 600 x 3 uint8 three-view picture
+    (:class:`~flexhdp.envs.rendering3d.Hover3DScene`): top (looking down), rear (looking north)
+    and side (looking west, the 2D view) views with altitude (-z) up, each showing the airframe
+    to scale at its attitude (front rotor red, rear blue), the goal, the ground and the track
+    drawn since the last ``reset``, under a readout of the position, altitude and roll, pitch
+    and yaw. ``"human"`` draws the same picture in a matplotlib window after every ``reset``
+    and ``step``, at ``render_fps = 1 / dt`` (50 Hz); it needs a display and an interactive
+    backend, and raises ``RuntimeError`` without one.
+
     ## Arguments
 
     ``params`` (Quadrotor3DParams) or any of its fields as keywords (``dt``, ``integrator``,
     ``blade_flapping``, ...), ``attitude``, ``initial_state``, ``random_start``, ``start_std``,
-    ``max_episode_steps``. There is no render mode (``render_mode`` must be None). Unknown
+    ``max_episode_steps``, ``render_mode`` (None, "human" or "rgb_array"; default None). Unknown
     keywords raise ``TypeError``, non-physical values ``ValueError``.
 
     The environment implements :class:`flexhdp.envs.protocol.ModelBasedTask`.
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 50}  # noqa: RUF012
+    # render_fps is the control rate; the constructor sets it from the plant's dt.
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 50}  # noqa: RUF012
 
     action_names: tuple[str, ...] = ACTION_NAMES
 
@@ -235,7 +258,7 @@ class Quadrotor3DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
     ) -> None:
         owner = _ENV_OWNER
         params = resolve_params(params, param_overrides, owner, Quadrotor3DParams, _ENV_ARGS)
-        self.render_mode = check_render_mode(render_mode, owner, ())
+        mode = check_render_mode(render_mode, owner, RENDER_MODES)
         self.attitude = check_choice(attitude, "attitude", owner, ATTITUDES)
         self._euler = self.attitude == "euler"
         self.params: Quadrotor3DParams = params
@@ -270,6 +293,10 @@ class Quadrotor3DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         self._tp.setflags(write=False)
         self._state: NDArray[np.float64] | None = None
         self._elapsed = 0
+        scene = hover3d_scene(params)
+        # The track is the picture's one memory: reset() clears it, so each episode draws its own.
+        self._track = scene.track
+        self._start_rendering(scene, mode)
 
     def _check_state(self, s: Any, param: str, owner: str) -> NDArray[np.float64]:
         arr = check_vector(s, param, owner, size=self._n)
@@ -331,6 +358,9 @@ class Quadrotor3DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         self._state = s0
         self._elapsed = 0
         info = {"rotor_speeds": rotor_speeds_kernel(np.zeros(4), self._p)}
+        self._track.clear()
+        if self.render_mode == "human":
+            self.render()
         return s0.copy(), info
 
     def step(
@@ -351,6 +381,8 @@ class Quadrotor3DEnv(gym.Env[NDArray[np.float64], NDArray[np.float64]]):
         self._elapsed += 1
         terminated = is_out_of_bounds(s_tp1)
         truncated = self._elapsed >= self.max_episode_steps
+        if self.render_mode == "human":
+            self.render()
         return s_tp1.copy(), r_tp1, terminated, truncated, {"rotor_speeds": omega}
 
     @property

@@ -1,10 +1,11 @@
 """The animation of a stored flight: a GIF drawn by the environment's own rendering code.
 
 Each frame is the scene that the environment's ``render()`` draws
-(:mod:`flexhdp.envs.rendering`), for one recorded state of the flight, so the animation shows
-exactly what ``render_mode="rgb_array"`` shows. The flight is the one of ``trajectories.npz``:
-the final episode of the trial whose final-episode return is closest to the median
-(:func:`flexhdp.experiment.choose_flight`).
+(:mod:`flexhdp.envs.rendering`, :mod:`flexhdp.envs.rendering3d`), for one recorded state of the
+flight, so the animation shows exactly what ``render_mode="rgb_array"`` shows (the 3D
+quadrotor's track runs through the states drawn so far). The flight is the one of
+``trajectories.npz``: the final episode of the trial whose final-episode return is closest to
+the median (:func:`flexhdp.experiment.choose_flight`).
 
 A GIF of every control step would be large (150 frames for the quadrotor), so every
 ``every``-th state is drawn, by default as many as keep the GIF at 15 frames per second or
@@ -23,7 +24,7 @@ import numpy as np
 from matplotlib.animation import PillowWriter
 
 from flexhdp._validation import check_int, check_real
-from flexhdp.envs import pendulum, quadrotor2d
+from flexhdp.envs import pendulum, quadrotor2d, quadrotor3d
 from flexhdp.envs.rendering import Scene, scene_figure
 from flexhdp.results import Flight, atomic_write
 
@@ -32,7 +33,7 @@ __all__ = ["GIF_DPI", "MAX_GIF_FPS", "animation_frames", "flight_scene", "plot_a
 #: The most frames per second a flight's GIF plays at (the default subsampling's target).
 MAX_GIF_FPS = 15.0
 
-#: Pixels per inch of the GIF's frames: 480 x 360 for the quadrotor, 320 x 320 for the pendulum.
+#: Pixels per inch of the GIF's frames: 480 x 360 for the quadrotors, 320 x 320 for the pendulum.
 GIF_DPI = 80
 
 
@@ -44,6 +45,8 @@ def flight_scene(flight: Flight) -> Scene | None:
         return quadrotor2d.hover_scene()
     if names == pendulum.STATE_NAMES:
         return pendulum.pendulum_scene()
+    if names in (quadrotor3d.state_names(a) for a in quadrotor3d.ATTITUDES):
+        return quadrotor3d.hover3d_scene()
     return None
 
 
