@@ -294,7 +294,7 @@ def _build(
     """The task, curriculum (checked against the task) and agent of ``config`` on ``env``."""
     assert config.agent is not None and config.curriculum is not None  # _check_mlac_config
     task = TaskSpec.from_env(env)
-    curriculum = Curriculum(config.curriculum, task)
+    curriculum = Curriculum(config.curriculum, task, model_inputs=config.agent.model_inputs)
     agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
     return task, curriculum, agent
 

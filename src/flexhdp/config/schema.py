@@ -66,7 +66,7 @@ TD_TARGETS = ("model", "real")
 HOLD_FREEZES = ("actor_critic", "actor")
 TRANSITIONS = ("auto", "counterfactual", "executed")
 UPDATE_ORDERS = ("code", "paper")
-MODEL_INPUTS = ("rates", "states")
+MODEL_INPUTS = ("rates", "states", "rates_and_unpaired")
 WEIGHTINGS = ("uniform", "tricube")
 EXTRAPOLATIONS = ("linear", "nearest")
 CHANGE_OPS = ("add_state", "add_action", "remove_state", "remove_action")
@@ -177,11 +177,13 @@ class AgentConfig:
         "code": the actor gradient uses the critic and plant model as they stood before this
         step's updates (the original code). "paper": Algorithm 1's order, where the critic and the
         plant model are updated first and the gradient is taken from the updated memories.
-    model_inputs : {"rates", "states"}
+    model_inputs : {"rates", "states", "rates_and_unpaired"}
         State inputs of the plant model: the active states that are not positions, i.e. the
         rates (the incremental model of Section III.C, for translation-invariant plants such as
         the quadrotor), or every active state (for plants whose dynamics depend on a position,
-        such as the pendulum's gravity torque).
+        such as the pendulum's gravity torque), or the rates and every position whose rate is
+        inactive (one-by-one addition: a position may then be active without its rate,
+        docs/agent.md).
     periodic : dict of str to float
         Periodic states (angles the environment wraps) and their period, e.g.
         ``{theta = 6.283185307179586}``: plant-model increments, prediction errors and predicted

@@ -34,7 +34,13 @@ from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import model_sample_needed, policy_gradient, td_error, with_index
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.global_model import PlantModel, plant_model
-from flexhdp.mlac.model_expansion import expansion_way, gain_variable, lose_variable
+from flexhdp.mlac.model_expansion import (
+    expansion_way,
+    gain_state,
+    gain_variable,
+    lose_state,
+    lose_variable,
+)
 from flexhdp.mlac.task import TaskSpec, reward_functions
 from flexhdp.mlac.transition import learning_transition, uses_counterfactual
 from flexhdp.mlac.variables import (
@@ -214,9 +220,8 @@ class MLACAgent:
             mem.add_input(
                 name, scale=scale, method=method, mean=mean, std=std, n_clones=n_clones, rng=rng
             )
-        is_input = model_states([name], self.task, self.config.model_inputs)
-        at = self._vars.n_model_states if is_input else None
-        gain_variable(self.model, name, how, scale, at, True, (mean, std, n_clones, rng))
+        spread = (mean, std, n_clones, rng)
+        gain_state(self.model, self.config, self.task, self._states, name, how, scale, spread)
         self._states.append(name)
         self._reindex()
 
@@ -225,7 +230,7 @@ class MLACAgent:
         check_active(name, self._states, "remove_state")
         for mem in (self.actor, self.critic):
             mem.remove_input(name)
-        lose_variable(self.model, name, empty_model, output=True)
+        lose_state(self.model, self.config, self.task, self._states, name, empty_model)
         self._states.remove(name)
         self._reindex()
 

@@ -56,8 +56,10 @@ class Curriculum:
     phase i + 2.
     """
 
-    def __init__(self, config: CurriculumConfig, task: TaskSpec) -> None:
-        _validate(config, task)
+    def __init__(
+        self, config: CurriculumConfig, task: TaskSpec, *, model_inputs: str = "rates"
+    ) -> None:
+        _validate(config, task, pairs=model_inputs == "rates")
         self.config = config
         self.task = task
         self._starts = {ph.start_episode: ph for ph in config.phases}
@@ -175,12 +177,14 @@ def apply_change(
         fail("op", "apply_change", expected, change.op)
 
 
-def _validate(config: CurriculumConfig, task: TaskSpec) -> None:
-    """The rules that need the task: every variable exists, every position comes with its rate."""
+def _validate(config: CurriculumConfig, task: TaskSpec, *, pairs: bool) -> None:
+    """The rules that need the task: every variable exists, and with ``pairs`` (the plant model
+    sees only rates) every position comes with its rate."""
     states, actions = list(config.states), list(config.actions)
     _check_names("The initial phase (curriculum.states)", states, task.state_names, "state")
     _check_names("The initial phase (curriculum.actions)", actions, task.action_names, "action")
-    _check_rates("The initial phase (curriculum.states)", states, task)
+    if pairs:
+        _check_rates("The initial phase (curriculum.states)", states, task)
     for i, ph in enumerate(config.phases):
         where = f"Phase '{ph.name}' (curriculum.phases[{i}])"
         for j, ch in enumerate(ph.changes):
@@ -191,7 +195,8 @@ def _validate(config: CurriculumConfig, task: TaskSpec) -> None:
             else:
                 _check_names(cwhere, [ch.variable], task.action_names, "action")
                 _apply_name(actions, ch)
-        _check_rates(where, states, task)
+        if pairs:
+            _check_rates(where, states, task)
 
 
 def _apply_name(active: list[str], ch: VariableChange) -> None:
@@ -217,5 +222,6 @@ def _check_rates(where: str, states: list[str], task: TaskSpec) -> None:
             raise ValueError(
                 f"{where}: the position {name!r} is active without its rate {rate!r}; Section IV.B "
                 "requires positions to come with their rates (the policy gradient reaches the "
-                "actor only through rates)."
+                "actor only through rates); with agent.model_inputs = 'rates_and_unpaired' they "
+                "may come one by one."
             )

@@ -26,10 +26,20 @@ from __future__ import annotations
 import numpy as np
 
 from flexhdp._validation import check_choice
+from flexhdp.config import AgentConfig
 from flexhdp.config.schema import MODEL_EXPANSIONS
 from flexhdp.mlac.global_model import PlantModel
+from flexhdp.mlac.task import TaskSpec
+from flexhdp.mlac.variables import model_states, scales
 
-__all__ = ["expansion_way", "gain_variable", "lose_variable"]
+__all__ = [
+    "expansion_way",
+    "gain_state",
+    "gain_variable",
+    "lose_state",
+    "lose_variable",
+    "shift_inputs",
+]
 
 
 def expansion_way(empty_model: bool, how: str | None, owner: str) -> str:
@@ -99,3 +109,57 @@ def lose_variable(model: PlantModel, name: str, empty_model: bool, *, output: bo
         model.remove_input(name)
     if output:
         model.remove_output(name)
+
+
+def shift_inputs(
+    model: PlantModel, before: list[str], after: list[str], scales: np.ndarray
+) -> None:
+    """Make the model's input states ``after`` (key scales ``scales``) from ``before``.
+
+    With one-by-one addition (``[curriculum] addition = "one_by_one"``) a position is a model
+    input while its rate is inactive. A position whose rate arrives stops being one (its samples
+    projected onto the other inputs, duplicates merged, as a removal); a position whose rate
+    leaves becomes one, at 0 on every sample (as ``"neutral"``).
+    """
+    for name in before:
+        if name not in after:
+            model.remove_input(name)
+    for i, name in enumerate(after):
+        if name not in before:
+            model.add_input(name, scale=float(scales[i]), method="zero", index=i)
+
+
+def gain_state(
+    model: PlantModel,
+    config: AgentConfig,
+    task: TaskSpec,
+    states: list[str],
+    name: str,
+    how: str,
+    scale: float,
+    spread: tuple[float, float, int, np.random.Generator],
+) -> None:
+    """The plant model's side of adding state ``name`` to the active ``states``: its increment
+    as an output, and the state as an input where it is one (:func:`model_states`); a position
+    whose rate this is stops being an input (:func:`shift_inputs`)."""
+    now = model_states(states, task, config.model_inputs)
+    then = model_states([*states, name], task, config.model_inputs)
+    others = [n for n in then if n != name]
+    shift_inputs(model, now, others, scales(config, others))
+    gain_variable(model, name, how, scale, len(others) if name in then else None, True, spread)
+
+
+def lose_state(
+    model: PlantModel,
+    config: AgentConfig,
+    task: TaskSpec,
+    states: list[str],
+    name: str,
+    empty_model: bool,
+) -> None:
+    """The plant model's side of removing state ``name`` from the active ``states``; a position
+    whose rate this is becomes an input (:func:`shift_inputs`)."""
+    now = [n for n in model_states(states, task, config.model_inputs) if n != name]
+    lose_variable(model, name, empty_model, output=True)
+    then = model_states([n for n in states if n != name], task, config.model_inputs)
+    shift_inputs(model, now, then, scales(config, then))

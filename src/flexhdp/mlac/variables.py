@@ -107,10 +107,14 @@ def action_bounds(task: TaskSpec, actions: Sequence[str]) -> NDArray[np.float64]
 
 
 def model_states(states: Sequence[str], task: TaskSpec, model_inputs: str) -> list[str]:
-    """The active states that are plant-model inputs: the rates (``model_inputs == "rates"``, the
-    incremental model of Section III.C) or all of them (``"states"``)."""
+    """The active states that are plant-model inputs, in their order: all of them
+    (``model_inputs == "states"``), the rates (``"rates"``, the incremental model of Section
+    III.C), or the rates and every position whose rate is inactive (``"rates_and_unpaired"``,
+    one-by-one addition: the model is not blind to a position whose rate it does not see)."""
     if model_inputs == "states":
         return list(states)
+    if model_inputs == "rates_and_unpaired":
+        return [n for n in states if n not in task.positions or task.rate_of[n] not in states]
     return [n for n in states if n not in task.positions]
 
 
