@@ -5,7 +5,7 @@ same plant, reward, start state and horizon as the training episodes, and what t
 controller earns under the training's exploration:
 
 * :mod:`~flexhdp.reference.plants`: the plant s_{t+1} = f(s_t, a_t) with its rollout and
-  Jacobians (linear, any transition function, the compiled quadrotor and pendulum);
+  Jacobians (linear, any transition function, the compiled 2D and 3D quadrotor and pendulum);
 * :mod:`~flexhdp.reference.adjoint`: the best open-loop action sequence by L-BFGS-B with the
   adjoint gradient;
 * :mod:`~flexhdp.reference.ilqr`: the same by box-limited iterative LQR, for a plant whose open
@@ -34,6 +34,7 @@ from flexhdp.reference.plants import (
     LinearPlant,
     PendulumPlant,
     Plant,
+    Quadrotor3DPlant,
     QuadrotorPlant,
 )
 from flexhdp.reference.swing_up import SwingUpOptimum, swing_up_optimum
@@ -50,6 +51,7 @@ __all__ = [
     "PendulumPlant",
     "PendulumValueFunction",
     "Plant",
+    "Quadrotor3DPlant",
     "QuadrotorPlant",
     "SwingUpOptimum",
     "TaskBounds",

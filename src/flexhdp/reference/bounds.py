@@ -5,14 +5,17 @@ FFA about -240 after 150 episodes) but gives no reference for what is attainable
 :func:`task_bounds` computes three on the same plant, reward, start state and horizon as the
 training episodes (paper Section V, eq. 18):
 
-* **do nothing**: a = 0 at every step; on the quadrotor it hovers at the start altitude
-  (z = -9 m, 1 m below the goal) and earns 150 x (-5) = -750; the pendulum hangs at rest and
-  earns 100 x (-5 pi^2) = -4935.
+* **do nothing**: a = 0 at every step; on the quadrotor (2D and 3D) it hovers at the start
+  altitude (z = -9 m, 1 m below the goal) and earns 150 x (-5) = -750; the pendulum hangs at
+  rest and earns 100 x (-5 pi^2) = -4935.
 * **PD**: the best proportional-derivative altitude controller on a small gain grid
   (:mod:`flexhdp.reference.pd`). An altitude law means nothing for the pendulum's swing-up,
-  which has none (``pd`` is None there).
+  which has none (``pd`` is None there). On the 3D quadrotor the same law needs no attitude
+  term: from the level start at rest, equal rotor speeds give no moment and no lateral force,
+  so roll, pitch, yaw and the lateral motion stay exactly zero.
 * **optimal**: the best open-loop action sequence a_0 .. a_{T-1} (T = 150, 300 variables on the
-  quadrotor), by L-BFGS-B with the adjoint gradient (:mod:`flexhdp.reference.adjoint`). The
+  quadrotor, 600 on the 3D one), by L-BFGS-B with the adjoint gradient
+  (:mod:`flexhdp.reference.adjoint`) on the compiled plant (:mod:`flexhdp.reference.plants`). The
   pendulum's comes from :mod:`flexhdp.reference.swing_up`: dynamic programming on a grid, and
   box-limited iLQR from the DP policy and from grid-free swing-up guesses, the DP value at the
   start kept as a cross-check.
@@ -40,10 +43,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexhdp._validation import check_int, check_real, fail
-from flexhdp.envs import MotorPendulumEnv, Quadrotor2DEnv, make
+from flexhdp.envs import MotorPendulumEnv, Quadrotor2DEnv, Quadrotor3DEnv, make
 from flexhdp.reference.adjoint import OpenLoopSolution, solve_open_loop
 from flexhdp.reference.pd import best_pd, best_pitch_gains, noisy_pd_returns
-from flexhdp.reference.plants import FunctionPlant, Plant, QuadrotorPlant
+from flexhdp.reference.plants import FunctionPlant, Plant, Quadrotor3DPlant, QuadrotorPlant
 from flexhdp.reference.swing_up import DP_TOLERANCE, swing_up_optimum
 
 __all__ = ["TaskBounds", "episode_return", "exploration_reference", "task_bounds"]
@@ -253,6 +256,9 @@ def task_bounds(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Tas
             plant: Plant
             if isinstance(task, Quadrotor2DEnv):
                 plant = QuadrotorPlant(task.params.as_array())
+            elif isinstance(task, Quadrotor3DEnv) and task.attitude == "euler":
+                # (the quaternion observation has a non-quadratic reward and was refused above)
+                plant = Quadrotor3DPlant(task.params.as_array())
             else:
                 plant = FunctionPlant(task.transition, len(names), n_a)  # type: ignore[attr-defined]
             solution = solve_open_loop(
@@ -308,9 +314,10 @@ def exploration_reference(
 
     The training returns of the paper's figures are earned with every j-th action perturbed
     (Section V.D), which no controller can avoid. This runs the altitude PD law (gains
-    ``pd_gains``, from :func:`task_bounds`) with a pitch-attitude PD term, whose gains are
-    chosen on a small grid (16 noisy episodes each, common random numbers), then reports the
-    distribution of its return over ``episodes`` fresh noisy episodes.
+    ``pd_gains``, from :func:`task_bounds`) with a pitch-attitude PD term (on the 3D task the
+    same term on roll, :mod:`flexhdp.reference.pd`), whose gains are chosen on a small grid (16
+    noisy episodes each, common random numbers), then reports the distribution of its return
+    over ``episodes`` fresh noisy episodes.
 
     Parameters
     ----------

@@ -3,7 +3,12 @@
 The altitude law a1 = clip(k_p (z - z_goal) + k_d zdot), a2 = 0 is tried on a small gain grid
 and the best return kept (:func:`best_pd`); it is one of the two starts of the open-loop
 optimisation. Under the training's exploration the same law gets a pitch-attitude term whose
-gains are tuned on noisy episodes (:func:`best_pitch_gains`, :func:`noisy_pd_returns`).
+gains are tuned on noisy episodes (:func:`best_pitch_gains`, :func:`noisy_pd_returns`); on the 3D
+quadrotor a roll term with the same gains joins it on a3, as the airframe is symmetric (I_xx =
+I_yy, the same mixing gain, roll weighted as pitch). Without it a perturbed roll goes
+unstabilised: on the 3D task with every action perturbed at j = 2 the median noisy return was
+-865 without and -116 with it (16 episodes, gains 0.2, 0.03). The yaw needs no term: a yaw-rate
+damping a4 = -0.5 r changed that median by less than 0.01.
 """
 
 from __future__ import annotations
@@ -99,7 +104,8 @@ def noisy_pd_returns(
 
     As in the training episodes (spec mlac_llr.md §4.11), the action sent to the plant at step
     t > 0 with t mod j == 0 is clip(a_t + sigma * noise); the return sums rho(s_t, a_t) with the
-    controller's own action a_t.
+    controller's own action a_t. The pitch gains (k_theta, k_thetadot) act on a2 and, where the
+    state has a roll phi (the 3D task), on a3 as well.
     """
     task = env.unwrapped
     names = list(task.state_names)
@@ -107,6 +113,9 @@ def noisy_pd_returns(
     ith = names.index("theta") if "theta" in names else -1
     iq = names.index("thetadot") if "thetadot" in names else -1
     low, high = env.action_space.low, env.action_space.high
+    # the 3D task's roll and its rate; a3 is its roll action
+    iphi = names.index("phi") if "phi" in names and low.shape[0] > 2 else -1
+    ip = names.index("phidot") if "phidot" in names else -1
     z_goal = float(task.reward_function.s_desired[iz])
     k_p, k_d, k_th, k_q = gains
     out = np.empty(noise.shape[0])
@@ -119,6 +128,9 @@ def noisy_pd_returns(
             if a.shape[0] > 1 and ith >= 0:
                 # a2 > 0 pitches the nose up, so a positive pitch asks for a2 < 0.
                 a[1] = -(k_th * s[ith] + (k_q * s[iq] if iq >= 0 else 0.0))
+            if iphi >= 0:
+                # a3 > 0 speeds up the left rotor and rolls right (phi up): as for the pitch
+                a[2] = -(k_th * s[iphi] + (k_q * s[ip] if ip >= 0 else 0.0))
             a = np.clip(a, low, high)
             total += float(task.reward_function(s, a))
             a_exec = a
@@ -141,15 +153,15 @@ def best_pitch_gains(
     """Altitude gains ``pd_gains`` with the pitch gains of the best median noisy return.
 
     The pitch gains come from the grid :data:`PITCH_KP` x :data:`PITCH_KD`, each judged on the
-    same episodes ``noise`` (common random numbers); without a perturbed second action there
-    is nothing to stabilise and they are zero.
+    same episodes ``noise`` (common random numbers); without a perturbed pitch (a2) or roll
+    (a3) action there is nothing to stabilise and they are zero.
 
     Returns
     -------
     (k_p, k_d, k_theta, k_thetadot)
     """
     best: tuple[float, tuple[float, float, float, float]] | None = None
-    pitch = [(0.0, 0.0)] if sigma.shape[0] < 2 or sigma[1] == 0.0 else None
+    pitch = [(0.0, 0.0)] if not np.any(sigma[1:3] != 0.0) else None
     grid = pitch or [(a, b) for a in PITCH_KP for b in PITCH_KD]
     for k_th, k_q in grid:
         gains = (pd_gains[0], pd_gains[1], k_th, k_q)

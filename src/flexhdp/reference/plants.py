@@ -8,6 +8,17 @@ one-step map, whose central differences run in one numba kernel (16 one-step eva
 time step, so a gradient costs about as much as 17 rollouts). The motor pendulum's compiled map
 wraps its angle, so its central differences take the angle difference modulo 2 pi: the wrap is a
 relabelling of the same physical angle and has derivative one wherever it is defined.
+
+The 3D quadrotor (:class:`Quadrotor3DPlant`) is compiled the same way, on the Euler 12-state the
+env observes and the reward weighs: 32 one-step evaluations per time step. Its Jacobians are
+central differences too rather than analytic: the one-step map chains the Euler-to-quaternion
+conversion, the thrust-ratio law on each rotor, blade flapping, fuselage drag and lift (with
+their branches in the angle of attack), the quaternion normalisations and the conversion back,
+and an analytic derivative of all that would be a second copy of the model to keep in step with
+the env's. Differences of the very kernel the env steps with cannot drift from it; their error
+(about 1e-9 relative at the step 1e-6) is far below what L-BFGS-B resolves. The generic
+:class:`FunctionPlant` on the same env computes the same numbers but calls the checked Python
+transition 32 times per time step, which made one optimisation take 80 s instead of a few.
 """
 
 from __future__ import annotations
@@ -20,10 +31,19 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from flexhdp.envs.attitude import euler_to_quaternion_into, quaternion_to_euler_into
 from flexhdp.envs.pendulum import pendulum_step_kernel
+from flexhdp.envs.quadrotor3d_dynamics import step_kernel as step_kernel_3d
 from flexhdp.envs.quadrotor_dynamics import step_kernel
 
-__all__ = ["FunctionPlant", "LinearPlant", "PendulumPlant", "Plant", "QuadrotorPlant"]
+__all__ = [
+    "FunctionPlant",
+    "LinearPlant",
+    "PendulumPlant",
+    "Plant",
+    "Quadrotor3DPlant",
+    "QuadrotorPlant",
+]
 
 
 class Plant(Protocol):
@@ -215,6 +235,112 @@ class QuadrotorPlant:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Central-difference Jacobians (T, 6, 6) and (T, 6, 2)."""
         return _quad_linearize(
+            np.ascontiguousarray(states, dtype=np.float64),
+            np.ascontiguousarray(actions, dtype=np.float64),
+            self.params,
+            self.step,
+        )
+
+
+@numba.njit(cache=True)
+def _quad3d_step(
+    s: NDArray[np.float64], a: NDArray[np.float64], p: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    # The env's Euler-mode transition (transition_kernel with euler=True) without its checks and
+    # its clip to the action box: clipping would halve a central difference taken at the bound.
+    s13 = np.empty(13)
+    s13[:6] = s[:6]
+    euler_to_quaternion_into(s[6], s[7], s[8], s13, 6)
+    s13[10:] = s[9:]
+    n13 = step_kernel_3d(s13, a, p)
+    out = np.empty(12)
+    out[:6] = n13[:6]
+    quaternion_to_euler_into(n13, 6, out, 6)
+    out[9:] = n13[10:]
+    return out
+
+
+@numba.njit(cache=True)
+def _quad3d_rollout(
+    s0: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    horizon = actions.shape[0]
+    states = np.empty((horizon + 1, 12))
+    states[0] = s0
+    for t in range(horizon):
+        states[t + 1] = _quad3d_step(states[t], actions[t], p)
+    return states
+
+
+@numba.njit(cache=True)
+def _quad3d_linearize(
+    states: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64], rel: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    horizon = actions.shape[0]
+    jac_s = np.empty((horizon, 12, 12))
+    jac_a = np.empty((horizon, 12, 4))
+    x = np.empty(16)
+    two_pi = 2.0 * np.pi
+    for t in range(horizon):
+        x[:12] = states[t]
+        x[12:] = actions[t]
+        for i in range(16):
+            h = rel * max(1.0, abs(x[i]))
+            keep = x[i]
+            x[i] = keep + h
+            fp = _quad3d_step(x[:12].copy(), x[12:].copy(), p)
+            x[i] = keep - h
+            fm = _quad3d_step(x[:12].copy(), x[12:].copy(), p)
+            x[i] = keep
+            jac = jac_s[t] if i < 12 else jac_a[t]
+            col = i if i < 12 else i - 12
+            for r in range(12):
+                d = fp[r] - fm[r]
+                if r == 6 or r == 8:
+                    # roll and yaw are read back in [-pi, pi]; the two successors may lie
+                    # either side of the cut (the pendulum's wrap)
+                    d = (d + np.pi) % two_pi - np.pi
+                jac[r, col] = d / (2.0 * h)
+    return jac_s, jac_a
+
+
+@dataclass(frozen=True)
+class Quadrotor3DPlant:
+    """The 3D quadrotor's one-step map on the Euler 12-state, compiled.
+
+    The state is the env's ``attitude="euler"`` observation (x, y, z, xdot, ydot, zdot, phi,
+    theta, psi, p, q, r); each step converts the angles to the quaternion, takes
+    :func:`flexhdp.envs.quadrotor3d_dynamics.step_kernel` (the map the env steps with) and
+    converts back, exactly as ``Quadrotor3DEnv.transition`` does, less its checks and its clip
+    to the action box (keep the actions in the box, as :func:`solve_open_loop` does). The
+    Jacobians are compiled central differences (the module docstring says why).
+
+    Parameters
+    ----------
+    params : ndarray, shape (22,)
+        ``Quadrotor3DParams.as_array()`` (integrator and dt included).
+    step : float
+        Relative central-difference step for the Jacobians.
+    """
+
+    params: NDArray[np.float64]
+    step: float = 1e-6
+    n_states: int = 12
+    n_actions: int = 4
+
+    def rollout(self, s0: NDArray[np.float64], actions: NDArray[np.float64]) -> NDArray[np.float64]:
+        """States (T+1, 12)."""
+        return _quad3d_rollout(
+            np.ascontiguousarray(s0, dtype=np.float64),
+            np.ascontiguousarray(actions, dtype=np.float64),
+            self.params,
+        )
+
+    def linearize(
+        self, states: NDArray[np.float64], actions: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Central-difference Jacobians (T, 12, 12) and (T, 12, 4), roll and yaw wrapped."""
+        return _quad3d_linearize(
             np.ascontiguousarray(states, dtype=np.float64),
             np.ascontiguousarray(actions, dtype=np.float64),
             self.params,
