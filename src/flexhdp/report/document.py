@@ -255,8 +255,8 @@ def _references(refs: Mapping[str, Any] | None) -> list[str]:
         return [*lines, "Not computed.", ""]
     lines += [
         "Same plant, reward, start state and episode length as the training episodes "
-        "(quadrotor: s0 = [0, -9, 0, 0, 0, 0], 150 steps; pendulum: hanging down at rest, "
-        "100 steps), computed by stepping the environment:",
+        "(quadrotor, 2D and 3D: at rest and level 1 m below the goal, z = -9 m, 150 steps; "
+        "pendulum: hanging down at rest, 100 steps), computed by stepping the environment:",
         "",
         "| Task | Do nothing (a = 0) | Best PD altitude controller | Optimal control (open loop) |",
         "|---|---|---|---|",
@@ -301,7 +301,8 @@ def _references(refs: Mapping[str, Any] | None) -> list[str]:
             "",
             "The training returns are earned with exploration: every j-th action is "
             "perturbed by N(0, (fraction x limit)^2) (Section V.D). What the PD controller "
-            "above (with a pitch-attitude term, gains tuned on the noisy task) earns under "
+            "above (with a pitch-attitude term, and on the 3D task the same term on roll, gains "
+            "tuned on the noisy task) earns under "
             "each agent's final exploration, over 64 noisy episodes, with the same return "
             "convention (rho of the controller's own action):",
             "",
