@@ -21,6 +21,8 @@ def test_default_spaces_exist_for_both_paper_presets_and_contain_table_2():
     for preset in list_default_spaces():
         space = default_space(preset)
         config = load_config(preset)
+        if config.is_baseline:
+            continue  # the baselines' spaces start at explicit SB3 defaults: tests/baselines/
         space.validate_for(config)
         start = space.values_in(config)
         # The preset's own (tabulated) values lie inside its default space.
