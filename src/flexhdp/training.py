@@ -25,6 +25,7 @@ from flexhdp.config import ExperimentConfig
 from flexhdp.envs import make as make_registered_env
 from flexhdp.evaluation import evaluation_episodes, greedy_return
 from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
 
@@ -60,6 +61,9 @@ class TrialResult:
     greedy_returns : ndarray, shape (episodes,)
         The greedy return measured after the episode (:mod:`flexhdp.evaluation`), NaN after the
         episodes with no evaluation (all NaN when not given).
+    decisions : tuple of dict
+        The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
+        DECISION_FIELDS`); empty for a scripted one.
     """
 
     returns: NDArray[np.float64]
@@ -71,6 +75,7 @@ class TrialResult:
     state_names: tuple[str, ...] = ()
     action_names: tuple[str, ...] = ()
     greedy_returns: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
+    decisions: tuple[dict[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         # a learner of its own (a trial_fn of the study runner) may measure no greedy return
@@ -81,7 +86,7 @@ class TrialResult:
 def train(
     agent: MLACAgent,
     env: gym.Env[Any, Any],
-    curriculum: Curriculum,
+    curriculum: Curriculum | AutoCurriculum,
     episodes: int,
     rng: np.random.Generator,
     *,
@@ -99,8 +104,10 @@ def train(
         The agent, built over the curriculum's initial variables.
     env : gymnasium.Env
         The environment (Box spaces); must be the one ``agent.task`` describes.
-    curriculum : Curriculum
-        Phases of the variable set, built for a task with the variables of ``agent.task``.
+    curriculum : Curriculum or AutoCurriculum
+        Phases of the variable set, or the automatic curriculum (which may go on with a copy
+        of ``agent``: the agent passed in is then not the one trained last), built for a task
+        with the variables of ``agent.task``.
     episodes : int
         Number of episodes (>= 1).
     rng : numpy.random.Generator
@@ -141,11 +148,12 @@ def train(
     greedy = np.full(episodes, np.nan)
     trajectories: dict[int, dict[str, NDArray[np.float64]]] = {}
 
+    observe = curriculum.records_steps
     for episode in range(1, episodes + 1):
         started = time.perf_counter()
-        # Algorithm 1 l.3-7: expand the function approximators at a phase boundary, then purge.
-        if curriculum.starts_phase(episode):
-            curriculum.apply_phase(agent, episode, rng)
+        # Algorithm 1 l.3-7: expand the function approximators at a phase boundary, then purge;
+        # an automatic curriculum may also go on with another agent (a try, or a revert).
+        agent = curriculum.begin_episode(agent, episode, rng, episodes - episode + 1)
         agent.set_hold(curriculum.holds(episode))
         agent.exploration_interval = curriculum.exploration_interval(episode)
         # l.8-10: t = 0, z_0 = 0, choose s_0.
@@ -154,6 +162,7 @@ def train(
         s_t = np.asarray(s_t, dtype=np.float64)
         keep = episode in record
         visited, executed, policy = [s_t], [], []
+        seen, deltas = [], []  # the evidence an automatic curriculum reads
         episode_return = 0.0
         t = 0
         while True:
@@ -164,6 +173,9 @@ def train(
             # l.13-26: TD error, critic, plant model and actor updates, ageing, trace decay
             r_tp1 = agent.learn(s_t, a_t, a_exec, s_tp1)
             episode_return += r_tp1
+            if observe:
+                seen.append(s_t)
+                deltas.append(agent.td_error)
             t += 1
             if keep:
                 visited.append(s_tp1)
@@ -188,6 +200,7 @@ def train(
             s_t = s_tp1
         # end of episode: purge all memories (max age, then eq. 15)
         agent.purge(rng)
+        curriculum.end_episode(episode, episode_return, np.array(deltas), np.array(seen))
         # the policy the next episode starts with, measured without exploration or learning
         if episode in evaluate:
             greedy[episode - 1] = greedy_return(
@@ -220,6 +233,7 @@ def train(
         trajectories=trajectories,
         state_names=tuple(agent.task.state_names),
         action_names=tuple(agent.task.action_names),
+        decisions=curriculum.decisions,
     )
 
 
@@ -290,11 +304,13 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
 
 def _build(
     config: ExperimentConfig, env: gym.Env[Any, Any], agent_rng: np.random.Generator
-) -> tuple[TaskSpec, Curriculum, MLACAgent]:
+) -> tuple[TaskSpec, Curriculum | AutoCurriculum, MLACAgent]:
     """The task, curriculum (checked against the task) and agent of ``config`` on ``env``."""
     assert config.agent is not None and config.curriculum is not None  # _check_mlac_config
     task = TaskSpec.from_env(env)
-    curriculum = Curriculum(config.curriculum, task, model_inputs=config.agent.model_inputs)
+    # the phases, or [curriculum.auto]: the agent picks its variables from a pool
+    kind = Curriculum if config.curriculum.auto is None else AutoCurriculum
+    curriculum = kind(config.curriculum, task, model_inputs=config.agent.model_inputs)
     agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
     return task, curriculum, agent
 

@@ -41,6 +41,7 @@ def assert_same_records(a, b) -> None:
     assert a.memory_sizes.keys() == b.memory_sizes.keys()
     for k in a.memory_sizes:
         np.testing.assert_array_equal(a.memory_sizes[k], b.memory_sizes[k])
+    assert [repr(d) for d in a.decisions] == [repr(d) for d in b.decisions]  # NaN where none
     assert a.trajectories.keys() == b.trajectories.keys()
     for e in a.trajectories:
         for k in a.trajectories[e]:
@@ -53,6 +54,10 @@ def assert_same_study(dir_a, dir_b) -> None:
 
     for name in (results.CONFIG, results.FLIGHT_STATS):
         assert (dir_a / name).read_bytes() == (dir_b / name).read_bytes(), name
+    decisions = [(d / results.DECISIONS) for d in (dir_a, dir_b)]
+    assert decisions[0].is_file() == decisions[1].is_file()
+    if decisions[0].is_file():
+        assert decisions[0].read_bytes() == decisions[1].read_bytes()
     ca = results.read_curves(dir_a / results.CURVES).columns
     cb = results.read_curves(dir_b / results.CURVES).columns
     assert ca.keys() == cb.keys()

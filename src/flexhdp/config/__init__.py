@@ -27,6 +27,7 @@ Examples
 0.2
 """
 
+from flexhdp.config.auto_curriculum import ASSESSMENTS, AutoCurriculumConfig
 from flexhdp.config.baseline import ALGORITHMS, NOISE_KINDS, ActionNoiseConfig, BaselineConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
@@ -45,11 +46,13 @@ from flexhdp.config.serialization import config_from_dict, config_to_dict
 
 __all__ = [
     "ALGORITHMS",
+    "ASSESSMENTS",
     "GLOBAL_BASES",
     "MEMORY_NAMES",
     "NOISE_KINDS",
     "ActionNoiseConfig",
     "AgentConfig",
+    "AutoCurriculumConfig",
     "BaselineConfig",
     "CurriculumConfig",
     "EnvConfig",

@@ -36,6 +36,7 @@ from flexhdp.config._ranges import (
     check_fields,
     ranged,
 )
+from flexhdp.config.auto_curriculum import AutoCurriculumConfig
 from flexhdp.config.global_model import GlobalModelConfig
 
 __all__ = [
@@ -418,11 +419,17 @@ class CurriculumConfig:
     model_on_expansion: str | None = field(
         default=None, metadata=ranged(Choice(MODEL_EXPANSIONS, optional=True))
     )
+    auto: AutoCurriculumConfig | None = field(
+        default=None, metadata=ranged(Instance(AutoCurriculumConfig, optional=True))
+    )
     _: KW_ONLY
     owner: InitVar[str] = "CurriculumConfig"
 
     def __post_init__(self, owner: str) -> None:
         check_fields(self, owner)
+        if self.auto is not None and self.phases:
+            expected = "no phases with [curriculum.auto] (it changes the variables itself)"
+            fail("phases", owner, expected, [ph.name for ph in self.phases])
         active = {"state": list(self.states), "action": list(self.actions)}
         previous = 0
         for i, ph in enumerate(self.phases):

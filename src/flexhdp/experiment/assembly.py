@@ -1,9 +1,10 @@
-"""The study-wide files, assembled from the trial files: curves, flights, manifest.
+"""The study-wide files, assembled from the trial files: curves, flights, decisions, manifest.
 
 :func:`assemble_study` reads every finished trial of a results directory and writes what the
 figures and the report read (paper Section VI): ``curves.csv`` (Figures 6-7),
-``flight_stats.csv``, ``trajectories.npz`` with one flight per agent (Figures 8-9, chosen by
-:func:`choose_flight`), and ``manifest.json`` with the seeds, counts, failures, timings and the
+``flight_stats.csv``, ``decisions.csv`` (where a curriculum is automatic),
+``trajectories.npz`` with one flight per agent (Figures 8-9, chosen by :func:`choose_flight`),
+and ``manifest.json`` with the seeds, counts, failures, timings and the
 software and machine of every run that added trials.
 """
 
@@ -117,6 +118,10 @@ def assemble_study(
             else:
                 missing.append(f"{agent}/{t}")
     _results.write_curves(out / _results.CURVES, [r for a in agents for r in records[a]])
+    # an automatic curriculum's decisions; no file (and none left over) without one
+    decisions = out / _results.DECISIONS
+    if not _results.write_decisions(decisions, [r for a in agents for r in records[a]]):
+        decisions.unlink(missing_ok=True)
     _results.write_flight_stats(
         out / _results.FLIGHT_STATS, [r for a in agents for r in records[a]]
     )

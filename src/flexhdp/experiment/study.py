@@ -136,6 +136,7 @@ def _to_record(
         state_names=tuple(result.state_names),
         action_names=tuple(result.action_names),
         dt=dt,
+        decisions=tuple(result.decisions),
     )
 
 

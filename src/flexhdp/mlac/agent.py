@@ -105,6 +105,7 @@ class MLACAgent:
         self.alpha_critic = config.alpha_critic
         self.eps_pm = config.model.tolerance
         self.exploration_interval = 2
+        self.td_error = float("nan")  # delta of the last step (NaN while the critic is held)
         # The switches of the step, chosen once: the reward's fastest evaluation through its
         # protocol, the learning transition (step 3), the TD target (step 7), where the policy
         # gradient's terms come from (step 10) and what a hold freezes.
@@ -395,6 +396,7 @@ class MLACAgent:
         if learn_critic:
             v_next = self._v_next(q_next, s_hat_l, s_true, policy_action)
             delta = td_error(r_l, self.gamma, v_next, v_t)
+        self.td_error = delta if learn_critic else float("nan")
         # 8. plant-model insertion by prediction error (spec 3.2)
         if model_sample_needed(v.wrap(s_hat_l - s_true), self.eps_pm, len(model), model.k):
             model.insert_unchecked(x_l, v.wrap(s_true - s), q_l)

@@ -29,7 +29,7 @@ from flexhdp.config import CurriculumConfig, PhaseConfig, VariableChange
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
 
-__all__ = ["Curriculum"]
+__all__ = ["Curriculum", "apply_change", "apply_phase", "check_names"]
 
 
 class Curriculum:
@@ -104,6 +104,23 @@ class Curriculum:
     def apply_phase(self, agent: MLACAgent, episode: int, rng: np.random.Generator) -> None:
         """Apply the phase that begins with ``episode`` to ``agent`` (steps a-c of the module)."""
         apply_phase(agent, self._starts[episode], rng, self.config.model_on_expansion)
+
+    # The training loop's view of a curriculum, shared with the automatic one
+    # (:class:`flexhdp.mlac.auto_curriculum.AutoCurriculum`), which needs the evidence of every
+    # episode and may hand back another agent: a scripted one needs neither.
+    records_steps = False
+    decisions: tuple[dict[str, object], ...] = ()
+
+    def begin_episode(
+        self, agent: MLACAgent, episode: int, rng: np.random.Generator, remaining: int
+    ) -> MLACAgent:
+        """Apply the phase that begins with ``episode``, if any; the agent trains on."""
+        if self.starts_phase(episode):
+            self.apply_phase(agent, episode, rng)
+        return agent
+
+    def end_episode(self, episode: int, episode_return: float, *evidence: object) -> None:
+        """Nothing: the phases do not depend on how learning goes."""
 
 
 def apply_phase(
@@ -181,8 +198,8 @@ def _validate(config: CurriculumConfig, task: TaskSpec, *, pairs: bool) -> None:
     """The rules that need the task: every variable exists, and with ``pairs`` (the plant model
     sees only rates) every position comes with its rate."""
     states, actions = list(config.states), list(config.actions)
-    _check_names("The initial phase (curriculum.states)", states, task.state_names, "state")
-    _check_names("The initial phase (curriculum.actions)", actions, task.action_names, "action")
+    check_names("The initial phase (curriculum.states)", states, task.state_names, "state")
+    check_names("The initial phase (curriculum.actions)", actions, task.action_names, "action")
     if pairs:
         _check_rates("The initial phase (curriculum.states)", states, task)
     for i, ph in enumerate(config.phases):
@@ -190,10 +207,10 @@ def _validate(config: CurriculumConfig, task: TaskSpec, *, pairs: bool) -> None:
         for j, ch in enumerate(ph.changes):
             cwhere = f"{where}, change {j} ('variable')"
             if ch.op.endswith("_state"):
-                _check_names(cwhere, [ch.variable], task.state_names, "state")
+                check_names(cwhere, [ch.variable], task.state_names, "state")
                 _apply_name(states, ch)
             else:
-                _check_names(cwhere, [ch.variable], task.action_names, "action")
+                check_names(cwhere, [ch.variable], task.action_names, "action")
                 _apply_name(actions, ch)
         if pairs:
             _check_rates(where, states, task)
@@ -206,7 +223,7 @@ def _apply_name(active: list[str], ch: VariableChange) -> None:
         active.remove(ch.variable)
 
 
-def _check_names(where: str, names: list[str], known: tuple[str, ...], kind: str) -> None:
+def check_names(where: str, names: list[str], known: tuple[str, ...], kind: str) -> None:
     for name in names:
         if name not in known:
             raise ValueError(

@@ -2,8 +2,9 @@
 
 :func:`plot_study` reads ``curves.csv``, ``trajectories.npz`` and ``bounds.json`` of a results
 directory and writes every figure the report shows into its ``figures/`` folder: the learning
-curves (:mod:`flexhdp.plotting.curves`), each stored flight (:mod:`flexhdp.plotting.flights`)
-and its animation (:mod:`flexhdp.plotting.animation`).
+curves (:mod:`flexhdp.plotting.curves`), an automatic curriculum's active variables
+(:mod:`flexhdp.plotting.decisions`, from ``decisions.csv``), each stored flight
+(:mod:`flexhdp.plotting.flights`) and its animation (:mod:`flexhdp.plotting.animation`).
 """
 
 from __future__ import annotations
@@ -22,14 +23,17 @@ from flexhdp.plotting.curves import (
     plot_learning_curves,
     plot_memory_sizes,
 )
+from flexhdp.plotting.decisions import plot_active_variables
 from flexhdp.plotting.flights import plot_motion, plot_time_histories
 from flexhdp.results import (
     BOUNDS,
     CURVES,
+    DECISIONS,
     FIGURES_DIR,
     TRAJECTORIES,
     read_bounds,
     read_curves,
+    read_decisions,
     read_trajectories,
 )
 
@@ -91,6 +95,10 @@ def plot_study(
         noiseless = _references(root, noiseless=True)
         if noiseless:
             paths += plot_greedy_against_references(curves, out, noiseless, formats=formats)
+        if (root / DECISIONS).is_file():  # an automatic curriculum's variables over episodes
+            episodes = {a: int(curves.episodes(a).max()) for a in curves.agents}
+            rows = read_decisions(root / DECISIONS)
+            paths += plot_active_variables(rows, episodes, out, formats=formats)
     traj_path = root / TRAJECTORIES
     if traj_path.is_file():
         for flight in read_trajectories(traj_path):

@@ -27,6 +27,7 @@ from flexhdp.report.attitude import attitude_section
 from flexhdp.report.baselines import baseline_section
 from flexhdp.report.bounds import compute_bounds
 from flexhdp.report.breakdown import breakdown_section
+from flexhdp.report.decisions import decisions_section
 from flexhdp.report.summary import (
     AgentSummary,
     format_return,
@@ -95,6 +96,7 @@ def write_report(
         *_references(refs),
         *breakdown_section(root, study, refs),
         *attitude_section(root, study, summaries),
+        *decisions_section(root, study, summaries),
         *_figures(root, manifest, summaries),
         *_failures(manifest),
         *_method(any(a.greedy_median is not None for a in summaries), _has_baselines(study)),

@@ -9,6 +9,8 @@ flight of Figures 8-9 are computed from these files only, never by re-running tr
                             ``trial-0007.failed.json`` (the error); this is what makes a study
                             resumable
 ``curves.csv``              tidy learning curves: one row per (agent, trial, episode)
+``decisions.csv``           the automatic curriculum's decisions, one row each (only where an
+                            agent's curriculum is automatic)
 ``trajectories.npz``        compressed state/action histories of the chosen flights
 ``flight_stats.csv``        per recorded episode of every trial: return, steps, and the
                             largest |value| and final value of every state
@@ -31,6 +33,12 @@ The software and machine recorded in ``manifest.json`` come from :mod:`flexhdp.p
 
 from flexhdp.provenance import environment_info
 from flexhdp.results.curves import CURVE_COLUMNS, Curves, read_curves, write_curves
+from flexhdp.results.decisions import (
+    DECISION_COLUMNS,
+    active_at,
+    read_decisions,
+    write_decisions,
+)
 from flexhdp.results.files import (
     TEMP_FILE,
     DamagedFileWarning,
@@ -53,6 +61,7 @@ from flexhdp.results.layout import (
     BOUNDS,
     CONFIG,
     CURVES,
+    DECISIONS,
     FIGURES_DIR,
     FLIGHT_STATS,
     MANIFEST,
@@ -82,6 +91,8 @@ __all__ = [
     "CONFIG",
     "CURVES",
     "CURVE_COLUMNS",
+    "DECISIONS",
+    "DECISION_COLUMNS",
     "FIGURES_DIR",
     "FLIGHT_STATS",
     "MANIFEST",
@@ -95,12 +106,14 @@ __all__ = [
     "Flight",
     "ResultsFileError",
     "TrialRecord",
+    "active_at",
     "atomic_write",
     "atomic_write_text",
     "environment_info",
     "failure_path",
     "read_bounds",
     "read_curves",
+    "read_decisions",
     "read_failure",
     "read_flight_stats",
     "read_json",
@@ -112,6 +125,7 @@ __all__ = [
     "trial_path",
     "write_bounds",
     "write_curves",
+    "write_decisions",
     "write_failure",
     "write_flight_stats",
     "write_json",

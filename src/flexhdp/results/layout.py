@@ -11,6 +11,7 @@ __all__ = [
     "BOUNDS",
     "CONFIG",
     "CURVES",
+    "DECISIONS",
     "FIGURES_DIR",
     "FLIGHT_STATS",
     "MANIFEST",
@@ -21,6 +22,7 @@ __all__ = [
 
 CONFIG = "config.toml"
 CURVES = "curves.csv"
+DECISIONS = "decisions.csv"
 TRAJECTORIES = "trajectories.npz"
 FLIGHT_STATS = "flight_stats.csv"
 MANIFEST = "manifest.json"

@@ -14,6 +14,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -69,6 +70,9 @@ class TrialRecord:
     greedy_returns : ndarray, shape (n_episodes,)
         Greedy return measured after each episode (:mod:`flexhdp.evaluation`), NaN where none
         was; all NaN when not given (and in the files of studies that measured none).
+    decisions : tuple of dict
+        The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
+        DECISION_FIELDS`); empty for a scripted curriculum and in older files.
     """
 
     agent: str
@@ -85,6 +89,7 @@ class TrialRecord:
     action_names: tuple[str, ...] = ()
     dt: float = float("nan")
     greedy_returns: np.ndarray = None  # type: ignore[assignment]  # NaN, set in __post_init__
+    decisions: tuple[dict[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         if self.greedy_returns is None:
@@ -147,6 +152,8 @@ def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
         "dt": float(record.dt),
         "memories": sorted(record.memory_sizes),
         "episodes_recorded": sorted(int(e) for e in record.trajectories),
+        # small, and read with the rest of the metadata (NaN is written as JSON's NaN)
+        "decisions": [dict(d) for d in record.decisions],
     }
     arrays: dict[str, np.ndarray] = {
         "meta": np.array(json.dumps(meta, sort_keys=True)),
@@ -204,6 +211,7 @@ def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
             state_names=tuple(meta["state_names"]),
             action_names=tuple(meta["action_names"]),
             dt=float(meta["dt"]),
+            decisions=tuple(meta.get("decisions", ())),
         )
 
 
