@@ -2,7 +2,9 @@
 
 For each agent of ``decisions.csv`` (:mod:`flexhdp.mlac.auto_curriculum`), the share of its
 trials in which each variable that is not always active is active, episode by episode: a try
-shows as a short rise, a kept addition as a step that stays, a forgotten variable as a fall.
+shows as a band as wide as the try, a kept addition as a row that stays lit, a forgotten
+variable as one that goes dark.
+One row per variable, the share as a colour.
 """
 
 from __future__ import annotations
@@ -62,18 +64,33 @@ def plot_active_variables(
     agents = [a for a in episodes if any(r["agent"] == a for r in rows)]
     if not agents:
         return []
-    fig = Figure(figsize=(7.0, 2.4 * len(agents)), layout="constrained")
+    fig = Figure(figsize=(7.0, 0.6 + 1.6 * len(agents)), layout="constrained")
     axes = fig.subplots(len(agents), 1, squeeze=False)[:, 0]
+    image = None
     for ax, agent in zip(axes, agents, strict=True):
         n = episodes[agent]
         shares = active_shares(rows, agent, n)
-        for name, share in shares.items():
-            ax.step(np.arange(1, n + 1), share, where="post", label=name)
-        ax.set_title(f"{agent}: share of trials with the variable active", fontsize=9)
-        ax.set_ylim(-0.03, 1.03)
-        ax.set_xlim(1, n)
-        ax.set_ylabel("share of trials")
-        if shares:
-            ax.legend(fontsize=7, ncols=min(len(shares), 6), loc="upper left")
+        ax.set_title(f"{agent}: share of trials with each variable active", fontsize=9)
+        if not shares:
+            ax.text(
+                0.5, 0.5, "only the starting variables, in every trial", ha="center",
+                transform=ax.transAxes,
+            )  # fmt: skip
+            ax.set_xlim(0.5, n + 0.5)
+            ax.set_yticks([])
+            continue
+        # one row per variable: curves of set membership would hide each other
+        image = ax.imshow(
+            np.array(list(shares.values())),
+            aspect="auto",
+            interpolation="nearest",
+            cmap="viridis",
+            vmin=0.0,
+            vmax=1.0,
+            extent=(0.5, n + 0.5, len(shares) - 0.5, -0.5),
+        )
+        ax.set_yticks(range(len(shares)), list(shares))
+    if image is not None:
+        fig.colorbar(image, ax=list(axes), label="share of trials", shrink=0.9)
     axes[-1].set_xlabel("episode")
     return save_figure(fig, out_dir, "active_variables", formats)

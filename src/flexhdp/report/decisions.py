@@ -90,8 +90,9 @@ def decisions_section(
     png = Path(FIGURES_DIR) / "active_variables.png"
     if (root / png).is_file():
         caption = (
-            "The share of trials with each variable active, per episode: a try is a short rise, "
-            "a kept addition a step that stays, a forgotten variable a fall."
+            "The share of trials with each variable active (colour), per episode: a try shows "
+            "as a band as wide as the try, a kept addition as a row that stays lit, a forgotten "
+            "variable as one that goes dark."
         )
         lines += [f"![{caption}]({png.as_posix()})", "", f"*{caption}*", ""]
     return lines
