@@ -85,8 +85,11 @@ def filled_agent(seed: int) -> tuple[MLACAgent, gym.Env, TaskSpec]:
     return agent, env, task
 
 
-def run(episodes: int, seed: int) -> dict[str, float]:
-    agent, env, _ = filled_agent(seed)
+def time_episodes(
+    agent: MLACAgent, env: gym.Env, episodes: int, seed: int
+) -> tuple[list[float], list[float]]:
+    """Warm up, then run ``episodes`` episodes as ``flexhdp.training.train`` does; returns the
+    time of every step and of every end-of-episode purge [s]."""
     rng = np.random.default_rng(seed + 1)
     agent.exploration_interval = 3
     # warm-up: compile every kernel on the path once
@@ -119,6 +122,13 @@ def run(episodes: int, seed: int) -> dict[str, float]:
         t0 = clock()
         agent.purge(rng)
         purges.append(clock() - t0)
+    return times, purges
+
+
+def run(episodes: int, seed: int) -> dict[str, float]:
+    agent, env, _ = filled_agent(seed)
+    times, purges = time_episodes(agent, env, episodes, seed)
+    clock = time.perf_counter
     arr = np.array(times)
     # Reference measured in the same run: the four LLR queries a step cannot avoid (actor at
     # s_t, critic at s_t and at s_hat', plant model at (rates, a_t)), on the same memories.
