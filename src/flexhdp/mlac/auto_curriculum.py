@@ -63,8 +63,10 @@ DECISION_FIELDS: tuple[str, ...] = (
 )
 """The fields of a decision: the episode from which it holds, the event ("start", "stall",
 "try", "tried", "keep", "revert", "add", "none"), the candidate ("+a2+theta+thetadot" adds,
-"-x-xdot" removes), its relevance, a try's score, the baseline, the stall test's tau and
-p-value, and the active variables from that episode on ("z,zdot|a1")."""
+"-x-xdot" removes, "control" the unchanged copy), its relevance, a try's score, the baseline
+(at a stall the mean of the last ``score_episodes`` returns, after a try the control's score),
+the stall test's tau and p-value, and the active variables from that episode on
+("z,zdot|a1")."""
 
 
 def active_label(states: Sequence[str], actions: Sequence[str]) -> str:
@@ -169,7 +171,8 @@ class AutoCurriculum:
         self._rejected: set[_Candidate] = set()
         self._stalled: dict[str, float] | None = None
         self._exhausted = False
-        # a round of tries: the copy taken at the stall, the queue, the try in progress, the best
+        # a round of tries: the copy taken at the stall, the queue, the try in progress and the
+        # (candidate, score, lineage) of each finished try, the control first
         self._snapshot: _Lineage | None = None
         self._queue: list[_Candidate] = []
         self._round: list[tuple[_Candidate, float, _Lineage]] = []
