@@ -549,9 +549,10 @@ def test_original_sfa_is_the_x0_of_the_original_tuning_script() -> None:
     assert cfg.env == paper.env
 
 
-def test_the_3d_presets_end_with_the_same_variables() -> None:
-    """ffa-3d grows into exactly sfa-3d's variables (in memory order) over the same episodes."""
-    ffa, sfa = load_config("ffa-3d"), load_config("sfa-3d")
+@pytest.mark.parametrize("name", ["ffa-3d", "ffa-3d-large"])
+def test_the_3d_presets_end_with_the_same_variables(name: str) -> None:
+    """A 3D FFA grows into exactly sfa-3d's variables (in memory order) over the same episodes."""
+    ffa, sfa = load_config(name), load_config("sfa-3d")
     assert ffa.curriculum is not None and sfa.curriculum is not None
     states, actions = list(ffa.curriculum.states), list(ffa.curriculum.actions)
     for phase in ffa.curriculum.phases:
@@ -559,4 +560,8 @@ def test_the_3d_presets_end_with_the_same_variables() -> None:
             (states if change.is_state else actions).append(change.variable)
     assert (tuple(states), tuple(actions)) == (sfa.curriculum.states, sfa.curriculum.actions)
     assert ffa.episodes == sfa.episodes and ffa.env == sfa.env
-    assert [p.name for p in ffa.curriculum.phases] == ["pitch", "roll", "yaw-rate"]
+    assert [(p.name, p.start_episode) for p in ffa.curriculum.phases] == [
+        ("pitch", 76),
+        ("roll", 151),
+        ("yaw-rate", 226),
+    ]
