@@ -47,7 +47,7 @@ def test_the_stall_test_on_synthetic_curves(seed: int) -> None:
         name: np.mean([stall_test(c, 0.05).stalled for c in _curves(slope, 400, 10, seed)])
         for name, slope in (("climb", 15.0), ("flat", 0.0), ("fall", -15.0))
     }
-    # measured over seeds 1-3: climb 0.00-0.01, flat 0.94-0.96, fall 1.00
+    # measured over seeds 1-3: climb 0.00, flat 0.96-0.97, fall 1.00
     assert stalled["climb"] < 0.05
     assert 0.90 <= stalled["flat"] <= 0.99
     assert stalled["fall"] == 1.0
