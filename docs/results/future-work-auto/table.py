@@ -19,7 +19,7 @@ import numpy as np
 
 from flexhdp.comparison.statistics import compare_samples, holm
 from flexhdp.paper import BAND_PERCENTILES
-from flexhdp.results import active_at, read_curves, read_decisions
+from flexhdp.results import active_at, active_names, read_curves, read_decisions
 
 
 def _band(x: np.ndarray) -> str:
@@ -47,7 +47,7 @@ def _final_sets(root: Path, agent: str, episodes: int) -> list[set[str]] | None:
     out = []
     for t in trials:
         label = active_at([r for r in rows if r["trial"] == t], episodes)[-1]
-        out.append(set(label.replace("|", ",").split(",")))
+        out.append(set(active_names(label)))
     return out
 
 

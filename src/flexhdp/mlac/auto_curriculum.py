@@ -47,31 +47,17 @@ from flexhdp.mlac.curriculum import apply_phase, check_names
 from flexhdp.mlac.relevance import candidate_relevance, td_relevance
 from flexhdp.mlac.stall import stall_test
 from flexhdp.mlac.task import TaskSpec
+from flexhdp.results.decisions import DECISION_COLUMNS, active_label
 
-__all__ = ["DECISION_FIELDS", "AutoCurriculum", "active_label"]
+__all__ = ["DECISION_FIELDS", "AutoCurriculum"]
 
-DECISION_FIELDS: tuple[str, ...] = (
-    "episode",
-    "event",
-    "candidate",
-    "relevance",
-    "score",
-    "baseline",
-    "tau",
-    "p_value",
-    "active",
-)
+DECISION_FIELDS: tuple[str, ...] = DECISION_COLUMNS[2:]
 """The fields of a decision: the episode from which it holds, the event ("start", "stall",
 "try", "tried", "keep", "revert", "add", "none"), the candidate ("+a2+theta+thetadot" adds,
 "-x-xdot" removes, "control" the unchanged copy), its relevance, a try's score, the baseline
 (at a stall the mean of the last ``score_episodes`` returns, after a try the control's score),
 the stall test's tau and p-value, and the active variables from that episode on
 ("z,zdot|a1")."""
-
-
-def active_label(states: Sequence[str], actions: Sequence[str]) -> str:
-    """The active variables as one field: ``"z,zdot|a1"``."""
-    return f"{','.join(states)}|{','.join(actions)}"
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from flexhdp.plotting.files import save_figure
-from flexhdp.results import active_at
+from flexhdp.results import active_at, active_names
 
 __all__ = ["active_shares", "plot_active_variables"]
 
@@ -38,14 +38,12 @@ def active_shares(
     names: list[str] = []
     for labels in sets:
         for label in labels:
-            for name in label.replace("|", ",").split(","):
-                if name and name not in names:
+            for name in active_names(label):
+                if name not in names:
                     names.append(name)
     out = {}
     for name in names:
-        active = np.array(
-            [[name in label.replace("|", ",").split(",") for label in labels] for labels in sets]
-        )
+        active = np.array([[name in active_names(label) for label in labels] for labels in sets])
         share = active.mean(axis=0)
         if np.any(share < 1.0):
             out[name] = share

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp.report.summary import AgentSummary
-from flexhdp.results import DECISIONS, FIGURES_DIR, active_at, read_decisions
+from flexhdp.results import DECISIONS, FIGURES_DIR, active_at, active_names, read_decisions
 
 __all__ = ["decisions_section"]
 
@@ -78,9 +78,7 @@ def decisions_section(
     ]
     for agent in agents:
         labels = finals[agent]
-        names = Counter(
-            n for label in labels for n in dict.fromkeys(label.replace("|", ",").split(","))
-        )
+        names = Counter(n for label in labels for n in dict.fromkeys(active_names(label)))
         variables = ", ".join(f"{n} {c}/{len(labels)}" for n, c in names.items())
         common = "; ".join(
             f"`{s.replace('|', ' / ')}` {c}" for s, c in Counter(labels).most_common(3)

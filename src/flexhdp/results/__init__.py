@@ -36,6 +36,8 @@ from flexhdp.results.curves import CURVE_COLUMNS, Curves, read_curves, write_cur
 from flexhdp.results.decisions import (
     DECISION_COLUMNS,
     active_at,
+    active_label,
+    active_names,
     read_decisions,
     write_decisions,
 )
@@ -107,6 +109,8 @@ __all__ = [
     "ResultsFileError",
     "TrialRecord",
     "active_at",
+    "active_label",
+    "active_names",
     "atomic_write",
     "atomic_write_text",
     "environment_info",

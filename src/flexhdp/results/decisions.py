@@ -19,7 +19,14 @@ import numpy as np
 from flexhdp.results.files import ResultsFileError, atomic_write, reader
 from flexhdp.results.trials import TrialRecord
 
-__all__ = ["DECISION_COLUMNS", "active_at", "read_decisions", "write_decisions"]
+__all__ = [
+    "DECISION_COLUMNS",
+    "active_at",
+    "active_label",
+    "active_names",
+    "read_decisions",
+    "write_decisions",
+]
 
 DECISION_COLUMNS: tuple[str, ...] = (
     "agent",
@@ -35,6 +42,16 @@ DECISION_COLUMNS: tuple[str, ...] = (
     "active",
 )
 _FLOATS = ("relevance", "score", "baseline", "tau", "p_value")
+
+
+def active_label(states: Sequence[str], actions: Sequence[str]) -> str:
+    """The active variables as one field: ``"z,zdot|a1"``."""
+    return f"{','.join(states)}|{','.join(actions)}"
+
+
+def active_names(label: str) -> list[str]:
+    """The variables of an :func:`active_label`, states first: ``["z", "zdot", "a1"]``."""
+    return [name for name in label.replace("|", ",").split(",") if name]
 
 
 def write_decisions(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -> bool:
