@@ -1,9 +1,10 @@
 """Training-step speed of LLR-MLAC on the 3D hover task, with full memories, against 2D.
 
-The 3D agent has every variable a 3D curriculum ends with: s = [z, zdot, theta, thetadot, phi,
-phidot, psidot], a = [a1, a2, a3, a4]; its memories are pre-filled to 9,500 (actor) / 9,500
+The 3D agent is ``ffa-3d``'s in its last phase: every variable the curriculum ends with, s = [z,
+zdot, theta, thetadot, phi, phidot, psidot], a = [a1, a2, a3, a4], the last phase's k (38 / 45
+/ 54) and the robust agent's switches; its memories are pre-filled to 9,500 (actor) / 9,500
 (critic) / 6,500 (plant model) hover-region samples, the plant-model targets being true
-increments of the 3D plant, with the 2D phase-2 k = 25 / 30 / 27. Then full episodes of
+increments of the 3D plant. Then full episodes of
 ``flexhdp/Quadrotor3D-v0`` run through the calls of ``flexhdp.training.train`` (act, explore,
 env.step, learn), each step timed. The reference, measured in the same run and process, is
 ``bench_training.py``'s 2D phase-2 step.
@@ -46,18 +47,15 @@ def _hover_state(rng: np.random.Generator) -> np.ndarray:
 
 
 def filled_agent(seed: int) -> tuple[MLACAgent, gym.Env]:
-    """A 3D agent over :data:`STATES` and :data:`ACTIONS` with full memories."""
-    scales = ["y=2.7257602", "ydot=5.0", "phi=2.301822", "phidot=6.357142", "psidot=6.357142"]
-    scales += ["a3=0.760859", "a4=0.760859"]
+    """``ffa-3d``'s agent in its last phase, over :data:`STATES` and :data:`ACTIONS`, with full
+    memories."""
+    ffa = load_config("ffa-3d")
+    assert ffa.curriculum is not None
+    last = ffa.curriculum.phases[-1]
     cfg = apply_overrides(
-        load_config("paper-ffa"),
+        ffa,
         [
-            'env.id="flexhdp/Quadrotor3D-v0"',
-            "env.kwargs={}",
-            *(f"agent.scales.{s}" for s in scales),
-            "agent.actor.k=25",
-            "agent.critic.k=30",
-            "agent.model.k=27",
+            *(f"agent.{m}.k={k}" for m, k in last.k.items()),
             *(f"agent.{m}.capacity={n}" for m, n in SIZES.items()),
             "agent.max_age=inf",  # keep the memories full for the whole measurement
             "agent.model_bounds={}",

@@ -549,7 +549,7 @@ def test_original_sfa_is_the_x0_of_the_original_tuning_script() -> None:
     assert cfg.env == paper.env
 
 
-@pytest.mark.parametrize("name", ["ffa-3d", "ffa-3d-large"])
+@pytest.mark.parametrize("name", ["ffa-3d", "ffa-3d-slow", "ffa-3d-calm"])
 def test_the_3d_presets_end_with_the_same_variables(name: str) -> None:
     """A 3D FFA grows into exactly sfa-3d's variables (in memory order) over the same episodes."""
     ffa, sfa = load_config(name), load_config("sfa-3d")
@@ -565,3 +565,49 @@ def test_the_3d_presets_end_with_the_same_variables(name: str) -> None:
         ("roll", 151),
         ("yaw-rate", 226),
     ]
+
+
+#: The agent settings the 3D presets take from their robust 2D counterparts.
+ROBUST_KEYS = (
+    "gamma",
+    "lambda_",
+    "alpha_critic",
+    "max_age",
+    "ridge",
+    "max_condition",
+    "actor_step_limit",
+    "extrapolation",
+    "weighting",
+    "exploration_fraction",
+    "initial_action_fraction",
+    "transition",
+    "td_target",
+    "update_order",
+    "model_inputs",
+    "hold_freezes",
+)
+
+
+@pytest.mark.parametrize(
+    ("name", "robust", "alpha_actor"),
+    [
+        ("ffa-3d", "flexhdp-ffa", None),
+        ("ffa-3d-slow", "flexhdp-ffa", 0.3),
+        ("ffa-3d-calm", "flexhdp-ffa", None),
+        ("sfa-3d", "flexhdp-sfa", None),
+    ],
+)
+def test_the_3d_presets_are_the_robust_agents(name: str, robust: str, alpha_actor) -> None:
+    """The 3D agents are flexhdp-ffa's and flexhdp-sfa's (docs/environments.md); only the
+    diagnostic ffa-3d-slow changes the actor's rate. Their first memories are the robust
+    presets' too."""
+    cfg, base = load_config(name), load_config(robust)
+    assert cfg.agent is not None and base.agent is not None
+    for key in ROBUST_KEYS:
+        assert getattr(cfg.agent, key) == getattr(base.agent, key), key
+    assert cfg.agent.alpha_actor == (base.agent.alpha_actor if alpha_actor is None else alpha_actor)
+    for memory in ("actor", "critic", "model"):
+        assert cfg.agent.memory(memory) == base.agent.memory(memory), memory
+    # the 2D variables keep their scales; the new ones take their longitudinal twins'
+    for variable, scale in base.agent.scales.items():
+        assert cfg.agent.scales[variable] == scale, variable

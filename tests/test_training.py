@@ -69,6 +69,34 @@ def test_trial_result_record() -> None:
     assert np.all(res.memory_sizes["actor"] <= 9500)
 
 
+def test_a_phase_exploration_fraction_sets_the_perturbation_from_its_start() -> None:
+    # phase 2 (episodes 4-6) explores with sigma = 0.05 x the half range, phase 1 with 1/3
+    cfg = apply_overrides(_short_ffa(), ["curriculum.phases.0.exploration_fraction=0.05"])
+    res = run_trial(cfg, np.random.SeedSequence(5), record_episodes=[1, 5])
+    half = np.array([1.0, 0.3])  # a1 in [-1, 1], a2 in [-0.3, 0.3]
+
+    def spread(episode: int) -> float:
+        tr = res.trajectories[episode]
+        z = (tr["actions"] - tr["policy_actions"])[2:-1:2] / half
+        inside = np.abs(tr["actions"][2:-1:2]) < half  # steps the clip left alone
+        return float(np.std(z[inside]))
+
+    # about 150 perturbations: the sample spread lies within 15 % of sigma with probability
+    # 1 - 1e-4 (chi-square); the range is 60 % wide, and the paper's 1/3 lies far outside it
+    assert 0.03 < spread(5) < 0.08
+    # phase 1 keeps the agent's own fraction: the same flight as without the key
+    plain = run_trial(_short_ffa(), np.random.SeedSequence(5), record_episodes=[1])
+    for key in ("actions", "policy_actions", "states"):
+        np.testing.assert_array_equal(res.trajectories[1][key], plain.trajectories[1][key])
+    # a fraction of 0 sends the policy's action itself
+    off = run_trial(
+        apply_overrides(_short_ffa(), ["curriculum.phases.0.exploration_fraction=0.0"]),
+        np.random.SeedSequence(5),
+        record_episodes=[5],
+    ).trajectories[5]
+    np.testing.assert_array_equal(off["actions"], off["policy_actions"])
+
+
 def test_same_seed_same_result_different_seed_differs() -> None:
     cfg = _short_ffa()
     seed = np.random.SeedSequence(11)

@@ -156,6 +156,10 @@ def train(
         agent = curriculum.begin_episode(agent, episode, rng, episodes - episode + 1)
         agent.set_hold(curriculum.holds(episode))
         agent.exploration_interval = curriculum.exploration_interval(episode)
+        fraction = curriculum.exploration_fraction(episode)
+        agent.exploration_fraction = (
+            agent.config.exploration_fraction if fraction is None else fraction
+        )
         # l.8-10: t = 0, z_0 = 0, choose s_0.
         agent.start_episode()
         s_t, _ = env.reset(seed=env_seed if episode == 1 else None)

@@ -34,7 +34,9 @@ from flexhdp.training import check_config, run_trial
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_PRESETS = ["sac-default", "td3-default", "ppo-default"]
 ZOO_PRESETS = ["sac-zoo", "td3-zoo", "ppo-zoo"]
-BASELINE_PRESETS = [*DEFAULT_PRESETS, *ZOO_PRESETS]
+#: The tuned presets and the campaigns they come from (docs/results/tuning/<campaign>/).
+TUNED_PRESETS = {"ppo-tuned": "ppo-zoo"}
+BASELINE_PRESETS = [*DEFAULT_PRESETS, *ZOO_PRESETS, *TUNED_PRESETS]
 
 
 @pytest.mark.parametrize("name", BASELINE_PRESETS)
@@ -175,3 +177,16 @@ def test_mlac_trial_functions_refuse_a_baseline() -> None:
             fn(cfg)
         assert "flexhdp.baselines.run_baseline_trial" in str(info.value)
         assert str(info.value).endswith("""Got "the SAC baseline 'sac-default'" instead.""")
+
+
+@pytest.mark.parametrize(("name", "campaign"), TUNED_PRESETS.items())
+def test_tuned_presets_hold_their_campaigns_best_evaluation(name: str, campaign: str) -> None:
+    lines = (ROOT / "docs" / "results" / "tuning" / campaign / "history.jsonl").read_text()
+    evaluations = [e for e in map(json.loads, lines.splitlines()) if e["kind"] == "evaluation"]
+    best = max(evaluations, key=lambda e: e["objective"])
+    tuned, start = load_config(name), load_config(campaign)
+    assert tuned.baseline is not None and start.baseline is not None
+    # the campaign's best values, and the start's for every key the space leaves alone
+    assert tuned.baseline.hyperparameters == {**start.baseline.hyperparameters, **best["params"]}
+    assert tuned.baseline.action_noise == start.baseline.action_noise
+    assert (tuned.env, tuned.episodes, tuned.trials) == (start.env, start.episodes, start.trials)

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
-from flexhdp.config import PhaseConfig, VariableChange, apply_overrides, load_config
+from flexhdp.config import (
+    PhaseConfig,
+    VariableChange,
+    apply_overrides,
+    config_to_dict,
+    load_config,
+)
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum, apply_change
 from flexhdp.mlac.task import TaskSpec
@@ -30,6 +36,24 @@ def test_ffa_schedule(quad_task: TaskSpec) -> None:
     assert sfa.states == ("z", "zdot", "theta", "thetadot")
     assert sfa.actions == ("a1", "a2")
     assert not any(sfa.holds(e) for e in range(1, 151))
+
+
+def test_a_phase_sets_the_exploration_fraction_from_its_start(quad_task: TaskSpec) -> None:
+    cfg = apply_overrides(
+        load_config("paper-ffa"), ["curriculum.phases.0.exploration_fraction=0.2"]
+    )
+    cur = Curriculum(cfg.curriculum, quad_task)
+    # None: the agent's own fraction holds until a phase sets one
+    assert [cur.exploration_fraction(e) for e in (1, 75, 76, 150)] == [None, None, 0.2, 0.2]
+    plain = load_config("paper-ffa")
+    assert Curriculum(plain.curriculum, quad_task).exploration_fraction(76) is None
+    # left out of the dict form when unset, so every existing study's fingerprint stands
+    assert "exploration_fraction" not in config_to_dict(plain)["curriculum"]["phases"][0]
+    assert config_to_dict(cfg)["curriculum"]["phases"][0]["exploration_fraction"] == 0.2
+    with pytest.raises(
+        ValueError, match=r"'exploration_fraction'.*\[curriculum.phases.0\].*>= 0.*-0.1"
+    ):
+        apply_overrides(load_config("paper-ffa"), ["curriculum.phases.0.exploration_fraction=-0.1"])
 
 
 def _with_phase(

@@ -18,7 +18,7 @@ def test_indices_limits_and_spreads() -> None:
     assert v.n_model_states == 1
     np.testing.assert_array_equal((v.a_low, v.a_high, v.a_center), ([-0.5], [0.5], [0.0]))
     np.testing.assert_allclose(v.sigma_init, [0.5 / 30])
-    np.testing.assert_allclose(v.sigma_explore, [0.5 / 3])
+    np.testing.assert_allclose(v.a_half, [0.5])
 
 
 def test_model_inputs_rates_or_states() -> None:

@@ -80,9 +80,10 @@ class Int(Range):
 
 
 class Real(Range):
-    """A real number inside the interval, finite unless ``allow_inf``."""
+    """A real number inside the interval, finite unless ``allow_inf``; ``optional`` also accepts
+    None."""
 
-    __slots__ = ("allow_inf", "high", "high_inclusive", "low", "low_inclusive")
+    __slots__ = ("allow_inf", "high", "high_inclusive", "low", "low_inclusive", "optional")
 
     def __init__(
         self,
@@ -92,11 +93,15 @@ class Real(Range):
         low_inclusive: bool = True,
         high_inclusive: bool = True,
         allow_inf: bool = False,
+        optional: bool = False,
     ) -> None:
         self.low, self.high, self.allow_inf = low, high, allow_inf
         self.low_inclusive, self.high_inclusive = low_inclusive, high_inclusive
+        self.optional = optional
 
     def check(self, value: Any, param: str, owner: str) -> None:
+        if self.optional and value is None:
+            return
         check_real(
             value,
             param,

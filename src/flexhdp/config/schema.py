@@ -357,6 +357,9 @@ class PhaseConfig:
     hold_episodes : int
         Episodes for which the policy is held after the phase is applied.
     changes : tuple of VariableChange
+    exploration_fraction : float or None
+        The exploration's standard deviation as a fraction of each action's limit from this
+        phase on (None: unchanged; the agent's ``exploration_fraction`` until a phase sets one).
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[curriculum.phases.0] of paper-ffa.toml", when
@@ -376,6 +379,9 @@ class PhaseConfig:
     hold_episodes: int = field(default=0, metadata=ranged(Int(low=0)))
     changes: tuple[VariableChange, ...] = field(
         default=(), metadata=ranged(Items(Instance(VariableChange)))
+    )
+    exploration_fraction: float | None = field(
+        default=None, metadata=ranged(Real(low=0.0, optional=True))
     )
     _: KW_ONLY
     owner: InitVar[str] = "PhaseConfig"

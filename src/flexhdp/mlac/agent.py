@@ -84,8 +84,8 @@ class MLACAgent:
         input states are the active rates (``config.model_inputs == "rates"``, Section III.C) or
         all active states (``"states"``). An LLR memory (the paper), or recursive least squares
         on features with ``[agent.global_model]`` (:mod:`flexhdp.mlac.global_model`).
-    exploration_interval : int
-        j: every j-th step is perturbed (Section V.D).
+    exploration_interval, exploration_fraction : int, float
+        j: every j-th step is perturbed, by N(0, (fraction * limit)^2) (Section V.D).
     """
 
     def __init__(
@@ -105,6 +105,7 @@ class MLACAgent:
         self.alpha_critic = config.alpha_critic
         self.eps_pm = config.model.tolerance
         self.exploration_interval = 2
+        self.exploration_fraction = config.exploration_fraction
         self.td_error = float("nan")  # delta of the last step (NaN while the critic is held)
         # The switches of the step, chosen once: the reward's fastest evaluation through its
         # protocol, the learning transition (step 3), the TD target (step 7), where the policy
@@ -330,7 +331,8 @@ class MLACAgent:
             return a_t
         v = self._vars
         a_exec = a_t.copy()
-        a_exec[v.a_idx] = perturb(a_t[v.a_idx], v.sigma_explore, v.a_low, v.a_high, self.rng)
+        sigma = self.exploration_fraction * v.a_half
+        a_exec[v.a_idx] = perturb(a_t[v.a_idx], sigma, v.a_low, v.a_high, self.rng)
         return a_exec
 
     def reward(self, s_t: NDArray[np.float64], a_t: NDArray[np.float64]) -> float:

@@ -90,6 +90,14 @@ class Curriculum:
                 j = ph.exploration_interval
         return j
 
+    def exploration_fraction(self, episode: int) -> float | None:
+        """The exploration fraction a phase sets for ``episode`` (None: the agent's own)."""
+        fraction = None
+        for ph in self.config.phases:
+            if episode >= ph.start_episode and ph.exploration_fraction is not None:
+                fraction = ph.exploration_fraction
+        return fraction
+
     def holds(self, episode: int) -> bool:
         """Whether the policy is held during ``episode`` (the first hold_episodes of a phase)."""
         return any(

@@ -134,13 +134,13 @@ class ActiveVariables:
     m_idx: NDArray[np.int64]
     #: Number of plant-model input states (the action inputs follow them).
     n_model_states: int
-    #: Active action limits, their centre and the spreads of the random initial action and of
-    #: the exploration (fractions of the half range).
+    #: Active action limits, their centre and half range, and the spread of the random initial
+    #: action (a fraction of the half range; the exploration's fraction may change by phase).
     a_low: NDArray[np.float64]
     a_high: NDArray[np.float64]
     a_center: NDArray[np.float64]
+    a_half: NDArray[np.float64]
     sigma_init: NDArray[np.float64]
-    sigma_explore: NDArray[np.float64]
     #: The full action vector with every action 0 (inactive actions are sent as 0).
     zero_action: NDArray[np.float64]
     #: A plant-model input of the right length, copied per query.
@@ -184,8 +184,8 @@ class ActiveVariables:
             a_low=low,
             a_high=high,
             a_center=0.5 * (low + high),
+            a_half=half,
             sigma_init=config.initial_action_fraction * half,
-            sigma_explore=config.exploration_fraction * half,
             zero_action=np.zeros(len(task.action_names)),
             x_template=np.empty(m_idx.shape[0] + a_idx.shape[0]),
             p_idx=p_idx,
