@@ -235,11 +235,15 @@ class EvaluationOutcome:
         Per-trial scores (``-inf`` for a failed trial), in trial order.
     failures : tuple of str
         One message per failed trial, ``"trial <i>: <error>"``.
+    earlier_wall_time : float
+        Seconds that earlier, killed processes spent on this evaluation, whose finished trials
+        it kept (:mod:`flexhdp.tuning.evaluator`); the history's wall time includes them.
     """
 
     objective: float
     trial_scores: tuple[float, ...] = ()
     failures: tuple[str, ...] = ()
+    earlier_wall_time: float = 0.0
 
     @classmethod
     def from_value(cls, value: float) -> EvaluationOutcome:

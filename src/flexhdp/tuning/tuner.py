@@ -9,7 +9,9 @@
 
 After every evaluation the history file is rewritten atomically, so a killed run started again
 with the same settings continues where it stopped and proposes what the uninterrupted run would
-have proposed (the proposals are pure functions of the history, the seed and the index).
+have proposed (the proposals are pure functions of the history, the seed and the index). A
+training evaluation also keeps each finished trial's score (:mod:`flexhdp.tuning.evaluator`),
+so a kill loses only the trials then running.
 
 :func:`tune_config` is the training objective: each candidate configuration is trained for the
 same ``trials`` seeds (derived from the tuning seed, identical for every candidate and for every
@@ -30,8 +32,8 @@ import numpy as np
 
 from flexhdp._validation import check_choice, check_int, check_real
 from flexhdp.config import ExperimentConfig, config_to_dict
-from flexhdp.experiment.parallel import map_trials
 from flexhdp.tuning.convergence import plot_convergence
+from flexhdp.tuning.evaluator import PENDING_FILE, Evaluator, make_training_evaluator
 from flexhdp.tuning.export import write_best_preset, write_space, write_summary
 from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
@@ -61,8 +63,6 @@ BEST_PRESET_FILE = "best.toml"
 CONVERGENCE_FILE = "convergence.png"
 SUMMARY_FILE = "summary.md"
 SPACE_FILE = "space.toml"
-
-Evaluator = Callable[[dict[str, Value], int], EvaluationOutcome]
 
 
 def evaluation_seeds(seed: int, trials: int) -> list[np.random.SeedSequence]:
@@ -188,7 +188,7 @@ def tune(
             objective=float(outcome.objective),
             trial_scores=tuple(outcome.trial_scores),
             failures=tuple(outcome.failures),
-            wall_time=time.perf_counter() - t0,
+            wall_time=outcome.earlier_wall_time + time.perf_counter() - t0,
         )
         history.append(record)
         new += 1
@@ -240,55 +240,6 @@ def tune_function(
         xi=xi,
         warp=warp,
     )
-
-
-def make_training_evaluator(
-    config: ExperimentConfig,
-    space: SearchSpace,
-    objective: ObjectiveSpec,
-    seeds: list[np.random.SeedSequence],
-    *,
-    n_jobs: int = -1,
-    backend: str = "loky",
-    scheduler: str | None = None,
-    trial_fn: Callable[..., Any] | None = None,
-) -> Evaluator:
-    """An evaluator that trains ``len(seeds)`` trials of each candidate in parallel.
-
-    The trials of one candidate go to :func:`flexhdp.experiment.parallel.map_trials` together,
-    so they run on ``n_jobs`` local processes or on the Dask cluster at ``scheduler``. Only the
-    trajectories the objective needs are recorded. ``trial_fn`` replaces
-    :func:`flexhdp.training.run_trial` (see ``map_trials``).
-    """
-    record = objective.record_episodes(int(config.episodes))
-
-    def evaluate(params: dict[str, Value], index: int) -> EvaluationOutcome:
-        candidate = space.apply(config, params)
-        tasks = [(candidate, s, record) for s in seeds]
-        scores: list[float] = [-math.inf] * len(tasks)
-        failures: list[str] = []
-        for i, result in map_trials(
-            tasks,
-            n_jobs=n_jobs,
-            backend=backend,
-            scheduler=scheduler,
-            progress=False,
-            trial_fn=trial_fn,
-            desc=f"evaluation {index}",
-        ):
-            if hasattr(result, "returns"):
-                try:
-                    scores[i] = objective.trial_score(result)
-                except (ValueError, KeyError, IndexError) as exc:
-                    failures.append(f"trial {i}: {type(exc).__name__}: {exc}")
-                    continue
-                if not math.isfinite(scores[i]):
-                    failures.append(f"trial {i}: non-finite return")
-            else:
-                failures.append(f"trial {i}: {result}")
-        return EvaluationOutcome(objective.combine(scores), tuple(scores), tuple(sorted(failures)))
-
-    return evaluate
 
 
 #: Agent keys that joined the configuration after tuning format 1, with their defaults.
@@ -448,10 +399,14 @@ def tune_config(
         backend=backend,
         scheduler=scheduler,
         trial_fn=trial_fn,
+        pending=(out / PENDING_FILE, history.fingerprint),
+        log=log,
     )
     base = export_config if export_config is not None else config
 
     def on_evaluation(record: EvaluationRecord, hist: TuningHistory) -> None:
+        # the evaluation is in the history now: its kept trials are no longer needed
+        (out / PENDING_FILE).unlink(missing_ok=True)
         best = hist.best()
         if best is not None and best.index == record.index:
             write_best_preset(base, space, best, out / BEST_PRESET_FILE)
