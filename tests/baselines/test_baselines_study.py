@@ -159,12 +159,13 @@ def test_reproduce_with_baselines_runs_the_paper_agents_and_each_baselines_own_t
     assert study["agents"]["tiny-sac"]["baseline"]["algorithm"] == "SAC"
 
 
-def test_reproduce_baselines_defaults_are_baseline_presets() -> None:
+def test_reproduce_baselines_defaults_are_every_baseline_preset() -> None:
     from flexhdp.cli.study import BASELINE_PRESETS
     from flexhdp.config import list_presets, load_config
 
-    assert set(BASELINE_PRESETS) <= set(list_presets())
-    assert all(load_config(name).is_baseline for name in BASELINE_PRESETS)
+    shipped = {name for name in list_presets() if load_config(name).is_baseline}
+    assert len(BASELINE_PRESETS) == len(set(BASELINE_PRESETS))
+    assert set(BASELINE_PRESETS) == shipped
 
 
 def test_a_baseline_on_a_dask_cluster_gives_the_numbers_of_a_local_run(tmp_path: Path) -> None:

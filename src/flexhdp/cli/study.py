@@ -35,8 +35,17 @@ __all__ = [
 
 #: Presets run by ``flexhdp reproduce``: the static (Figure 6) and flexible (Figure 7) agents.
 PAPER_PRESETS = ("paper-sfa", "paper-ffa")
-#: Presets ``flexhdp reproduce --baselines`` adds: Stable-Baselines3 on the same task and budget.
-BASELINE_PRESETS = ("sac-default", "td3-default", "ppo-default", "sac-zoo", "td3-zoo", "ppo-zoo")
+#: Presets ``flexhdp reproduce --baselines`` adds: Stable-Baselines3 on the same task and budget,
+#: with SB3's defaults, the zoo's hyperparameters and those tuned from them.
+BASELINE_PRESETS = (
+    "sac-default",
+    "td3-default",
+    "ppo-default",
+    "sac-zoo",
+    "td3-zoo",
+    "ppo-zoo",
+    "ppo-tuned",
+)
 #: Default trials of ``flexhdp reproduce``: the paper's 64 (about 3 min on 2 cores).
 REPRODUCE_TRIALS = 64
 DEFAULT_OUT = Path("results")
