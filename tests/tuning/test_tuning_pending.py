@@ -146,3 +146,6 @@ def test_the_kept_file_round_trips_failures_and_rejects_another_candidate(tmp_pa
         assert other.scores == {} and other.wall_time == 0.0
     path.write_text("{torn")
     assert PendingEvaluation.open(path, "f" * 64, 2, {"a": 0.1}).scores == {}
+    edited = {"fingerprint": "f" * 64, "index": 2, "params": {"a": 0.1}, "trials": {"0": 5}}
+    path.write_text(json.dumps(edited))
+    assert PendingEvaluation.open(path, "f" * 64, 2, {"a": 0.1}).scores == {}

@@ -68,7 +68,7 @@ class PendingEvaluation:
     failures : dict
         ``{trial index: message}`` of the failed trials.
     wall_time : float
-        Seconds spent on this evaluation by earlier processes.
+        Seconds spent on this evaluation so far: by earlier processes, when just opened.
     """
 
     path: Path
@@ -98,13 +98,17 @@ class PendingEvaluation:
             data.get("params"),
         ) != (fingerprint, index, candidate):
             return fresh
-        for key, trial in data.get("trials", {}).items():
-            score = trial.get("score")
-            fresh.scores[int(key)] = -math.inf if score is None else float(score)
-            if trial.get("failure") is not None:
-                fresh.failures[int(key)] = str(trial["failure"])
-        fresh.wall_time = float(data.get("wall_time", 0.0))
-        return fresh
+        kept = cls(p, fingerprint, index, candidate)
+        try:
+            for key, trial in data.get("trials", {}).items():
+                score = trial.get("score")
+                kept.scores[int(key)] = -math.inf if score is None else float(score)
+                if trial.get("failure") is not None:
+                    kept.failures[int(key)] = str(trial["failure"])
+            kept.wall_time = float(data.get("wall_time", 0.0))
+        except (AttributeError, TypeError, ValueError):  # edited into another shape
+            return fresh
+        return kept
 
     def record(self, trial: int, score: float, failure: str | None, wall_time: float) -> None:
         """Keep a finished trial; ``wall_time`` is the evaluation's seconds so far."""
