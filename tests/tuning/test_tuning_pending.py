@@ -7,21 +7,12 @@ import json
 import math
 
 import pytest
-from tuning_helpers import TINY_SFA
+from tuning_helpers import SMALL_SFA_SPACE, TINY_SFA
 
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.training import run_trial
 from flexhdp.tuning import load_space, tune_config
 from flexhdp.tuning.evaluator import PENDING_FILE, PendingEvaluation
-
-SPACE = """
-[[parameter]]
-name = "alpha_actor"
-key = "agent.alpha_actor"
-low = 0.01
-high = 1.0
-log = true
-"""
 
 TRIALS = 3
 
@@ -45,7 +36,7 @@ def counted_trial(config, seed, *, record_episodes=None):
 @pytest.fixture
 def setup(tmp_path):
     path = tmp_path / "space.toml"
-    path.write_text(SPACE)
+    path.write_text(SMALL_SFA_SPACE)
     config = apply_overrides(load_config("paper-sfa"), TINY_SFA)
     CALLS.clear()
     KILL_AFTER.clear()
@@ -54,12 +45,12 @@ def setup(tmp_path):
     KILL_AFTER.clear()
 
 
-def _tune(config, space, out, log=None):
+def _tune(config, space, out, log=None, evaluations=3):
     return tune_config(
         config,
         space,
         out,
-        evaluations=3,
+        evaluations=evaluations,
         initial=1,
         trials=TRIALS,
         seed=3,
@@ -112,17 +103,7 @@ def test_a_pending_file_of_other_settings_is_ignored(tmp_path, setup):
     stale = PendingEvaluation.open(out / PENDING_FILE, "0" * 64, 3, {"alpha_actor": 0.5})
     stale.record(0, 123.0, None, 1.0)
     CALLS.clear()
-    more = tune_config(
-        config,
-        space,
-        out,
-        evaluations=4,
-        initial=1,
-        trials=TRIALS,
-        seed=3,
-        n_jobs=1,
-        trial_fn=counted_trial,
-    )
+    more = _tune(config, space, out, evaluations=4)
     assert len(CALLS) == TRIALS  # all of evaluation 3's trials ran
     assert 123.0 not in more.records[3].trial_scores
     assert _comparable(more.records[:3]) == _comparable(reference)

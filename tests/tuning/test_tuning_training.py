@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from tuning_helpers import TINY_FFA
+from tuning_helpers import SMALL_SFA_SPACE, TINY_FFA
 
 from flexhdp.cli import main
 from flexhdp.config import apply_overrides, load_config
@@ -42,22 +42,6 @@ keys = ["agent.actor.capacity", "agent.critic.capacity"]
 type = "int"
 low = 500
 high = 3000
-"""
-
-SMALL_SFA_SPACE = """
-[[parameter]]
-name = "alpha_actor"
-key = "agent.alpha_actor"
-low = 0.01
-high = 1.0
-log = true
-
-[[parameter]]
-name = "k_critic"
-key = "agent.critic.k"
-type = "int"
-low = 10
-high = 35
 """
 
 

@@ -41,3 +41,20 @@ TINY_FFA = [
     "record_episodes=[]",
 ]
 TINY_SFA = ["episodes=4", "record_episodes=[]"]
+
+#: A two-parameter space of the SFA (the actor's rate and the critic's k).
+SMALL_SFA_SPACE = """
+[[parameter]]
+name = "alpha_actor"
+key = "agent.alpha_actor"
+low = 0.01
+high = 1.0
+log = true
+
+[[parameter]]
+name = "k_critic"
+key = "agent.critic.k"
+type = "int"
+low = 10
+high = 35
+"""
