@@ -30,6 +30,7 @@ from flexhdp.config import (
 from flexhdp.experiment import study_fingerprint
 from flexhdp.experiment.directory import study_dict
 from flexhdp.training import check_config, run_trial
+from flexhdp.tuning import load_space
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_PRESETS = ["sac-default", "td3-default", "ppo-default"]
@@ -181,12 +182,13 @@ def test_mlac_trial_functions_refuse_a_baseline() -> None:
 
 @pytest.mark.parametrize(("name", "campaign"), TUNED_PRESETS.items())
 def test_tuned_presets_hold_their_campaigns_best_evaluation(name: str, campaign: str) -> None:
-    lines = (ROOT / "docs" / "results" / "tuning" / campaign / "history.jsonl").read_text()
+    directory = ROOT / "docs" / "results" / "tuning" / campaign
+    lines = (directory / "history.jsonl").read_text()
     evaluations = [e for e in map(json.loads, lines.splitlines()) if e["kind"] == "evaluation"]
     best = max(evaluations, key=lambda e: e["objective"])
     tuned, start = load_config(name), load_config(campaign)
-    assert tuned.baseline is not None and start.baseline is not None
-    # the campaign's best values, and the start's for every key the space leaves alone
-    assert tuned.baseline.hyperparameters == {**start.baseline.hyperparameters, **best["params"]}
-    assert tuned.baseline.action_noise == start.baseline.action_noise
+    # the campaign's best values at its space's keys (hyperparameters, the action noise's sigma),
+    # and the start's for every key the space leaves alone
+    expected = load_space(directory / "space.toml").apply(start, best["params"])
+    assert tuned.baseline is not None and tuned.baseline == expected.baseline
     assert (tuned.env, tuned.episodes, tuned.trials) == (start.env, start.episodes, start.trials)
