@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_PRESETS = ["sac-default", "td3-default", "ppo-default"]
 ZOO_PRESETS = ["sac-zoo", "td3-zoo", "ppo-zoo"]
 #: The tuned presets and the campaigns they come from (docs/results/tuning/<campaign>/).
-TUNED_PRESETS = {"ppo-tuned": "ppo-zoo"}
+TUNED_PRESETS = {"td3-tuned": "td3-zoo", "ppo-tuned": "ppo-zoo"}
 BASELINE_PRESETS = [*DEFAULT_PRESETS, *ZOO_PRESETS, *TUNED_PRESETS]
 
 

@@ -44,6 +44,7 @@ BASELINE_PRESETS = (
     "sac-zoo",
     "td3-zoo",
     "ppo-zoo",
+    "td3-tuned",
     "ppo-tuned",
 )
 #: Default trials of ``flexhdp reproduce``: the paper's 64 (about 3 min on 2 cores).
