@@ -3,6 +3,7 @@ the cost breakdown of a baseline's flight, and the action noise of an off-policy
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -122,6 +123,29 @@ def test_the_table_gives_holm_verdicts_and_episodes_to_threshold(tmp_path: Path)
     assert "| 2 / 3 (ffa first) | 2 / never (ffa first) |" in sac
     assert "| no clear difference |" in td3 and "| 2 / 3 (ffa first) | 2 / 3 (ffa first) |" in td3
     assert "over the table's 2 tests" in section
+
+
+def test_a_baseline_on_a_longer_budget_is_marked_with_its_episodes(tmp_path: Path) -> None:
+    # the 4x-budget row of docs/baselines.md: its final episode is not the flexible agent's
+    long = replace(load_config("sac-default"), name="sac-long", episodes=20)
+    configs = {"ffa": load_config("paper-ffa"), "sac": load_config("sac-default"), "sac-long": long}
+    results.write_study_config(tmp_path / results.CONFIG, study_dict(configs, 3, 1))
+    records = []
+    for t in range(3):
+        records += [
+            _record("ffa", t, np.linspace(-2000.0, -200.0, 5) - t),
+            _record("sac", t, np.linspace(-2000.0, -900.0, 5) - t),
+            _record("sac-long", t, np.linspace(-2000.0, -150.0, 20) - t),
+        ]
+    results.write_curves(tmp_path / results.CURVES, records)
+    write_report(tmp_path, bounds=False)
+    report = (tmp_path / "report.md").read_text()
+    section = report.split("## Against the baselines", 1)[1].split("\n## ", 1)[0]
+    rows = [ln.split("|")[2].strip() for ln in section.splitlines() if ln.startswith("| ffa |")]
+    assert rows == ["sac", "sac-long (20 episodes)"]
+    # its greedy return is the one after its own final episode, not after ffa's
+    (row,) = [ln for ln in section.splitlines() if "sac-long (20 episodes)" in ln]
+    assert row.split("|")[4].strip().startswith("-151")
 
 
 def test_action_noise_reaches_the_model_and_changes_the_training(tmp_path: Path) -> None:

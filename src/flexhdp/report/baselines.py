@@ -11,6 +11,10 @@ table: every flexible MLAC agent (a curriculum with phases) against every baseli
 * episodes to threshold: the first episode after which the median greedy return reaches each of
   the report's thresholds.
 
+A baseline may train for more episodes than the flexible agent (the sample-efficiency gap at a
+multiple of the paper's budget): its row names its number of episodes, so a comparison across
+budgets never reads as one on the same budget.
+
 Without a flexible agent, every MLAC agent is compared; without a baseline or an MLAC agent,
 or without greedy returns, the section is left out.
 """
@@ -94,6 +98,7 @@ def baseline_section(
     thresholds = summaries[0].thresholds
     firsts = {a: first_greedy_episodes(curves, a, thresholds) for a in [*mlac, *baselines]}
     pairs = [(m, b) for m in mlac for b in baselines]
+    episodes = {a: int(curves.episodes(a)[-1]) for a in [*mlac, *baselines]}
     tests = [compare_samples(final[m], final[b]) for m, b in pairs]
     adjusted, reject = holm([t.p_value for t in tests], alpha)
     level = " / ".join(f"{t:g}" for t in thresholds)
@@ -101,8 +106,9 @@ def baseline_section(
         "",
         "## Against the baselines",
         "",
-        "Each flexible agent against each Stable-Baselines3 baseline on the same task, budget "
-        "and seed scheme. Greedy return after the final episode (the deterministic policy from "
+        "Each flexible agent against each Stable-Baselines3 baseline on the same task and seed "
+        "scheme, and on the same budget unless the baseline's episodes are given beside its "
+        "name. Greedy return after the final episode (the deterministic policy from "
         "s0, learning off): medians with "
         f"{DEFAULT_CONFIDENCE:.0%} bootstrap intervals, the difference of the medians "
         "(flexible minus baseline), the probability that a flexible trial beats a baseline "
@@ -127,8 +133,9 @@ def baseline_section(
             else f"{_first(fm)} / {_first(fb)}"
             for fm, fb in zip(firsts[m], firsts[b], strict=True)
         )
+        budget = f" ({episodes[b]} episodes)" if episodes[b] != episodes[m] else ""
         lines.append(
-            f"| {m} | {b} | {_interval(t.median_a)} | {_interval(t.median_b)} | "
+            f"| {m} | {b}{budget} | {_interval(t.median_a)} | {_interval(t.median_b)} | "
             f"{_interval(t.difference)} | {t.prob_a_greater:.2f} | {p:.2g} | {verdict} | "
             f"{reached} |"
         )
