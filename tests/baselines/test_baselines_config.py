@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_PRESETS = ["sac-default", "td3-default", "ppo-default"]
 ZOO_PRESETS = ["sac-zoo", "td3-zoo", "ppo-zoo"]
 #: The tuned presets and the campaigns they come from (docs/results/tuning/<campaign>/).
-TUNED_PRESETS = {"td3-tuned": "td3-zoo", "ppo-tuned": "ppo-zoo"}
+TUNED_PRESETS = {"sac-tuned": "sac-zoo", "td3-tuned": "td3-zoo", "ppo-tuned": "ppo-zoo"}
 BASELINE_PRESETS = [*DEFAULT_PRESETS, *ZOO_PRESETS, *TUNED_PRESETS]
 
 
@@ -192,3 +192,12 @@ def test_tuned_presets_hold_their_campaigns_best_evaluation(name: str, campaign:
     expected = load_space(directory / "space.toml").apply(start, best["params"])
     assert tuned.baseline is not None and tuned.baseline == expected.baseline
     assert (tuned.env, tuned.episodes, tuned.trials) == (start.env, start.episodes, start.trials)
+
+
+def test_the_four_times_budget_agent_is_sac_tuned_at_600_episodes() -> None:
+    # the study's extra agent (docs/baselines.md): only the budget and the flights differ
+    study = ROOT / "docs" / "results" / "baselines-v2"
+    long, tuned = load_config(study / "sac-tuned-600.toml"), load_config("sac-tuned")
+    assert (long.baseline, long.env, long.seed) == (tuned.baseline, tuned.env, tuned.seed)
+    assert (long.episodes, long.trials) == (4 * tuned.episodes, 8)
+    assert long.record_episodes == (1, tuned.episodes, long.episodes)

@@ -44,6 +44,7 @@ BASELINE_PRESETS = (
     "sac-zoo",
     "td3-zoo",
     "ppo-zoo",
+    "sac-tuned",
     "td3-tuned",
     "ppo-tuned",
 )
