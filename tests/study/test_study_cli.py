@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 
@@ -143,6 +144,23 @@ def test_plot_and_report_commands_work_from_the_files(study, capsys):
     assert main(["report", str(out), "--threshold=-1e9"]) == 0
     assert "| 1 |" in (out / "report.md").read_text()  # the median is above -1e9 at once
     assert "paper-ffa: final-episode median" in capsys.readouterr().out
+
+
+def _figures_section(report: str) -> str:
+    return report.split("## Figures\n", 1)[1].split("\n## ", 1)[0]
+
+
+def test_the_figures_section_lists_what_is_drawn_and_says_when_nothing_is(study, tmp_path):
+    out, _, _ = study
+    drawn = _figures_section((out / "report.md").read_text())
+    assert "\n\n\n\n" not in drawn  # no gap where a figure was not drawn
+    bare = tmp_path / "bare"
+    shutil.copytree(out, bare, ignore=shutil.ignore_patterns("figures"))
+    assert main(["report", str(bare), "--no-bounds"]) == 0
+    section = _figures_section((bare / "report.md").read_text())
+    assert section.strip() == (
+        "None drawn yet: `flexhdp plot RESULTS_DIR` draws them into `figures/`."
+    )
 
 
 def test_the_report_gives_the_first_episode_at_every_threshold(study):

@@ -418,7 +418,15 @@ def _figures(
             )
         )
     lines.append(_figure(root, "memory_sizes", "Samples in each memory (median over trials)."))
-    return lines
+    drawn = [line for line in lines[2:] if line]
+    if not drawn:
+        # a directory reported before (or without) ``flexhdp plot``
+        return [
+            *lines[:2],
+            "None drawn yet: `flexhdp plot RESULTS_DIR` draws them into `figures/`.",
+            "",
+        ]
+    return [*lines[:2], *drawn]
 
 
 def _failures(manifest: Mapping[str, Any]) -> list[str]:
