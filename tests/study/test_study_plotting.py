@@ -66,3 +66,51 @@ def test_figures_are_written_atomically_in_each_format(tmp_path):
     with pytest.raises(ValueError, match="'formats'"):
         plotting.save_figure(plotting.motion_figure(_flight()), tmp_path, "m", ["gif"])
     assert results.FIGURES_DIR == "figures"
+
+
+def _many_agents(n: int) -> results.Curves:
+    """``n`` agents of 2 trials x 3 episodes, each with a training and a greedy return."""
+    agents = [f"agent-{i}" for i in range(n) for _ in range(6)]
+    rng = np.random.default_rng(1)
+    return results.Curves(
+        {
+            "agent": np.array(agents, dtype=object),
+            "trial": np.tile(np.repeat([0, 1], 3), n),
+            "episode": np.tile([1, 2, 3], 2 * n),
+            "return": rng.normal(-500.0, 50.0, 6 * n),
+            "greedy_return": rng.normal(-400.0, 50.0, 6 * n),
+        }
+    )
+
+
+def test_each_of_fourteen_agents_is_drawn_in_its_own_colour(tmp_path, monkeypatch):
+    # The baselines study compares fourteen agents in one figure; ten colours would repeat.
+    drawn = []
+    monkeypatch.setattr(
+        "flexhdp.plotting.curves.save_figure", lambda fig, *a, **k: drawn.append(fig) or []
+    )
+    plotting.plot_greedy_against_references(_many_agents(14), tmp_path, {"do nothing": -750.0})
+    (fig,) = drawn
+    lines = [ln for ln in fig.axes[0].lines if ln.get_label().startswith("agent-")]
+    assert len(lines) == 14
+    assert len({tuple(ln.get_color()) for ln in lines}) == 14
+
+
+@pytest.mark.parametrize("figure", ["plot_greedy_against_references", "plot_against_references"])
+def test_the_log_figures_reach_down_to_the_lowest_median(tmp_path, monkeypatch, figure):
+    # From the paper's -12000, or lower where an agent that fails lies (PPO's -13,000 would
+    # otherwise be off the figure).
+    drawn = []
+    monkeypatch.setattr(
+        "flexhdp.plotting.curves.save_figure", lambda fig, *a, **k: drawn.append(fig) or []
+    )
+    curves = _many_agents(2)
+    draw = getattr(plotting, figure)
+    draw(curves, tmp_path, {"do nothing": -750.0})
+    assert drawn[-1].axes[0].get_ylim() == (-12000.0, -375.0)
+    for column in ("return", "greedy_return"):
+        curves.columns[column][curves.columns["agent"] == "agent-1"] -= 20000.0
+    draw(curves, tmp_path, {"do nothing": -750.0})
+    low = drawn[-1].axes[0].get_ylim()[0]
+    lowest = np.median(curves.matrix("agent-1", "greedy_return"), axis=0).min()
+    assert low < min(lowest, np.median(curves.matrix("agent-1"), axis=0).min()) < -12000.0

@@ -17,7 +17,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.figure import Figure
+from matplotlib.typing import ColorType
 from numpy.typing import NDArray
 
 from flexhdp._validation import fail
@@ -35,19 +37,10 @@ __all__ = [
     "plot_memory_sizes",
 ]
 
-# matplotlib's ten "tab" colours: a study of up to ten agents draws each in its own
-_COLORS = (
-    "tab:blue",
-    "tab:orange",
-    "tab:green",
-    "tab:red",
-    "tab:purple",
-    "tab:brown",
-    "tab:pink",
-    "tab:gray",
-    "tab:olive",
-    "tab:cyan",
-)
+# matplotlib's "tab20": its ten strong shades first (tab10, the default cycle), then their light
+# twins, so that a study of up to twenty agents (the baselines study has fourteen) draws each
+# agent in a colour of its own; line styles keep their meaning (dotted: greedy)
+_COLORS = tuple(colormaps["tab20"](k) for k in (*range(0, 20, 2), *range(1, 20, 2)))
 
 
 def band(
@@ -87,13 +80,13 @@ def greedy_median(curves: Curves, agent: str) -> tuple[NDArray[np.int64], NDArra
     return curves.episodes(agent)[measured], np.median(greedy[:, measured], axis=0)
 
 
-def _draw_greedy(ax: object, curves: Curves, agent: str, color: str, label: str) -> None:
+def _draw_greedy(ax: object, curves: Curves, agent: str, color: ColorType, label: str) -> None:
     episodes, med = greedy_median(curves, agent)
     if episodes.size:
         ax.plot(episodes, med, color=color, linestyle=":", linewidth=1.4, label=label)  # type: ignore[attr-defined]
 
 
-def _draw_curve(ax: object, curves: Curves, agent: str, color: str, label: str) -> None:
+def _draw_curve(ax: object, curves: Curves, agent: str, color: ColorType, label: str) -> None:
     episodes = curves.episodes(agent)
     med, low, high = band(curves.matrix(agent, "return"))
     ax.fill_between(episodes, low, high, color=color, alpha=0.25, linewidth=0)  # type: ignore[attr-defined]
@@ -198,11 +191,11 @@ def plot_against_references(
                 linestyle="none",
                 label=f"{agent}: paper's final median ({paper:.0f})",
             )
+    ylim = _symlog_ylim(ax, references)
     _draw_references(ax, references)
     # A symmetric-log axis separates -90, -250 and -750 while still showing -12000.
     ax.set_yscale("symlog", linthresh=10.0)
-    best = max(references.values(), default=0.0)
-    _finish_curve_axes(ax, (PAPER_YLIM[0], 0.5 * best if best < 0.0 else 0.0))
+    _finish_curve_axes(ax, ylim)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
     ax.set_title("Against the task's reference returns (symmetric log scale)", fontsize="small")
     return save_figure(fig, out_dir, "learning_curves_references", formats)
@@ -249,16 +242,26 @@ def plot_greedy_against_references(
         drawn = True
     if not drawn:
         return []
+    ylim = _symlog_ylim(ax, references)
     _draw_references(ax, references)
     ax.set_yscale("symlog", linthresh=10.0)
-    best = max(references.values(), default=0.0)
-    _finish_curve_axes(ax, (PAPER_YLIM[0], 0.5 * best if best < 0.0 else 0.0))
+    _finish_curve_axes(ax, ylim)
     ax.set_ylabel("Greedy return (policy from s0, learning off) [-]")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
     ax.set_title(
         "Greedy medians and 32-68 percentile bands (symmetric log scale)", fontsize="small"
     )
     return save_figure(fig, out_dir, "greedy_curves_references", formats)
+
+
+def _symlog_ylim(ax: object, references: Mapping[str, float]) -> tuple[float, float]:
+    """The y-range of a symmetric-log figure: from the paper's -12000, or lower where a median
+    drawn on ``ax`` is (a baseline that fails sits below it, and a log axis has room), to half
+    the best reference."""
+    medians = [np.asarray(line.get_ydata(), dtype=float) for line in ax.lines]  # type: ignore[attr-defined]
+    lowest = min((float(np.nanmin(m)) for m in medians if np.isfinite(m).any()), default=0.0)
+    best = max(references.values(), default=0.0)
+    return min(PAPER_YLIM[0], 1.2 * lowest), 0.5 * best if best < 0.0 else 0.0
 
 
 def _draw_references(ax: object, references: Mapping[str, float]) -> None:
