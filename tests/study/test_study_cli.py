@@ -163,6 +163,30 @@ def test_the_figures_section_lists_what_is_drawn_and_says_when_nothing_is(study,
     )
 
 
+def test_report_assemble_reports_the_trials_finished_so_far(study, tmp_path, capsys):
+    # A study still running, or killed: its trial files, no curves.csv or manifest yet.
+    out, _, _ = study
+    partial = tmp_path / "partial"
+    shutil.copytree(out, partial, ignore=shutil.ignore_patterns("figures"))
+    for name in ("curves.csv", "manifest.json", "report.md"):
+        (partial / name).unlink()
+    results.trial_path(partial, "paper-ffa", 1).unlink()
+    assert main(["report", str(partial), "--no-bounds"]) == 2
+    err = capsys.readouterr().err
+    assert "curves.csv is missing" in err and "`flexhdp report --assemble`" in err
+    assert main(["report", str(tmp_path / "nowhere"), "--assemble"]) == 2
+    assert "config.toml is missing" in capsys.readouterr().err
+    assert main(["report", str(partial), "--no-bounds", "--assemble"]) == 0
+    report = (partial / "report.md").read_text()
+    header = report.split("## Headline numbers", 1)[0]
+    assert "**Incomplete:** 3 of 4 trials finished; still to run: paper-ffa 1." in header
+    assert "| paper-ffa | 1 |" in report
+    curves = results.read_curves(partial / "curves.csv")
+    assert curves.trials("paper-ffa").tolist() == [0]
+    assert results.read_json(partial / "manifest.json")["missing"] == ["paper-ffa/1"]
+    assert "Incomplete" not in (out / "report.md").read_text()
+
+
 def test_the_report_gives_the_first_episode_at_every_threshold(study):
     out, _, _ = study
     curves = results.read_curves(out / "curves.csv")

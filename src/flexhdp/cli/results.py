@@ -15,6 +15,7 @@ from flexhdp import comparison
 from flexhdp import results as _results
 from flexhdp.argtypes import float_between, int_at_least
 from flexhdp.errors import EXIT_DIFFER, InputError
+from flexhdp.experiment import assemble_study
 from flexhdp.paper import PAPER_YLIM
 
 __all__ = ["add_compare", "add_plot", "add_report", "print_headline", "require_results"]
@@ -24,7 +25,13 @@ def require_results(path: Path) -> None:
     """Refuse a directory that holds no study results (an :class:`InputError`)."""
     for name in (_results.CONFIG, _results.CURVES):
         if not (path / name).is_file():
-            raise InputError(f"'{path}' is not a results directory: {name} is missing.")
+            hint = ""
+            if name == _results.CURVES and (path / _results.TRIALS_DIR).is_dir():
+                hint = (
+                    f" It holds {_results.TRIALS_DIR}/ of a study still running or interrupted: "
+                    "`flexhdp report --assemble` reports the trials finished so far."
+                )
+            raise InputError(f"'{path}' is not a results directory: {name} is missing.{hint}")
 
 
 def print_headline(out: Path, thresholds: tuple[float, ...] | None = None) -> None:
@@ -123,6 +130,13 @@ def add_report(sub: Any) -> None:
     p.add_argument(
         "--no-bounds", action="store_true", help="skip the reference returns (no optimisation)"
     )
+    p.add_argument(
+        "--assemble",
+        action="store_true",
+        help="first rebuild curves.csv, the flights and manifest.json from the trial files "
+        "finished so far: the report of a study still running or interrupted, which says how "
+        "many trials it lacks (the study's own command, run again, adds the rest)",
+    )
     p.set_defaults(func=_cmd_report)
 
 
@@ -130,6 +144,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
     # Deferred: flexhdp.report imports scipy.optimize and the compiled plants (about 2 s).
     from flexhdp.report import write_report
 
+    if args.assemble:
+        if not (args.results / _results.CONFIG).is_file():
+            raise InputError(
+                f"'{args.results}' is not a results directory: {_results.CONFIG} is missing."
+            )
+        assemble_study(args.results)
     require_results(args.results)
     thresholds = thresholds_of(args)
     path = write_report(args.results, thresholds=thresholds, bounds=not args.no_bounds)

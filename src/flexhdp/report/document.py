@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
@@ -169,7 +170,22 @@ def _header(
         f"{last.get('backend', '?')} backend, n_jobs = {last.get('n_jobs', '?')}, "
         f"finished {last.get('finished', '?')}",
         f"- Study wall time (all runs of this directory): {_duration(wall)}",
+        *_incomplete(manifest),
         "",
+    ]
+
+
+def _incomplete(manifest: Mapping[str, Any]) -> list[str]:
+    """A line saying which trials a study assembled before its end lacks, or none."""
+    missing = [str(m).rpartition("/")[0] for m in manifest.get("missing", [])]
+    if not missing:
+        return []
+    counts = manifest.get("counts", {})
+    lacking = ", ".join(f"{a} {n}" for a, n in Counter(missing).items())
+    return [
+        f"- **Incomplete:** {counts.get('succeeded', '?')} of {counts.get('expected', '?')} "
+        f"trials finished; still to run: {lacking}. Every number below is over the finished "
+        "trials; the study's command, run again on this directory, runs the rest."
     ]
 
 
