@@ -196,7 +196,7 @@ def test_tuned_presets_hold_their_campaigns_best_evaluation(name: str, campaign:
 
 def test_the_four_times_budget_agent_is_sac_tuned_at_600_episodes() -> None:
     # the study's extra agent (docs/baselines.md): only the budget and the flights differ
-    study = ROOT / "docs" / "results" / "baselines-v2"
+    study = ROOT / "docs" / "results" / "baselines"
     long, tuned = load_config(study / "sac-tuned-600.toml"), load_config("sac-tuned")
     assert (long.baseline, long.env, long.seed) == (tuned.baseline, tuned.env, tuned.seed)
     assert (long.episodes, long.trials) == (4 * tuned.episodes, 8)
