@@ -83,12 +83,18 @@ def _many_agents(n: int) -> results.Curves:
     )
 
 
-def test_each_of_fourteen_agents_is_drawn_in_its_own_colour(tmp_path, monkeypatch):
-    # The baselines study compares fourteen agents in one figure; ten colours would repeat.
-    drawn = []
+@pytest.fixture
+def drawn(monkeypatch) -> list:
+    """The figures the curve plots draw, kept instead of saved."""
+    figures: list = []
     monkeypatch.setattr(
-        "flexhdp.plotting.curves.save_figure", lambda fig, *a, **k: drawn.append(fig) or []
+        "flexhdp.plotting.curves.save_figure", lambda fig, *a, **k: figures.append(fig) or []
     )
+    return figures
+
+
+def test_each_of_fourteen_agents_is_drawn_in_its_own_colour(tmp_path, drawn):
+    # The baselines study compares fourteen agents in one figure; ten colours would repeat.
     plotting.plot_greedy_against_references(_many_agents(14), tmp_path, {"do nothing": -750.0})
     (fig,) = drawn
     lines = [ln for ln in fig.axes[0].lines if ln.get_label().startswith("agent-")]
@@ -97,13 +103,9 @@ def test_each_of_fourteen_agents_is_drawn_in_its_own_colour(tmp_path, monkeypatc
 
 
 @pytest.mark.parametrize("figure", ["plot_greedy_against_references", "plot_against_references"])
-def test_the_log_figures_reach_down_to_the_lowest_median(tmp_path, monkeypatch, figure):
+def test_the_log_figures_reach_down_to_the_lowest_median(tmp_path, drawn, figure):
     # From the paper's -12000, or lower where an agent that fails lies (PPO's -13,000 would
     # otherwise be off the figure).
-    drawn = []
-    monkeypatch.setattr(
-        "flexhdp.plotting.curves.save_figure", lambda fig, *a, **k: drawn.append(fig) or []
-    )
     curves = _many_agents(2)
     draw = getattr(plotting, figure)
     draw(curves, tmp_path, {"do nothing": -750.0})

@@ -21,9 +21,11 @@ from flexhdp.paper import PAPER_YLIM
 __all__ = ["add_compare", "add_plot", "add_report", "print_headline", "require_results"]
 
 
-def require_results(path: Path) -> None:
-    """Refuse a directory that holds no study results (an :class:`InputError`)."""
-    for name in (_results.CONFIG, _results.CURVES):
+def require_results(
+    path: Path, names: tuple[str, ...] = (_results.CONFIG, _results.CURVES)
+) -> None:
+    """Refuse a directory that lacks one of the study files ``names`` (an :class:`InputError`)."""
+    for name in names:
         if not (path / name).is_file():
             hint = ""
             if name == _results.CURVES and (path / _results.TRIALS_DIR).is_dir():
@@ -145,10 +147,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from flexhdp.report import write_report
 
     if args.assemble:
-        if not (args.results / _results.CONFIG).is_file():
-            raise InputError(
-                f"'{args.results}' is not a results directory: {_results.CONFIG} is missing."
-            )
+        require_results(args.results, (_results.CONFIG,))
         assemble_study(args.results)
     require_results(args.results)
     thresholds = thresholds_of(args)
