@@ -180,6 +180,7 @@ def test_report_assemble_reports_the_trials_finished_so_far(study, tmp_path, cap
     report = (partial / "report.md").read_text()
     header = report.split("## Headline numbers", 1)[0]
     assert "**Incomplete:** 3 of 4 trials finished; still to run: paper-ffa 1." in header
+    assert "no run of this directory has ended yet" in header and "? backend" not in header
     assert _row(report, "paper-ffa")[1] == "1 (0)"  # trials (failed)
     curves = results.read_curves(partial / "curves.csv")
     assert curves.trials("paper-ffa").tolist() == [0]

@@ -166,12 +166,22 @@ def _header(
         f"- flexhdp {env.get('packages', {}).get('flexhdp', '?')}, git "
         f"{git.get('commit', 'unknown')[:12]}{' (modified)' if git.get('dirty') else ''}; "
         f"Python {env.get('python', '?')}, numpy {env.get('packages', {}).get('numpy', '?')}",
-        f"- Host {host.get('name', '?')} ({host.get('cpu_count', '?')} CPUs); last run: "
-        f"{last.get('backend', '?')} backend, n_jobs = {last.get('n_jobs', '?')}, "
-        f"finished {last.get('finished', '?')}",
-        f"- Study wall time (all runs of this directory): {_duration(wall)}",
+        *_runs(host, last, wall),
         *_incomplete(manifest),
         "",
+    ]
+
+
+def _runs(host: Mapping[str, Any], last: Mapping[str, Any], wall: float | None) -> list[str]:
+    """The host and the last run, or that none has ended (a study assembled while it runs)."""
+    machine = f"- Host {host.get('name', '?')} ({host.get('cpu_count', '?')} CPUs); "
+    if not last:
+        # the manifest records a run's backend, workers and wall time when that run ends
+        return [machine + "no run of this directory has ended yet, so no backend or wall time"]
+    return [
+        machine + f"last run: {last.get('backend', '?')} backend, n_jobs = "
+        f"{last.get('n_jobs', '?')}, finished {last.get('finished', '?')}",
+        f"- Study wall time (all runs of this directory): {_duration(wall)}",
     ]
 
 
