@@ -79,6 +79,7 @@ def _many_agents(n: int) -> results.Curves:
             "episode": np.tile([1, 2, 3], 2 * n),
             "return": rng.normal(-500.0, 50.0, 6 * n),
             "greedy_return": rng.normal(-400.0, 50.0, 6 * n),
+            "phase": np.zeros(6 * n, dtype=int),
         }
     )
 
@@ -100,6 +101,51 @@ def test_each_of_fourteen_agents_is_drawn_in_its_own_colour(tmp_path, drawn):
     lines = [ln for ln in fig.axes[0].lines if ln.get_label().startswith("agent-")]
     assert len(lines) == 14
     assert len({tuple(ln.get_color()) for ln in lines}) == 14
+
+
+def _two_budgets() -> results.Curves:
+    """``agent-0`` of 3 episodes and ``long`` of 12, 2 trials each."""
+    short = _many_agents(1)
+    rng = np.random.default_rng(2)
+    long = {
+        "agent": np.array(["long"] * 24, dtype=object),
+        "trial": np.repeat([0, 1], 12),
+        "episode": np.tile(np.arange(1, 13), 2),
+        "return": rng.normal(-500.0, 50.0, 24),
+        "greedy_return": rng.normal(-400.0, 50.0, 24),
+        "phase": np.zeros(24, dtype=int),
+    }
+    return results.Curves({k: np.concatenate([v, long[k]]) for k, v in short.columns.items()})
+
+
+_ALL_AGENTS = {
+    "plot_greedy_against_references": lambda c, d: plotting.plot_greedy_against_references(
+        c, d, {"do nothing": -750.0}
+    ),
+    "plot_against_references": lambda c, d: plotting.plot_against_references(
+        c, d, {"do nothing": -750.0}
+    ),
+    "plot_learning_curves": lambda c, d: plotting.plot_learning_curves(c, d, agents=None),
+}
+
+
+@pytest.mark.parametrize("figure", sorted(_ALL_AGENTS))
+def test_a_longer_budget_gets_a_second_panel_and_the_first_shows_the_shared_one(
+    tmp_path, drawn, figure
+):
+    # A baseline run for 4 times the paper's budget would squeeze the others into a quarter of
+    # the axis; the first panel keeps to the episodes every agent has.
+    _ALL_AGENTS[figure](_many_agents(2), tmp_path)
+    assert len(drawn[-1].axes) == 1
+    _ALL_AGENTS[figure](_two_budgets(), tmp_path)
+    first, second = drawn[-1].axes
+    low, high = first.get_xlim()
+    assert low == 0.0 and 3.0 <= high < 3.1
+    assert second.get_xlim()[1] >= 12.0
+    for ax in (first, second):
+        labels = {ln.get_label() for ln in ax.lines}
+        assert {"agent-0", "long"} <= {label.split(" ")[0] for label in labels}
+    assert first.get_legend() is None and second.get_legend() is not None
 
 
 @pytest.mark.parametrize("figure", ["plot_greedy_against_references", "plot_against_references"])

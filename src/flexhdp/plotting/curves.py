@@ -6,7 +6,9 @@ agent and one with all agents, on the paper's y-range 0 to -12000 by default. Th
 which the curriculum changes phase is marked. Where the study measured greedy returns
 (:mod:`flexhdp.evaluation`), their median is drawn beside the training return's, dotted. Beside
 them: the curves on a symmetric-log axis against the task's reference returns, and the number of
-samples in each memory.
+samples in each memory. A figure of several agents whose budgets differ (a baseline run for 4
+times the paper's episodes) has two panels, the episodes they share and every run whole, so that
+the longest run does not squeeze the others into a corner.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib import colormaps
@@ -104,6 +107,9 @@ def plot_learning_curves(
 ) -> list[Path]:
     """Figures 6 and 7: median return and 32-68 % band per agent, and all agents together.
 
+    Where the agents' budgets differ, the figure of all agents has a first panel of the episodes
+    they share and a second of every run whole.
+
     Parameters
     ----------
     curves : Curves
@@ -142,11 +148,12 @@ def plot_learning_curves(
         _finish_curve_axes(ax, ylim)
         paths += save_figure(fig, out_dir, f"learning_curve_{agent}", formats)
 
-    fig = Figure(figsize=(6.4, 4.0))
-    ax = fig.add_subplot()
-    for i, agent in enumerate(names):
-        _draw_curve(ax, curves, agent, _COLORS[i % len(_COLORS)], agent)
-    _finish_curve_axes(ax, ylim)
+    fig, axes = _budget_panels(curves, names, width=6.4)
+    for ax in axes:
+        for i, agent in enumerate(names):
+            _draw_curve(ax, curves, agent, _COLORS[i % len(_COLORS)], agent)
+        _finish_curve_axes(ax, ylim)
+    _finish_budget_panels(curves, names, axes, None)
     paths += save_figure(fig, out_dir, "learning_curves", formats)
     return paths
 
@@ -159,6 +166,9 @@ def plot_against_references(
     formats: Sequence[str] = ("png", "pdf"),
 ) -> list[Path]:
     """All agents' median and band on a symmetric-log axis, with the task's reference returns.
+
+    Where the agents' budgets differ, a first panel shows the episodes they share and a second
+    every run whole.
 
     Parameters
     ----------
@@ -173,31 +183,32 @@ def plot_against_references(
     list of Path
         ``learning_curves_references.<fmt>``.
     """
-    fig = Figure(figsize=(8.6, 4.0))
-    ax = fig.add_subplot()
-    for i, agent in enumerate(curves.agents):
-        color = _COLORS[i % len(_COLORS)]
-        _draw_curve(ax, curves, agent, color, agent)
-        _draw_greedy(ax, curves, agent, color, f"{agent} greedy median")
-        paper = paper_final_median(agent)
-        if paper is not None:
-            ax.plot(
-                [curves.episodes(agent)[-1]],
-                [paper],
-                marker="*",
-                markersize=11,
-                color=color,
-                markeredgecolor="k",
-                linestyle="none",
-                label=f"{agent}: paper's final median ({paper:.0f})",
-            )
-    ylim = _symlog_ylim(ax, references)
-    _draw_references(ax, references)
-    # A symmetric-log axis separates -90, -250 and -750 while still showing -12000.
-    ax.set_yscale("symlog", linthresh=10.0)
-    _finish_curve_axes(ax, ylim)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
-    ax.set_title("Against the task's reference returns (symmetric log scale)", fontsize="small")
+    fig, axes = _budget_panels(curves, curves.agents)
+    for ax in axes:
+        for i, agent in enumerate(curves.agents):
+            color = _COLORS[i % len(_COLORS)]
+            _draw_curve(ax, curves, agent, color, agent)
+            _draw_greedy(ax, curves, agent, color, f"{agent} greedy median")
+            paper = paper_final_median(agent)
+            if paper is not None:
+                ax.plot(
+                    [curves.episodes(agent)[-1]],
+                    [paper],
+                    marker="*",
+                    markersize=11,
+                    color=color,
+                    markeredgecolor="k",
+                    linestyle="none",
+                    label=f"{agent}: paper's final median ({paper:.0f})",
+                )
+        ylim = _symlog_ylim(ax, references)
+        _draw_references(ax, references)
+        # A symmetric-log axis separates -90, -250 and -750 while still showing -12000.
+        ax.set_yscale("symlog", linthresh=10.0)
+        _finish_curve_axes(ax, ylim)
+    _finish_budget_panels(
+        curves, curves.agents, axes, "Against the task's reference returns (symmetric log scale)"
+    )
     return save_figure(fig, out_dir, "learning_curves_references", formats)
 
 
@@ -211,7 +222,8 @@ def plot_greedy_against_references(
     """All agents' greedy medians and bands on a symmetric-log axis, with the task's references.
 
     The greedy return is the policy's own, without exploration, so its references are the
-    noiseless ones: doing nothing, the PD controller and optimal control.
+    noiseless ones: doing nothing, the PD controller and optimal control. Where the agents'
+    budgets differ, a first panel shows the episodes they share and a second every run whole.
 
     Parameters
     ----------
@@ -226,32 +238,78 @@ def plot_greedy_against_references(
     list of Path
         ``greedy_curves_references.<fmt>``; none when no agent measured greedy returns.
     """
-    fig = Figure(figsize=(8.6, 4.0))
-    ax = fig.add_subplot()
-    drawn = False
-    for i, agent in enumerate(curves.agents):
-        greedy = curves.matrix(agent, "greedy_return")
-        measured = ~np.isnan(greedy).any(axis=0)
-        if not measured.any():
-            continue
-        episodes = curves.episodes(agent)[measured]
-        med, low, high = band(greedy[:, measured])
-        color = _COLORS[i % len(_COLORS)]
-        ax.fill_between(episodes, low, high, color=color, alpha=0.18, linewidth=0)
-        ax.plot(episodes, med, color=color, linewidth=1.4, label=f"{agent} greedy median")
-        drawn = True
-    if not drawn:
+    measured_agents = [
+        (i, agent)
+        for i, agent in enumerate(curves.agents)
+        if (~np.isnan(curves.matrix(agent, "greedy_return")).any(axis=0)).any()
+    ]
+    if not measured_agents:
         return []
-    ylim = _symlog_ylim(ax, references)
-    _draw_references(ax, references)
-    ax.set_yscale("symlog", linthresh=10.0)
-    _finish_curve_axes(ax, ylim)
-    ax.set_ylabel("Greedy return (policy from s0, learning off) [-]")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
-    ax.set_title(
-        "Greedy medians and 32-68 percentile bands (symmetric log scale)", fontsize="small"
+    names = [agent for _, agent in measured_agents]
+    fig, axes = _budget_panels(curves, names)
+    for ax in axes:
+        for i, agent in measured_agents:
+            greedy = curves.matrix(agent, "greedy_return")
+            measured = ~np.isnan(greedy).any(axis=0)
+            episodes = curves.episodes(agent)[measured]
+            med, low, high = band(greedy[:, measured])
+            color = _COLORS[i % len(_COLORS)]
+            ax.fill_between(episodes, low, high, color=color, alpha=0.18, linewidth=0)
+            ax.plot(episodes, med, color=color, linewidth=1.4, label=f"{agent} greedy median")
+        ylim = _symlog_ylim(ax, references)
+        _draw_references(ax, references)
+        ax.set_yscale("symlog", linthresh=10.0)
+        _finish_curve_axes(ax, ylim)
+        ax.set_ylabel("Greedy return (policy from s0, learning off) [-]")
+    _finish_budget_panels(
+        curves,
+        names,
+        axes,
+        "Greedy medians and 32-68 percentile bands (symmetric log scale)",
     )
     return save_figure(fig, out_dir, "greedy_curves_references", formats)
+
+
+def _budgets(curves: Curves, agents: Sequence[str]) -> tuple[int, int]:
+    """The shortest and the longest of the agents' numbers of episodes."""
+    last = [int(curves.episodes(agent)[-1]) for agent in agents]
+    return min(last), max(last)
+
+
+def _budget_panels(
+    curves: Curves, agents: Sequence[str], width: float = 8.6
+) -> tuple[Figure, list[Any]]:
+    """One panel, or two where the agents' budgets differ: the episodes they share, then all."""
+    shared, longest = _budgets(curves, agents)
+    panels = 1 if shared == longest else 2
+    fig = Figure(figsize=(width + 4.6 * (panels - 1), 4.0))
+    return fig, list(fig.subplots(1, panels, squeeze=False)[0])
+
+
+def _finish_budget_panels(
+    curves: Curves, agents: Sequence[str], axes: Sequence[Any], title: str | None
+) -> None:
+    """Title the panels of :func:`_budget_panels` and keep one legend.
+
+    A titled figure has its legend beside the last panel; an untitled one (the paper's Figures
+    6-7) keeps it inside, where the paper has it, unless a second panel needs the room.
+    """
+    shared, longest = _budgets(curves, agents)
+    if len(axes) == 2:
+        # A little room past the last shared episode, so the paper's final-median star there
+        # is drawn whole.
+        axes[0].set_xlim(0, 1.02 * shared)
+        lead = f"{title}: the" if title else "The"
+        axes[0].set_title(f"{lead} shared {shared} episodes", fontsize="small")
+        axes[1].set_title(f"every run, to {longest} episodes", fontsize="small")
+        axes[1].set_ylabel("")
+    elif title:
+        axes[0].set_title(title, fontsize="small")
+    if len(axes) == 1 and not title:
+        return
+    for ax in axes[:-1]:
+        ax.get_legend().remove()
+    axes[-1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
 
 
 def _symlog_ylim(ax: object, references: Mapping[str, float]) -> tuple[float, float]:
