@@ -134,6 +134,13 @@ def test_running_the_same_command_again_runs_nothing(study, capsys):
     assert main([*argv, "--threshold", "-30000", *SETS]) == 0
     assert "0 trial(s) run, 4 reused" in capsys.readouterr().err
     assert (out / "curves.csv").read_bytes() == before
+    # Each run that ends adds its wall time, and the header says over how many runs.
+    sessions = results.read_json(out / "manifest.json")["timings"]["sessions"]
+    assert len(sessions) == 2
+    wall = sum(x["wall_time_s"] for x in sessions)
+    header = (out / "report.md").read_text().split("## Headline numbers", 1)[0]
+    assert "over the 2 run(s) of this directory that ended (a killed run records none)" in header
+    assert f"- Study wall time: {wall:.1f} s" in header or f"{wall / 60:.1f} min" in header
 
 
 def test_plot_and_report_commands_work_from_the_files(study, capsys):

@@ -166,13 +166,15 @@ def _header(
         f"- flexhdp {env.get('packages', {}).get('flexhdp', '?')}, git "
         f"{git.get('commit', 'unknown')[:12]}{' (modified)' if git.get('dirty') else ''}; "
         f"Python {env.get('python', '?')}, numpy {env.get('packages', {}).get('numpy', '?')}",
-        *_runs(host, last, wall),
+        *_runs(host, last, wall, len(sessions)),
         *_incomplete(manifest),
         "",
     ]
 
 
-def _runs(host: Mapping[str, Any], last: Mapping[str, Any], wall: float | None) -> list[str]:
+def _runs(
+    host: Mapping[str, Any], last: Mapping[str, Any], wall: float | None, ended: int
+) -> list[str]:
     """The host and the last run, or that none has ended (a study assembled while it runs)."""
     machine = f"- Host {host.get('name', '?')} ({host.get('cpu_count', '?')} CPUs); "
     if not last:
@@ -181,7 +183,8 @@ def _runs(host: Mapping[str, Any], last: Mapping[str, Any], wall: float | None) 
     return [
         machine + f"last run: {last.get('backend', '?')} backend, n_jobs = "
         f"{last.get('n_jobs', '?')}, finished {last.get('finished', '?')}",
-        f"- Study wall time (all runs of this directory): {_duration(wall)}",
+        f"- Study wall time: {_duration(wall)} over the {ended} run(s) of this directory that "
+        "ended (a killed run records none)",
     ]
 
 
