@@ -140,7 +140,8 @@ def test_running_the_same_command_again_runs_nothing(study, capsys):
     wall = sum(x["wall_time_s"] for x in sessions)
     header = (out / "report.md").read_text().split("## Headline numbers", 1)[0]
     assert "over the 2 run(s) of this directory that ended (a killed run records none)" in header
-    assert f"- Study wall time: {wall:.1f} s" in header or f"{wall / 60:.1f} min" in header
+    shown = f"{wall:.1f} s" if wall < 120 else f"{wall / 60:.1f} min"
+    assert f"- Study wall time: {shown} over the 2 run(s)" in header
 
 
 def test_plot_and_report_commands_work_from_the_files(study, capsys):

@@ -238,22 +238,21 @@ def plot_greedy_against_references(
     list of Path
         ``greedy_curves_references.<fmt>``; none when no agent measured greedy returns.
     """
-    measured_agents = [
-        (i, agent)
-        for i, agent in enumerate(curves.agents)
-        if (~np.isnan(curves.matrix(agent, "greedy_return")).any(axis=0)).any()
-    ]
-    if not measured_agents:
+    # Each agent's median and band once, drawn on every panel.
+    lines = []
+    for i, agent in enumerate(curves.agents):
+        greedy = curves.matrix(agent, "greedy_return")
+        measured = ~np.isnan(greedy).any(axis=0)
+        if measured.any():
+            color = _COLORS[i % len(_COLORS)]
+            episodes = curves.episodes(agent)[measured]
+            lines.append((agent, color, episodes, *band(greedy[:, measured])))
+    if not lines:
         return []
-    names = [agent for _, agent in measured_agents]
+    names = [line[0] for line in lines]
     fig, axes = _budget_panels(curves, names)
     for ax in axes:
-        for i, agent in measured_agents:
-            greedy = curves.matrix(agent, "greedy_return")
-            measured = ~np.isnan(greedy).any(axis=0)
-            episodes = curves.episodes(agent)[measured]
-            med, low, high = band(greedy[:, measured])
-            color = _COLORS[i % len(_COLORS)]
+        for agent, color, episodes, med, low, high in lines:
             ax.fill_between(episodes, low, high, color=color, alpha=0.18, linewidth=0)
             ax.plot(episodes, med, color=color, linewidth=1.4, label=f"{agent} greedy median")
         ylim = _symlog_ylim(ax, references)
