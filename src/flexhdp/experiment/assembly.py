@@ -21,8 +21,13 @@ import numpy as np
 
 from flexhdp import provenance
 from flexhdp import results as _results
-from flexhdp.experiment.directory import agent_trials, study_fingerprint
-from flexhdp.experiment.seeds import SEED_SCHEME, agent_seed_key
+from flexhdp.experiment.directory import (
+    agent_trials,
+    expected_identity,
+    identity_differences,
+    study_fingerprint,
+)
+from flexhdp.experiment.seeds import SEED_SCHEME, agent_seed_key, trial_seeds
 from flexhdp.results import FailureRecord, Flight, TrialRecord
 
 __all__ = ["assemble_study", "choose_flight"]
@@ -82,6 +87,41 @@ def _previous_sessions(path: Path, fingerprint: str, agents: Sequence[str]) -> l
     return list(sessions) if same or grown else []
 
 
+def _read_trials(
+    out: Path, study: Mapping[str, Any], trials: Mapping[str, int]
+) -> tuple[dict[str, list[TrialRecord]], list[FailureRecord], list[str]]:
+    """Every trial file of the study, each checked against the identity the study expects."""
+    agents = list(trials)
+    seeds = trial_seeds(int(study["study"]["root_seed"]), agents, max(trials.values(), default=0))
+    records: dict[str, list[TrialRecord]] = {a: [] for a in agents}
+    failures: list[FailureRecord] = []
+    missing: list[str] = []
+    for agent in agents:
+        for t in range(trials[agent]):
+            ok = _results.trial_path(out, agent, t)
+            bad = _results.failure_path(out, agent, t)
+            if ok.is_file():
+                path: Path = ok
+                record: TrialRecord | FailureRecord = _results.read_trial(ok)
+                records[agent].append(record)
+            elif bad.is_file():
+                path, record = bad, _results.read_failure(bad)
+                failures.append(record)
+            else:
+                missing.append(f"{agent}/{t}")
+                continue
+            diffs = identity_differences(
+                record, expected_identity(study, agent, t, seeds[(agent, t)])
+            )
+            if diffs:
+                raise _results.ResultsFileError(
+                    f"'{path}' was not made for trial {t} of agent {agent!r} of this study "
+                    f"({'; '.join(diffs)}). Nothing was written; run the study's command again "
+                    "(it sets the file aside and runs the trial again), or remove the file."
+                )
+    return records, failures, missing
+
+
 def assemble_study(
     out_dir: str | os.PathLike[str], *, session: Mapping[str, Any] | None = None
 ) -> list[FailureRecord]:
@@ -99,24 +139,18 @@ def assemble_study(
     -------
     list of FailureRecord
         The failed trials.
+
+    Raises
+    ------
+    flexhdp.results.ResultsFileError
+        If a trial file cannot be read, or records another identity than the study expects of
+        it (another trial, seed, episode count or configuration); nothing is written then.
     """
     out = Path(out_dir)
     study = _results.read_study_config(out / _results.CONFIG)
     agents: list[str] = list(study["study"]["agents"])
     trials = agent_trials(study)
-    records: dict[str, list[TrialRecord]] = {a: [] for a in agents}
-    failures: list[FailureRecord] = []
-    missing: list[str] = []
-    for agent in agents:
-        for t in range(trials[agent]):
-            ok = _results.trial_path(out, agent, t)
-            bad = _results.failure_path(out, agent, t)
-            if ok.is_file():
-                records[agent].append(_results.read_trial(ok))
-            elif bad.is_file():
-                failures.append(_results.read_failure(bad))
-            else:
-                missing.append(f"{agent}/{t}")
+    records, failures, missing = _read_trials(out, study, trials)
     _results.write_curves(out / _results.CURVES, [r for a in agents for r in records[a]])
     # an automatic curriculum's decisions; no file (and none left over) without one
     decisions = out / _results.DECISIONS
@@ -184,6 +218,16 @@ def assemble_study(
             "succeeded": sum(len(v) for v in records.values()),
             "failed": len(failures),
             "missing": len(missing),
+            # per agent, what report and plot check curves.csv against
+            "agents": {
+                a: {
+                    "expected": trials[a],
+                    "succeeded": len(records[a]),
+                    "failed": sum(f.agent == a for f in failures),
+                    "missing": sum(m.startswith(f"{a}/") for m in missing),
+                }
+                for a in agents
+            },
         },
         "failures": [
             {

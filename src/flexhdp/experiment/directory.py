@@ -5,8 +5,11 @@ agent, each agent's trial count, the root seed and the episodes recorded. A run 
 a directory only when that file describes the same study, with two exceptions that let a study
 grow: more trials of an agent, and agents the directory does not hold yet (a trial's seed
 depends only on the root seed, its agent's name and its number, so neither changes a finished
-trial). It then finds which trials are finished from the files under ``trials/<agent>/``. A
-damaged trial file is set aside and its trial runs again.
+trial). It then finds which trials are finished from the files under ``trials/<agent>/``: a
+file is reused only when its identity (:class:`flexhdp.results.TrialIdentity`: agent, trial,
+seed, episodes, the agent's configuration fingerprint, format) is the one this study expects
+of it. A damaged trial file is set aside as ``.corrupt``, a file of another trial or study as
+``.mismatch``, and its trial runs again.
 """
 
 from __future__ import annotations
@@ -27,18 +30,32 @@ from flexhdp.config import ExperimentConfig, config_to_dict
 from flexhdp.experiment.seeds import SEED_SCHEME
 
 __all__ = [
+    "LegacyTrialFileWarning",
     "StudyMismatchError",
+    "TrialMismatchWarning",
+    "agent_fingerprint",
     "agent_trials",
+    "expected_identity",
     "finished",
+    "identity_differences",
     "prepare_out_dir",
     "record_episodes",
     "study_dict",
     "study_fingerprint",
+    "trial_state",
 ]
 
 
 class StudyMismatchError(ValueError):
     """The results directory holds a different study; nothing was written."""
+
+
+class TrialMismatchWarning(_results.DamagedFileWarning):
+    """A trial file made for another trial or study was set aside as ``.mismatch``."""
+
+
+class LegacyTrialFileWarning(UserWarning):
+    """Trial files older than the trial identity were reused on what they record."""
 
 
 def record_episodes(config: ExperimentConfig) -> tuple[int, ...]:
@@ -116,6 +133,53 @@ def study_fingerprint(study: Mapping[str, Any]) -> str:
     return hashlib.sha256(blob).hexdigest()
 
 
+def agent_fingerprint(study: Mapping[str, Any], agent: str) -> str:
+    """SHA-256 of one agent's configuration in a study, trial count excluded.
+
+    It covers what decides the agent's trials: its resolved configuration, the root seed, the
+    seed scheme and its recorded episodes; not the other agents, so a study that gains an
+    agent keeps the fingerprints of the others.
+    """
+    table = dict(_without_trials(study).get("agents", {}).get(agent, {}))
+    s = study["study"]
+    blob = {
+        "agent": agent,
+        "config": table,
+        "root_seed": s.get("root_seed"),
+        "seed_scheme": s.get("seed_scheme"),
+        "record_episodes": s.get("record_episodes", {}).get(agent),
+    }
+    return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()
+
+
+def expected_identity(
+    study: Mapping[str, Any], agent: str, trial: int, seed: Any
+) -> _results.TrialIdentity:
+    """The identity a trial file of this study's ``agent`` and ``trial`` must record.
+
+    ``seed`` is the trial's ``numpy.random.SeedSequence`` (:func:`~flexhdp.experiment.
+    trial_seeds`).
+    """
+    return _results.TrialIdentity(
+        agent=agent,
+        trial=int(trial),
+        seed_entropy=int(seed.entropy),
+        spawn_key=tuple(int(k) for k in seed.spawn_key),
+        episodes=int(study["agents"][agent]["episodes"]),
+        fingerprint=agent_fingerprint(study, agent),
+    )
+
+
+def identity_differences(
+    record: _results.TrialRecord | _results.FailureRecord, expected: _results.TrialIdentity
+) -> list[str]:
+    """How a trial file's record differs from the identity the study expects (empty: none)."""
+    found = record.identity.differences(expected)
+    if isinstance(record, _results.TrialRecord) and record.n_episodes != expected.episodes:
+        found.append(f"{record.n_episodes} episodes of results, {expected.episodes} in the study")
+    return list(dict.fromkeys(found))
+
+
 def _differences(a: Any, b: Any, path: str = "") -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
         out: list[str] = []
@@ -183,13 +247,16 @@ def prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
                     f"Nothing was changed; ask for {held} trials or more (to resume or grow the "
                     "study), or use another output directory."
                 )
-    elif out.is_dir() and any(p.name != ".gitkeep" for p in out.iterdir()):
+    elif out.is_dir() and any(p.name not in _NOT_A_RESULT for p in out.iterdir()):
         raise StudyMismatchError(
             f"The results directory '{out}' is not empty and holds no study ({_results.CONFIG} is "
             "missing). Nothing was changed; use an empty or new directory."
         )
     _results.write_study_config(cfg_path, study)
 
+
+# What an empty results directory may hold: a placeholder, and the lock of the run itself.
+_NOT_A_RESULT = frozenset({".gitkeep", _results.LOCK_FILE})
 
 _TRIAL_FILE = re.compile(r"^trial-(?P<trial>\d+)\.(?:npz|failed\.json)$")
 
@@ -210,13 +277,35 @@ def _trials_held(out: Path, study: Mapping[str, Any]) -> dict[str, int]:
     return held
 
 
-def finished(out: Path, agent: str, trial: int) -> str | None:
-    """A trial's state: "ok", "failed" or None (not run yet, or its file was damaged).
+def finished(
+    out: Path, agent: str, trial: int, expected: _results.TrialIdentity | None = None
+) -> str | None:
+    """A trial's state: "ok", "failed" or None; :func:`trial_state` without its second part."""
+    return trial_state(out, agent, trial, expected)[0]
+
+
+def trial_state(
+    out: Path, agent: str, trial: int, expected: _results.TrialIdentity | None = None
+) -> tuple[str | None, bool]:
+    """A trial's state ("ok", "failed" or None: not run yet, or its file was set aside), and
+    whether its file predates the trial identity (format 1: reused on its agent, trial, seed
+    and episodes, its configuration unchecked).
+
+    Parameters
+    ----------
+    expected : TrialIdentity, optional
+        The identity the trial's file must record (:func:`expected_identity`); None checks
+        only that the file can be read.
 
     Warns
     -----
     flexhdp.results.DamagedFileWarning
-        When the trial's file cannot be read; it is set aside and the trial counts as not run.
+        When the trial's file cannot be read; it is set aside as ``.corrupt`` and the trial
+        counts as not run.
+    TrialMismatchWarning
+        When the file records another identity (another trial, seed, episode count or
+        configuration): it is set aside as ``.mismatch``, the warning says why, and the trial
+        counts as not run.
     """
     for state, path, read in (
         ("ok", _results.trial_path(out, agent, trial), _results.read_trial),
@@ -225,7 +314,7 @@ def finished(out: Path, agent: str, trial: int) -> str | None:
         if not path.is_file():
             continue
         try:
-            read(path)
+            record = read(path)
         except _results.ResultsFileError as exc:
             kept = _results.set_aside(path)
             warnings.warn(
@@ -235,5 +324,16 @@ def finished(out: Path, agent: str, trial: int) -> str | None:
                 stacklevel=3,
             )
             continue
-        return state
-    return None
+        diffs = [] if expected is None else identity_differences(record, expected)
+        if diffs:
+            kept = _results.set_aside(path, ".mismatch")
+            warnings.warn(
+                f"'{path}' was not made for trial {trial} of agent {agent!r} of this study "
+                f"({'; '.join(diffs)}). It was set aside as '{kept.name}' and the trial runs "
+                "again.",
+                TrialMismatchWarning,
+                stacklevel=3,
+            )
+            continue
+        return state, record.identity.legacy
+    return None, False

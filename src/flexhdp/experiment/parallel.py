@@ -31,6 +31,7 @@ __all__ = [
     "TrialFailure",
     "TrialFunction",
     "check_execution",
+    "check_scheduler",
     "effective_n_jobs",
     "map_trials",
     "run_config_trial",
@@ -156,6 +157,35 @@ def check_execution(n_jobs: Any, backend: Any, scheduler: Any, owner: str) -> No
         )
 
 
+#: Seconds to wait for the scheduler of a run's check (:func:`check_scheduler`).
+SCHEDULER_TIMEOUT_S = 10
+
+
+def _connect(scheduler: str, timeout: float | None = None) -> Any:
+    """A ``distributed.Client`` of ``scheduler``; ``ConnectionError`` naming it if unreachable."""
+    try:  # deferred: dask.distributed is the optional [dask] extra, slow to import
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ImportError(_DASK_MISSING) from exc
+    try:
+        return Client(scheduler) if timeout is None else Client(scheduler, timeout=timeout)
+    except OSError as exc:
+        raise ConnectionError(
+            f"Cannot connect to the dask.distributed scheduler at {scheduler!r}: {exc}"
+        ) from exc
+
+
+def check_scheduler(scheduler: str, timeout: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Reach the scheduler once, before a run writes anything.
+
+    Raises
+    ------
+    ConnectionError
+        If it cannot be reached within ``timeout`` seconds.
+    """
+    _connect(scheduler, timeout).close()
+
+
 _SCHEDULER_ADDRESS = re.compile(
     r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>\d{1,5})$"
 )
@@ -255,16 +285,8 @@ def _map_trials(
     client = None
     try:
         if backend == "dask":
-            try:  # deferred: dask.distributed is the optional [dask] extra, slow to import
-                from distributed import Client
-            except ImportError as exc:  # pragma: no cover - depends on the installation
-                raise ImportError(_DASK_MISSING) from exc
-            try:
-                client = Client(scheduler)
-            except OSError as exc:
-                raise ConnectionError(
-                    f"Cannot connect to the dask.distributed scheduler at {scheduler!r}: {exc}"
-                ) from exc
+            assert scheduler is not None  # check_execution
+            client = _connect(scheduler)
             config = joblib.parallel_config(backend="dask")
         else:
             config = joblib.parallel_config(backend="loky", inner_max_num_threads=1)

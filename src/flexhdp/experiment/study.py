@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
-import re
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,29 +25,28 @@ import numpy as np
 
 from flexhdp import results as _results
 from flexhdp._validation import check_int, fail
-from flexhdp.baselines import check_baseline
 from flexhdp.config import ExperimentConfig
 from flexhdp.experiment.assembly import assemble_study
 from flexhdp.experiment.directory import (
-    finished,
+    LegacyTrialFileWarning,
+    expected_identity,
     prepare_out_dir,
     record_episodes,
     study_dict,
+    trial_state,
 )
 from flexhdp.experiment.parallel import (
     TrialFailure,
     TrialFunction,
-    check_execution,
     effective_n_jobs,
     map_trials,
 )
+from flexhdp.experiment.preflight import check_run
 from flexhdp.experiment.seeds import trial_seeds
-from flexhdp.results import FailureRecord, TrialRecord
-from flexhdp.training import TrialResult, check_config
+from flexhdp.results import FailureRecord, TrialIdentity, TrialRecord
+from flexhdp.training import TrialResult
 
 __all__ = ["StudySummary", "run_study"]
-
-_AGENT_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 
 
 @dataclass(frozen=True)
@@ -91,38 +90,12 @@ class StudySummary:
         return 0 if self.complete else 1
 
 
-def _check_config(name: str, config: Any) -> float:
-    """Build agent ``name``'s environment, curriculum and agent (or its baseline's model) once;
-    its control step dt."""
-    if not isinstance(config, ExperimentConfig):
-        fail(
-            "configs",
-            "run_study",
-            "a mapping of agent names to ExperimentConfig",
-            {name: config},
-            TypeError,
-        )
-    try:
-        if config.baseline is not None:
-            return check_baseline(config)
-        task = check_config(config)
-    except TypeError as exc:
-        raise TypeError(f"Agent {name!r}: {exc}") from exc
-    except ValueError as exc:
-        raise ValueError(f"Agent {name!r}: {exc}") from exc
-    return float(task.dt)
-
-
-def _to_record(
-    agent: str, trial: int, seed: np.random.SeedSequence, result: TrialResult, dt: float
-) -> TrialRecord:
-    entropy = seed.entropy
-    assert isinstance(entropy, int)
+def _to_record(identity: TrialIdentity, result: TrialResult, dt: float) -> TrialRecord:
     return TrialRecord(
-        agent=agent,
-        trial=trial,
-        seed_entropy=entropy,
-        spawn_key=tuple(int(k) for k in seed.spawn_key),
+        agent=identity.agent,
+        trial=identity.trial,
+        seed_entropy=identity.seed_entropy,
+        spawn_key=identity.spawn_key,
         returns=np.asarray(result.returns, dtype=np.float64),
         steps=np.asarray(result.steps, dtype=np.int64),
         phase=np.asarray(result.phase, dtype=np.int64),
@@ -137,23 +110,23 @@ def _to_record(
         action_names=tuple(result.action_names),
         dt=dt,
         decisions=tuple(result.decisions),
+        episodes=identity.episodes,
+        fingerprint=identity.fingerprint,
     )
 
 
-def _to_failure(
-    agent: str, trial: int, seed: np.random.SeedSequence, failure: TrialFailure
-) -> FailureRecord:
-    entropy = seed.entropy
-    assert isinstance(entropy, int)
+def _to_failure(identity: TrialIdentity, failure: TrialFailure) -> FailureRecord:
     return FailureRecord(
-        agent=agent,
-        trial=trial,
-        seed_entropy=entropy,
-        spawn_key=tuple(int(k) for k in seed.spawn_key),
+        agent=identity.agent,
+        trial=identity.trial,
+        seed_entropy=identity.seed_entropy,
+        spawn_key=identity.spawn_key,
         error_type=failure.error_type,
         message=failure.message,
         traceback=failure.traceback,
         wall_time=failure.wall_time,
+        episodes=identity.episodes,
+        fingerprint=identity.fingerprint,
     )
 
 
@@ -238,84 +211,96 @@ def run_study(
     """
     t_start = time.perf_counter()
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    expected = "a non-empty mapping of agent names to ExperimentConfig"
-    if not isinstance(configs, Mapping):
-        fail("configs", "run_study", expected, configs, TypeError)
-    if not configs:
-        fail("configs", "run_study", expected, configs)
-    for name in configs:
-        if not isinstance(name, str) or not _AGENT_NAME.match(name):
-            fail(
-                "configs",
-                "run_study",
-                "keyed by agent names of letters, digits and '_.+-' (they name files)",
-                name,
-            )
+    # Every check comes before the first file is written: a refused study leaves no trace.
+    dts = check_run(configs, owner="run_study", n_jobs=n_jobs, backend=backend, scheduler=scheduler)
     per_agent = _agent_trials(trials, configs)
     root_seed = check_int(root_seed, "root_seed", "run_study", low=0)
-    check_execution(n_jobs, backend, scheduler, "run_study")
     out = Path(out_dir)
-    # Every check comes before the first file is written: a refused study leaves no trace.
-    dts = {name: _check_config(name, cfg) for name, cfg in configs.items()}
     study = study_dict(configs, per_agent, root_seed)
-    prepare_out_dir(out, study)
-
-    # A study killed while writing leaves a temporary file behind; it is never a result.
-    _results.remove_temp_files(out)
-    most = max(per_agent.values())
-    seeds = trial_seeds(root_seed, list(configs), most)
-    todo: list[tuple[str, int]] = []
-    n_reused = 0
-    for name in configs:
-        for t in range(per_agent[name]):
-            state = finished(out, name, t)
-            if state is None or (state == "failed" and retry_failed):
-                todo.append((name, t))
-            else:
-                n_reused += 1
-    tasks = [(configs[a], seeds[(a, t)], record_episodes(configs[a])) for a, t in todo]
-    for index, outcome in map_trials(
-        tasks,
-        n_jobs=n_jobs,
-        backend=backend,
-        scheduler=scheduler,
-        progress=progress,
-        trial_fn=trial_fn,
-        desc=f"{len(configs)} agent(s), {sum(per_agent.values())} trial(s)",
-    ):
-        agent, t = todo[index]
-        ok_path = _results.trial_path(out, agent, t)
-        bad_path = _results.failure_path(out, agent, t)
-        if isinstance(outcome, TrialFailure):
-            _results.write_failure(bad_path, _to_failure(agent, t, seeds[(agent, t)], outcome))
-            ok_path.unlink(missing_ok=True)
-        else:
-            record = _to_record(agent, t, seeds[(agent, t)], outcome, dts[agent])
-            _results.write_trial(ok_path, record)
-            bad_path.unlink(missing_ok=True)
-
-    session = {
-        "started": started,
-        "finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        "wall_time_s": time.perf_counter() - t_start,
-        "trials_run": len(todo),
-        "trials_reused": n_reused,
-        "n_jobs": int(n_jobs),
-        "effective_n_jobs": effective_n_jobs(n_jobs, backend),
-        "backend": backend,
-        "scheduler": scheduler,
+    seeds = trial_seeds(root_seed, list(configs), max(per_agent.values()))
+    identities = {
+        (a, t): expected_identity(study, a, t, seeds[(a, t)])
+        for a in configs
+        for t in range(per_agent[a])
     }
-    failures = assemble_study(out, session=session)
+    # One writer: the check of the directory and every write after it, under one lock.
+    with _results.directory_lock(out, "flexhdp"):
+        prepare_out_dir(out, study)
+        # A study killed while writing leaves a temporary file behind; it is never a result.
+        _results.remove_temp_files(out)
+        todo, n_reused = _plan(out, identities, retry_failed)
+        tasks = [(configs[a], seeds[(a, t)], record_episodes(configs[a])) for a, t in todo]
+        for index, outcome in map_trials(
+            tasks,
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler=scheduler,
+            progress=progress,
+            trial_fn=trial_fn,
+            desc=f"{len(configs)} agent(s), {sum(per_agent.values())} trial(s)",
+        ):
+            _write_outcome(out, identities[todo[index]], outcome, dts)
+        session = {
+            "started": started,
+            "finished": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "wall_time_s": time.perf_counter() - t_start,
+            "trials_run": len(todo),
+            "trials_reused": n_reused,
+            "n_jobs": int(n_jobs),
+            "effective_n_jobs": effective_n_jobs(n_jobs, backend),
+            "backend": backend,
+            "scheduler": scheduler,
+        }
+        failures = assemble_study(out, session=session)
     return StudySummary(
         out_dir=out,
         agents=tuple(configs),
-        trials=most,
+        trials=max(per_agent.values()),
         n_run=len(todo),
         n_reused=n_reused,
         failures=tuple(failures),
         wall_time=time.perf_counter() - t_start,
         agent_trials=per_agent,
     )
+
+
+def _plan(
+    out: Path, identities: Mapping[tuple[str, int], TrialIdentity], retry_failed: bool
+) -> tuple[list[tuple[str, int]], int]:
+    """The trials to run, and how many finished ones are reused (each file's identity checked;
+    one warning for the files older than the identity)."""
+    todo: list[tuple[str, int]] = []
+    legacy = 0
+    for (agent, t), identity in identities.items():
+        state, old = trial_state(out, agent, t, identity)
+        if state is None or (state == "failed" and retry_failed):
+            todo.append((agent, t))
+        else:
+            legacy += old
+    if legacy:
+        warnings.warn(
+            f"{legacy} trial file(s) in '{out}' predate format {_results.TRIAL_FORMAT_VERSION} "
+            "and record no configuration fingerprint; they were reused on their agent, trial, "
+            "seed and episode count, and the directory's config.toml vouches for the rest.",
+            LegacyTrialFileWarning,
+            stacklevel=3,
+        )
+    return todo, len(identities) - len(todo)
+
+
+def _write_outcome(
+    out: Path, identity: TrialIdentity, outcome: Any, dts: Mapping[str, float]
+) -> None:
+    """Write a finished trial's file (and remove the other kind's, from an earlier run)."""
+    agent, t = identity.agent, identity.trial
+    ok_path = _results.trial_path(out, agent, t)
+    bad_path = _results.failure_path(out, agent, t)
+    if isinstance(outcome, TrialFailure):
+        _results.write_failure(bad_path, _to_failure(identity, outcome))
+        ok_path.unlink(missing_ok=True)
+    else:
+        _results.write_trial(ok_path, _to_record(identity, outcome, dts[agent]))
+        bad_path.unlink(missing_ok=True)
 
 
 def _agent_trials(trials: object, configs: Mapping[str, ExperimentConfig]) -> dict[str, int]:

@@ -26,7 +26,9 @@ the complete new one, never a partial file.
 
 The modules: :mod:`~flexhdp.results.layout` (the names above), :mod:`~flexhdp.results.files`
 (atomic writing, JSON, the errors of a damaged file), :mod:`~flexhdp.results.trials` (one file
-per trial), :mod:`~flexhdp.results.curves`, :mod:`~flexhdp.results.flights` (flight statistics
+per trial) with :mod:`~flexhdp.results.identity` (the study trial a file was made for),
+:mod:`~flexhdp.results.lock` (one writer per directory), :mod:`~flexhdp.results.curves`,
+:mod:`~flexhdp.results.flights` (flight statistics
 and trajectories) and :mod:`~flexhdp.results.study_files` (``config.toml``, ``bounds.json``).
 The software and machine recorded in ``manifest.json`` come from :mod:`flexhdp.provenance`.
 """
@@ -59,6 +61,7 @@ from flexhdp.results.flights import (
     write_flight_stats,
     write_trajectories,
 )
+from flexhdp.results.identity import TRIAL_FORMAT_VERSION, TrialIdentity
 from flexhdp.results.layout import (
     BOUNDS,
     CONFIG,
@@ -70,6 +73,12 @@ from flexhdp.results.layout import (
     REPORT,
     TRAJECTORIES,
     TRIALS_DIR,
+)
+from flexhdp.results.lock import (
+    LOCK_FILE,
+    DirectoryLockedError,
+    StaleLockWarning,
+    directory_lock,
 )
 from flexhdp.results.study_files import (
     read_bounds,
@@ -97,22 +106,28 @@ __all__ = [
     "DECISION_COLUMNS",
     "FIGURES_DIR",
     "FLIGHT_STATS",
+    "LOCK_FILE",
     "MANIFEST",
     "REPORT",
     "TEMP_FILE",
     "TRAJECTORIES",
     "TRIALS_DIR",
+    "TRIAL_FORMAT_VERSION",
     "Curves",
     "DamagedFileWarning",
+    "DirectoryLockedError",
     "FailureRecord",
     "Flight",
     "ResultsFileError",
+    "StaleLockWarning",
+    "TrialIdentity",
     "TrialRecord",
     "active_at",
     "active_label",
     "active_names",
     "atomic_write",
     "atomic_write_text",
+    "directory_lock",
     "environment_info",
     "failure_path",
     "read_bounds",

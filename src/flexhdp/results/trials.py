@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp.results.files import atomic_write, read_json, reader, write_json
+from flexhdp.results.identity import TRIAL_FORMAT_VERSION, TrialIdentity
 from flexhdp.results.layout import TRIALS_DIR
 
 __all__ = [
@@ -31,8 +32,6 @@ __all__ = [
     "write_failure",
     "write_trial",
 ]
-
-_FORMAT_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -73,6 +72,15 @@ class TrialRecord:
     decisions : tuple of dict
         The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
         DECISION_FIELDS`); empty for a scripted curriculum and in older files.
+    episodes : int, optional
+        Episodes the study ran the trial for; None (the default): the length of ``returns``,
+        and in the files of format 1.
+    fingerprint : str, optional
+        Fingerprint of the agent's configuration in its study; None in the files of format 1
+        and in records not made by a study.
+    format_version : int
+        Format of the file it was read from (:data:`~flexhdp.results.identity.
+        TRIAL_FORMAT_VERSION` for a record made now).
     """
 
     agent: str
@@ -90,10 +98,26 @@ class TrialRecord:
     dt: float = float("nan")
     greedy_returns: np.ndarray = None  # type: ignore[assignment]  # NaN, set in __post_init__
     decisions: tuple[dict[str, Any], ...] = ()
+    episodes: int | None = None
+    fingerprint: str | None = None
+    format_version: int = TRIAL_FORMAT_VERSION
 
     def __post_init__(self) -> None:
         if self.greedy_returns is None:
             object.__setattr__(self, "greedy_returns", np.full(self.returns.shape, np.nan))
+
+    @property
+    def identity(self) -> TrialIdentity:
+        """The study trial this record was made for."""
+        return TrialIdentity(
+            agent=self.agent,
+            trial=int(self.trial),
+            seed_entropy=int(self.seed_entropy),
+            spawn_key=tuple(int(k) for k in self.spawn_key),
+            episodes=self.n_episodes if self.episodes is None else int(self.episodes),
+            fingerprint=self.fingerprint,
+            format_version=self.format_version,
+        )
 
     @property
     def n_episodes(self) -> int:
@@ -117,6 +141,8 @@ class FailureRecord:
         Formatted traceback from the worker ("" when there is none).
     wall_time : float
         Seconds spent before the failure.
+    episodes, fingerprint, format_version
+        As in :class:`TrialRecord` (``episodes`` None: not recorded, in files of format 1).
     """
 
     agent: str
@@ -127,6 +153,22 @@ class FailureRecord:
     message: str
     traceback: str = ""
     wall_time: float = float("nan")
+    episodes: int | None = None
+    fingerprint: str | None = None
+    format_version: int = TRIAL_FORMAT_VERSION
+
+    @property
+    def identity(self) -> TrialIdentity:
+        """The study trial this record was made for."""
+        return TrialIdentity(
+            agent=self.agent,
+            trial=int(self.trial),
+            seed_entropy=int(self.seed_entropy),
+            spawn_key=tuple(int(k) for k in self.spawn_key),
+            episodes=None if self.episodes is None else int(self.episodes),
+            fingerprint=self.fingerprint,
+            format_version=self.format_version,
+        )
 
 
 def trial_path(out_dir: str | os.PathLike[str], agent: str, trial: int) -> Path:
@@ -142,11 +184,7 @@ def failure_path(out_dir: str | os.PathLike[str], agent: str, trial: int) -> Pat
 def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
     """Write a :class:`TrialRecord` as a compressed ``.npz``, atomically."""
     meta = {
-        "format_version": _FORMAT_VERSION,
-        "agent": record.agent,
-        "trial": int(record.trial),
-        "seed_entropy": int(record.seed_entropy),
-        "spawn_key": [int(k) for k in record.spawn_key],
+        **_identity_fields(record.identity),
         "state_names": list(record.state_names),
         "action_names": list(record.action_names),
         "dt": float(record.dt),
@@ -212,6 +250,7 @@ def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
             action_names=tuple(meta["action_names"]),
             dt=float(meta["dt"]),
             decisions=tuple(meta.get("decisions", ())),
+            **_recorded_identity(meta),
         )
 
 
@@ -220,11 +259,7 @@ def write_failure(path: str | os.PathLike[str], record: FailureRecord) -> None:
     write_json(
         path,
         {
-            "format_version": _FORMAT_VERSION,
-            "agent": record.agent,
-            "trial": int(record.trial),
-            "seed_entropy": int(record.seed_entropy),
-            "spawn_key": [int(k) for k in record.spawn_key],
+            **_identity_fields(record.identity),
             "error_type": record.error_type,
             "message": record.message,
             "traceback": record.traceback,
@@ -246,4 +281,33 @@ def read_failure(path: str | os.PathLike[str]) -> FailureRecord:
         message=d["message"],
         traceback=d.get("traceback", ""),
         wall_time=float(d.get("wall_time", float("nan"))),
+        **_recorded_identity(d),
     )
+
+
+def _identity_fields(identity: TrialIdentity) -> dict[str, Any]:
+    """A trial file's identity fields, written now in :data:`TRIAL_FORMAT_VERSION`."""
+    fields: dict[str, Any] = {
+        "format_version": TRIAL_FORMAT_VERSION,
+        "agent": identity.agent,
+        "trial": identity.trial,
+        "seed_entropy": identity.seed_entropy,
+        "spawn_key": list(identity.spawn_key),
+    }
+    # A field not known is left out, as format 1 left it out.
+    if identity.episodes is not None:
+        fields["episodes"] = identity.episodes
+    if identity.fingerprint is not None:
+        fields["fingerprint"] = identity.fingerprint
+    return fields
+
+
+def _recorded_identity(meta: dict[str, Any]) -> dict[str, Any]:
+    """The identity fields beyond agent, trial and seed that a file records (format 1: none)."""
+    episodes = meta.get("episodes")
+    fingerprint = meta.get("fingerprint")
+    return {
+        "episodes": None if episodes is None else int(episodes),
+        "fingerprint": None if fingerprint is None else str(fingerprint),
+        "format_version": int(meta.get("format_version", 1)),
+    }
