@@ -7,7 +7,9 @@ directory without ``config.toml`` and ``curves.csv`` is refused as bad input.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -15,17 +17,16 @@ from flexhdp import comparison
 from flexhdp import results as _results
 from flexhdp.argtypes import float_between, int_at_least
 from flexhdp.errors import EXIT_DIFFER, InputError
-from flexhdp.experiment import assemble_study
+from flexhdp.experiment import assemble_study, check_run, check_study_files
 from flexhdp.paper import PAPER_YLIM
 
 __all__ = ["add_compare", "add_plot", "add_report", "print_headline", "require_results"]
 
 
-def require_results(
-    path: Path, names: tuple[str, ...] = (_results.CONFIG, _results.CURVES)
-) -> None:
-    """Refuse a directory that lacks one of the study files ``names`` (an :class:`InputError`)."""
-    for name in names:
+def require_results(path: Path, names: tuple[str, ...] | None = None) -> None:
+    """Refuse a directory that lacks one of the study files ``names`` (an :class:`InputError`;
+    default: ``config.toml`` and ``curves.csv``)."""
+    for name in names or (_results.CONFIG, _results.CURVES):
         if not (path / name).is_file():
             hint = ""
             if name == _results.CURVES and (path / _results.TRIALS_DIR).is_dir():
@@ -66,6 +67,13 @@ def add_threshold(p: argparse.ArgumentParser) -> None:
 def thresholds_of(args: argparse.Namespace) -> tuple[float, ...] | None:
     """The thresholds given, or None for the report's defaults (``DEFAULT_THRESHOLDS``)."""
     return tuple(args.threshold) if args.threshold else None
+
+
+def _locked(path: Path, command: str) -> Any:
+    """The results directory's lock, refused as bad input while another run holds it."""
+    if not path.is_dir():
+        return contextlib.nullcontext()  # require_results names what is wrong
+    return _results.directory_lock(path, f"flexhdp {command}")
 
 
 def add_plot(sub: Any) -> None:
@@ -112,7 +120,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if bad or not formats:
         raise InputError(f"--formats must list png, pdf or svg. Got {args.formats!r} instead.")
     ylim = None if args.auto_ylim else tuple(args.ylim)
-    paths = plot_study(args.results, ylim=ylim, formats=formats, animations=not args.no_animations)
+    with _locked(args.results, "plot"):
+        check_study_files(args.results)
+        paths = plot_study(
+            args.results, ylim=ylim, formats=formats, animations=not args.no_animations
+        )
     for path in paths:
         print(path)
     return 0
@@ -146,13 +158,19 @@ def _cmd_report(args: argparse.Namespace) -> int:
     # Deferred: flexhdp.report imports scipy.optimize and the compiled plants (about 2 s).
     from flexhdp.report import write_report
 
-    if args.assemble:
-        require_results(args.results, (_results.CONFIG,))
-        assemble_study(args.results)
-    require_results(args.results)
     thresholds = thresholds_of(args)
-    path = write_report(args.results, thresholds=thresholds, bounds=not args.no_bounds)
-    print_headline(args.results, thresholds)
+    try:
+        check_run(thresholds=thresholds, owner="flexhdp report")
+    except (ValueError, TypeError) as exc:
+        raise InputError(str(exc)) from exc
+    require_results(args.results, (_results.CONFIG,) if args.assemble else None)
+    with _locked(args.results, "report"):
+        if args.assemble:
+            assemble_study(args.results)
+        require_results(args.results)
+        check_study_files(args.results)
+        path = write_report(args.results, thresholds=thresholds, bounds=not args.no_bounds)
+        print_headline(args.results, thresholds)
     print(f"report: {path}")
     return 0
 
@@ -163,13 +181,17 @@ def add_compare(sub: Any) -> None:
         "compare",
         help="whether two results directories agree, agent by agent",
         description="Compare the learning curves of two results directories (e.g. the "
-        "committed study and a rerun), per agent present in both: the final-episode return "
-        "and the mean of the last 10 episodes of each trial, by a two-sided Mann-Whitney U "
-        "test, Holm-corrected over all agents and both metrics, with bootstrap intervals of "
-        "the medians and of their difference; whether the returns are bit-identical; and the "
+        "committed study and a rerun), per agent present in both: the final-episode return, "
+        "the mean of the last 10 episodes and, where both measured it, the greedy return "
+        "after the final episode of each trial, by a two-sided Mann-Whitney U test, "
+        "Holm-corrected over all agents and metrics, with bootstrap intervals of the medians "
+        "and of their difference; whether the returns are bit-identical (at any number of "
+        "trials, also when there are too few for the test); and the "
         "recorded machine and package differences of the two manifests.",
-        epilog="Exit codes: 0 all agents agree, 4 some agent differs, 2 bad input (not a "
-        "results directory, no common agent, too few trials).",
+        epilog="Exit codes: 0 all agents agree (or, with too few trials for the test or with "
+        "--bits, are bit-identical), 4 some agent differs (is not bit-identical), 2 bad input "
+        "(not a results directory, no common agent), 3 a damaged results file (such as a "
+        "curves.csv that lacks trials the manifest counts).",
     )
     p.add_argument("dir_a", type=Path, metavar="DIR_A", help="a results directory")
     p.add_argument("dir_b", type=Path, metavar="DIR_B", help="another results directory")
@@ -196,12 +218,28 @@ def add_compare(sub: Any) -> None:
         "--seed", type=int_at_least(0), default=0, help="seed of the bootstrap (default 0)"
     )
     p.add_argument("--json", type=Path, metavar="PATH", help="also write the comparison as JSON")
+    p.add_argument(
+        "--bits",
+        action="store_true",
+        help="only check whether the returns are bit-identical, at any number of trials "
+        "(exit 0 identical, 4 not); without it a study with too few trials for the test gets "
+        "this check alone",
+    )
     p.set_defaults(func=_cmd_compare)
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     for path in (args.dir_a, args.dir_b):
         require_results(path)
+        check_study_files(path)  # a curves.csv cut at a row boundary is a damaged file too
+    if args.dir_a.resolve() == args.dir_b.resolve():
+        print(
+            f"flexhdp compare: warning: '{args.dir_a}' and '{args.dir_b}' are the same "
+            "directory; they agree (and are bit-identical) by construction.",
+            file=sys.stderr,
+        )
+    if args.bits:
+        return _compare_bits(args, None)
     try:
         result = comparison.compare_directories(
             args.dir_a,
@@ -211,6 +249,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             n_resamples=args.resamples,
             seed=args.seed,
         )
+    except comparison.TooFewTrialsError as exc:
+        return _compare_bits(args, str(exc))
     except comparison.ComparisonError as exc:
         raise InputError(str(exc)) from exc
     print(comparison.format_comparison(result))
@@ -218,3 +258,37 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _results.write_json(args.json, result.to_dict())  # an OSError exits 3, as elsewhere
         print(f"json: {args.json}")
     return 0 if result.verdict == "agree" else EXIT_DIFFER
+
+
+def _compare_bits(args: argparse.Namespace, why: str | None) -> int:
+    """The bit-identity check alone: exit 0 when every common agent is identical, else 4."""
+    agents, only_a, only_b = comparison.compare_bits(args.dir_a, args.dir_b)
+    if not agents:
+        raise InputError(
+            f"'{args.dir_a}' and '{args.dir_b}' have no agent in common: nothing to compare."
+        )
+    print(f"A: {args.dir_a}")
+    print(f"B: {args.dir_b}")
+    if why is not None:
+        print(f"No statistical test: {why}")
+    print("Bit identity of the training and greedy returns of every trial:")
+    for line in comparison.format_bits(agents):
+        print(f"  {line}")
+    for side, names in (("A", only_a), ("B", only_b)):
+        if names:
+            print(f"  only in {side} (not compared): {', '.join(names)}")
+    same = all(b.identical for b in agents)
+    if args.json is not None:
+        _results.write_json(
+            args.json,
+            {
+                "dir_a": str(args.dir_a),
+                "dir_b": str(args.dir_b),
+                "test": None,
+                "reason": why,
+                "verdict": "identical" if same else "not identical",
+                "agents": {b.agent: {**vars(b), "identical": b.identical} for b in agents},
+            },
+        )
+        print(f"json: {args.json}")
+    return 0 if same else EXIT_DIFFER

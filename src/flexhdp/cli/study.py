@@ -19,9 +19,16 @@ from typing import Any
 from flexhdp import results as _results
 from flexhdp.argtypes import int_at_least, jobs
 from flexhdp.cli.results import add_threshold, print_headline, thresholds_of
-from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
+from flexhdp.config import (
+    ExperimentConfig,
+    apply_overrides,
+    config_to_dict,
+    learner_table,
+    list_presets,
+    load_config,
+)
 from flexhdp.errors import InputError
-from flexhdp.experiment import StudySummary, run_study
+from flexhdp.experiment import StudySummary, check_run, run_study
 
 __all__ = [
     "BASELINE_PRESETS",
@@ -105,12 +112,26 @@ def _add_run_options(p: argparse.ArgumentParser, *, default_trials: str) -> None
 def _load(
     names: Sequence[str], overrides: Sequence[str], episodes: int | None
 ) -> dict[str, ExperimentConfig]:
-    """Load and override configurations; every error becomes an :class:`InputError`."""
+    """Load and override configurations; every error becomes an :class:`InputError`.
+
+    In a study of MLAC agents and baselines, an override inside a learner's table (``agent.``,
+    ``curriculum.``, ``baseline.``) applies to the configurations that have that table; one
+    that no configuration has is refused by the first.
+    """
+    try:
+        loaded = [load_config(name) for name in names]
+    except (ValueError, TypeError) as exc:
+        raise InputError(str(exc)) from exc
+    held = [set(config_to_dict(cfg)) for cfg in loaded]
     configs: dict[str, ExperimentConfig] = {}
-    for name in names:
+    for cfg, tables in zip(loaded, held, strict=True):
+        mine = [
+            o
+            for o in overrides
+            if learner_table(o) in (None, *tables) or not any(learner_table(o) in h for h in held)
+        ]
         try:
-            cfg = load_config(name)
-            extra = [*overrides, f"episodes={episodes}"] if episodes is not None else overrides
+            extra = [*mine, f"episodes={episodes}"] if episodes is not None else mine
             cfg = apply_overrides(cfg, extra)
         except (ValueError, TypeError) as exc:
             raise InputError(str(exc)) from exc
@@ -142,6 +163,22 @@ def _run(
     trials: int | dict[str, int],
     seed: int,
 ) -> int:
+    """Run the study, then its figures and report, holding the directory's lock throughout."""
+    try:
+        lock = _results.directory_lock(out, f"flexhdp {args.command}")
+        with lock:
+            return _run_locked(args, configs, out, trials, seed)
+    except _results.DirectoryLockedError as exc:
+        raise InputError(str(exc)) from exc
+
+
+def _run_locked(
+    args: argparse.Namespace,
+    configs: dict[str, ExperimentConfig],
+    out: Path,
+    trials: int | dict[str, int],
+    seed: int,
+) -> int:
     # Deferred: matplotlib, scipy.optimize and the compiled plants (about 2 s), which
     # `--no-report` never needs.
     from flexhdp.plotting import plot_study
@@ -150,6 +187,12 @@ def _run(
     backend = "dask" if args.scheduler else "loky"
     if args.scheduler and importlib.util.find_spec("distributed") is None:
         raise InputError("--scheduler needs dask.distributed: pip install 'flexhdp[dask]'")
+    if not args.no_report:
+        # the report's checks, before the trials (the study's own are in run_study)
+        try:
+            check_run(thresholds=thresholds_of(args), owner=f"flexhdp {args.command}")
+        except (ValueError, TypeError) as exc:
+            raise InputError(str(exc)) from exc
     summary = _study(
         configs,
         out,
@@ -166,6 +209,7 @@ def _run(
         f"{summary.n_run} trial(s) run, {summary.n_reused} reused, in {summary.wall_time:.1f} s",
     )
     if args.no_report:
+        _print_failures(summary)
         return summary.exit_code
     _say(args, "reference returns (do nothing, PD, optimal control) ...")
     compute_bounds(out)
@@ -175,11 +219,16 @@ def _run(
     report = write_report(out, thresholds=thresholds_of(args))
     print_headline(out, thresholds_of(args))
     print(f"report: {report}")
+    _print_failures(summary)
+    return summary.exit_code
+
+
+def _print_failures(summary: StudySummary) -> None:
+    """List the failed trials of the study on stderr (with or without a report)."""
     if summary.failures:
         print(f"{len(summary.failures)} trial(s) failed:", file=sys.stderr)
         for f in summary.failures:
             print(f"  {f.agent} trial {f.trial}: {f.error_type}: {f.message}", file=sys.stderr)
-    return summary.exit_code
 
 
 def _say(args: argparse.Namespace, text: str) -> None:
@@ -229,6 +278,14 @@ def add_reproduce(sub: Any) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     baselines = [] if args.baselines is None else list(args.baselines or BASELINE_PRESETS)
     configs = _load([args.sfa, args.ffa, *baselines], args.overrides, args.episodes)
+    slots = (("--sfa", args.sfa), ("--ffa", args.ffa))
+    for (option, given), cfg in zip(slots, list(configs.values())[: len(slots)], strict=True):
+        if cfg.baseline is not None:
+            raise InputError(
+                f"{option} must name an MLAC agent (a configuration with [agent] and "
+                f"[curriculum]). Got {given!r} instead, a Stable-Baselines3 baseline: give it "
+                "with --baselines."
+            )
     seed = args.seed if args.seed is not None else next(iter(configs.values())).seed
     trials: int | dict[str, int] = args.trials or {
         name: REPRODUCE_TRIALS if i < len(PAPER_PRESETS) else cfg.trials

@@ -82,10 +82,13 @@ Modules
     :func:`format_comparison`, the text ``flexhdp compare`` prints.
 """
 
+from flexhdp.comparison.bits import BitIdentity, compare_bits, format_bits
 from flexhdp.comparison.directories import (
     AgentComparison,
     ComparisonError,
     StudyComparison,
+    TooFewTrialsError,
+    UnreadableFileWarning,
     compare_directories,
 )
 from flexhdp.comparison.manifests import provenance_differences
@@ -113,12 +116,17 @@ __all__ = [
     "LAST_EPISODES",
     "METRICS",
     "AgentComparison",
+    "BitIdentity",
     "ComparisonError",
     "Interval",
     "SampleComparison",
     "StudyComparison",
+    "TooFewTrialsError",
+    "UnreadableFileWarning",
+    "compare_bits",
     "compare_directories",
     "compare_samples",
+    "format_bits",
     "format_comparison",
     "holm",
     "identical_trials",

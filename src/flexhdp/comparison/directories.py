@@ -13,6 +13,7 @@ the bit-identity of the common trials and the configuration and provenance diffe
 from __future__ import annotations
 
 import os
+import warnings
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,11 +53,27 @@ from flexhdp.results import (
     read_study_config,
 )
 
-__all__ = ["AgentComparison", "ComparisonError", "StudyComparison", "compare_directories"]
+__all__ = [
+    "AgentComparison",
+    "ComparisonError",
+    "StudyComparison",
+    "TooFewTrialsError",
+    "UnreadableFileWarning",
+    "compare_directories",
+]
 
 
 class ComparisonError(ValueError):
     """The directories cannot be compared (not results, no common agent, too few trials)."""
+
+
+class TooFewTrialsError(ComparisonError):
+    """An agent has too few trials for the test; :func:`~flexhdp.comparison.compare_bits`
+    still says whether the two are bit-identical."""
+
+
+class UnreadableFileWarning(UserWarning):
+    """A ``config.toml`` or ``manifest.json`` of a compared directory could not be read."""
 
 
 @dataclass(frozen=True)
@@ -208,9 +225,17 @@ def _read_curves(path: Path) -> Curves:
 
 
 def _read_optional(path: Path, reader: Any) -> dict[str, Any] | None:
+    if not path.is_file():
+        return None  # an absent file only loses the lines that would come from it
     try:
         data = reader(path)
-    except Exception:  # an absent, older or damaged file only loses the extra lines
+    except (OSError, ValueError) as exc:  # ResultsFileError included
+        warnings.warn(
+            f"'{path}' cannot be read ({exc}); what it records is left out of the comparison "
+            "(shown as not recorded).",
+            UnreadableFileWarning,
+            stacklevel=3,
+        )
         return None
     return data if isinstance(data, dict) else None
 
@@ -285,7 +310,7 @@ def compare_directories(
             )
         best = min_attainable_p(ra.shape[0], rb.shape[0])
         if best > alpha / n_tests:
-            raise ComparisonError(
+            raise TooFewTrialsError(
                 f"Agent {agent!r} has {ra.shape[0]} trial(s) in '{a}' and {rb.shape[0]} in "
                 f"'{b}': too few to test. The smallest p-value the Mann-Whitney test can give "
                 f"with these is {best:.2g}, above Holm's first level alpha / {n_tests} = "

@@ -31,7 +31,7 @@ from flexhdp.config.auto_curriculum import ASSESSMENTS, AutoCurriculumConfig
 from flexhdp.config.baseline import ALGORITHMS, NOISE_KINDS, ActionNoiseConfig, BaselineConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
-from flexhdp.config.overrides import apply_overrides, lookup
+from flexhdp.config.overrides import apply_overrides, learner_table, lookup
 from flexhdp.config.presets import list_presets, load_config
 from flexhdp.config.schema import (
     MEMORY_NAMES,
@@ -64,6 +64,7 @@ __all__ = [
     "apply_overrides",
     "config_from_dict",
     "config_to_dict",
+    "learner_table",
     "list_presets",
     "load_config",
     "lookup",

@@ -21,7 +21,11 @@ from flexhdp.config._ranges import fields_by_key, table_keys
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.serialization import config_from_dict, config_to_dict
 
-__all__ = ["apply_overrides", "lookup"]
+__all__ = ["LEARNER_TABLES", "apply_overrides", "learner_table", "lookup"]
+
+#: The tables of which a configuration holds either the first two (an MLAC agent) or the last
+#: (a Stable-Baselines3 baseline).
+LEARNER_TABLES = ("agent", "curriculum", "baseline")
 
 _ABSENT: Any = object()
 """The value at a dotted key that the configuration does not hold (a table entry it lacks)."""
@@ -132,6 +136,17 @@ class _Bare(str):
     str) is expected."""
 
 
+def learner_table(item: str) -> str | None:
+    """The learner table an override ``key=value`` sets inside (``agent.lambda=...``: agent),
+    or None (a key outside them, or the whole table at once)."""
+    keys = item.split("=", 1)[0].strip().split(".")
+    return keys[0] if len(keys) > 1 and keys[0] in LEARNER_TABLES else None
+
+
+def _learner(data: dict[str, Any]) -> str:
+    return "a Stable-Baselines3 baseline" if "baseline" in data else "an MLAC agent"
+
+
 def apply_overrides(cfg: ExperimentConfig, overrides: Iterable[str]) -> ExperimentConfig:
     """Return ``cfg`` with dotted-key overrides applied, e.g. ``"agent.actor.k=30"``.
 
@@ -176,6 +191,15 @@ def apply_overrides(cfg: ExperimentConfig, overrides: Iterable[str]) -> Experime
         dotted, raw = item.split("=", 1)
         dotted = dotted.strip()
         keys = _split_key(dotted, item)
+        table = learner_table(item)
+        if table is not None and table not in data:
+            # Otherwise the new table would be built from this one key, and its first
+            # required key reported missing: a message about a key nobody gave.
+            raise ValueError(
+                f"The override {item!r} sets a key of [{table}], which configuration "
+                f"{cfg.name!r} does not have: it is {_learner(data)}, whose tables are "
+                f"{', '.join(f'[{t}]' for t in LEARNER_TABLES if t in data)}."
+            )
         value = _parse_literal(raw.strip())
         tp, _ = _walk(keys, dotted, data, must_exist=False)
         if isinstance(value, _Bare):

@@ -23,7 +23,9 @@ runs such studies:
 
 from flexhdp.experiment.assembly import assemble_study, choose_flight
 from flexhdp.experiment.directory import StudyMismatchError, agent_trials, study_fingerprint
+from flexhdp.experiment.integrity import check_study_files
 from flexhdp.experiment.parallel import BACKENDS, TrialFailure, map_trials
+from flexhdp.experiment.preflight import check_run
 from flexhdp.experiment.seeds import SEED_SCHEME, agent_seed_key, trial_seeds
 from flexhdp.experiment.study import StudySummary, run_study
 
@@ -36,6 +38,8 @@ __all__ = [
     "agent_seed_key",
     "agent_trials",
     "assemble_study",
+    "check_run",
+    "check_study_files",
     "choose_flight",
     "map_trials",
     "run_study",

@@ -100,13 +100,14 @@ def _read_trials(
         for t in range(trials[agent]):
             ok = _results.trial_path(out, agent, t)
             bad = _results.failure_path(out, agent, t)
+            record: TrialRecord | FailureRecord
             if ok.is_file():
-                path: Path = ok
-                record: TrialRecord | FailureRecord = _results.read_trial(ok)
+                path, record = ok, _results.read_trial(ok)
                 records[agent].append(record)
             elif bad.is_file():
-                path, record = bad, _results.read_failure(bad)
-                failures.append(record)
+                path, failure = bad, _results.read_failure(bad)
+                failures.append(failure)
+                record = failure
             else:
                 missing.append(f"{agent}/{t}")
                 continue
@@ -218,16 +219,16 @@ def assemble_study(
             "succeeded": sum(len(v) for v in records.values()),
             "failed": len(failures),
             "missing": len(missing),
-            # per agent, what report and plot check curves.csv against
-            "agents": {
-                a: {
-                    "expected": trials[a],
-                    "succeeded": len(records[a]),
-                    "failed": sum(f.agent == a for f in failures),
-                    "missing": sum(m.startswith(f"{a}/") for m in missing),
-                }
-                for a in agents
-            },
+        },
+        # per agent: what report, plot and compare check curves.csv against
+        "agent_counts": {
+            a: {
+                "expected": trials[a],
+                "succeeded": len(records[a]),
+                "failed": sum(f.agent == a for f in failures),
+                "missing": sum(m.startswith(f"{a}/") for m in missing),
+            }
+            for a in agents
         },
         "failures": [
             {

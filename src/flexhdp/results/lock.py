@@ -9,7 +9,9 @@ a lock file left by a killed run is stale by construction: the next run takes it
 :class:`StaleLockWarning` naming the dead holder. A second run while the holder lives is
 refused with :class:`DirectoryLockedError`, which names the holder's PID.
 
-On a system without ``fcntl`` (Windows) no lock is taken.
+A command that runs a study and then writes its report holds the lock across both; the study
+runner's own :func:`directory_lock` inside it is then a no-op (the lock is re-entrant within a
+process). On a system without ``fcntl`` (Windows) no lock is taken.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ __all__ = ["LOCK_FILE", "DirectoryLockedError", "StaleLockWarning", "directory_l
 
 #: Name of the lock file inside a results directory.
 LOCK_FILE = ".flexhdp.lock"
+
+# The directories this process holds the lock of, and how deep: a nested call is a no-op.
+_HELD: dict[Path, int] = {}
 
 
 class DirectoryLockedError(ValueError):
@@ -89,14 +94,24 @@ def directory_lock(out_dir: str | os.PathLike[str], owner: str = "flexhdp") -> I
         When a lock file of a run that no longer holds it was found and taken over.
     """
     out = Path(out_dir)
-    if fcntl is None:  # pragma: no cover - Windows
-        yield
+    key = out.resolve()
+    if fcntl is None or key in _HELD:
+        _HELD[key] = _HELD.get(key, 0) + 1
+        try:
+            yield
+        finally:
+            _HELD[key] -= 1
+            if not _HELD[key]:
+                del _HELD[key]
         return
     created = not out.exists()
-    if out.exists() and not out.is_dir():
-        yield  # the caller's own check names this case
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        # Not a directory, or one that cannot be made: nothing can be written there, and the
+        # caller's own check or first write names the case.
+        yield
         return
-    out.mkdir(parents=True, exist_ok=True)
     path = out / LOCK_FILE
     left = path.is_file() and path.stat().st_size > 0
     try:
@@ -118,8 +133,10 @@ def directory_lock(out_dir: str | os.PathLike[str], owner: str = "flexhdp") -> I
         started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()} {started}\n".encode())
+        _HELD[key] = 1
         yield
     finally:
+        _HELD.pop(key, None)
         # Removed before the unlock: a run that opened it meanwhile sees another inode and
         # retries on a fresh file (see _open_locked).
         with contextlib.suppress(OSError):
