@@ -15,6 +15,7 @@ from typing import Any
 from flexhdp.argtypes import int_at_least, jobs
 from flexhdp.config import ExperimentConfig, apply_overrides, load_config
 from flexhdp.errors import InputError
+from flexhdp.results import ResultsFileError, directory_lock
 from flexhdp.tuning import (
     WARPS,
     AgentSetup,
@@ -170,6 +171,27 @@ def _space(name: str, config: ExperimentConfig, given: str | None) -> SearchSpac
     return space
 
 
+def _tune(
+    protocol: str, setups: dict[str, AgentSetup], out: Path, common: dict[str, Any]
+) -> dict[str, Any]:
+    """Tune under the output directory's lock; bad input (raised before the first trial of
+    any agent and before any file) as an :class:`InputError`, a damaged history as itself."""
+    try:
+        with directory_lock(out, "flexhdp tune"):
+            if protocol == "fair":
+                return tune_fair(setups, out, **common)
+            name, setup = next(iter(setups.items()))
+            return {
+                name: tune_config(
+                    setup.config, setup.space, out, export_config=setup.export_config, **common
+                )
+            }
+    except ResultsFileError:
+        raise  # a file error (exit 3), though a ValueError
+    except (ValueError, TypeError) as exc:  # DirectoryLockedError included
+        raise InputError(str(exc)) from exc
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``flexhdp tune``; returns 0, or 1 when every evaluation failed.
 
@@ -235,19 +257,7 @@ def run(args: argparse.Namespace) -> int:
         "scheduler": args.scheduler,
         "log": log,
     }
-    try:
-        if args.protocol == "fair":
-            results = tune_fair(setups, out, **common)
-        else:
-            name, setup = next(iter(setups.items()))
-            results = {
-                name: tune_config(
-                    setup.config, setup.space, out, export_config=setup.export_config, **common
-                )
-            }
-    except (ValueError, TypeError) as exc:
-        # Mismatching history, bad space: raised before the first trial of the affected agent.
-        raise InputError(str(exc)) from exc
+    results = _tune(args.protocol, setups, out, common)
     for name, result in results.items():
         where = result.out_dir if args.protocol == "single" else out / name
         if result.best is None:

@@ -114,9 +114,12 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[Any
             os.fsync(handle.fileno())
         os.chmod(tmp_name, _default_mode())
         os.replace(tmp_name, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp_name)
+        if isinstance(exc, OSError) and exc.filename is None and exc.errno is not None:
+            # A write, flush or fsync error (a full disk) names no file: name the target.
+            raise type(exc)(exc.errno, exc.strerror, str(target)) from exc
         raise
 
 

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from flexhdp.results import atomic_write_text
+from flexhdp.results import ResultsFileError, atomic_write_text
 from flexhdp.tuning.space import Value
 
 __all__ = ["EvaluationRecord", "TuningHistory", "TuningResult", "fingerprint"]
@@ -153,7 +153,9 @@ class TuningHistory:
     Raises
     ------
     ValueError
-        If the file exists with a different fingerprint, or is not a tuning history.
+        If the file exists with a different fingerprint.
+    flexhdp.results.ResultsFileError
+        If the file is empty, truncated, damaged or not a tuning history.
     """
 
     def __init__(self, path: str | Path, settings: Mapping[str, Any]) -> None:
@@ -222,20 +224,7 @@ class TuningHistory:
         atomic_write_text(self.path, "\n".join(self._lines()) + "\n")
 
     def _load(self) -> None:
-        lines = [ln for ln in self.path.read_text(encoding="utf-8").splitlines() if ln.strip()]
-        if not lines:
-            raise ValueError(f"The tuning history {self.path} is empty; remove it to start anew.")
-        try:
-            header = json.loads(lines[0])
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"The tuning history {self.path} is not JSON lines: {exc}") from exc
-        if not isinstance(header, dict) or header.get("kind") != "header":
-            raise ValueError(f"The file {self.path} is not a flexhdp tuning history.")
-        if header.get("format") != FORMAT_VERSION:
-            raise ValueError(
-                f"The tuning history {self.path} has format {header.get('format')!r}; "
-                f"this version reads format {FORMAT_VERSION}."
-            )
+        header, rows = self._read()
         if header.get("fingerprint") != self.fingerprint:
             differing = _differences(header.get("settings", {}), self.settings)
             raise ValueError(
@@ -243,14 +232,41 @@ class TuningHistory:
                 f"({', '.join(differing) or 'fingerprint'} differ). Use another --out directory, "
                 "or the same space, configuration, objective, trials and seed to resume it."
             )
-        for i, line in enumerate(lines[1:]):
-            record = EvaluationRecord.from_json(json.loads(line))
-            if record.index != i:
-                raise ValueError(
-                    f"The tuning history {self.path} is out of order at line {i + 2}: "
-                    f"expected evaluation {i}, got {record.index}."
+        self._records.extend(rows)
+
+    def _read(self) -> tuple[dict[str, Any], list[EvaluationRecord]]:
+        """The header and the records of the file; a damaged file is a ResultsFileError that
+        names it (a file error, not bad input: the settings may be right)."""
+        where = f"The tuning history '{self.path}'"
+        lines = [ln for ln in self.path.read_text(encoding="utf-8").splitlines() if ln.strip()]
+        if not lines:
+            raise ResultsFileError(f"{where} is empty; remove it to start anew.")
+        try:
+            header = json.loads(lines[0])
+            if not isinstance(header, dict) or header.get("kind") != "header":
+                raise ResultsFileError(f"{where} is not a flexhdp tuning history (no header).")
+            if header.get("format") != FORMAT_VERSION:
+                raise ResultsFileError(
+                    f"{where} has format {header.get('format')!r}; this version reads format "
+                    f"{FORMAT_VERSION}."
                 )
-            self._records.append(record)
+            rows = []
+            for i, line in enumerate(lines[1:]):
+                record = EvaluationRecord.from_json(json.loads(line))
+                if record.index != i:
+                    raise ResultsFileError(
+                        f"{where} is out of order at line {i + 2}: expected evaluation {i}, "
+                        f"got {record.index}."
+                    )
+                rows.append(record)
+        except ResultsFileError:
+            raise
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:  # JSONDecodeError too
+            raise ResultsFileError(
+                f"{where} is truncated or damaged ({type(exc).__name__}: {exc}); remove it, or "
+                "the lines after the last complete evaluation, to resume."
+            ) from exc
+        return header, rows
 
 
 def _differences(old: Any, new: Any, prefix: str = "") -> list[str]:

@@ -19,6 +19,7 @@ from flexhdp.tuning.convergence import plot_convergence
 from flexhdp.tuning.export import write_comparison
 from flexhdp.tuning.history import TuningHistory, TuningResult
 from flexhdp.tuning.objective import ObjectiveSpec
+from flexhdp.tuning.preflight import check_tuning
 from flexhdp.tuning.space import SearchSpace
 from flexhdp.tuning.tuner import HISTORY_FILE, tune_config, tuning_settings
 
@@ -100,7 +101,16 @@ def tune_fair(
     objective = objective if objective is not None else ObjectiveSpec()
     out = Path(out_dir)
     # Validate every space and every existing history before the first trial of any agent.
-    for name, setup in agents.items():
+    for i, (name, setup) in enumerate(agents.items()):
+        check_tuning(
+            setup.config,
+            setup.space,
+            objective,
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler=scheduler,
+            connect=i == 0,
+        )
         settings = tuning_settings(
             setup.config,
             setup.space,

@@ -31,6 +31,13 @@ def load_space(path: str | Path) -> SearchSpace:
     """
     p = Path(path)
     if p.suffix != ".toml" and not p.exists():
+        if str(path) not in list_default_spaces():
+            # Given by name: say what names there are, not that a space should be given.
+            raise FileNotFoundError(
+                "The 'space' parameter of tune must be a search-space TOML file (*.toml) or "
+                f"the name of a default space ({', '.join(list_default_spaces())}). Got "
+                f"{str(path)!r} instead, which is neither."
+            )
         return default_space(str(path))
     if not p.is_file():
         raise FileNotFoundError(f"The search-space file {str(path)!r} does not exist.")

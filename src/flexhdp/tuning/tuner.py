@@ -43,6 +43,7 @@ from flexhdp.tuning.optimiser import (
     propose_expected_improvement,
     propose_random,
 )
+from flexhdp.tuning.preflight import check_tuning
 from flexhdp.tuning.space import SearchSpace, Value
 
 __all__ = [
@@ -371,6 +372,16 @@ def tune_config(
     Returns
     -------
     TuningResult
+
+    Raises
+    ------
+    ValueError, TypeError
+        Before anything is trained or written: a space that does not fit ``config`` (at its
+        bounds, through :func:`~flexhdp.tuning.preflight.check_tuning`), an objective state the
+        environment lacks, bad execution settings, or a history of other settings in
+        ``out_dir``.
+    flexhdp.results.ResultsFileError
+        If the history in ``out_dir`` is damaged.
     """
     objective = objective if objective is not None else ObjectiveSpec()
     settings = tuning_settings(
@@ -386,6 +397,8 @@ def tune_config(
     )
     start = settings["start"]
     out = Path(out_dir)
+    # Every check before the history's first line: a refused run leaves no trace.
+    check_tuning(config, space, objective, n_jobs=n_jobs, backend=backend, scheduler=scheduler)
     history = TuningHistory(out / HISTORY_FILE, settings)
     write_space(space, out / SPACE_FILE)
     # the greedy evaluation only where the objective reads it (see tuning_settings)
