@@ -10,6 +10,7 @@ import argparse
 import contextlib
 import math
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -69,11 +70,17 @@ def thresholds_of(args: argparse.Namespace) -> tuple[float, ...] | None:
     return tuple(args.threshold) if args.threshold else None
 
 
-def _locked(path: Path, command: str) -> Any:
+@contextlib.contextmanager
+def _locked(path: Path, command: str) -> Iterator[None]:
     """The results directory's lock, refused as bad input while another run holds it."""
     if not path.is_dir():
-        return contextlib.nullcontext()  # require_results names what is wrong
-    return _results.directory_lock(path, f"flexhdp {command}")
+        yield  # require_results names what is wrong
+        return
+    try:
+        with _results.directory_lock(path, f"flexhdp {command}"):
+            yield
+    except _results.DirectoryLockedError as exc:
+        raise InputError(str(exc)) from exc
 
 
 def add_plot(sub: Any) -> None:

@@ -175,15 +175,16 @@ def _connect(scheduler: str, timeout: float | None = None) -> Any:
         ) from exc
 
 
-def check_scheduler(scheduler: str, timeout: float = SCHEDULER_TIMEOUT_S) -> None:
+def check_scheduler(scheduler: str, timeout: float | None = None) -> None:
     """Reach the scheduler once, before a run writes anything.
 
     Raises
     ------
     ConnectionError
-        If it cannot be reached within ``timeout`` seconds.
+        If it cannot be reached within ``timeout`` seconds (default
+        :data:`SCHEDULER_TIMEOUT_S`).
     """
-    _connect(scheduler, timeout).close()
+    _connect(scheduler, SCHEDULER_TIMEOUT_S if timeout is None else timeout).close()
 
 
 _SCHEDULER_ADDRESS = re.compile(

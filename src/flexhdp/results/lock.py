@@ -46,15 +46,17 @@ class StaleLockWarning(UserWarning):
 
 
 def _holder(path: Path) -> str:
-    """What the lock file says of its holder: ``PID 1234, started ...``, or that it is unknown."""
+    """What the lock file says of its holder: ``PID 1234 (flexhdp experiment), started ...``."""
     try:
-        text = path.read_text(encoding="utf-8").split()
+        text = path.read_text(encoding="utf-8").split(maxsplit=2)
     except OSError:
-        return "PID unknown"
+        text = []
     if not text:
         return "PID unknown"
-    pid = text[0]
-    return f"PID {pid}" + (f", started {text[1]}" if len(text) > 1 else "")
+    shown = f"PID {text[0]}"
+    if len(text) > 2:
+        shown += f" ({text[2].strip()})"
+    return shown + (f", started {text[1]}" if len(text) > 1 else "")
 
 
 def _open_locked(path: Path) -> int:
@@ -79,6 +81,9 @@ def _open_locked(path: Path) -> int:
 @contextlib.contextmanager
 def directory_lock(out_dir: str | os.PathLike[str], owner: str = "flexhdp") -> Iterator[None]:
     """Hold the lock of results directory ``out_dir`` (created if missing) while in the block.
+
+    ``owner`` (the command, e.g. ``"flexhdp experiment"``) is written to the lock file with the
+    PID and start time, so that a refused run can say who holds the directory.
 
     A directory this call creates is removed again on the way out when it is left empty (a
     refused run leaves no trace).
@@ -118,7 +123,7 @@ def directory_lock(out_dir: str | os.PathLike[str], owner: str = "flexhdp") -> I
         fd = _open_locked(path)
     except BlockingIOError:
         raise DirectoryLockedError(
-            f"The results directory '{out}' is in use by another {owner} run ({_holder(path)}). "
+            f"The results directory '{out}' is in use by another run ({_holder(path)}). "
             "Nothing was changed; wait for that run to finish, or use another output "
             "directory."
         ) from None
@@ -132,7 +137,7 @@ def directory_lock(out_dir: str | os.PathLike[str], owner: str = "flexhdp") -> I
     try:
         started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()} {started}\n".encode())
+        os.write(fd, f"{os.getpid()} {started} {owner}\n".encode())
         _HELD[key] = 1
         yield
     finally:
