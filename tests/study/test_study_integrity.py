@@ -320,6 +320,19 @@ def test_6_7_compare_names_a_damaged_manifest_and_exits_3(tmp_path, capsys):
     assert f"'{b / results.MANIFEST}' cannot be read" in err and "Traceback" not in err
 
 
+def test_6_compare_directories_warns_of_a_manifest_it_cannot_read(tmp_path):
+    from test_study_compare import draw, manifest, write_dir
+
+    from flexhdp import comparison
+
+    a = write_dir(tmp_path / "a", {"sfa": draw(1)}, manifest=manifest())
+    b = write_dir(tmp_path / "b", {"sfa": draw(2)})
+    (b / results.MANIFEST).write_text("{")
+    with pytest.warns(comparison.UnreadableFileWarning, match="manifest.json' cannot be read"):
+        result = comparison.compare_directories(a, b, alpha=1e-4, n_resamples=200)
+    assert result.provenance_recorded == (True, False)
+
+
 # 7 ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("cut", ["rows", "mid-line"])
 def test_7_compare_of_a_truncated_curves_file_exits_3(studies, tmp_path, capsys, cut):
