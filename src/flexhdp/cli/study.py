@@ -72,7 +72,8 @@ def _add_config_options(p: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override a configuration value, e.g. --set agent.alpha_actor=0.2 "
         "--set agent.actor.capacity=500 (dotted keys, TOML values; repeatable; applies to "
-        "every agent)",
+        "every agent, a key inside [agent], [curriculum] or [baseline] to the agents that "
+        "have that table)",
     )
     p.add_argument(
         "--episodes", type=_positive_int, help="episodes per trial (default: the config's)"
@@ -165,8 +166,7 @@ def _run(
 ) -> int:
     """Run the study, then its figures and report, holding the directory's lock throughout."""
     try:
-        lock = _results.directory_lock(out, f"flexhdp {args.command}")
-        with lock:
+        with _results.directory_lock(out, f"flexhdp {args.command}"):
             return _run_locked(args, configs, out, trials, seed)
     except _results.DirectoryLockedError as exc:
         raise InputError(str(exc)) from exc
