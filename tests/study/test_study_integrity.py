@@ -190,6 +190,13 @@ def test_5_tune_checks_what_experiment_checks_before_any_training(tmp_path, caps
     assert not out.exists() or not any(out.iterdir())
 
 
+def test_5_a_refused_tune_leaves_the_directory_free_for_the_corrected_command(tmp_path):
+    out = tmp_path / "tune"
+    assert main([*TUNE, "--out", str(out), "--set", "env.kwargs.bogus=1"]) == 2
+    assert main([*TUNE, "--out", str(out)]) == 0
+    assert (out / "history.jsonl").is_file()
+
+
 def test_5_an_unreachable_scheduler_writes_nothing(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
     from flexhdp.experiment import parallel

@@ -155,8 +155,9 @@ def add_report(sub: Any) -> None:
         "--assemble",
         action="store_true",
         help="first rebuild curves.csv, the flights and manifest.json from the trial files "
-        "finished so far: the report of a study still running or interrupted, which says how "
-        "many trials it lacks (the study's own command, run again, adds the rest)",
+        "finished so far: the report of an interrupted study (or of a copy of a running one; "
+        "the running study's own directory is refused), which says how many trials it lacks "
+        "(the study's own command, run again, adds the rest)",
     )
     p.set_defaults(func=_cmd_report)
 

@@ -124,8 +124,8 @@ def directory_lock(out_dir: str | os.PathLike[str], owner: str = "flexhdp") -> I
     except BlockingIOError:
         raise DirectoryLockedError(
             f"The results directory '{out}' is in use by another run ({_holder(path)}). "
-            "Nothing was changed; wait for that run to finish, or use another output "
-            "directory."
+            "Nothing was changed; wait for that run to finish (or stop it: a study resumes), "
+            "or use another directory (a copy, to look at a running study)."
         ) from None
     if left:
         warnings.warn(
