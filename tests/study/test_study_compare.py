@@ -309,11 +309,16 @@ def test_no_common_agent_exits_2(tmp_path, capsys):
     assert code == 2 and "no agent in common" in err
 
 
-def test_too_few_trials_exits_2_and_says_how_many(tmp_path, capsys):
+def test_too_few_trials_says_how_many_and_checks_the_bits_alone(tmp_path, capsys):
     a = write_dir(tmp_path / "a", {"sfa": draw(1, trials=5), "ffa": draw(2, trials=5)})
     b = write_dir(tmp_path / "b", {"sfa": draw(3, trials=64), "ffa": draw(4, trials=5)})
-    code, err = _bad(tmp_path, [str(a), str(b)], capsys)
-    assert code == 2 and "too few to test" in err and "at least 6 trials" in err
+    assert main(["compare", str(a), str(b)]) == 4  # not bit-identical
+    out = capsys.readouterr().out
+    assert "too few to test" in out and "at least 6 trials" in out
+    assert "sfa: NOT IDENTICAL (0 of 5 common trials identical; A has 5 trials, B 64)" in out
+    c = write_dir(tmp_path / "c", {"sfa": draw(1, trials=5), "ffa": draw(2, trials=5)})
+    assert main(["compare", str(a), str(c)]) == 0
+    assert "ffa: IDENTICAL (all 5 trials, every return)" in capsys.readouterr().out
 
 
 def test_other_episode_counts_exit_2(tmp_path, capsys):
