@@ -98,8 +98,10 @@ def test_coordinates_log_scale_and_integer_rounding():
 
 def test_default_space_by_name_through_load_space():
     assert load_space("paper-sfa") == default_space("paper-sfa")
-    with pytest.raises(FileNotFoundError, match="no default search space for 'nope'"):
+    # given by name: the message lists the names there are, not "give one with --space"
+    with pytest.raises(FileNotFoundError, match="Got 'nope' instead, which is neither") as exc:
         load_space("nope")
+    assert "paper-sfa" in str(exc.value) and "give one with --space" not in str(exc.value)
 
 
 @pytest.mark.parametrize(
