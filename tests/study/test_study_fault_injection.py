@@ -71,3 +71,13 @@ def test_a_study_killed_20_times_at_random_resumes_to_the_uninterrupted_files(tm
     assert not list(killed.rglob("*.tmp"))
     assert not (killed / results.LOCK_FILE).exists()
     assert not list(killed.rglob("*.mismatch")) and not list(killed.rglob("*.corrupt"))
+
+
+def test_a_run_killed_while_writing_its_first_config_is_not_refused_on_restart(tmp_path):
+    """The narrowest moment: the lock taken, ``config.toml``'s temporary file not yet moved."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / results.LOCK_FILE).write_text("999999999 2026-01-01T00:00:00+00:00 flexhdp experiment\n")
+    (out / ".config.toml.abcd1234.tmp").write_text("[study")
+    assert main([*ARGS, "--trials", "1", "--out", str(out)]) == 0
+    assert not list(out.rglob("*.tmp")) and not (out / results.LOCK_FILE).exists()

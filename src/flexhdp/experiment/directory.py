@@ -247,7 +247,7 @@ def prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
                     f"Nothing was changed; ask for {held} trials or more (to resume or grow the "
                     "study), or use another output directory."
                 )
-    elif out.is_dir() and any(p.name not in _NOT_A_RESULT for p in out.iterdir()):
+    elif out.is_dir() and any(_is_a_result(p) for p in out.iterdir()):
         raise StudyMismatchError(
             f"The results directory '{out}' is not empty and holds no study ({_results.CONFIG} is "
             "missing). Nothing was changed; use an empty or new directory."
@@ -257,6 +257,12 @@ def prepare_out_dir(out: Path, study: dict[str, Any]) -> None:
 
 # What an empty results directory may hold: a placeholder, and the lock of the run itself.
 _NOT_A_RESULT = frozenset({".gitkeep", _results.LOCK_FILE})
+
+
+def _is_a_result(path: Path) -> bool:
+    """Whether a directory entry is a result; not a placeholder, the lock, or the temporary file
+    of a run killed while it wrote its first ``config.toml`` (removed once the study starts)."""
+    return path.name not in _NOT_A_RESULT and not _results.TEMP_FILE.match(path.name)
 
 _TRIAL_FILE = re.compile(r"^trial-(?P<trial>\d+)\.(?:npz|failed\.json)$")
 
