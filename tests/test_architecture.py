@@ -30,6 +30,7 @@ LAYERS: dict[str, int] = {
     "flexhdp.mlac": 2,
     "flexhdp.reference": 2,
     "flexhdp.evaluation": 2,
+    "flexhdp.held_out": 2,
     "flexhdp.training": 3,
     "flexhdp.baselines": 4,
     "flexhdp.experiment": 5,

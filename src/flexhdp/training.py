@@ -24,12 +24,23 @@ from flexhdp._validation import check_instance, check_int, fail, type_name
 from flexhdp.config import ExperimentConfig
 from flexhdp.envs import make as make_registered_env
 from flexhdp.evaluation import evaluation_episodes, greedy_return
+from flexhdp.held_out.log import HeldOutLog
+from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
+from flexhdp.results.trials import HELD_OUT_CURVES
 
-__all__ = ["TrialResult", "check_config", "child_seed", "make_env", "run_trial", "train"]
+__all__ = [
+    "TrialResult",
+    "check_config",
+    "child_seed",
+    "held_out_log",
+    "make_env",
+    "run_trial",
+    "train",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +75,15 @@ class TrialResult:
     decisions : tuple of dict
         The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
         DECISION_FIELDS`); empty for a scripted one.
+    held_out_mean, held_out_worst, held_out_out_of_bounds : ndarray, shape (episodes,)
+        The held-out evaluation after the episode (:mod:`flexhdp.held_out`): the mean return
+        over the held-out starts, the worst start's and the share of flights out of bounds;
+        NaN after the episodes with none (all NaN without an ``[evaluation]`` table).
+    evaluation_time : ndarray, shape (episodes,)
+        Seconds of each episode's ``wall_time`` spent on the held-out flights (zeros without).
+    held_out_starts : ndarray, shape (M, n_s)
+        The held-out starts; held_out_returns (M,) and held_out_crashes (M,) bool: the last
+        evaluated policy's return and out-of-bounds flag from each (empty without).
     """
 
     returns: NDArray[np.float64]
@@ -76,11 +96,21 @@ class TrialResult:
     action_names: tuple[str, ...] = ()
     greedy_returns: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
     decisions: tuple[dict[str, Any], ...] = ()
+    held_out_mean: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
+    held_out_worst: NDArray[np.float64] = None  # type: ignore[assignment]
+    held_out_out_of_bounds: NDArray[np.float64] = None  # type: ignore[assignment]
+    evaluation_time: NDArray[np.float64] = None  # type: ignore[assignment]
+    held_out_starts: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
+    held_out_returns: NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
+    held_out_crashes: NDArray[np.bool_] = field(default_factory=lambda: np.empty(0, dtype=bool))
 
     def __post_init__(self) -> None:
         # a learner of its own (a trial_fn of the study runner) may measure no greedy return
-        if self.greedy_returns is None:
-            object.__setattr__(self, "greedy_returns", np.full(self.returns.shape, np.nan))
+        for name in ("greedy_returns", *HELD_OUT_CURVES):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(self.returns.shape, np.nan))
+        if self.evaluation_time is None:
+            object.__setattr__(self, "evaluation_time", np.zeros(self.returns.shape))
 
 
 def train(
@@ -95,6 +125,7 @@ def train(
     evaluation_env: gym.Env[Any, Any] | None = None,
     evaluation_interval: int = 1,
     evaluation_seed: int = 0,
+    held_out: HeldOutLog | None = None,
 ) -> TrialResult:
     """Train ``agent`` on ``env`` for ``episodes`` episodes following ``curriculum``.
 
@@ -122,6 +153,9 @@ def train(
         Measure the greedy return after every n-th episode and after the last (0: never).
     evaluation_seed : int, default 0
         Seed of every evaluation's reset, so each starts from the same s0.
+    held_out : HeldOutLog, optional
+        The held-out evaluation: after its due episodes the greedy policy is flown from its
+        starts on its own env (none without it).
 
     Returns
     -------
@@ -214,6 +248,8 @@ def train(
                 agent.task.transition,
                 evaluation_seed,
             )
+        if held_out is not None and held_out.due(episode):
+            held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
         returns[episode - 1] = episode_return
         steps[episode - 1] = t
         for name, mem in agent.memories().items():
@@ -238,6 +274,7 @@ def train(
         state_names=tuple(agent.task.state_names),
         action_names=tuple(agent.task.action_names),
         decisions=curriculum.decisions,
+        **(held_out.fields() if held_out is not None else {}),
     )
 
 
@@ -301,7 +338,11 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
     _check_mlac_config(config, "check_config")
     env = make_env(config)
     try:
-        return _build(config, env, np.random.default_rng(0))[0]
+        task = _build(config, env, np.random.default_rng(0))[0]
+        if config.evaluation is not None:
+            # a start distribution that does not fit the env is refused before any trial
+            held_out_starts(env, config.evaluation)
+        return task
     finally:
         env.close()
 
@@ -358,6 +399,7 @@ def run_trial(
     check_instance(seed, "seed", "run_trial", np.random.SeedSequence)
     env = make_env(config)
     eval_env = make_env(config) if config.evaluation_interval else None
+    held_out = held_out_log(config)
     try:
         _, curriculum, agent = _build(config, env, np.random.default_rng(child_seed(seed, 0)))
         train_rng = np.random.default_rng(child_seed(seed, 1))
@@ -373,8 +415,25 @@ def run_trial(
             evaluation_env=eval_env,
             evaluation_interval=config.evaluation_interval,
             evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
+            held_out=held_out,
         )
     finally:
         env.close()
         if eval_env is not None:
             eval_env.close()
+        if held_out is not None:
+            held_out.env.close()
+
+
+def held_out_log(config: ExperimentConfig) -> HeldOutLog | None:
+    """The held-out evaluation of ``config``'s ``[evaluation]`` table, on an env of its own.
+
+    None without the table. The starts come from the table's seed alone, so every trial (and
+    every agent on the same env) is flown from the same ones.
+    """
+    table = config.evaluation
+    if table is None:
+        return None
+    starts = held_out_starts(config, table)
+    due = evaluation_episodes(config.episodes, table.interval)
+    return HeldOutLog(make_env(config), starts, config.episodes, due)

@@ -29,6 +29,7 @@ Examples
 
 from flexhdp.config.auto_curriculum import ASSESSMENTS, AutoCurriculumConfig
 from flexhdp.config.baseline import ALGORITHMS, NOISE_KINDS, ActionNoiseConfig, BaselineConfig
+from flexhdp.config.evaluation import DISTRIBUTIONS, EvaluationConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
 from flexhdp.config.overrides import apply_overrides, lookup
@@ -47,6 +48,7 @@ from flexhdp.config.serialization import config_from_dict, config_to_dict
 __all__ = [
     "ALGORITHMS",
     "ASSESSMENTS",
+    "DISTRIBUTIONS",
     "GLOBAL_BASES",
     "MEMORY_NAMES",
     "NOISE_KINDS",
@@ -56,6 +58,7 @@ __all__ = [
     "BaselineConfig",
     "CurriculumConfig",
     "EnvConfig",
+    "EvaluationConfig",
     "ExperimentConfig",
     "GlobalModelConfig",
     "MemoryConfig",

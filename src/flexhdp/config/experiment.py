@@ -14,6 +14,7 @@ from dataclasses import KW_ONLY, InitVar, dataclass, field
 from flexhdp._validation import fail, type_name
 from flexhdp.config._ranges import Instance, Int, Items, Name, Text, check_fields, ranged
 from flexhdp.config.baseline import BaselineConfig
+from flexhdp.config.evaluation import EvaluationConfig
 from flexhdp.config.schema import MEMORY_NAMES, AgentConfig, CurriculumConfig, EnvConfig
 
 __all__ = ["ExperimentConfig"]
@@ -53,6 +54,10 @@ class ExperimentConfig:
     baseline : BaselineConfig or None
         A Stable-Baselines3 algorithm trained instead of the MLAC agent (docs/baselines.md);
         None for an MLAC configuration.
+    evaluation : EvaluationConfig or None
+        The held-out evaluation (the ``[evaluation]`` table, docs/generalisation.md): after
+        every ``evaluation.interval``-th episode and the last, the greedy policy is flown from
+        M held-out starts; None: none (only the greedy return from s0 above).
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
@@ -79,6 +84,10 @@ class ExperimentConfig:
     # Last, so that an MLAC configuration's fields keep their positions and its dict its order.
     baseline: BaselineConfig | None = field(
         default=None, metadata=ranged(Instance(BaselineConfig, optional=True))
+    )
+    # After baseline, so that the configurations without the table keep their dict form.
+    evaluation: EvaluationConfig | None = field(
+        default=None, metadata=ranged(Instance(EvaluationConfig, optional=True))
     )
     _: KW_ONLY
     owner: InitVar[str] = "ExperimentConfig"

@@ -43,6 +43,7 @@ from flexhdp.experiment.parallel import (
 )
 from flexhdp.experiment.seeds import trial_seeds
 from flexhdp.results import FailureRecord, TrialRecord
+from flexhdp.results.trials import HELD_OUT_FIELDS
 from flexhdp.training import TrialResult, check_config
 
 __all__ = ["StudySummary", "run_study"]
@@ -137,6 +138,7 @@ def _to_record(
         action_names=tuple(result.action_names),
         dt=dt,
         decisions=tuple(result.decisions),
+        **{name: getattr(result, name) for name in HELD_OUT_FIELDS},
     )
 
 

@@ -15,7 +15,9 @@ controller earns under the training's exploration:
 * :mod:`~flexhdp.reference.swing_up`: the pendulum's optimal swing-up, by both, cross-checked;
 * :mod:`~flexhdp.reference.pd`: the PD laws and their gain grids;
 * :mod:`~flexhdp.reference.bounds`: the task's references (:func:`task_bounds`,
-  :func:`exploration_reference`), each stepped through the Gymnasium environment itself.
+  :func:`exploration_reference`), each stepped through the Gymnasium environment itself;
+* :mod:`~flexhdp.reference.start_references`: the same references from each of many starts
+  (:func:`start_references`), for the held-out evaluation.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from flexhdp.reference.plants import (
     Quadrotor3DPlant,
     QuadrotorPlant,
 )
+from flexhdp.reference.start_references import StartReferences, pd_policy, start_references
 from flexhdp.reference.swing_up import SwingUpOptimum, swing_up_optimum
 from flexhdp.reference.value_iteration import (
     PendulumValueFunction,
@@ -53,6 +56,7 @@ __all__ = [
     "Plant",
     "Quadrotor3DPlant",
     "QuadrotorPlant",
+    "StartReferences",
     "SwingUpOptimum",
     "TaskBounds",
     "adjoint_gradient",
@@ -60,9 +64,11 @@ __all__ = [
     "exploration_reference",
     "greedy_actions",
     "pd_actions",
+    "pd_policy",
     "pendulum_value_iteration",
     "solve_ilqr",
     "solve_open_loop",
+    "start_references",
     "swing_up_optimum",
     "task_bounds",
 ]

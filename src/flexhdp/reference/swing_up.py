@@ -173,6 +173,7 @@ def swing_up_optimum(
     n_rate: int = N_RATE,
     rate_limit: float = RATE_LIMIT,
     n_actions: int = N_ACTIONS,
+    value_function: PendulumValueFunction | None = None,
 ) -> SwingUpOptimum:
     """The optimal swing-up of ``task`` from its start state over its episode, two ways.
 
@@ -182,6 +183,9 @@ def swing_up_optimum(
         The unwrapped environment: its plant, reward, start state and ``max_episode_steps``.
     n_theta, n_rate, rate_limit, n_actions
         The DP grid (:func:`flexhdp.reference.value_iteration.pendulum_value_iteration`).
+    value_function : PendulumValueFunction, optional
+        A value function already computed for this plant, reward and horizon (the DP does not
+        depend on the start, so the optima from many starts share one); None: computed here.
 
     Returns
     -------
@@ -192,7 +196,7 @@ def swing_up_optimum(
     reward = task.reward_function
     horizon = task.max_episode_steps
     s0 = task.initial_state.copy()
-    vf = pendulum_value_iteration(
+    vf = value_function or pendulum_value_iteration(
         task.params,
         reward,
         horizon,

@@ -17,7 +17,7 @@ import numpy as np
 from flexhdp.results.files import ResultsFileError, atomic_write, reader
 from flexhdp.results.trials import TrialRecord
 
-__all__ = ["CURVE_COLUMNS", "Curves", "read_curves", "write_curves"]
+__all__ = ["CURVE_COLUMNS", "HELD_OUT_COLUMNS", "Curves", "read_curves", "write_curves"]
 
 
 #: Columns of ``curves.csv``, in order. ``episode`` is 1-based (the paper's "training episode
@@ -25,7 +25,11 @@ __all__ = ["CURVE_COLUMNS", "Curves", "read_curves", "write_curves"]
 #: agent explores and learns; ``greedy_return`` is the greedy return measured after the episode
 #: (:mod:`flexhdp.evaluation`), empty after an episode with no evaluation; the memory sizes are
 #: counted after the end-of-episode purge; ``wall_time_s`` is the episode's wall-clock time in
-#: seconds.
+#: seconds. The held-out columns (:mod:`flexhdp.held_out`, an ``[evaluation]`` table) follow:
+#: ``held_out_mean`` (the mean greedy return over the held-out starts), ``held_out_worst`` (the
+#: worst start's), ``held_out_out_of_bounds`` (the share of those flights out of bounds, 0 to 1)
+#: and ``evaluation_time_s`` (the seconds of ``wall_time_s`` the flights took); the first three
+#: are empty after an episode with none.
 CURVE_COLUMNS = (
     "agent",
     "trial",
@@ -38,11 +42,19 @@ CURVE_COLUMNS = (
     "critic_size",
     "model_size",
     "wall_time_s",
+    "held_out_mean",
+    "held_out_worst",
+    "held_out_out_of_bounds",
+    "evaluation_time_s",
 )
 
-# The columns of the files written before the greedy evaluation existed; read with an empty
-# greedy_return.
-_COLUMNS_WITHOUT_GREEDY = tuple(c for c in CURVE_COLUMNS if c != "greedy_return")
+#: The held-out columns, which the files written before the held-out evaluation lack.
+HELD_OUT_COLUMNS = CURVE_COLUMNS[-4:]
+# Files written before the greedy evaluation lack greedy_return, and those before the held-out
+# evaluation the held-out columns: a header is valid if it holds the other columns, in order.
+_ADDED_LATER = ("greedy_return", *HELD_OUT_COLUMNS)
+#: The float columns that may be empty (a value not measured).
+_OPTIONAL = ("greedy_return", "held_out_mean", "held_out_worst", "held_out_out_of_bounds")
 
 
 def _float_cell(value: float) -> str:
@@ -73,6 +85,10 @@ def write_curves(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -
                         int(rec.phase[e]),
                         *("" if s is None else int(s[e]) for s in sizes),
                         repr(float(rec.wall_time[e])),
+                        _float_cell(float(rec.held_out_mean[e])),
+                        _float_cell(float(rec.held_out_worst[e])),
+                        _float_cell(float(rec.held_out_out_of_bounds[e])),
+                        repr(float(rec.evaluation_time[e])),
                     ]
                 )
 
@@ -86,7 +102,8 @@ class Curves:
     columns : dict of str to ndarray, each shape (n_rows,)
         ``agent`` is an object array of str; ``trial``, ``episode``, ``steps``, ``phase`` and the
         memory sizes are int64 (memory sizes -1 where missing); ``return`` and ``wall_time_s``
-        are float64, ``greedy_return`` NaN where it was not measured.
+        are float64, ``greedy_return`` and the held-out columns NaN where not measured (the
+        held-out columns all NaN, and ``evaluation_time_s`` zero, in a file without them).
     """
 
     columns: dict[str, np.ndarray]
@@ -132,6 +149,12 @@ class Curves:
         return np.unique(self.columns["episode"][self.columns["agent"] == agent])
 
 
+def _known_header(header: list[str]) -> bool:
+    """``CURVE_COLUMNS`` in order, less some of the columns added later."""
+    kept = [c for c in CURVE_COLUMNS if c in header or c not in _ADDED_LATER]
+    return header == kept
+
+
 _INT_COLUMNS = ("trial", "episode", "steps", "phase", "actor_size", "critic_size", "model_size")
 
 
@@ -142,13 +165,14 @@ def read_curves(path: str | os.PathLike[str]) -> Curves:
     Raises
     ------
     ResultsFileError
-        If the header is not :data:`CURVE_COLUMNS` (or those of a file without greedy returns),
+        If the header is not :data:`CURVE_COLUMNS` (or those of a file without the held-out
+        columns, or without greedy returns too),
         or a row is short or not numeric.
     """
     with open(path, encoding="utf-8", newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
-        if header is None or tuple(header) not in (CURVE_COLUMNS, _COLUMNS_WITHOUT_GREEDY):
+        if header is None or not _known_header(header):
             raise ResultsFileError(
                 f"'{path}' is not a curves file: expected the columns {', '.join(CURVE_COLUMNS)}."
             )
@@ -162,7 +186,8 @@ def read_curves(path: str | os.PathLike[str]) -> Curves:
     cols: dict[str, np.ndarray] = {}
     for name in CURVE_COLUMNS:
         if name not in header:
-            cols[name] = np.full(len(rows), np.nan)
+            fill = 0.0 if name == "evaluation_time_s" else np.nan
+            cols[name] = np.full(len(rows), fill)
             continue
         j = header.index(name)
         raw = [r[j] for r in rows]
@@ -171,6 +196,6 @@ def read_curves(path: str | os.PathLike[str]) -> Curves:
         elif name in _INT_COLUMNS:
             cols[name] = np.array([int(v) if v != "" else -1 for v in raw], dtype=np.int64)
         else:
-            empty = "" if name == "greedy_return" else None  # only a greedy return may be absent
+            empty = "" if name in _OPTIONAL else None  # only a value not measured may be absent
             cols[name] = np.array([np.nan if v == empty else float(v) for v in raw])
     return Curves(cols)

@@ -22,6 +22,8 @@ from flexhdp.results.files import atomic_write, read_json, reader, write_json
 from flexhdp.results.layout import TRIALS_DIR
 
 __all__ = [
+    "HELD_OUT_CURVES",
+    "HELD_OUT_FIELDS",
     "FailureRecord",
     "TrialRecord",
     "failure_path",
@@ -33,6 +35,17 @@ __all__ = [
 ]
 
 _FORMAT_VERSION = 1
+
+#: The per-episode held-out arrays of a trial (NaN where not measured; absent in older files).
+HELD_OUT_CURVES = ("held_out_mean", "held_out_worst", "held_out_out_of_bounds")
+#: The final held-out flights' arrays (empty where none; absent in older files).
+_HELD_OUT_FINAL = {
+    "held_out_starts": np.float64,
+    "held_out_returns": np.float64,
+    "held_out_crashes": np.bool_,
+}
+#: Every held-out field of a trial record (and of training's ``TrialResult``).
+HELD_OUT_FIELDS = (*HELD_OUT_CURVES, "evaluation_time", *_HELD_OUT_FINAL)
 
 
 @dataclass(frozen=True)
@@ -73,6 +86,15 @@ class TrialRecord:
     decisions : tuple of dict
         The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
         DECISION_FIELDS`); empty for a scripted curriculum and in older files.
+    held_out_mean, held_out_worst, held_out_out_of_bounds : ndarray, shape (n_episodes,)
+        The held-out evaluation after each episode (:mod:`flexhdp.held_out`): mean return over
+        the held-out starts, the worst start's, the share of flights out of bounds; NaN where
+        none was measured (and in older files).
+    evaluation_time : ndarray, shape (n_episodes,)
+        Seconds of each episode's wall time spent on the held-out flights (zeros in older files).
+    held_out_starts : ndarray, shape (M, n_s)
+        The held-out starts; ``held_out_returns`` (M,) and ``held_out_crashes`` (M,) bool:
+        the final evaluated policy's return and out-of-bounds flag from each (empty when none).
     """
 
     agent: str
@@ -90,10 +112,25 @@ class TrialRecord:
     dt: float = float("nan")
     greedy_returns: np.ndarray = None  # type: ignore[assignment]  # NaN, set in __post_init__
     decisions: tuple[dict[str, Any], ...] = ()
+    held_out_mean: np.ndarray = None  # type: ignore[assignment]  # NaN, set in __post_init__
+    held_out_worst: np.ndarray = None  # type: ignore[assignment]
+    held_out_out_of_bounds: np.ndarray = None  # type: ignore[assignment]
+    evaluation_time: np.ndarray = None  # type: ignore[assignment]  # zeros
+    held_out_starts: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
+    held_out_returns: np.ndarray = field(default_factory=lambda: np.empty(0))
+    held_out_crashes: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
 
     def __post_init__(self) -> None:
-        if self.greedy_returns is None:
-            object.__setattr__(self, "greedy_returns", np.full(self.returns.shape, np.nan))
+        for name in ("greedy_returns", *HELD_OUT_CURVES):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(self.returns.shape, np.nan))
+        if self.evaluation_time is None:
+            object.__setattr__(self, "evaluation_time", np.zeros(self.returns.shape))
+
+    @property
+    def has_held_out(self) -> bool:
+        """Whether the trial measured a held-out return."""
+        return bool(np.any(np.isfinite(self.held_out_mean)))
 
     @property
     def n_episodes(self) -> int:
@@ -162,7 +199,12 @@ def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
         "phase": np.asarray(record.phase, dtype=np.int64),
         "wall_time": np.asarray(record.wall_time, dtype=np.float64),
         "greedy_returns": np.asarray(record.greedy_returns, dtype=np.float64),
+        "evaluation_time": np.asarray(record.evaluation_time, dtype=np.float64),
     }
+    for name in HELD_OUT_CURVES:
+        arrays[name] = np.asarray(getattr(record, name), dtype=np.float64)
+    for name, dtype in _HELD_OUT_FINAL.items():
+        arrays[name] = np.asarray(getattr(record, name), dtype=dtype)
     for name, sizes in record.memory_sizes.items():
         arrays[f"memory_{name}"] = np.asarray(sizes, dtype=np.int64)
     for episode, traj in record.trajectories.items():
@@ -212,6 +254,8 @@ def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
             action_names=tuple(meta["action_names"]),
             dt=float(meta["dt"]),
             decisions=tuple(meta.get("decisions", ())),
+            # absent from the files of studies before the held-out evaluation
+            **{k: data[k] for k in HELD_OUT_FIELDS if k in data.files},
         )
 
 

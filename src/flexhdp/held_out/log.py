@@ -1,0 +1,96 @@
+"""A trial's held-out curves: what the held-out evaluation measured after each episode.
+
+MLAC's training loop and the SB3 baselines' callback both keep one :class:`HeldOutLog`: they
+ask it whether an episode is due (:meth:`HeldOutLog.due`) and hand it the greedy policy
+(:meth:`HeldOutLog.measure`), which it flies from the held-out starts on its own env. The
+flights read nothing from the training's random streams and change nothing the training
+sees, so a trial's training numbers are the same with or without them. The time they take is
+kept per episode, to state the evaluation's share of a trial's CPU time.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from flexhdp.held_out.flights import Policy, Reward, StartFlights, Transition, fly_from_starts
+
+__all__ = ["HeldOutLog"]
+
+
+class HeldOutLog:
+    """Per-episode held-out measurements of one trial (NaN after the episodes not evaluated).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        An env of its own for the flights (reset from each start).
+    starts : ndarray, shape (M, n_s)
+    episodes : int
+        Episodes of the trial.
+    due : collection of int
+        1-based episodes after which the starts are flown
+        (:func:`flexhdp.evaluation.evaluation_episodes`).
+
+    Attributes
+    ----------
+    mean, worst, out_of_bounds, time : ndarray, shape (episodes,)
+        Held-out mean, worst start's return, share of flights out of bounds, and the seconds
+        the flights took.
+    last : StartFlights or None
+        The flights of the last evaluated episode (the final policy's, at the end).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        starts: NDArray[np.float64],
+        episodes: int,
+        due: frozenset[int] | set[int],
+    ) -> None:
+        self.env, self.starts, self._due = env, starts, frozenset(due)
+        self.mean = np.full(episodes, np.nan)
+        self.worst = np.full(episodes, np.nan)
+        self.out_of_bounds = np.full(episodes, np.nan)
+        self.time = np.zeros(episodes)
+        self.last: StartFlights | None = None
+
+    def due(self, episode: int) -> bool:
+        """Whether the starts are flown after 1-based ``episode``."""
+        return episode in self._due
+
+    def measure(
+        self,
+        episode: int,
+        policy: Policy,
+        reward: Reward | None = None,
+        transition: Transition | None = None,
+    ) -> StartFlights:
+        """Fly ``policy`` from the starts after ``episode`` and record the numbers."""
+        started = time.perf_counter()
+        flights = fly_from_starts(
+            self.env, policy, self.starts, reward=reward, transition=transition
+        )
+        i = episode - 1
+        self.mean[i], self.worst[i] = flights.mean, flights.worst
+        self.out_of_bounds[i] = flights.out_of_bounds_share
+        self.time[i] = time.perf_counter() - started
+        self.last = flights
+        return flights
+
+    def fields(self) -> dict[str, Any]:
+        """The :class:`flexhdp.training.TrialResult` fields of the log."""
+        last = self.last
+        return {
+            "held_out_mean": self.mean,
+            "held_out_worst": self.worst,
+            "held_out_out_of_bounds": self.out_of_bounds,
+            "evaluation_time": self.time,
+            "held_out_returns": np.empty(0) if last is None else last.returns,
+            "held_out_crashes": np.empty(0, dtype=bool) if last is None else last.out_of_bounds,
+            "held_out_starts": np.empty((0, 0)) if last is None else np.array(last.starts),
+        }
