@@ -40,6 +40,9 @@ class EpisodeLog(BaseCallback):
         ``greedy() -> float``, the greedy return of the model as it stands.
     record : collection of int
         1-based episodes whose flights are kept.
+    held_out : (due, fly), optional
+        The held-out evaluation: ``due(episode) -> bool`` and ``fly(episode)``, which flies
+        the model as it stands from the held-out starts (like ``greedy``, it only predicts).
     """
 
     def __init__(
@@ -49,12 +52,15 @@ class EpisodeLog(BaseCallback):
         evaluate: Collection[int],
         greedy: Callable[[], float],
         record: Collection[int],
+        *,
+        held_out: tuple[Callable[[int], bool], Callable[[int], None]] | None = None,
     ) -> None:
         super().__init__(verbose=0)
         self.wrapped = wrapped
         self.evaluate = frozenset(evaluate)
         self.record = frozenset(record)
         self.greedy = greedy
+        self.held_out = held_out
         self.returns = np.zeros(episodes)
         self.steps = np.zeros(episodes, dtype=np.int64)
         self.wall_time = np.zeros(episodes)
@@ -85,6 +91,8 @@ class EpisodeLog(BaseCallback):
         self.steps[i] = self.wrapped.monitor.get_episode_lengths()[-1]
         if episode in self.evaluate:
             self.greedy_returns[i] = self.greedy()
+        if self.held_out is not None and self.held_out[0](episode):
+            self.held_out[1](episode)
         if episode in self.record:
             flight = self.wrapped.recorder.last_episode
             self.trajectories[episode] = {

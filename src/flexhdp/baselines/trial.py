@@ -35,8 +35,9 @@ from flexhdp.baselines.wrappers import BaselineEnv, check_spaces, wrap_env
 from flexhdp.config import BaselineConfig, ExperimentConfig
 from flexhdp.envs import ModelBasedTask
 from flexhdp.evaluation import evaluation_episodes, greedy_return
+from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.task import reward_functions
-from flexhdp.training import TrialResult, child_seed, make_env
+from flexhdp.training import TrialResult, child_seed, held_out_log, make_env
 
 __all__ = ["BaselineRun", "check_baseline", "run_baseline_trial", "train_baseline"]
 
@@ -149,6 +150,9 @@ def check_baseline(config: ExperimentConfig) -> float:
         check_spaces(env, baseline.algorithm)
         _step_limit(env, baseline.algorithm)
         dt = _task(env)[4]
+        if config.evaluation is not None:
+            # a start distribution that does not fit the env is refused before any trial
+            held_out_starts(env, config.evaluation)
         wrapped = wrap_env(env)
         try:
             _model(baseline, wrapped, seed=0)
@@ -216,6 +220,7 @@ def _train(
     record = set(config.record_episodes if record_episodes is None else record_episodes)
     env = make_env(config)
     eval_env = make_env(config) if config.evaluation_interval else None
+    held_out = held_out_log(config)
     try:
         check_spaces(env, baseline.algorithm)
         limit = _step_limit(env, baseline.algorithm)
@@ -232,9 +237,19 @@ def _train(
             assert eval_env is not None
             return greedy_return(eval_env, policy, rho, transition, evaluation_seed)
 
+        def fly(episode: int) -> None:
+            # the same held-out starts as MLAC's, summed the same way
+            assert held_out is not None
+            held_out.measure(episode, policy, rho, transition)
+
         evaluate = evaluation_episodes(config.episodes, config.evaluation_interval)
         log = EpisodeLog(
-            wrapped, config.episodes, evaluate if eval_env is not None else (), greedy, record
+            wrapped,
+            config.episodes,
+            evaluate if eval_env is not None else (),
+            greedy,
+            record,
+            held_out=None if held_out is None else (held_out.due, fly),
         )
         stop = StopTrainingOnMaxEpisodes(max_episodes=config.episodes)
         model.learn(total_timesteps=config.episodes * limit, callback=CallbackList([log, stop]))
@@ -244,6 +259,8 @@ def _train(
     finally:
         if eval_env is not None:
             eval_env.close()
+        if held_out is not None:
+            held_out.env.close()
     if log.done != config.episodes:  # pragma: no cover - the step bound is never reached first
         raise RuntimeError(f"training stopped after {log.done} of {config.episodes} episodes")
     result = TrialResult(
@@ -256,6 +273,7 @@ def _train(
         state_names=states,
         action_names=actions,
         greedy_returns=log.greedy_returns,
+        **(held_out.fields() if held_out is not None else {}),
     )
     return BaselineRun(result=result, model=model)
 
@@ -276,7 +294,9 @@ def run_baseline_trial(
     TrialResult
         ``returns``: each episode's sum of env rewards, earned with the algorithm's own
         exploration; ``greedy_returns``: as for MLAC (:mod:`flexhdp.evaluation`), measured
-        after every ``config.evaluation_interval``-th episode and the last; ``steps``: env
+        after every ``config.evaluation_interval``-th episode and the last; the held-out
+        fields (an ``[evaluation]`` table): the deterministic policy flown from the same
+        held-out starts as MLAC's (:mod:`flexhdp.held_out`); ``steps``: env
         steps per episode; ``wall_time``: seconds per episode, its learning updates and greedy
         evaluation included; ``memory_sizes``: empty (a baseline has no LLR memories);
         ``phase``: 1 throughout (its variables never change).
