@@ -83,7 +83,8 @@ class TrialResult:
         Seconds of each episode's ``wall_time`` spent on the held-out flights (zeros without).
     held_out_starts : ndarray, shape (M, n_s)
         The held-out starts; held_out_returns (M,) and held_out_crashes (M,) bool: the last
-        evaluated policy's return and out-of-bounds flag from each (empty without).
+        evaluated policy's return and out-of-bounds flag from each (empty without);
+        held_out_flights (M, T + 1, n_s): the final policy's flights, NaN after an early end.
     """
 
     returns: NDArray[np.float64]
@@ -103,6 +104,7 @@ class TrialResult:
     held_out_starts: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
     held_out_returns: NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
     held_out_crashes: NDArray[np.bool_] = field(default_factory=lambda: np.empty(0, dtype=bool))
+    held_out_flights: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0, 0)))
 
     def __post_init__(self) -> None:
         # a learner of its own (a trial_fn of the study runner) may measure no greedy return

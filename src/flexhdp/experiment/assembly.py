@@ -4,6 +4,7 @@
 figures and the report read (paper Section VI): ``curves.csv`` (Figures 6-7),
 ``flight_stats.csv``, ``decisions.csv`` (where a curriculum is automatic),
 ``trajectories.npz`` with one flight per agent (Figures 8-9, chosen by :func:`choose_flight`),
+``held_out.npz`` with the final flights from the held-out starts (an ``[evaluation]`` table),
 and ``manifest.json`` with the seeds, counts, failures, timings and the
 software and machine of every run that added trials.
 """
@@ -148,6 +149,10 @@ def assemble_study(
             )
         )
     _results.write_trajectories(out / _results.TRAJECTORIES, flights)
+    # the final flights from the held-out starts; no file (and none left over) without them
+    held_out = out / _results.HELD_OUT
+    if not _results.write_held_out(held_out, [r for a in agents for r in records[a]]):
+        held_out.unlink(missing_ok=True)
 
     manifest_path = out / _results.MANIFEST
     previous = _previous_sessions(manifest_path, study_fingerprint(study), agents)

@@ -42,7 +42,8 @@ class HeldOutLog:
         Held-out mean, worst start's return, share of flights out of bounds, and the seconds
         the flights took.
     last : StartFlights or None
-        The flights of the last evaluated episode (the final policy's, at the end).
+        The flights of the last evaluated episode (the final policy's, at the end); those of
+        the last due episode keep their states, for the figures.
     """
 
     def __init__(
@@ -58,6 +59,7 @@ class HeldOutLog:
         self.out_of_bounds = np.full(episodes, np.nan)
         self.time = np.zeros(episodes)
         self.last: StartFlights | None = None
+        self._final = max(self._due, default=0)
 
     def due(self, episode: int) -> bool:
         """Whether the starts are flown after 1-based ``episode``."""
@@ -73,7 +75,12 @@ class HeldOutLog:
         """Fly ``policy`` from the starts after ``episode`` and record the numbers."""
         started = time.perf_counter()
         flights = fly_from_starts(
-            self.env, policy, self.starts, reward=reward, transition=transition
+            self.env,
+            policy,
+            self.starts,
+            reward=reward,
+            transition=transition,
+            record_states=episode == self._final,
         )
         i = episode - 1
         self.mean[i], self.worst[i] = flights.mean, flights.worst
@@ -93,4 +100,16 @@ class HeldOutLog:
             "held_out_returns": np.empty(0) if last is None else last.returns,
             "held_out_crashes": np.empty(0, dtype=bool) if last is None else last.out_of_bounds,
             "held_out_starts": np.empty((0, 0)) if last is None else np.array(last.starts),
+            "held_out_flights": _padded(last),
         }
+
+
+def _padded(flights: StartFlights | None) -> NDArray[np.float64]:
+    """The flights' states as one (M, T + 1, n_s) array, NaN after a flight that ended early."""
+    if flights is None or flights.states is None:
+        return np.empty((0, 0, 0))
+    longest = max(s.shape[0] for s in flights.states)
+    out = np.full((len(flights.states), longest, flights.starts.shape[1]), np.nan)
+    for i, states in enumerate(flights.states):
+        out[i, : states.shape[0]] = states
+    return out

@@ -29,11 +29,8 @@ from flexhdp.report.baselines import baseline_section
 from flexhdp.report.bounds import compute_bounds
 from flexhdp.report.breakdown import breakdown_section
 from flexhdp.report.decisions import decisions_section
-from flexhdp.report.summary import (
-    AgentSummary,
-    format_return,
-    summarize,
-)
+from flexhdp.report.generalisation import generalisation_section, generalisation_summary
+from flexhdp.report.summary import AgentSummary, format_return, summarize
 from flexhdp.results import (
     CONFIG,
     CURVES,
@@ -89,10 +86,12 @@ def write_report(
     if (root / MANIFEST).is_file():
         manifest = read_json(root / MANIFEST)
     study = read_study_config(root / CONFIG)
+    held_out = generalisation_summary(root, references=refs is not None)
     lines = [
         *_header(study, manifest, summaries),
         *_headline(summaries, _has_baselines(study)),
         *baseline_section(root, study, summaries),
+        *generalisation_section(held_out),
         *_milestones(root, summaries),
         *_references(refs),
         *breakdown_section(root, study, refs),
@@ -102,10 +101,8 @@ def write_report(
         *_failures(manifest),
         *_method(any(a.greedy_median is not None for a in summaries), _has_baselines(study)),
     ]
-    write_json(
-        root / SUMMARY,
-        {"thresholds": list(summaries[0].thresholds), "agents": [asdict(s) for s in summaries]},
-    )
+    data = {"thresholds": list(summaries[0].thresholds), "agents": [asdict(s) for s in summaries]}
+    write_json(root / SUMMARY, {**data, **({"generalisation": held_out} if held_out else {})})
     path = root / REPORT
     atomic_write_text(path, "\n".join(lines).rstrip() + "\n")
     return path

@@ -17,6 +17,10 @@ flight of Figures 8-9 are computed from these files only, never by re-running tr
 ``manifest.json``           package versions, git commit, host, seeds, timings, failures, and
                             the machine of each run (:mod:`flexhdp.provenance`)
 ``bounds.json``             reference returns of the task (do nothing, PD, optimal control)
+``held_out.npz``            the final greedy flights from the held-out starts (an
+                            ``[evaluation]`` table): per agent each trial's return and crash
+                            flag per start, and one trial's flights
+``start_references.json``   the references from the held-out starts (do nothing, PD, optimum)
 ``figures/``, ``report.md`` made by :mod:`flexhdp.plotting` and :mod:`flexhdp.report`
 ==========================  ==================================================================
 
@@ -27,7 +31,8 @@ the complete new one, never a partial file.
 The modules: :mod:`~flexhdp.results.layout` (the names above), :mod:`~flexhdp.results.files`
 (atomic writing, JSON, the errors of a damaged file), :mod:`~flexhdp.results.trials` (one file
 per trial), :mod:`~flexhdp.results.curves`, :mod:`~flexhdp.results.flights` (flight statistics
-and trajectories) and :mod:`~flexhdp.results.study_files` (``config.toml``, ``bounds.json``).
+and trajectories), :mod:`~flexhdp.results.held_out` (the flights from the held-out starts) and
+:mod:`~flexhdp.results.study_files` (``config.toml``, ``bounds.json``).
 The software and machine recorded in ``manifest.json`` come from :mod:`flexhdp.provenance`.
 """
 
@@ -59,6 +64,7 @@ from flexhdp.results.flights import (
     write_flight_stats,
     write_trajectories,
 )
+from flexhdp.results.held_out import HeldOutResults, read_held_out, write_held_out
 from flexhdp.results.layout import (
     BOUNDS,
     CONFIG,
@@ -66,8 +72,10 @@ from flexhdp.results.layout import (
     DECISIONS,
     FIGURES_DIR,
     FLIGHT_STATS,
+    HELD_OUT,
     MANIFEST,
     REPORT,
+    START_REFERENCES,
     TRAJECTORIES,
     TRIALS_DIR,
 )
@@ -97,8 +105,10 @@ __all__ = [
     "DECISION_COLUMNS",
     "FIGURES_DIR",
     "FLIGHT_STATS",
+    "HELD_OUT",
     "MANIFEST",
     "REPORT",
+    "START_REFERENCES",
     "TEMP_FILE",
     "TRAJECTORIES",
     "TRIALS_DIR",
@@ -106,6 +116,7 @@ __all__ = [
     "DamagedFileWarning",
     "FailureRecord",
     "Flight",
+    "HeldOutResults",
     "ResultsFileError",
     "TrialRecord",
     "active_at",
@@ -120,6 +131,7 @@ __all__ = [
     "read_decisions",
     "read_failure",
     "read_flight_stats",
+    "read_held_out",
     "read_json",
     "read_study_config",
     "read_trajectories",
@@ -132,6 +144,7 @@ __all__ = [
     "write_decisions",
     "write_failure",
     "write_flight_stats",
+    "write_held_out",
     "write_json",
     "write_study_config",
     "write_trajectories",

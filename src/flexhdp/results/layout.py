@@ -14,8 +14,10 @@ __all__ = [
     "DECISIONS",
     "FIGURES_DIR",
     "FLIGHT_STATS",
+    "HELD_OUT",
     "MANIFEST",
     "REPORT",
+    "START_REFERENCES",
     "TRAJECTORIES",
     "TRIALS_DIR",
 ]
@@ -27,6 +29,8 @@ TRAJECTORIES = "trajectories.npz"
 FLIGHT_STATS = "flight_stats.csv"
 MANIFEST = "manifest.json"
 BOUNDS = "bounds.json"
+HELD_OUT = "held_out.npz"
+START_REFERENCES = "start_references.json"
 REPORT = "report.md"
 TRIALS_DIR = "trials"
 FIGURES_DIR = "figures"

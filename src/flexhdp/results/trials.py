@@ -43,6 +43,8 @@ _HELD_OUT_FINAL = {
     "held_out_starts": np.float64,
     "held_out_returns": np.float64,
     "held_out_crashes": np.bool_,
+    # the figures' flights: float32 halves a study's trial files and draws the same
+    "held_out_flights": np.float32,
 }
 #: Every held-out field of a trial record (and of training's ``TrialResult``).
 HELD_OUT_FIELDS = (*HELD_OUT_CURVES, "evaluation_time", *_HELD_OUT_FINAL)
@@ -95,6 +97,9 @@ class TrialRecord:
     held_out_starts : ndarray, shape (M, n_s)
         The held-out starts; ``held_out_returns`` (M,) and ``held_out_crashes`` (M,) bool:
         the final evaluated policy's return and out-of-bounds flag from each (empty when none).
+    held_out_flights : ndarray, shape (M, T + 1, n_s)
+        The final policy's flights from the held-out starts, NaN after a flight that ended
+        early (float32 on disk; empty when none).
     """
 
     agent: str
@@ -119,6 +124,7 @@ class TrialRecord:
     held_out_starts: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
     held_out_returns: np.ndarray = field(default_factory=lambda: np.empty(0))
     held_out_crashes: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
+    held_out_flights: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 0)))
 
     def __post_init__(self) -> None:
         for name in ("greedy_returns", *HELD_OUT_CURVES):

@@ -1,0 +1,221 @@
+"""The report's generalisation table: each agent judged on the held-out starts.
+
+For every agent whose trials flew the held-out starts (an ``[evaluation]`` table,
+docs/generalisation.md), after its final episode:
+
+* the held-out mean: the median over trials of each trial's mean return over the starts, with
+  its [32nd, 68th] band, and its ratio to the PD law's mean and to the optimum's mean over the
+  same starts (ratios of negative returns: 1 is as good as the reference, 2 loses twice as
+  much);
+* the worst start: the median over trials of each trial's worst start, and its ratio to the
+  PD law's worst start;
+* the share of flights out of bounds (over all trials and starts) and the trials with any
+  crash;
+* the greedy return from s0 beside them, the paper's single start;
+* the evaluation's cost: the share of the trials' wall time spent on the held-out flights.
+
+The references from the same starts (:func:`flexhdp.reference.start_references`) take
+seconds per start for the optimum, so they are computed once per task and start distribution
+and cached in ``start_references.json`` (:func:`start_references_cached`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flexhdp.config import config_from_dict
+from flexhdp.held_out import held_out_starts
+from flexhdp.reference import StartReferences, start_references
+from flexhdp.report.summary import format_return
+from flexhdp.results import (
+    CONFIG,
+    CURVES,
+    START_REFERENCES,
+    read_curves,
+    read_json,
+    read_study_config,
+    write_json,
+)
+
+__all__ = ["generalisation_section", "generalisation_summary", "start_references_cached"]
+
+
+def _key(cfg: Mapping[str, Any]) -> str:
+    """A start distribution's key: the JSON of its env id, kwargs and ``[evaluation]`` table."""
+    env = cfg["env"]
+    return json.dumps(
+        {"id": env["id"], "kwargs": env.get("kwargs", {}), "evaluation": cfg["evaluation"]},
+        sort_keys=True,
+    )
+
+
+def start_references_cached(
+    results_dir: str | os.PathLike[str], *, optimal: bool = True
+) -> dict[str, StartReferences]:
+    """The references from each agent's held-out starts, cached in ``start_references.json``.
+
+    Returns
+    -------
+    dict of str to StartReferences
+        Per agent with an ``[evaluation]`` table (agents with the same env and table share one).
+    """
+    root = Path(results_dir)
+    study = read_study_config(root / CONFIG)
+    path = root / START_REFERENCES
+    cached: dict[str, Any] = read_json(path) if path.is_file() else {}
+    out: dict[str, StartReferences] = {}
+    changed = False
+    for agent, cfg in study["agents"].items():
+        if "evaluation" not in cfg:
+            continue
+        key = _key(cfg)
+        if key not in cached or (optimal and cached[key].get("optimal") is None):
+            starts = held_out_starts(config_from_dict(cfg))
+            env = cfg["env"]
+            refs = start_references(env["id"], env.get("kwargs", {}), starts, optimal=optimal)
+            cached[key] = refs.to_dict()
+            changed = True
+        out[agent] = StartReferences.from_dict(cached[key])
+    if changed:
+        write_json(path, cached)
+    return out
+
+
+def _ratio(value: float, reference: Any) -> float | None:
+    """``value / reference`` for negative returns (None without a reference)."""
+    if reference is None or reference == 0.0 or not math.isfinite(value):
+        return None
+    return float(value / reference)
+
+
+def _agent(curves: Any, agent: str, refs: StartReferences | None) -> dict[str, Any] | None:
+    mean = curves.matrix(agent, "held_out_mean")
+    if mean.size == 0 or not np.any(np.isfinite(mean[:, -1])):
+        return None
+    final = mean[:, -1]
+    worst = curves.matrix(agent, "held_out_worst")[:, -1]
+    oob = curves.matrix(agent, "held_out_out_of_bounds")[:, -1]
+    greedy = curves.matrix(agent, "greedy_return")[:, -1]
+    wall = float(np.sum(curves.matrix(agent, "wall_time_s")))
+    spent = float(np.sum(curves.matrix(agent, "evaluation_time_s")))
+    low, med, high = (float(v) for v in np.percentile(final, [32.0, 50.0, 68.0]))
+    row: dict[str, Any] = {
+        "agent": agent,
+        "trials": int(final.size),
+        "held_out_mean_median": med,
+        "held_out_mean_low": low,
+        "held_out_mean_high": high,
+        "worst_start_median": float(np.median(worst)),
+        "out_of_bounds_share": float(np.mean(oob)),
+        "trials_with_a_crash": int(np.sum(oob > 0.0)),
+        "greedy_s0_median": float(np.median(greedy)) if np.any(np.isfinite(greedy)) else None,
+        "evaluation_cpu_share": spent / wall if wall > 0.0 else None,
+    }
+    if refs is not None:
+        pd_mean = None if refs.pd is None else float(np.mean(refs.pd))
+        opt_mean = None if refs.optimal is None else float(np.mean(refs.optimal))
+        row.update(
+            ratio_to_pd=_ratio(med, pd_mean),
+            ratio_to_optimal=_ratio(med, opt_mean),
+            worst_ratio_to_pd=_ratio(
+                row["worst_start_median"], None if refs.pd is None else float(np.min(refs.pd))
+            ),
+        )
+    return row
+
+
+def generalisation_summary(
+    results_dir: str | os.PathLike[str], *, references: bool = True
+) -> dict[str, Any] | None:
+    """The generalisation table's numbers (``summary.json``'s ``generalisation``), or None
+    where no agent flew held-out starts."""
+    root = Path(results_dir)
+    study = read_study_config(root / CONFIG)
+    if not any("evaluation" in cfg for cfg in study["agents"].values()):
+        return None
+    curves = read_curves(root / CURVES)
+    refs = start_references_cached(root) if references else {}
+    rows = [
+        row
+        for agent in curves.agents
+        if (row := _agent(curves, agent, refs.get(agent))) is not None
+    ]
+    if not rows:
+        return None
+    references_rows: dict[str, dict[str, Any]] = {}
+    for agent, r in refs.items():
+        for name in ("do_nothing", "pd", "optimal"):
+            returns = getattr(r, name)
+            if returns is None:
+                continue
+            crashed = getattr(r, f"{name}_out_of_bounds")
+            references_rows.setdefault(_key(study["agents"][agent]), {})[name] = {
+                "mean": float(np.mean(returns)),
+                "worst": float(np.min(returns)),
+                "out_of_bounds_share": float(np.mean(crashed)),
+                "starts": int(returns.size),
+            }
+    return {"agents": rows, "references": references_rows}
+
+
+def _cell(value: float | None, digits: int = 2) -> str:
+    return "—" if value is None else f"{value:.{digits}f}x"
+
+
+def generalisation_section(summary: Mapping[str, Any] | None) -> list[str]:
+    """The report's section for :func:`generalisation_summary`; none without one."""
+    if not summary:
+        return []
+    lines = [
+        "",
+        "## Generalisation: the greedy policy from held-out starts",
+        "",
+        "After the final episode each trial's greedy policy is flown from the held-out starts "
+        "(the same for every trial and agent, never trained from; docs/generalisation.md). "
+        "Held-out mean: median [32nd, 68th] over trials of each trial's mean return over the "
+        "starts; worst start: median over trials of each trial's worst start; ratios divide "
+        "by the reference's mean (its worst start) over the same starts, so 1.00x is as good "
+        "as the reference and 2.00x loses twice as much.",
+        "",
+        "| Agent | Trials | Held-out mean | x PD | x optimum | Worst start | worst x PD's worst "
+        "| Flights out of bounds | Trials with a crash | Greedy from s0 | Evaluation's share "
+        "of the wall time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in summary["agents"]:
+        share = r.get("evaluation_cpu_share")
+        lines.append(
+            f"| {r['agent']} | {r['trials']} | {format_return(r['held_out_mean_median'])} "
+            f"[{format_return(r['held_out_mean_low'])}, {format_return(r['held_out_mean_high'])}]"
+            f" | {_cell(r.get('ratio_to_pd'))} | {_cell(r.get('ratio_to_optimal'))} "
+            f"| {format_return(r['worst_start_median'])} | {_cell(r.get('worst_ratio_to_pd'))} "
+            f"| {r['out_of_bounds_share']:.1%} | {r['trials_with_a_crash']} of {r['trials']} "
+            f"| {format_return(r['greedy_s0_median'])} "
+            f"| {'—' if share is None else f'{share:.1%}'} |"
+        )
+    for key, refs in summary.get("references", {}).items():
+        task = json.loads(key)
+        ev = task["evaluation"]
+        lines += [
+            "",
+            f"References from the same {next(iter(refs.values()))['starts']} starts "
+            f"({task['id']}, {ev.get('distribution', 'normal')} spread "
+            f"{ev.get('spread', 'of the env (start_std)')}, seed {ev.get('seed', 0)}):",
+            "",
+            "| Reference | Mean | Worst start | Flights out of bounds |",
+            "|---|---|---|---|",
+        ]
+        names = {"do_nothing": "Do nothing", "pd": "PD law", "optimal": "Optimum per start"}
+        for name, r in refs.items():
+            lines.append(
+                f"| {names[name]} | {format_return(r['mean'])} | {format_return(r['worst'])} "
+                f"| {r['out_of_bounds_share']:.1%} |"
+            )
+    return [*lines, ""]
