@@ -4,7 +4,8 @@
 directory and writes every figure the report shows into its ``figures/`` folder: the learning
 curves (:mod:`flexhdp.plotting.curves`), an automatic curriculum's active variables
 (:mod:`flexhdp.plotting.decisions`, from ``decisions.csv``), each stored flight
-(:mod:`flexhdp.plotting.flights`) and its animation (:mod:`flexhdp.plotting.animation`).
+(:mod:`flexhdp.plotting.flights`) and its animation (:mod:`flexhdp.plotting.animation`), and
+the held-out figures (:mod:`flexhdp.plotting.held_out`, from ``held_out.npz``).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
 
 from flexhdp._validation import check_bool
 from flexhdp.paper import PAPER_YLIM
@@ -25,15 +28,22 @@ from flexhdp.plotting.curves import (
 )
 from flexhdp.plotting.decisions import plot_active_variables
 from flexhdp.plotting.flights import plot_motion, plot_time_histories
+from flexhdp.plotting.held_out import plot_held_out_flights, plot_held_out_returns
 from flexhdp.results import (
     BOUNDS,
+    CONFIG,
     CURVES,
     DECISIONS,
     FIGURES_DIR,
+    HELD_OUT,
+    START_REFERENCES,
     TRAJECTORIES,
     read_bounds,
     read_curves,
     read_decisions,
+    read_held_out,
+    read_json,
+    read_study_config,
     read_trajectories,
 )
 
@@ -107,6 +117,38 @@ def plot_study(
             paths += plot_time_histories(flight, out, formats=formats)
             if animations:
                 paths += plot_animation(flight, out)
+    if (root / HELD_OUT).is_file():
+        paths += _held_out_figures(root, out, formats)
+    return paths
+
+
+def _held_out_figures(root: Path, out: Path, formats: Sequence[str]) -> list[Path]:
+    """The two held-out figures (:mod:`flexhdp.plotting.held_out`)."""
+    from flexhdp.config import config_from_dict
+    from flexhdp.envs import make
+    from flexhdp.held_out import start_distribution
+
+    held = read_held_out(root / HELD_OUT)
+    study = read_study_config(root / CONFIG)
+    cached = read_json(root / START_REFERENCES) if (root / START_REFERENCES).is_file() else {}
+    distributions, references, dts = {}, {}, {}
+    for agent in held:
+        cfg = config_from_dict(study["agents"][agent])
+        env = make(cfg.env.id, param="env.id", **cfg.env.kwargs)
+        try:
+            assert cfg.evaluation is not None  # the agent flew held-out starts
+            dist = start_distribution(env, cfg.evaluation)
+            dts[agent] = float(getattr(env.unwrapped, "dt", float("nan")))
+        finally:
+            env.close()
+        distributions[agent] = (dist.center, dist.spread)
+        for refs in cached.values():
+            if np.array_equal(np.asarray(refs["starts"]), held[agent].starts):
+                names = {"pd": "PD law (same starts)", "optimal": "optimum per start"}
+                references[agent] = {v: refs[k] for k, v in names.items() if refs.get(k)}
+    paths = plot_held_out_returns(held, distributions, references, out, formats=formats)
+    for agent, h in held.items():
+        paths += plot_held_out_flights(h, dts[agent], out, formats=formats)
     return paths
 
 

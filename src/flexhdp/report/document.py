@@ -91,7 +91,7 @@ def write_report(
         *_header(study, manifest, summaries),
         *_headline(summaries, _has_baselines(study)),
         *baseline_section(root, study, summaries),
-        *generalisation_section(held_out),
+        *generalisation_section(held_out, root),
         *_milestones(root, summaries),
         *_references(refs),
         *breakdown_section(root, study, refs),

@@ -37,6 +37,7 @@ from flexhdp.report.summary import format_return
 from flexhdp.results import (
     CONFIG,
     CURVES,
+    FIGURES_DIR,
     START_REFERENCES,
     read_curves,
     read_json,
@@ -169,8 +170,33 @@ def _cell(value: float | None, digits: int = 2) -> str:
     return "—" if value is None else f"{value:.{digits}f}x"
 
 
-def generalisation_section(summary: Mapping[str, Any] | None) -> list[str]:
-    """The report's section for :func:`generalisation_summary`; none without one."""
+def _figures(root: Path | None, agents: list[str]) -> list[str]:
+    """Links to the held-out figures that :func:`flexhdp.plotting.plot_study` drew."""
+    if root is None:
+        return []
+    captions = {
+        "held_out_returns": "Each held-out start's return after the final episode (median "
+        "and band over trials) against its offset from s0, beside the PD law and the optimum "
+        "from the same starts.",
+        **{
+            f"held_out_flights_{a}": f"{a}: one trial's greedy flights from every held-out "
+            "start (the trial whose held-out mean is closest to the median); red: out of bounds."
+            for a in agents
+        },
+    }
+    out = []
+    for stem, caption in captions.items():
+        png = Path(FIGURES_DIR) / f"{stem}.png"
+        if (root / png).is_file():
+            out += ["", f"![{caption}]({png.as_posix()})", "", f"*{caption}*"]
+    return out
+
+
+def generalisation_section(
+    summary: Mapping[str, Any] | None, root: str | os.PathLike[str] | None = None
+) -> list[str]:
+    """The report's section for :func:`generalisation_summary` (with the held-out figures of
+    ``root``); none without one."""
     if not summary:
         return []
     lines = [
@@ -218,4 +244,5 @@ def generalisation_section(summary: Mapping[str, Any] | None) -> list[str]:
                 f"| {names[name]} | {format_return(r['mean'])} | {format_return(r['worst'])} "
                 f"| {r['out_of_bounds_share']:.1%} |"
             )
-    return [*lines, ""]
+    agents = [r["agent"] for r in summary["agents"]]
+    return [*lines, *_figures(None if root is None else Path(root), agents), ""]
