@@ -94,7 +94,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--objective",
         default="return",
         metavar="SPEC",
-        help="'return' (default), 'greedy' (the greedy return after each episode) or "
+        help="'return' (default), 'greedy' (the greedy return after each episode), "
+        "'held_out' or 'held_out_worst' (the mean or worst start's greedy return over the "
+        "held-out starts of [evaluation], docs/generalisation.md) or "
         "'abs_error:z=-10' (the original code's |z| error), with options "
         "',window=20,trial_statistic=mean,statistic=median'",
     )

@@ -30,6 +30,7 @@ from flexhdp.comparison.statistics import (
     DEFAULT_ALPHA,
     DEFAULT_CONFIDENCE,
     DEFAULT_RESAMPLES,
+    MEASURED_COLUMNS,
     METRICS,
     TEST,
     Interval,
@@ -67,8 +68,9 @@ class AgentComparison:
     ----------
     agent : str
     metrics : dict of str to SampleComparison
-        Keys of :data:`METRICS`: "final" and "last10", and "greedy" where both directories
-        measured a greedy return after every trial's final episode.
+        Keys of :data:`METRICS`: "final" and "last10", and "greedy" ("held_out",
+        "held_out_worst") where both directories measured a greedy return (a held-out
+        evaluation) after every trial's final episode.
     adjusted_p : dict of str to float
         Holm-adjusted p-value of each metric (over all tests of the comparison).
     differ : dict of str to bool
@@ -262,18 +264,21 @@ def compare_directories(
             "agent in common: nothing to compare."
         )
     data: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
-    greedy: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    # the metrics measured only where a study measured them: greedy and held-out returns
+    measured: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
     for agent in common:
         try:
             ra, rb = curves_a.matrix(agent), curves_b.matrix(agent)
-            ga = curves_a.matrix(agent, "greedy_return")
-            gb = curves_b.matrix(agent, "greedy_return")
+            for m, column in MEASURED_COLUMNS.items():
+                ga, gb = curves_a.matrix(agent, column), curves_b.matrix(agent, column)
+                if not (np.isnan(ga[:, -1]).any() or np.isnan(gb[:, -1]).any()):
+                    measured[(agent, m)] = (ga, gb)
         except (KeyError, ValueError) as exc:
             raise ComparisonError(str(exc)) from exc
-        if not (np.isnan(ga[:, -1]).any() or np.isnan(gb[:, -1]).any()):
-            greedy[agent] = (ga, gb)
         data[agent] = (curves_a.trials(agent), ra, curves_b.trials(agent), rb)
-    tested = {a: [m for m in METRICS if m != "greedy" or a in greedy] for a in common}
+    tested = {
+        a: [m for m in METRICS if m not in MEASURED_COLUMNS or (a, m) in measured] for a in common
+    }
     n_tests = sum(len(ms) for ms in tested.values())
     needed = min_trials(alpha, n_tests)
     for agent in common:
@@ -298,8 +303,8 @@ def compare_directories(
         agent_seed = [seed, zlib.crc32(agent.encode())]
         samples[agent] = {
             m: compare_samples(
-                metric_values(greedy[agent][0] if m == "greedy" else ra, m),
-                metric_values(greedy[agent][1] if m == "greedy" else rb, m),
+                metric_values(measured[(agent, m)][0] if m in MEASURED_COLUMNS else ra, m),
+                metric_values(measured[(agent, m)][1] if m in MEASURED_COLUMNS else rb, m),
                 confidence=confidence,
                 n_resamples=n_resamples,
                 seed=int(np.random.SeedSequence(agent_seed).generate_state(1)[0]),

@@ -26,6 +26,7 @@ __all__ = [
     "DEFAULT_CONFIDENCE",
     "DEFAULT_RESAMPLES",
     "LAST_EPISODES",
+    "MEASURED_COLUMNS",
     "METRICS",
     "TEST",
     "Interval",
@@ -46,6 +47,16 @@ METRICS = {
     "last10": f"mean return of the last {LAST_EPISODES} episodes",
     # compared only where both directories measured it after every trial's final episode
     "greedy": "greedy return after the final episode",
+    # the held-out evaluation's (docs/generalisation.md), likewise only where both measured it
+    "held_out": "held-out mean return after the final episode",
+    "held_out_worst": "worst held-out start's return after the final episode",
+}
+#: The ``curves.csv`` column of each metric measured after the final episode only where a
+#: study measured it (the others are computed from the training returns).
+MEASURED_COLUMNS = {
+    "greedy": "greedy_return",
+    "held_out": "held_out_mean",
+    "held_out_worst": "held_out_worst",
 }
 #: Family-wise level of the verdict.
 DEFAULT_ALPHA = 0.01
@@ -113,9 +124,10 @@ def metric_values(returns: np.ndarray, metric: str) -> np.ndarray:
     Parameters
     ----------
     returns : ndarray, shape (n_trials, n_episodes)
-    metric : {"final", "last10", "greedy"}
+    metric : {"final", "last10", "greedy", "held_out", "held_out_worst"}
         The final episode's return, or the mean of the last :data:`LAST_EPISODES` (all of
-        them when there are fewer); "greedy" is "final" of the greedy returns.
+        them when there are fewer); the others are "final" of their column
+        (:data:`MEASURED_COLUMNS`).
 
     Returns
     -------
@@ -127,7 +139,7 @@ def metric_values(returns: np.ndarray, metric: str) -> np.ndarray:
             "The 'returns' parameter of metric_values must be a (n_trials, n_episodes) array "
             f"with at least one episode. Got shape {r.shape} instead."
         )
-    if metric in ("final", "greedy"):
+    if metric == "final" or metric in MEASURED_COLUMNS:
         return r[:, -1].copy()
     if metric == "last10":
         return r[:, -min(LAST_EPISODES, r.shape[1]) :].mean(axis=1)

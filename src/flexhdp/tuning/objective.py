@@ -27,7 +27,9 @@ from flexhdp.training import TrialResult
 
 __all__ = ["EvaluationOutcome", "ObjectiveSpec"]
 
-_METRICS = ("return", "abs_error", "greedy")
+_METRICS = ("return", "abs_error", "greedy", "held_out", "held_out_worst")
+#: The held-out metrics and the TrialResult field each reads.
+_HELD_OUT = {"held_out": "held_out_mean", "held_out_worst": "held_out_worst"}
 _STATISTICS = ("mean", "median")
 
 
@@ -37,8 +39,12 @@ class ObjectiveSpec:
 
     Parameters
     ----------
-    metric : {"return", "abs_error", "greedy"}
+    metric : {"return", "abs_error", "greedy", "held_out", "held_out_worst"}
         ``"return"``: the episode return (sum of rho(s_t, a_t), spec §4).
+        ``"held_out"`` (``"held_out_worst"``): the mean (worst start's) greedy return over the
+        held-out starts (:mod:`flexhdp.held_out`, docs/generalisation.md), after the
+        evaluated episodes of the window (every ``[evaluation] interval``-th and the last);
+        the tuner adds the default ``[evaluation]`` table where the config has none.
         ``"greedy"``: the greedy return measured after the episode (:mod:`flexhdp.evaluation`),
         the policy's own quality; the tuner then measures it after every episode.
         ``"abs_error"``: minus the cumulative ``|s_t[state] - target|`` over the visited
@@ -133,6 +139,8 @@ class ObjectiveSpec:
         what = {
             "return": "return",
             "greedy": "greedy return (after each episode)",
+            "held_out": "held-out mean return (after the evaluated episodes)",
+            "held_out_worst": "worst held-out start's return (after the evaluated episodes)",
         }.get(self.metric, f"-sum |{self.state} - ({self.target:g})| per episode")
         return (
             f"{self.statistic} over trials of the {self.trial_statistic} {what} "
@@ -153,6 +161,16 @@ class ObjectiveSpec:
         n = returns.shape[0]
         if self.metric == "return":
             return returns[max(0, n - self.window) :]
+        if self.metric in _HELD_OUT:
+            held = np.asarray(getattr(result, _HELD_OUT[self.metric]), dtype=np.float64)
+            held = held[max(0, n - self.window) :]
+            if not np.any(np.isfinite(held)):
+                raise ValueError(
+                    f"The {self.metric!r} objective needs a held-out evaluation (an "
+                    f"[evaluation] table) in the last {self.window} episodes; the trial "
+                    "measured none."
+                )
+            return held[np.isfinite(held)]
         if self.metric == "greedy":
             greedy = np.asarray(result.greedy_returns, dtype=np.float64)[max(0, n - self.window) :]
             if np.isnan(greedy).any():

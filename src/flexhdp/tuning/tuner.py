@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp._validation import check_choice, check_int, check_real
-from flexhdp.config import ExperimentConfig, config_to_dict
+from flexhdp.config import EvaluationConfig, ExperimentConfig, config_to_dict
 from flexhdp.tuning.convergence import plot_convergence
 from flexhdp.tuning.evaluator import PENDING_FILE, Evaluator, make_training_evaluator
 from flexhdp.tuning.export import write_best_preset, write_space, write_summary
@@ -390,8 +390,12 @@ def tune_config(
     write_space(space, out / SPACE_FILE)
     # the greedy evaluation only where the objective reads it (see tuning_settings)
     interval = 1 if objective.metric == "greedy" else 0
+    evaluated = dataclasses.replace(config, evaluation_interval=interval)
+    if objective.metric.startswith("held_out") and config.evaluation is None:
+        # the held-out objective flies the default held-out starts (docs/generalisation.md)
+        evaluated = dataclasses.replace(evaluated, evaluation=EvaluationConfig())
     evaluate = make_training_evaluator(
-        dataclasses.replace(config, evaluation_interval=interval),
+        evaluated,
         space,
         objective,
         evaluation_seeds(seed, trials),

@@ -1,0 +1,75 @@
+"""A study with a held-out evaluation: its files, the report's generalisation table, figures."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexhdp import results
+from flexhdp.config import EvaluationConfig, apply_overrides, load_config
+from flexhdp.experiment import run_study
+from flexhdp.plotting import plot_study
+from flexhdp.report import generalisation as gen
+from flexhdp.report import write_report
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory) -> Path:
+    cfg = apply_overrides(
+        load_config("paper-ffa"), ["episodes=3", "curriculum.phases.0.start_episode=3"]
+    )
+    cfg = dataclasses.replace(cfg, evaluation=EvaluationConfig(starts=2, interval=2))
+    root = tmp_path_factory.mktemp("held-out-study")
+    run_study({"paper-ffa": cfg}, root, trials=2, root_seed=3)
+    return root
+
+
+def test_the_study_keeps_the_final_flights_from_the_held_out_starts(study: Path) -> None:
+    held = results.read_held_out(study / results.HELD_OUT)["paper-ffa"]
+    curves = results.read_curves(study / results.CURVES)
+    np.testing.assert_array_equal(
+        held.returns.mean(axis=1), curves.matrix("paper-ffa", "held_out_mean")[:, -1]
+    )
+    assert held.starts.shape == (2, 6) and held.crashes.shape == (2, 2)
+    assert held.flight_trial in held.trials.tolist()
+    assert held.flights.shape[0] == 2 and held.flights.shape[2] == 6
+    # each flight starts at its start (the flights are stored as float32)
+    stored = held.starts.astype(np.float32).astype(np.float64)
+    np.testing.assert_array_equal(held.flights[:, 0], stored)
+
+
+def test_the_report_has_the_generalisation_table_with_its_ratios(study: Path, monkeypatch) -> None:
+    write_report(study)
+    summary = json.loads((study / "summary.json").read_text())["generalisation"]
+    (row,) = summary["agents"]
+    (refs,) = summary["references"].values()
+    curves = results.read_curves(study / results.CURVES)
+    final = curves.matrix("paper-ffa", "held_out_mean")[:, -1]
+    assert row["held_out_mean_median"] == pytest.approx(float(np.median(final)))
+    assert row["ratio_to_pd"] == pytest.approx(row["held_out_mean_median"] / refs["pd"]["mean"])
+    assert row["ratio_to_optimal"] == pytest.approx(
+        row["held_out_mean_median"] / refs["optimal"]["mean"]
+    )
+    assert refs["optimal"]["mean"] >= refs["pd"]["mean"] - 1e-6 * abs(refs["pd"]["mean"])
+    oob = curves.matrix("paper-ffa", "held_out_out_of_bounds")[:, -1]
+    assert row["trials_with_a_crash"] == int(np.sum(oob > 0))
+    share = row["evaluation_cpu_share"]
+    assert 0.0 < share < 1.0
+    text = (study / "report.md").read_text()
+    assert "## Generalisation: the greedy policy from held-out starts" in text
+    assert f"{row['ratio_to_pd']:.2f}x" in text and "Optimum per start" in text
+    # the references are cached: a second report computes none
+    monkeypatch.setattr(gen, "start_references", lambda *a, **k: pytest.fail("recomputed"))
+    write_report(study)
+
+
+def test_the_held_out_figures_are_drawn_and_linked(study: Path) -> None:
+    paths = plot_study(study, formats=("png",), animations=False)
+    names = {p.name for p in paths}
+    assert {"held_out_returns.png", "held_out_flights_paper-ffa.png"} <= names
+    write_report(study)
+    assert "figures/held_out_returns.png" in (study / "report.md").read_text()
