@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from flexhdp._validation import check_int, check_real, check_vector
+from flexhdp._validation import check_bool, check_int, check_real, check_vector
 from flexhdp.envs._arguments import (
     as_finite,
     check_render_mode,
@@ -243,7 +243,7 @@ def pendulum_scene(params: PendulumParams | None = None) -> PendulumScene:
 # Environment
 # ------------------------------------------------------------------------------------------------
 _ENV_OWNER = "MotorPendulumEnv"
-_ENV_ARGS = ("params", "initial_state", "max_episode_steps")
+_ENV_ARGS = ("params", "initial_state", "random_start", "start_spread", "max_episode_steps")
 
 
 class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.float64]]):
@@ -289,7 +289,9 @@ class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.f
     ## Starting State
 
     Hanging down at rest, (pi, 0), stored wrapped as (-pi, 0); ``reset(options={"state": s})``
-    starts from ``s`` (wrapped).
+    starts from ``s`` (wrapped). With ``random_start=True`` each reset draws the start
+    uniformly from ``initial_state +- start_spread`` (from ``self.np_random``); the default
+    spread (pi, 0) is a swing-up from anywhere: any angle, at rest.
 
     ## Episode End
 
@@ -316,6 +318,8 @@ class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.f
     - ``params`` (PendulumParams, optional); any field of :class:`PendulumParams` as a keyword
       overrides it.
     - ``initial_state`` (array (2,), default ``(pi, 0)``).
+    - ``random_start`` (bool, default False) and ``start_spread`` (array (2,) >= 0, default
+      ``(pi, 0)``): a uniform start in ``initial_state +- start_spread``.
     - ``max_episode_steps`` (int, default 100).
     - ``render_mode`` (None, "human" or "rgb_array"; default None).
 
@@ -336,6 +340,8 @@ class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.f
         params: PendulumParams | None = None,
         *,
         initial_state: ArrayLike = (math.pi, 0.0),
+        random_start: bool = False,
+        start_spread: ArrayLike = (math.pi, 0.0),
         max_episode_steps: int = 100,
         render_mode: str | None = None,
         **param_overrides: Any,
@@ -351,6 +357,10 @@ class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.f
         s0 = check_vector(initial_state, "initial_state", owner, size=2)
         s0[0] = _wrap(s0[0])
         self.initial_state = s0
+        self.random_start = check_bool(random_start, "random_start", owner)
+        self.start_spread = check_vector(
+            start_spread, "start_spread", owner, size=2, nonnegative=True
+        )
         self.max_episode_steps = check_int(max_episode_steps, "max_episode_steps", owner, low=1)
         u_max = params.u_max
         self.action_space = spaces.Box(low=-u_max, high=u_max, shape=(1,), dtype=np.float64)
@@ -394,6 +404,9 @@ class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.f
         super().reset(seed=seed)
         if "state" in opts:
             s0 = check_vector(opts["state"], "options['state']", "MotorPendulumEnv.reset", size=2)
+            s0[0] = _wrap(s0[0])
+        elif self.random_start:
+            s0 = self.initial_state + self.start_spread * self.np_random.uniform(-1.0, 1.0, 2)
             s0[0] = _wrap(s0[0])
         else:
             s0 = self.initial_state.copy()

@@ -1,0 +1,78 @@
+"""The presets with start distributions: each is its base preset on another task."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexhdp.config import config_to_dict, list_presets, load_config
+from flexhdp.held_out import held_out_starts
+
+#: Each task's env, its training start distribution and the presets on it, with their bases.
+TASKS = {
+    "random-start": ("flexhdp/Quadrotor2D-v0", [0.5, 0.5, 0.2, 0.2, 0.3, 1.0]),
+    "wide-start": ("flexhdp/Quadrotor2D-v0", [1.0, 1.0, 0.5, 0.5, 0.5, 2.0]),
+    "3d-random-start": (
+        "flexhdp/Quadrotor3D-v0",
+        [0.5, 0.5, 0.5, 0.2, 0.2, 0.2, 0.3, 0.3, 0.05, 1.0, 1.0, 0.1],
+    ),
+    "pendulum-any-angle": ("flexhdp/MotorPendulum-v0", [math.pi, 0.0]),
+}
+BASELINES = ("sac-tuned", "td3-tuned", "ppo-tuned")
+PRESETS = {
+    **{
+        f"{b}-{t}": (b, t)
+        for t in ("random-start", "wide-start")
+        for b in (*("paper-ffa", "paper-sfa", "flexhdp-ffa", "flexhdp-sfa"), *BASELINES)
+    },
+    "ffa-3d-random-start": ("ffa-3d", "3d-random-start"),
+    "sfa-3d-random-start": ("sfa-3d", "3d-random-start"),
+    **{f"{b}-3d-random-start": (b, "3d-random-start") for b in BASELINES},
+    "pendulum-any-angle": ("pendulum", "pendulum-any-angle"),
+    "flexhdp-pendulum-any-angle": ("flexhdp-pendulum", "pendulum-any-angle"),
+    **{f"{b}-pendulum-any-angle": (b, "pendulum-any-angle") for b in BASELINES},
+}
+#: The keys a task preset changes; the baselines moved to another task also take its budget.
+CHANGED = {"name", "description", "env", "evaluation"}
+
+
+def test_every_task_preset_is_listed() -> None:
+    assert set(PRESETS) <= set(list_presets())
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_a_task_preset_is_its_base_on_the_task(name: str) -> None:
+    base_name, task = PRESETS[name]
+    env_id, spread = TASKS[task]
+    cfg, base = load_config(name), load_config(base_name)
+    d, b = config_to_dict(cfg), config_to_dict(base)
+    moved = cfg.is_baseline and env_id != base.env.id
+    budget = {"episodes", "record_episodes"} if moved else set()
+    assert {k: v for k, v in d.items() if k not in CHANGED | budget} == {
+        k: v for k, v in b.items() if k not in CHANGED | budget
+    }
+    if moved:  # the MLAC agents' budget on that task
+        assert cfg.episodes == (600 if "pendulum" in task else 300)
+    assert cfg.name == name and cfg.env.id == env_id
+    kwargs = cfg.env.kwargs
+    assert kwargs["random_start"] is True
+    if "pendulum" not in task:
+        assert list(kwargs["start_std"]) == spread
+        assert kwargs.get("pitch") == ("folded" if "3d" not in task else None)
+    ev = cfg.evaluation
+    assert ev is not None and ev.starts == 32 and list(ev.spread) == spread
+    assert ev.distribution == ("uniform" if "pendulum" in task else "normal")
+
+
+def test_the_presets_of_one_task_fly_the_same_held_out_starts() -> None:
+    by_task: dict[str, list[np.ndarray]] = {}
+    for name, (_, task) in PRESETS.items():
+        by_task.setdefault(task, []).append(held_out_starts(load_config(name)))
+    for task, starts in by_task.items():
+        for s in starts[1:]:
+            np.testing.assert_array_equal(s, starts[0], err_msg=task)
+    angles = by_task["pendulum-any-angle"][0][:, 0]
+    # any angle: the draws cover the circle, both sides of upright and of hanging down
+    assert angles.min() < -3.0 * math.pi / 2 and angles.max() > -math.pi / 2
