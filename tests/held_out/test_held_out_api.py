@@ -177,3 +177,14 @@ def test_the_optimum_per_start_is_at_least_the_pd_law() -> None:
     assert np.all(refs.optimal >= refs.pd - 1e-6 * np.abs(refs.pd))
     assert not np.any(refs.optimal_out_of_bounds)
     assert refs.optimal_wall_time > 0.0
+
+
+def test_the_pendulum_starts_anywhere_with_random_start() -> None:
+    env = _env("flexhdp/MotorPendulum-v0", random_start=True)
+    starts = np.array([env.reset(seed=i)[0] for i in range(20)])
+    assert np.all(starts[:, 1] == 0.0) and np.all(np.abs(starts[:, 0]) <= np.pi)
+    assert starts[:, 0].min() < -np.pi / 2 and starts[:, 0].max() > np.pi / 2
+    # without it, hanging down at rest as before
+    np.testing.assert_array_equal(_env("flexhdp/MotorPendulum-v0").reset(seed=3)[0], [-np.pi, 0])
+    with pytest.raises(ValueError, match=r"'start_spread' parameter.*>= 0"):
+        _env("flexhdp/MotorPendulum-v0", start_spread=(-1.0, 0.0))
