@@ -275,7 +275,7 @@ def test_a_read_only_results_directory_exits_3(copy_of, capsys):
     [
         (b"", "is not a curves file"),
         (b"agent,trial\n", "is not a curves file"),
-        (None, "has 4 values instead of 11"),
+        (None, f"has 4 values instead of {len(results.CURVE_COLUMNS)}"),
         (b"\xff\xfe\x00garbage", "cannot be read as a curves file"),
     ],
 )
