@@ -145,7 +145,7 @@ def _run(
     # Deferred: matplotlib, scipy.optimize and the compiled plants (about 2 s), which
     # `--no-report` never needs.
     from flexhdp.plotting import plot_study
-    from flexhdp.report import compute_bounds, write_report
+    from flexhdp.report import compute_bounds, start_references_cached, write_report
 
     backend = "dask" if args.scheduler else "loky"
     if args.scheduler and importlib.util.find_spec("distributed") is None:
@@ -169,6 +169,8 @@ def _run(
         return summary.exit_code
     _say(args, "reference returns (do nothing, PD, optimal control) ...")
     compute_bounds(out)
+    # the references from the held-out starts, for the figures too (none without a table)
+    start_references_cached(out)
     _say(args, "figures ...")
     plot_study(out)
     _say(args, "report ...")

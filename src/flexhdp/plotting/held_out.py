@@ -78,8 +78,8 @@ def plot_held_out_returns(
             if name in drawn_refs:
                 continue
             drawn_refs.add(name)
-            style = "+:" if name.startswith("PD") else "x--"
-            ax.plot(offsets[order], np.asarray(returns)[order], style, lw=0.8, ms=7, label=name)
+            marker = "+" if name.startswith("PD") else "x"
+            ax.plot(offsets, np.asarray(returns), marker, ls="none", ms=7, label=name)
     ax.set_yscale("symlog", linthresh=100.0)
     ax.set_xlabel("start offset from s0 [spreads]")
     ax.set_ylabel("greedy return after the final episode")

@@ -17,6 +17,8 @@ The *normalised score* (median - do-nothing) / (optimal - do-nothing) is 0 for d
 
 * :mod:`~flexhdp.report.summary`: the headline numbers per agent (:func:`summarize`);
 * :mod:`~flexhdp.report.bounds`: the reference returns, cached (:func:`compute_bounds`);
+* :mod:`~flexhdp.report.generalisation`: the held-out table and the references from the
+  held-out starts, cached (:func:`start_references_cached`);
 * :mod:`~flexhdp.report.breakdown`: a flight's return split into the terms of eq. 18;
 * :mod:`~flexhdp.report.attitude`: the final flights that pitch past 80 degrees;
 * :mod:`~flexhdp.report.document`: ``report.md`` itself (:func:`write_report`).
@@ -28,6 +30,7 @@ from flexhdp.paper import PAPER_FINAL_MEDIAN
 from flexhdp.report.bounds import compute_bounds
 from flexhdp.report.breakdown import cost_breakdown
 from flexhdp.report.document import write_report
+from flexhdp.report.generalisation import generalisation_summary, start_references_cached
 from flexhdp.report.summary import (
     DEFAULT_THRESHOLDS,
     LAST_EPISODES,
@@ -44,6 +47,8 @@ __all__ = [
     "compute_bounds",
     "cost_breakdown",
     "format_return",
+    "generalisation_summary",
+    "start_references_cached",
     "summarize",
     "write_report",
 ]
