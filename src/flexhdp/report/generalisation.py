@@ -11,7 +11,8 @@ docs/generalisation.md), after its final episode:
   PD law's worst start;
 * the share of flights out of bounds (over all trials and starts) and the trials with any
   crash;
-* the greedy return from s0 beside them, the paper's single start;
+* the greedy return of the headline table beside them: from s0, the paper's single start (on an
+  env with random starts, from the one start each trial's greedy evaluation draws);
 * the evaluation's cost: the share of the trials' wall time spent on the held-out flights.
 
 The references from the same starts (:func:`flexhdp.reference.start_references`) take
@@ -208,10 +209,12 @@ def generalisation_section(
         "Held-out mean: median [32nd, 68th] over trials of each trial's mean return over the "
         "starts; worst start: median over trials of each trial's worst start; ratios divide "
         "by the reference's mean (its worst start) over the same starts, so 1.00x is as good "
-        "as the reference and 2.00x loses twice as much.",
+        "as the reference and 2.00x loses twice as much. 'Greedy return (one start)' is the "
+        "headline's: from s0, or where the env draws its starts at random, from the one start "
+        "each trial's greedy evaluation draws.",
         "",
         "| Agent | Trials | Held-out mean | x PD | x optimum | Worst start | worst x PD's worst "
-        "| Flights out of bounds | Trials with a crash | Greedy from s0 | Evaluation's share "
+        "| Flights out of bounds | Trials with a crash | Greedy return (one start) | Evaluation's share "
         "of the wall time |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
