@@ -214,8 +214,8 @@ def generalisation_section(
         "each trial's greedy evaluation draws.",
         "",
         "| Agent | Trials | Held-out mean | x PD | x optimum | Worst start | worst x PD's worst "
-        "| Flights out of bounds | Trials with a crash | Greedy return (one start) | Evaluation's share "
-        "of the wall time |",
+        "| Flights out of bounds | Trials with a crash | Greedy return (one start) "
+        "| Evaluation's share of the wall time |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary["agents"]:
