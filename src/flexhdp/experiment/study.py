@@ -44,6 +44,7 @@ from flexhdp.experiment.parallel import (
 from flexhdp.experiment.preflight import check_run
 from flexhdp.experiment.seeds import trial_seeds
 from flexhdp.results import FailureRecord, TrialIdentity, TrialRecord
+from flexhdp.results.trials import HELD_OUT_FIELDS
 from flexhdp.training import TrialResult
 
 __all__ = ["StudySummary", "run_study"]
@@ -112,6 +113,7 @@ def _to_record(identity: TrialIdentity, result: TrialResult, dt: float) -> Trial
         decisions=tuple(result.decisions),
         episodes=identity.episodes,
         fingerprint=identity.fingerprint,
+        **{name: getattr(result, name) for name in HELD_OUT_FIELDS},
     )
 
 
