@@ -11,7 +11,14 @@ import pytest
 from flexhdp.config import EvaluationConfig, apply_overrides, load_config
 from flexhdp.experiment import run_study
 from flexhdp.held_out import held_out_starts
-from flexhdp.results import read_curves, read_trial, trial_path, write_curves, write_trial
+from flexhdp.results import (
+    TrialIdentity,
+    read_curves,
+    read_trial,
+    trial_path,
+    write_curves,
+    write_trial,
+)
 from flexhdp.results.trials import TrialRecord
 from flexhdp.training import run_trial
 
@@ -61,7 +68,16 @@ def test_the_trial_records_the_held_out_numbers_after_its_due_episodes(pair) -> 
 def _record(result, agent: str = "a") -> TrialRecord:
     from flexhdp.experiment.study import _to_record
 
-    return _to_record(agent, 0, np.random.SeedSequence(11), result, 0.02)
+    seed = np.random.SeedSequence(11)
+    identity = TrialIdentity(
+        agent=agent,
+        trial=0,
+        seed_entropy=int(seed.entropy),
+        spawn_key=tuple(seed.spawn_key),
+        episodes=len(result.returns),
+        fingerprint=None,
+    )
+    return _to_record(identity, result, 0.02)
 
 
 def test_trial_files_and_curves_keep_the_held_out_numbers(pair, tmp_path: Path) -> None:

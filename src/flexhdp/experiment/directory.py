@@ -264,6 +264,7 @@ def _is_a_result(path: Path) -> bool:
     of a run killed while it wrote its first ``config.toml`` (removed once the study starts)."""
     return path.name not in _NOT_A_RESULT and not _results.TEMP_FILE.match(path.name)
 
+
 _TRIAL_FILE = re.compile(r"^trial-(?P<trial>\d+)\.(?:npz|failed\.json)$")
 
 
