@@ -12,7 +12,7 @@ from 0, so ``returns[i]`` is episode ``i + 1``.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,7 +29,17 @@ from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
 
-__all__ = ["TrialResult", "check_config", "child_seed", "make_env", "run_trial", "train"]
+__all__ = [
+    "TrialResult",
+    "TrialState",
+    "check_config",
+    "child_seed",
+    "continue_trial",
+    "make_env",
+    "run_trial",
+    "start_trial",
+    "train",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,6 +105,9 @@ def train(
     evaluation_env: gym.Env[Any, Any] | None = None,
     evaluation_interval: int = 1,
     evaluation_seed: int = 0,
+    first_episode: int = 1,
+    last_episode: int | None = None,
+    after_episode: Callable[[int, MLACAgent], None] | None = None,
 ) -> TrialResult:
     """Train ``agent`` on ``env`` for ``episodes`` episodes following ``curriculum``.
 
@@ -122,12 +135,26 @@ def train(
         Measure the greedy return after every n-th episode and after the last (0: never).
     evaluation_seed : int, default 0
         Seed of every evaluation's reset, so each starts from the same s0.
+    first_episode, last_episode : int, optional
+        Run only the episodes ``first_episode .. last_episode`` (default 1 .. ``episodes``) of
+        the trial's ``episodes``: a trial continued from a saved state
+        (:class:`TrialState`) starts after the episodes it has run, with the agent,
+        curriculum, ``rng`` and the env's generator as they were, and gives the same numbers
+        as the uninterrupted trial. ``episodes`` stays the trial's budget, which the
+        curriculum and the evaluation schedule read.
+    after_episode : callable, optional
+        ``after_episode(episode, agent)`` after each episode, with the agent that trained in
+        it (an automatic curriculum may have swapped it), e.g. to keep or save it.
 
     Returns
     -------
     TrialResult
+        The episodes ``first_episode .. last_episode``.
     """
     check_int(episodes, "episodes", "train", low=1)
+    last = episodes if last_episode is None else last_episode
+    check_int(first_episode, "first_episode", "train", low=1)
+    check_int(last, "last_episode", "train", low=first_episode, high=episodes)
     names = (agent.task.state_names, agent.task.action_names)
     built_for = (curriculum.task.state_names, curriculum.task.action_names)
     if built_for != names:
@@ -140,16 +167,18 @@ def train(
         evaluation_episodes(episodes, evaluation_interval) if evaluation_env is not None else ()
     )
     terminal_step = agent.task.transition is not None
-    returns = np.zeros(episodes)
-    steps = np.zeros(episodes, dtype=np.int64)
-    sizes = {name: np.zeros(episodes, dtype=np.int64) for name in ("actor", "critic", "model")}
-    wall = np.zeros(episodes)
-    phase = np.zeros(episodes, dtype=np.int64)
-    greedy = np.full(episodes, np.nan)
+    n = last - first_episode + 1
+    returns = np.zeros(n)
+    steps = np.zeros(n, dtype=np.int64)
+    sizes = {name: np.zeros(n, dtype=np.int64) for name in ("actor", "critic", "model")}
+    wall = np.zeros(n)
+    phase = np.zeros(n, dtype=np.int64)
+    greedy = np.full(n, np.nan)
     trajectories: dict[int, dict[str, NDArray[np.float64]]] = {}
 
     observe = curriculum.records_steps
-    for episode in range(1, episodes + 1):
+    for episode in range(first_episode, last + 1):
+        i = episode - first_episode
         started = time.perf_counter()
         # Algorithm 1 l.3-7: expand the function approximators at a phase boundary, then purge;
         # an automatic curriculum may also go on with another agent (a try, or a revert).
@@ -207,25 +236,27 @@ def train(
         curriculum.end_episode(episode, episode_return, np.array(deltas), np.array(seen))
         # the policy the next episode starts with, measured without exploration or learning
         if episode in evaluate:
-            greedy[episode - 1] = greedy_return(
+            greedy[i] = greedy_return(
                 evaluation_env,  # type: ignore[arg-type]
                 agent.greedy_action,
                 agent.reward,
                 agent.task.transition,
                 evaluation_seed,
             )
-        returns[episode - 1] = episode_return
-        steps[episode - 1] = t
+        returns[i] = episode_return
+        steps[i] = t
         for name, mem in agent.memories().items():
-            sizes[name][episode - 1] = len(mem)
-        phase[episode - 1] = curriculum.phase_number(episode)
+            sizes[name][i] = len(mem)
+        phase[i] = curriculum.phase_number(episode)
         if keep:
             trajectories[episode] = {
                 "states": np.array(visited),
                 "actions": np.array(executed),
                 "policy_actions": np.array(policy),
             }
-        wall[episode - 1] = time.perf_counter() - started
+        wall[i] = time.perf_counter() - started
+        if after_episode is not None:
+            after_episode(episode, agent)
 
     return TrialResult(
         returns=returns,
@@ -307,11 +338,15 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
 
 
 def _build(
-    config: ExperimentConfig, env: gym.Env[Any, Any], agent_rng: np.random.Generator
+    config: ExperimentConfig,
+    env: gym.Env[Any, Any],
+    agent_rng: np.random.Generator,
+    task: TaskSpec | None = None,
 ) -> tuple[TaskSpec, Curriculum | AutoCurriculum, MLACAgent]:
-    """The task, curriculum (checked against the task) and agent of ``config`` on ``env``."""
+    """The task (``task``, or read from ``env``), curriculum (checked against the task) and
+    agent of ``config`` on ``env``."""
     assert config.agent is not None and config.curriculum is not None  # _check_mlac_config
-    task = TaskSpec.from_env(env)
+    task = TaskSpec.from_env(env) if task is None else task
     # the phases, or [curriculum.auto]: the agent picks its variables from a pool
     kind = Curriculum if config.curriculum.auto is None else AutoCurriculum
     curriculum = kind(config.curriculum, task, model_inputs=config.agent.model_inputs)
@@ -329,52 +364,135 @@ def child_seed(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
     )
 
 
+@dataclass(eq=False)
+class TrialState:
+    """A trial between two episodes: all that its next episode starts from.
+
+    :func:`start_trial` builds it, :func:`continue_trial` runs episodes on it, and
+    :mod:`flexhdp.agents` saves and loads it (a saved agent is this state). ``env`` is the
+    trial's own (its generator carries on from episode to episode), ``evaluation_env`` the
+    greedy evaluation's (or None); ``agent`` the one that trained last (an automatic
+    curriculum may swap it); ``rng`` the trial's generator (expansions, purges); ``budget``
+    the trial's episodes, which the curriculum and the evaluation schedule read
+    (``config.episodes`` unless continued past it).
+    """
+
+    config: ExperimentConfig
+    env: gym.Env[Any, Any]
+    evaluation_env: gym.Env[Any, Any] | None
+    agent: MLACAgent
+    curriculum: Curriculum | AutoCurriculum
+    rng: np.random.Generator
+    env_seed: int
+    evaluation_seed: int
+    episodes_done: int = 0
+    budget: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.budget:
+            self.budget = self.config.episodes
+
+    def close(self) -> None:
+        """Close the envs."""
+        self.env.close()
+        if self.evaluation_env is not None:
+            self.evaluation_env.close()
+
+
+def start_trial(
+    config: ExperimentConfig,
+    seed: np.random.SeedSequence,
+    *,
+    env: gym.Env[Any, Any] | None = None,
+    task: TaskSpec | None = None,
+) -> TrialState:
+    """The state of a trial of ``config`` before its first episode, as :func:`run_trial` builds it.
+
+    ``env`` and ``task`` replace the configured env (and its evaluation env, then none) and the
+    task read from it: an environment of one's own (:class:`TaskSpec.from_env`)."""
+    _check_mlac_config(config, "start_trial")
+    check_instance(seed, "seed", "start_trial", np.random.SeedSequence)
+    own = env is not None
+    env = make_env(config) if env is None else env
+    eval_env = make_env(config) if config.evaluation_interval and not own else None
+    try:
+        _, curriculum, agent = _build(config, env, np.random.default_rng(child_seed(seed, 0)), task)
+    except BaseException:
+        if not own:
+            env.close()
+        if eval_env is not None:
+            eval_env.close()
+        raise
+    return TrialState(
+        config=config,
+        env=env,
+        evaluation_env=eval_env,
+        agent=agent,
+        curriculum=curriculum,
+        rng=np.random.default_rng(child_seed(seed, 1)),
+        env_seed=int(child_seed(seed, 2).generate_state(1)[0]),
+        evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
+    )
+
+
+def continue_trial(
+    state: TrialState,
+    until: int | None = None,
+    *,
+    record_episodes: Iterable[int] | None = None,
+    after_episode: Callable[[int, MLACAgent], None] | None = None,
+) -> TrialResult:
+    """Run the episodes ``state.episodes_done + 1 .. until`` (default: to ``state.budget``).
+
+    ``until`` past the budget extends it. ``state`` follows: its agent, its count of episodes.
+    """
+    last = state.budget if until is None else check_int(until, "until", "continue_trial")
+    if last <= state.episodes_done:
+        expected = f"an episode after the {state.episodes_done} the trial has run"
+        fail("until", "continue_trial", expected, last)
+    state.budget = max(state.budget, last)
+
+    def keep(episode: int, agent: MLACAgent) -> None:
+        state.agent, state.episodes_done = agent, episode
+        if after_episode is not None:
+            after_episode(episode, agent)
+
+    config = state.config
+    return train(
+        state.agent,
+        state.env,
+        state.curriculum,
+        state.budget,
+        state.rng,
+        record_episodes=config.record_episodes if record_episodes is None else record_episodes,
+        env_seed=state.env_seed,
+        evaluation_env=state.evaluation_env,
+        evaluation_interval=config.evaluation_interval,
+        evaluation_seed=state.evaluation_seed,
+        first_episode=state.episodes_done + 1,
+        last_episode=last,
+        after_episode=keep,
+    )
+
+
 def run_trial(
     config: ExperimentConfig,
     seed: np.random.SeedSequence,
     *,
     record_episodes: Iterable[int] | None = None,
 ) -> TrialResult:
-    """Run one trial of ``config``: build env, agent and curriculum, then :func:`train`.
+    """Run one trial of ``config``: :func:`start_trial`, then :func:`continue_trial` to the end.
 
     A pure function of (config, seed): the agent's Generator (random initial actions,
     exploration), the trial's Generator (expansions, purges), the env's reset seed and the
     greedy evaluation's reset seed are all derived from ``seed``. The greedy evaluation
     (``config.evaluation_interval``) runs on a second env and changes nothing else.
-
-    Parameters
-    ----------
-    config : ExperimentConfig
-    seed : numpy.random.SeedSequence
-        The trial's seed.
-    record_episodes : iterable of int, optional
-        1-based episodes to record; ``config.record_episodes`` when None.
-
-    Returns
-    -------
-    TrialResult
+    ``record_episodes``: 1-based episodes to record (default ``config.record_episodes``).
     """
     _check_mlac_config(config, "run_trial")
     check_instance(seed, "seed", "run_trial", np.random.SeedSequence)
-    env = make_env(config)
-    eval_env = make_env(config) if config.evaluation_interval else None
+    state = start_trial(config, seed)
     try:
-        _, curriculum, agent = _build(config, env, np.random.default_rng(child_seed(seed, 0)))
-        train_rng = np.random.default_rng(child_seed(seed, 1))
-        env_seed = int(child_seed(seed, 2).generate_state(1)[0])
-        return train(
-            agent,
-            env,
-            curriculum,
-            config.episodes,
-            train_rng,
-            record_episodes=config.record_episodes if record_episodes is None else record_episodes,
-            env_seed=env_seed,
-            evaluation_env=eval_env,
-            evaluation_interval=config.evaluation_interval,
-            evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
-        )
+        return continue_trial(state, record_episodes=record_episodes)
     finally:
-        env.close()
-        if eval_env is not None:
-            eval_env.close()
+        state.close()
