@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp.config import AgentConfig
-from flexhdp.mlac.auto_curriculum import AutoCurriculum, _Candidate, _Lineage
+from flexhdp.mlac.auto_curriculum import DECISION_FIELDS, AutoCurriculum, _Candidate, _Lineage
 from flexhdp.mlac.state import agent_state, restore_agent, split_arrays
 from flexhdp.mlac.task import TaskSpec
 
@@ -141,4 +141,5 @@ def restore_auto_state(
     cur._try_left = int(meta["try_left"])
     cur._try_returns = [float(r) for r in arrays["try_returns"]]
     cur._hold_until = int(meta["hold_until"])
-    cur._decisions = [dict(d) for d in meta["decisions"]]
+    # in the order of the fields, as the curriculum writes them (JSON sorted the keys)
+    cur._decisions = [{k: d[k] for k in DECISION_FIELDS} for d in meta["decisions"]]
