@@ -33,6 +33,7 @@ LAYERS: dict[str, int] = {
     "flexhdp.training": 3,
     "flexhdp.baselines": 4,
     "flexhdp.experiment": 5,
+    "flexhdp.agents": 6,
     "flexhdp.plotting": 6,
     "flexhdp.comparison": 6,
     "flexhdp.report": 7,

@@ -20,12 +20,14 @@ from flexhdp.envs import (
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
 from flexhdp.training import TrialResult, run_trial, train
+from flexhdp.agents import MLAC
 
 __all__ = [
     "LLR",
     "Curriculum",
     "ExperimentConfig",
     "LLRQuery",
+    "MLAC",
     "MLACAgent",
     "MotorPendulumEnv",
     "QuadraticReward",

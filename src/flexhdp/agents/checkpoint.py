@@ -186,12 +186,12 @@ def load_trial(
         seed = trial_seed(header["seed"])
     except (KeyError, ValueError, TypeError) as exc:
         raise AgentFileError(f"'{path}' holds a configuration flexhdp cannot read: {exc}") from exc
+    saved = (header["env"], split_env(arrays))
+    if env is not None:  # an env passed in is checked before anything is built on it
+        check_env(saved, env_description(env, TaskSpec.from_env(env) if task is None else task))
     state = start_trial(config, seed, env=env, task=task)
     try:
-        check_env(
-            (header["env"], split_env(arrays)),
-            env_description(state.env, state.agent.task if task is None else task),
-        )
+        check_env(saved, env_description(state.env, state.agent.task))
         _restore(state, header, arrays, path)
     except BaseException:
         if env is None:
