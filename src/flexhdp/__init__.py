@@ -10,6 +10,7 @@ Importing the package registers the Gymnasium environments ``flexhdp/Quadrotor2D
 """
 
 from flexhdp._version import __version__
+from flexhdp.agents import MLAC
 from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
 from flexhdp.envs import (
     MotorPendulumEnv,
@@ -20,14 +21,13 @@ from flexhdp.envs import (
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
 from flexhdp.training import TrialResult, run_trial, train
-from flexhdp.agents import MLAC
 
 __all__ = [
     "LLR",
+    "MLAC",
     "Curriculum",
     "ExperimentConfig",
     "LLRQuery",
-    "MLAC",
     "MLACAgent",
     "MotorPendulumEnv",
     "QuadraticReward",

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -24,10 +24,14 @@ from flexhdp._validation import check_instance, check_int, fail, type_name
 from flexhdp.config import ExperimentConfig
 from flexhdp.envs import make as make_registered_env
 from flexhdp.evaluation import evaluation_episodes, greedy_return
+from flexhdp.held_out.log import HeldOutLog
+from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
+from flexhdp.results.trial_result import TrialResult
+from flexhdp.results.trials import HELD_OUT_CURVES
 
 __all__ = [
     "TrialResult",
@@ -35,62 +39,12 @@ __all__ = [
     "check_config",
     "child_seed",
     "continue_trial",
+    "held_out_log",
     "make_env",
     "run_trial",
     "start_trial",
     "train",
 ]
-
-
-@dataclass(frozen=True, eq=False)
-class TrialResult:
-    """Per-episode record of one trial.
-
-    Attributes
-    ----------
-    returns : ndarray, shape (episodes,)
-        Episode return: sum of rho(s_t, a_t) over the visited steps, with the unperturbed policy
-        action a_t (spec mlac_llr.md section 4).
-    steps : ndarray of int, shape (episodes,)
-        Steps learned from in each episode. An episode that leaves the state bounds ends after
-        the step taken at the out-of-bounds state (as in the original code), when the task has
-        pure dynamics; otherwise at the transition that left the bounds.
-    memory_sizes : dict of str to ndarray of int, shape (episodes,)
-        Sizes of the "actor", "critic" and "model" memories after the end-of-episode purge.
-    wall_time : ndarray, shape (episodes,)
-        Wall-clock time of each episode [s], including its curriculum changes, purge and greedy
-        evaluation.
-    phase : ndarray of int, shape (episodes,)
-        Curriculum phase of each episode (1 = the initial variable set).
-    trajectories : dict of int to dict of str to ndarray
-        For each recorded 1-based episode: "states" (T + 1, n_s), "actions" (T, n_a) executed
-        (with exploration), "policy_actions" (T, n_a) unperturbed, all over the full state and
-        action vectors.
-    state_names, action_names : tuple of str
-        Names of the full state and action vectors.
-    greedy_returns : ndarray, shape (episodes,)
-        The greedy return measured after the episode (:mod:`flexhdp.evaluation`), NaN after the
-        episodes with no evaluation (all NaN when not given).
-    decisions : tuple of dict
-        The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
-        DECISION_FIELDS`); empty for a scripted one.
-    """
-
-    returns: NDArray[np.float64]
-    steps: NDArray[np.int64]
-    memory_sizes: dict[str, NDArray[np.int64]]
-    wall_time: NDArray[np.float64]
-    phase: NDArray[np.int64]
-    trajectories: dict[int, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
-    state_names: tuple[str, ...] = ()
-    action_names: tuple[str, ...] = ()
-    greedy_returns: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
-    decisions: tuple[dict[str, Any], ...] = ()
-
-    def __post_init__(self) -> None:
-        # a learner of its own (a trial_fn of the study runner) may measure no greedy return
-        if self.greedy_returns is None:
-            object.__setattr__(self, "greedy_returns", np.full(self.returns.shape, np.nan))
 
 
 def train(
@@ -105,6 +59,7 @@ def train(
     evaluation_env: gym.Env[Any, Any] | None = None,
     evaluation_interval: int = 1,
     evaluation_seed: int = 0,
+    held_out: HeldOutLog | None = None,
     first_episode: int = 1,
     last_episode: int | None = None,
     after_episode: Callable[[int, MLACAgent], None] | None = None,
@@ -135,16 +90,15 @@ def train(
         Measure the greedy return after every n-th episode and after the last (0: never).
     evaluation_seed : int, default 0
         Seed of every evaluation's reset, so each starts from the same s0.
+    held_out : HeldOutLog, optional
+        The held-out evaluation: after its due episodes the greedy policy is flown from its
+        starts on its own env (none without it).
     first_episode, last_episode : int, optional
-        Run only the episodes ``first_episode .. last_episode`` (default 1 .. ``episodes``) of
-        the trial's ``episodes``: a trial continued from a saved state
-        (:class:`TrialState`) starts after the episodes it has run, with the agent,
-        curriculum, ``rng`` and the env's generator as they were, and gives the same numbers
-        as the uninterrupted trial. ``episodes`` stays the trial's budget, which the
-        curriculum and the evaluation schedule read.
+        Run only the episodes ``first_episode .. last_episode`` (default 1 .. ``episodes``,
+        which stays the budget the curriculum and the evaluations read), as a trial continued
+        from its :class:`TrialState` does, with the same numbers as the uninterrupted trial.
     after_episode : callable, optional
-        ``after_episode(episode, agent)`` after each episode, with the agent that trained in
-        it (an automatic curriculum may have swapped it), e.g. to keep or save it.
+        ``after_episode(episode, agent)`` after each episode, with the agent that trained in it.
 
     Returns
     -------
@@ -243,6 +197,8 @@ def train(
                 agent.task.transition,
                 evaluation_seed,
             )
+        if held_out is not None and held_out.due(episode):
+            held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
         returns[i] = episode_return
         steps[i] = t
         for name, mem in agent.memories().items():
@@ -269,7 +225,16 @@ def train(
         state_names=tuple(agent.task.state_names),
         action_names=tuple(agent.task.action_names),
         decisions=curriculum.decisions,
+        **(_held_out_fields(held_out, first_episode, last) if held_out is not None else {}),
     )
+
+
+def _held_out_fields(held_out: HeldOutLog, first: int, last: int) -> dict[str, Any]:
+    """The log's fields over the episodes ``first .. last`` of its trial."""
+    fields = held_out.fields()
+    for name in (*HELD_OUT_CURVES, "evaluation_time"):
+        fields[name] = fields[name][first - 1 : last]
+    return fields
 
 
 def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
@@ -332,7 +297,11 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
     _check_mlac_config(config, "check_config")
     env = make_env(config)
     try:
-        return _build(config, env, np.random.default_rng(0))[0]
+        task = _build(config, env, np.random.default_rng(0))[0]
+        if config.evaluation is not None:
+            # a start distribution that does not fit the env is refused before any trial
+            held_out_starts(env, config.evaluation)
+        return task
     finally:
         env.close()
 
@@ -374,7 +343,7 @@ class TrialState:
     greedy evaluation's (or None); ``agent`` the one that trained last (an automatic
     curriculum may swap it); ``rng`` the trial's generator (expansions, purges); ``budget``
     the trial's episodes, which the curriculum and the evaluation schedule read
-    (``config.episodes`` unless continued past it).
+    (``config.episodes`` unless continued past it); ``own_env`` whether ``env`` was passed in.
     """
 
     config: ExperimentConfig
@@ -387,6 +356,7 @@ class TrialState:
     evaluation_seed: int
     episodes_done: int = 0
     budget: int = 0
+    own_env: bool = False
 
     def __post_init__(self) -> None:
         if not self.budget:
@@ -408,8 +378,8 @@ def start_trial(
 ) -> TrialState:
     """The state of a trial of ``config`` before its first episode, as :func:`run_trial` builds it.
 
-    ``env`` and ``task`` replace the configured env (and its evaluation env, then none) and the
-    task read from it: an environment of one's own (:class:`TaskSpec.from_env`)."""
+    ``env`` and ``task`` replace the configured env (no greedy or held-out evaluation then) and
+    the task read from it: an environment of one's own (:meth:`TaskSpec.from_env`)."""
     _check_mlac_config(config, "start_trial")
     check_instance(seed, "seed", "start_trial", np.random.SeedSequence)
     own = env is not None
@@ -432,6 +402,7 @@ def start_trial(
         rng=np.random.default_rng(child_seed(seed, 1)),
         env_seed=int(child_seed(seed, 2).generate_state(1)[0]),
         evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
+        own_env=own,
     )
 
 
@@ -442,10 +413,7 @@ def continue_trial(
     record_episodes: Iterable[int] | None = None,
     after_episode: Callable[[int, MLACAgent], None] | None = None,
 ) -> TrialResult:
-    """Run the episodes ``state.episodes_done + 1 .. until`` (default: to ``state.budget``).
-
-    ``until`` past the budget extends it. ``state`` follows: its agent, its count of episodes.
-    """
+    """Run the episodes ``state.episodes_done + 1 .. until`` (default and at least: the budget)."""
     last = state.budget if until is None else check_int(until, "until", "continue_trial")
     if last <= state.episodes_done:
         expected = f"an episode after the {state.episodes_done} the trial has run"
@@ -458,6 +426,22 @@ def continue_trial(
             after_episode(episode, agent)
 
     config = state.config
+    held_out = None if state.own_env else held_out_log(config, state.budget)
+    try:
+        return _continue(state, last, record_episodes, keep, held_out)
+    finally:
+        if held_out is not None:
+            held_out.env.close()
+
+
+def _continue(
+    state: TrialState,
+    last: int,
+    record_episodes: Iterable[int] | None,
+    keep: Callable[[int, MLACAgent], None],
+    held_out: HeldOutLog | None,
+) -> TrialResult:
+    config = state.config
     return train(
         state.agent,
         state.env,
@@ -469,6 +453,7 @@ def continue_trial(
         evaluation_env=state.evaluation_env,
         evaluation_interval=config.evaluation_interval,
         evaluation_seed=state.evaluation_seed,
+        held_out=held_out,
         first_episode=state.episodes_done + 1,
         last_episode=last,
         after_episode=keep,
@@ -496,3 +481,19 @@ def run_trial(
         return continue_trial(state, record_episodes=record_episodes)
     finally:
         state.close()
+
+
+def held_out_log(config: ExperimentConfig, episodes: int | None = None) -> HeldOutLog | None:
+    """The held-out evaluation of ``config``'s ``[evaluation]`` table, on an env of its own,
+    over ``episodes`` (default ``config.episodes``).
+
+    None without the table. The starts come from the table's seed alone, so every trial (and
+    every agent on the same env) is flown from the same ones.
+    """
+    table = config.evaluation
+    if table is None:
+        return None
+    budget = config.episodes if episodes is None else episodes
+    starts = held_out_starts(config, table)
+    due = evaluation_episodes(budget, table.interval)
+    return HeldOutLog(make_env(config), starts, budget, due)

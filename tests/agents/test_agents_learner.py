@@ -10,7 +10,6 @@ import flexhdp
 from flexhdp.agents import AgentFileError
 from flexhdp.agents.learner import MLAC
 from flexhdp.config import apply_overrides, config_from_dict, load_config
-from flexhdp.envs import QuadraticReward
 
 
 def _small() -> object:
@@ -56,7 +55,7 @@ def test_predict_takes_one_observation_or_a_batch_and_changes_nothing() -> None:
     before = agent.agent.rng.bit_generator.state
     agent.predict(batch, deterministic=False)
     assert agent.agent.rng.bit_generator.state == before  # its own generator
-    with pytest.raises(ValueError, match="'observation' parameter of MLAC.predict"):
+    with pytest.raises(ValueError, match=r"'observation' parameter of MLAC.predict"):
         agent.predict(np.zeros(4))
     agent.close()
 
@@ -118,7 +117,10 @@ def own_config() -> object:
             "record_episodes": [],
             "env": {"id": "Pendulum-v1"},
             "agent": {
-                "gamma": 0.97, "lambda": 0.65, "alpha_actor": 0.05, "alpha_critic": 0.3,
+                "gamma": 0.97,
+                "lambda": 0.65,
+                "alpha_actor": 0.05,
+                "alpha_critic": 0.3,
                 "scales": {"c": 1.0, "s": 1.0, "w": 8.0, "u": 2.0},
                 "actor": {"k": 10, "capacity": 500, "tolerance": 0.0},
                 "critic": {"k": 10, "capacity": 500, "tolerance": 0.0},
@@ -142,19 +144,20 @@ def test_an_own_environment_learns_saves_and_loads_onto_the_same_env(tmp_path) -
     assert result.returns.shape == (2,) and len(agent.agent.critic) > 0
     agent.save(tmp_path / "p.npz")
     again = MLAC.load(tmp_path / "p.npz", env=env, task=_pendulum_task(env))
-    np.testing.assert_array_equal(again.predict(np.array([1.0, 0.0, 0.0]))[0],
-                                  agent.predict(np.array([1.0, 0.0, 0.0]))[0])
+    np.testing.assert_array_equal(
+        again.predict(np.array([1.0, 0.0, 0.0]))[0], agent.predict(np.array([1.0, 0.0, 0.0]))[0]
+    )
     # another step limit is another env: refused before any step
     other = gym.make("Pendulum-v1", max_episode_steps=50)
-    with pytest.raises(ValueError, match="'env' parameter of load_trial.*max_episode_steps"):
+    with pytest.raises(ValueError, match=r"'env' parameter of load_trial.*max_episode_steps"):
         MLAC.load(tmp_path / "p.npz", env=other, task=_pendulum_task(other))
     other = gym.make("Pendulum-v1", g=9.0)
-    with pytest.raises(ValueError, match="'env' parameter of load_trial.*kwargs"):
+    with pytest.raises(ValueError, match=r"'env' parameter of load_trial.*kwargs"):
         MLAC.load(tmp_path / "p.npz", env=other, task=_pendulum_task(other))
     renamed = flexhdp.TaskSpec.from_env(
         env, state_names=("c", "s", "omega"), action_names=("u",), reward_function=_Upright()
     )
-    with pytest.raises(ValueError, match="state_names"):
+    with pytest.raises(ValueError, match=r"state_names"):
         MLAC.load(tmp_path / "p.npz", env=env, task=renamed)
     env.close()
 
@@ -165,10 +168,10 @@ def test_an_agent_loaded_onto_an_env_with_other_kwargs_is_refused(tmp_path) -> N
     agent.save(tmp_path / "a.npz")
     agent.close()
     other = flexhdp.envs.make("flexhdp/Quadrotor2D-v0", pitch="unwrapped")
-    with pytest.raises(ValueError, match="'env' parameter of load_trial.*pitch"):
+    with pytest.raises(ValueError, match=r"'env' parameter of load_trial.*pitch"):
         MLAC.load(tmp_path / "a.npz", env=other)
     wide = flexhdp.envs.make("flexhdp/MotorPendulum-v0")
-    with pytest.raises(ValueError, match="'env' parameter of load_trial"):
+    with pytest.raises(ValueError, match=r"'env' parameter of load_trial"):
         MLAC.load(tmp_path / "a.npz", env=wide)
     other.close()
     wide.close()
@@ -177,9 +180,9 @@ def test_an_agent_loaded_onto_an_env_with_other_kwargs_is_refused(tmp_path) -> N
 def test_a_damaged_or_foreign_file_names_its_path(tmp_path) -> None:
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
-    with pytest.raises(AgentFileError, match="bad.npz"):
+    with pytest.raises(AgentFileError, match=r"bad.npz"):
         MLAC.load(bad)
     foreign = tmp_path / "foreign.npz"
     np.savez(foreign, x=np.zeros(3))
-    with pytest.raises(AgentFileError, match="foreign.npz.*no 'header'"):
+    with pytest.raises(AgentFileError, match=r"foreign.npz.*no 'header'"):
         MLAC.load(foreign)

@@ -55,7 +55,9 @@ def _jsonable(value: Any) -> Any:
     return repr(value)
 
 
-def env_description(env: gym.Env[Any, Any], task: TaskSpec) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+def env_description(
+    env: gym.Env[Any, Any], task: TaskSpec
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """What a saved agent records of its env and task, as JSON values and arrays."""
     spec = env.spec
     meta = {
@@ -233,6 +235,5 @@ def _restore(
             raise ValueError(f"a budget of {state.budget} below {state.episodes_done} episodes")
     except (KeyError, ValueError, TypeError, IndexError, AssertionError) as exc:
         raise AgentFileError(
-            f"'{path}' holds an agent that does not fit together "
-            f"({type(exc).__name__}: {exc})."
+            f"'{path}' holds an agent that does not fit together ({type(exc).__name__}: {exc})."
         ) from exc

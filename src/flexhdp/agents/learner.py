@@ -164,9 +164,7 @@ class MLAC:
             self._explore(agent, actions, episode_start)
         return (actions if obs.ndim == 2 else actions[0]), None
 
-    def _explore(
-        self, agent: MLACAgent, actions: NDArray[np.float64], episode_start: Any
-    ) -> None:
+    def _explore(self, agent: MLACAgent, actions: NDArray[np.float64], episode_start: Any) -> None:
         n = actions.shape[0]
         if self._steps.shape[0] != n:
             self._steps = np.zeros(n, dtype=np.int64)

@@ -28,7 +28,11 @@ Arrays = dict[str, np.ndarray]
 
 
 def _candidate(c: _Candidate | None) -> Any:
-    return None if c is None else {"variables": list(c.variables), "add": c.add, "relevance": c.relevance}
+    return (
+        None
+        if c is None
+        else {"variables": list(c.variables), "add": c.add, "relevance": c.relevance}
+    )
 
 
 def _from_candidate(d: Any) -> _Candidate | None:
