@@ -39,6 +39,7 @@ LAYERS: dict[str, int] = {
     "flexhdp.comparison": 6,
     "flexhdp.report": 7,
     "flexhdp.tuning": 8,
+    "flexhdp.flying": 8,
     "flexhdp.cli": 9,
     "flexhdp.__main__": 10,
     "flexhdp": 11,

@@ -84,6 +84,8 @@ def read_agent_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
         If the file cannot be opened.
     """
     what = "a saved flexhdp agent"
+    if Path(path).is_file() and not zipfile.is_zipfile(path):
+        raise AgentFileError(f"'{path}' is not {what}: it is not an npz archive.")
     try:
         with np.load(path, allow_pickle=False) as z:
             if _HEADER not in z.files:

@@ -4,7 +4,8 @@ Sub-commands (``flexhdp <command> --help`` for each)::
 
     flexhdp reproduce     both paper presets (Helmer et al. 2018, Section VI), figures, report
     flexhdp experiment    any preset(s) or TOML file(s), with --set key=value overrides
-    flexhdp train         one trial; prints the per-episode returns
+    flexhdp train         one trial (or --from a saved agent); prints the per-episode returns
+    flexhdp fly           fly a saved agent or SB3 model greedily, against PD and the optimum
     flexhdp plot          the figures of a results directory
     flexhdp report        the report of a results directory
     flexhdp compare       whether two results directories agree, agent by agent (statistics)
@@ -33,6 +34,7 @@ from typing import Any
 
 from flexhdp._version import __version__
 from flexhdp.cli import tune as _tune
+from flexhdp.cli.fly import add_fly
 from flexhdp.cli.results import add_compare, add_plot, add_report
 from flexhdp.cli.study import add_experiment, add_reproduce, add_train
 from flexhdp.errors import EXIT_FILES, EXIT_INPUT, InputError
@@ -56,6 +58,7 @@ COMMANDS: list[Callable[[Any], None]] = [
     add_reproduce,
     add_experiment,
     add_train,
+    add_fly,
     add_plot,
     add_report,
     add_compare,

@@ -17,7 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from flexhdp import results as _results
+from flexhdp.agents.saving import SavingTrial
 from flexhdp.argtypes import int_at_least, jobs
+from flexhdp.cli.agents import continue_from, kept_agents, print_curve, report_agent
 from flexhdp.cli.results import add_threshold, print_headline, thresholds_of
 from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
 from flexhdp.errors import InputError
@@ -141,6 +143,7 @@ def _run(
     out: Path,
     trials: int | dict[str, int],
     seed: int,
+    trial_fn: Any = None,
 ) -> int:
     # Deferred: matplotlib, scipy.optimize and the compiled plants (about 2 s), which
     # `--no-report` never needs.
@@ -160,11 +163,14 @@ def _run(
         scheduler=args.scheduler,
         progress=not args.quiet,
         retry_failed=args.retry_failed,
+        trial_fn=trial_fn,
     )
     _say(
         args,
         f"{summary.n_run} trial(s) run, {summary.n_reused} reused, in {summary.wall_time:.1f} s",
     )
+    if trial_fn is not None:
+        _say(args, kept_agents(out))
     if args.no_report:
         return summary.exit_code
     _say(args, "reference returns (do nothing, PD, optimal control) ...")
@@ -250,6 +256,12 @@ def add_experiment(sub: Any) -> None:
     _add_config_options(p)
     _add_run_options(p, default_trials="each config's own")
     p.add_argument("--out", type=Path, help="results directory (default: results/<name>)")
+    p.add_argument(
+        "--save-agents",
+        action="store_true",
+        help="keep each trial's final agent in <out>/agents/<name>/trial-NNNN.npz (a baseline's "
+        "SB3 model as .zip); about 0.3 MB per flexhdp-ffa trial, 3 MB per SAC trial",
+    )
     p.set_defaults(func=_cmd_experiment)
 
 
@@ -259,7 +271,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     trials: int | dict[str, int] = args.trials or {n: c.trials for n, c in configs.items()}
     seed = args.seed if args.seed is not None else first.seed
     out = args.out or DEFAULT_OUT / "-".join(configs)
-    return _run(args, configs, out, trials, seed)
+    return _run(args, configs, out, trials, seed, SavingTrial(out) if args.save_agents else None)
 
 
 def add_train(sub: Any) -> None:
@@ -271,33 +283,58 @@ def add_train(sub: Any) -> None:
         "episode's return, steps, phase and memory sizes; the results directory gets the same "
         "files as a study.",
     )
-    p.add_argument("config", metavar="CONFIG", help="preset name or TOML file")
+    p.add_argument(
+        "config",
+        nargs="?",
+        metavar="CONFIG",
+        help="preset name or TOML file (with --from: optional, checked against the saved one)",
+    )
     _add_config_options(p)
     p.add_argument("--out", type=Path, help="results directory (default: results/train-<name>)")
+    p.add_argument(
+        "--save",
+        type=Path,
+        metavar="PATH",
+        help="also write the final agent to PATH (the results directory keeps it in "
+        "agents/<name>/trial-0000.npz anyway; a baseline's SB3 model is a .zip)",
+    )
+    p.add_argument(
+        "--from",
+        dest="from_path",
+        type=Path,
+        metavar="PATH",
+        help="continue training the agent saved at PATH for --episodes more episodes (default: "
+        "to the end of its trial, or another trial's worth); a CONFIG or --set must agree with "
+        "the saved configuration, except for the run's name, sizes and seeds",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    if args.from_path is not None:
+        return continue_from(args)
+    if args.config is None:
+        raise InputError("train needs a CONFIG (a preset name or TOML file), or --from PATH.")
     configs = _load([args.config], args.overrides, args.episodes)
     name, cfg = next(iter(configs.items()))
     out = args.out or DEFAULT_OUT / f"train-{name}"
     seed = args.seed if args.seed is not None else cfg.seed
-    summary = _study(configs, out, trials=1, root_seed=seed, n_jobs=1, progress=not args.quiet)
+    summary = _study(
+        configs,
+        out,
+        trials=1,
+        root_seed=seed,
+        n_jobs=1,
+        progress=not args.quiet,
+        trial_fn=SavingTrial(out),
+    )
     if summary.failures:
         f = summary.failures[0]
         print(f"trial failed: {f.error_type}: {f.message}", file=sys.stderr)
         return 1
     rec = _results.read_trial(_results.trial_path(out, name, 0))
-    print(
-        f"{'episode':>7} {'return':>12} {'steps':>5} {'phase':>5} "
-        f"{'actor':>6} {'critic':>6} {'model':>6} {'time_s':>7}"
-    )
-    for e in range(rec.n_episodes):
-        m = rec.memory_sizes
-        print(
-            f"{e + 1:7d} {rec.returns[e]:12.1f} {rec.steps[e]:5d} {rec.phase[e]:5d} "
-            f"{m['actor'][e]:6d} {m['critic'][e]:6d} {m['model'][e]:6d} {rec.wall_time[e]:7.3f}"
-        )
+    print_curve(rec.returns, rec.steps, rec.phase, rec.memory_sizes, rec.wall_time)
     print(f"results: {out}")
+    report_agent(out, name, cfg.baseline is not None, args.save)
     return 0
