@@ -9,18 +9,57 @@ Importing the package registers the Gymnasium environments ``flexhdp/Quadrotor2D
 ``flexhdp/MotorPendulum-v0``.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+import flexhdp.envs  # noqa: F401  (registers the environments with Gymnasium)
 from flexhdp._version import __version__
-from flexhdp.agents import MLAC
-from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
-from flexhdp.envs import (
-    MotorPendulumEnv,
-    QuadraticReward,
-    Quadrotor2DEnv,
-    QuadrotorParams,
-)
-from flexhdp.llr import LLR, LLRQuery
-from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
-from flexhdp.training import TrialResult, run_trial, train
+
+if TYPE_CHECKING:
+    from flexhdp.agents import MLAC
+    from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
+    from flexhdp.envs import MotorPendulumEnv, QuadraticReward, Quadrotor2DEnv, QuadrotorParams
+    from flexhdp.llr import LLR, LLRQuery
+    from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
+    from flexhdp.training import TrialResult, run_trial, train
+
+#: The public names and the part each comes from, imported when first used, so that
+#: ``import flexhdp`` and ``flexhdp --help`` do not wait for numba, scipy or the compiled plants.
+_LAZY = {
+    "MLAC": "agents",
+    "ExperimentConfig": "config",
+    "apply_overrides": "config",
+    "list_presets": "config",
+    "load_config": "config",
+    "MotorPendulumEnv": "envs",
+    "QuadraticReward": "envs",
+    "Quadrotor2DEnv": "envs",
+    "QuadrotorParams": "envs",
+    "LLR": "llr",
+    "LLRQuery": "llr",
+    "Curriculum": "mlac",
+    "MLACAgent": "mlac",
+    "TaskSpec": "mlac",
+    "TrialResult": "training",
+    "run_trial": "training",
+    "train": "training",
+}
+
+
+def __getattr__(name: str) -> Any:
+    part = _LAZY.get(name)
+    if part is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{part}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
 
 __all__ = [
     "LLR",

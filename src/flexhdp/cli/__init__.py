@@ -33,53 +33,41 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from flexhdp._version import __version__
-from flexhdp.cli import tune as _tune
-from flexhdp.cli.fly import add_fly
-from flexhdp.cli.results import add_compare, add_plot, add_report
-from flexhdp.cli.study import add_experiment, add_reproduce, add_train
+from flexhdp.cli.commands import COMMANDS
 from flexhdp.errors import EXIT_FILES, EXIT_INPUT, InputError
-from flexhdp.results import DamagedFileWarning, ResultsFileError
 
 __all__ = ["COMMANDS", "InputError", "build_parser", "main"]
 
 
-def _add_tune(sub: Any) -> None:
-    p = sub.add_parser(
-        "tune",
-        help="Bayesian optimisation of the learning parameters (GP + expected improvement)",
-        description=_tune.DESCRIPTION,
-    )
-    _tune.add_arguments(p)
-    p.set_defaults(func=_tune.run)
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``flexhdp`` argument parser with every sub-command of :data:`COMMANDS`.
 
-
-#: The sub-commands in help order; each adds its parser to the subparsers object.
-COMMANDS: list[Callable[[Any], None]] = [
-    add_reproduce,
-    add_experiment,
-    add_train,
-    add_fly,
-    add_plot,
-    add_report,
-    add_compare,
-    _add_tune,
-]
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The ``flexhdp`` argument parser with every sub-command of :data:`COMMANDS`."""
+    With ``command``, only that sub-command's module is imported and its full parser built; the
+    others are listed by name and help alone (what ``flexhdp --help`` shows), so that a command
+    never waits for the imports of another.
+    """
     parser = argparse.ArgumentParser(
         prog="flexhdp",
         description="Flexible model-based RL (Helmer et al., AIAA 2018): reproduce the paper's "
-        "quadrotor study, run and tune experiments, plot and report results.",
+        "quadrotor study, run and tune experiments, keep and fly trained agents, plot and "
+        "report results.",
         epilog="Exit codes: 0 ok, 1 some trials failed, 2 bad input (nothing written), 3 a "
         "file could not be read or written.",
     )
     parser.add_argument("--version", action="version", version=f"flexhdp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for add in COMMANDS:
-        add(sub)
+    for c in COMMANDS:
+        if command is None or c.name == command:
+            c.add(sub)
+        else:
+            sub.add_parser(c.name, help=c.help)
     return parser
+
+
+def _command(argv: Sequence[str]) -> str | None:
+    """The sub-command ``argv`` names (its first argument that is one), or None."""
+    names = {c.name for c in COMMANDS}
+    return next((a for a in argv if a in names), None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -90,9 +78,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         Arguments without the program name; default ``sys.argv[1:]``.
     """
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    selected = _command(argv)
+    # "" when no command is named: every command as a stub, for --help, --version or the error
+    parser = build_parser(selected if selected is not None else "")
     args = parser.parse_args(argv)
     prefix = f"flexhdp {args.command}"
+    from flexhdp.results import DamagedFileWarning, ResultsFileError
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", DamagedFileWarning)

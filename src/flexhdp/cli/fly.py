@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp.argtypes import int_at_least
+from flexhdp.cli.commands import help_of
 from flexhdp.errors import InputError
 
 __all__ = ["DESCRIPTION", "add_fly"]
@@ -35,9 +36,7 @@ DESCRIPTION = (
 
 def add_fly(sub: Any) -> None:
     """Add ``flexhdp fly``."""
-    p = sub.add_parser(
-        "fly", help="fly a saved agent or SB3 model greedily", description=DESCRIPTION
-    )
+    p = sub.add_parser("fly", help=help_of("fly"), description=DESCRIPTION)
     p.add_argument("path", type=Path, metavar="PATH", help="saved agent (.npz) or SB3 model (.zip)")
     p.add_argument(
         "--config",
@@ -157,9 +156,8 @@ def _print_table(pilot: Any, how: str, flights: Any, refs: Any) -> None:
     pd = ratios(flights.returns, None if refs is None else refs.pd)
     opt = ratios(flights.returns, None if refs is None else refs.optimal)
     print(f"{pilot.label}, greedy, from {how}")
-    print(
-        f"{'start':>5} {'return':>10} {'steps':>5} {'out of bounds':>13} {'/ PD':>7} {'/ optimum':>9}"
-    )
+    head = f"{'start':>5} {'return':>10} {'steps':>5} {'out of bounds':>13}"
+    print(f"{head} {'x PD':>7} {'x optimum':>9}")
     for i in range(flights.returns.shape[0]):
         print(
             f"{i + 1:5d} {flights.returns[i]:10.1f} {flights.steps[i]:5d} "
@@ -172,7 +170,10 @@ def _print_table(pilot: Any, how: str, flights: Any, refs: Any) -> None:
             f"{_ratio(float(np.nanmedian(pd)) if np.isfinite(pd).any() else np.nan):>7} "
             f"{_ratio(float(np.nanmedian(opt)) if np.isfinite(opt).any() else np.nan):>9}"
         )
-        print("(ratios: median over the starts; a ratio of 2 costs twice the reference's)")
+        print(
+            "(x PD, x optimum: the return over the reference's from the same start, 2 = "
+            "twice the cost; on the mean line the median over the starts)"
+        )
     if refs is None:
         print(
             "(no references: PD and the optimum are known for flexhdp's own envs)", file=sys.stderr

@@ -14,6 +14,7 @@ from typing import Any
 from flexhdp import comparison
 from flexhdp import results as _results
 from flexhdp.argtypes import float_between, int_at_least
+from flexhdp.cli.commands import help_of
 from flexhdp.errors import EXIT_DIFFER, InputError
 from flexhdp.experiment import assemble_study
 from flexhdp.paper import PAPER_YLIM
@@ -72,7 +73,7 @@ def add_plot(sub: Any) -> None:
     """Add ``flexhdp plot``."""
     p = sub.add_parser(
         "plot",
-        help="figures of a results directory",
+        help=help_of("plot"),
         description="Draw the learning curves (Figures 6-7), the flight's motion (Figure 8) and "
         "time histories (Figure 9), and an animation (GIF) of each agent's flight, from the "
         "files of a results directory, into its figures/.",
@@ -122,7 +123,7 @@ def add_report(sub: Any) -> None:
     """Add ``flexhdp report``."""
     p = sub.add_parser(
         "report",
-        help="report of a results directory",
+        help=help_of("report"),
         description="Write report.md (and summary.json) of a results directory: the headline "
         "numbers per agent next to the paper's, the do-nothing return and the optimal-control "
         "bound (computed once and cached in bounds.json).",
@@ -161,7 +162,7 @@ def add_compare(sub: Any) -> None:
     """Add ``flexhdp compare``."""
     p = sub.add_parser(
         "compare",
-        help="whether two results directories agree, agent by agent",
+        help=help_of("compare"),
         description="Compare the learning curves of two results directories (e.g. the "
         "committed study and a rerun), per agent present in both: the final-episode return "
         "and the mean of the last 10 episodes of each trial, by a two-sided Mann-Whitney U "

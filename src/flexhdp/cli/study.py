@@ -20,6 +20,7 @@ from flexhdp import results as _results
 from flexhdp.agents.saving import SavingTrial
 from flexhdp.argtypes import int_at_least, jobs
 from flexhdp.cli.agents import continue_from, kept_agents, print_curve, report_agent
+from flexhdp.cli.commands import help_of
 from flexhdp.cli.results import add_threshold, print_headline, thresholds_of
 from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
 from flexhdp.errors import InputError
@@ -197,7 +198,7 @@ def add_reproduce(sub: Any) -> None:
     """Add ``flexhdp reproduce``."""
     p = sub.add_parser(
         "reproduce",
-        help="the paper's study: SFA and FFA agents, Figures 6-9, report",
+        help=help_of("reproduce"),
         description="Run the paper's study (Helmer et al. 2018, Section VI): the static (SFA) "
         "and flexible (FFA) agents of Tables 1-2, each for --trials trials of 150 episodes; "
         "then draw Figures 6-9 and write report.md with the paper's numbers, the do-nothing "
@@ -247,7 +248,7 @@ def add_experiment(sub: Any) -> None:
     """Add ``flexhdp experiment``."""
     p = sub.add_parser(
         "experiment",
-        help="a study of any preset(s) or TOML file(s)",
+        help=help_of("experiment"),
         description="Run trials of one or more agents, given as preset names "
         f"({', '.join(list_presets())}) or TOML files, into a results directory; then draw "
         "the figures and write the report.",
@@ -278,7 +279,7 @@ def add_train(sub: Any) -> None:
     """Add ``flexhdp train``."""
     p = sub.add_parser(
         "train",
-        help="one trial; prints the per-episode returns",
+        help=help_of("train"),
         description="Train one agent for one trial (trial 0 of the root seed) and print each "
         "episode's return, steps, phase and memory sizes; the results directory gets the same "
         "files as a study.",

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from flexhdp.argtypes import int_at_least, jobs
+from flexhdp.cli.commands import help_of
 from flexhdp.config import ExperimentConfig, apply_overrides, load_config
 from flexhdp.errors import InputError
 from flexhdp.tuning import (
@@ -26,7 +27,7 @@ from flexhdp.tuning import (
     tune_fair,
 )
 
-__all__ = ["DESCRIPTION", "add_arguments", "run"]
+__all__ = ["DESCRIPTION", "add_arguments", "add_tune", "run"]
 
 DEFAULT_EVALUATIONS = 30
 DEFAULT_INITIAL = 5
@@ -42,6 +43,13 @@ DESCRIPTION = (
     "convergence.png. With --protocol fair --agents A B, both agents are tuned with the same "
     "objective, budget and seeds and compared in comparison.md."
 )
+
+
+def add_tune(sub: Any) -> None:
+    """Add ``flexhdp tune``."""
+    p = sub.add_parser("tune", help=help_of("tune"), description=DESCRIPTION)
+    add_arguments(p)
+    p.set_defaults(func=run)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

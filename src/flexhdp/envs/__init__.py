@@ -14,19 +14,52 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 from gymnasium.envs.registration import EnvSpec
 
-from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
-from flexhdp.envs.protocol import ModelBasedTask, RewardFunction, UncheckedReward
-from flexhdp.envs.quadrotor2d import Quadrotor2DEnv
-from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
-from flexhdp.envs.quadrotor3d_params import Quadrotor3DParams
-from flexhdp.envs.quadrotor_dynamics import derivative, rotor_speeds, step
-from flexhdp.envs.quadrotor_params import QuadrotorParams
-from flexhdp.envs.reward import QuadraticReward
+if TYPE_CHECKING:
+    from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
+    from flexhdp.envs.protocol import ModelBasedTask, RewardFunction, UncheckedReward
+    from flexhdp.envs.quadrotor2d import Quadrotor2DEnv
+    from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
+    from flexhdp.envs.quadrotor3d_params import Quadrotor3DParams
+    from flexhdp.envs.quadrotor_dynamics import derivative, rotor_speeds, step
+    from flexhdp.envs.quadrotor_params import QuadrotorParams
+    from flexhdp.envs.reward import QuadraticReward
+
+#: The environments and their parts, imported when first used: their modules compile the
+#: plants with numba, which an ``import flexhdp`` (or ``flexhdp --help``) should not wait for.
+_LAZY = {
+    "MotorPendulumEnv": "pendulum",
+    "PendulumParams": "pendulum",
+    "ModelBasedTask": "protocol",
+    "RewardFunction": "protocol",
+    "UncheckedReward": "protocol",
+    "Quadrotor2DEnv": "quadrotor2d",
+    "Quadrotor3DEnv": "quadrotor3d",
+    "Quadrotor3DParams": "quadrotor3d_params",
+    "derivative": "quadrotor_dynamics",
+    "rotor_speeds": "quadrotor_dynamics",
+    "step": "quadrotor_dynamics",
+    "QuadrotorParams": "quadrotor_params",
+    "QuadraticReward": "reward",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
 
 __all__ = [
     "MOTOR_PENDULUM_ID",

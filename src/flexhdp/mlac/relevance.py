@@ -19,7 +19,6 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats
 
 __all__ = ["candidate_relevance", "td_relevance"]
 
@@ -43,6 +42,8 @@ def td_relevance(
         |Spearman rho| in [0, 1] per name; 0 where the variable or the TD error is constant,
         or fewer than 3 steps are finite.
     """
+    from scipy import stats  # here, not at import: scipy.stats takes a second to import
+
     delta = np.abs(np.asarray(td_errors, dtype=np.float64))
     keep = np.isfinite(delta)
     out: dict[str, float] = {}

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import stats
 
 from flexhdp._validation import check_real, fail
 
@@ -73,6 +72,8 @@ def stall_test(returns: ArrayLike, alpha: float = 0.05) -> StallTest:
     check_real(alpha, "alpha", owner, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False)
     if np.all(y == y[0]):
         return StallTest(stalled=True, tau=0.0, p_value=1.0)
+    from scipy import stats  # here, not at import: scipy.stats takes a second to import
+
     result = stats.kendalltau(np.arange(y.shape[0]), y, alternative="greater")
     tau, p = float(result.statistic), float(result.pvalue)
     return StallTest(stalled=bool(p >= alpha), tau=tau, p_value=p)
