@@ -107,8 +107,12 @@ def continue_from(args: argparse.Namespace) -> int:
     header, _ = read_header(args.from_path)  # a damaged or foreign file: exit 3
     saved = config_from_dict(header["config"])
     _check_agrees(args, saved)
+    from flexhdp.results import ResultsFileError
+
     try:
         agent = MLAC.load(args.from_path)
+    except ResultsFileError:
+        raise  # a damaged file: exit 3
     except (ValueError, TypeError) as exc:
         raise InputError(str(exc)) from exc
     first = agent.episodes_done + 1

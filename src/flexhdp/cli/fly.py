@@ -131,8 +131,12 @@ def _cmd_fly(args: argparse.Namespace) -> int:
             config = load_config(args.config)
         except (ValueError, TypeError) as exc:
             raise InputError(str(exc)) from exc
+    from flexhdp.results import ResultsFileError
+
     try:
         pilot = load_pilot(args.path, config)
+    except ResultsFileError:
+        raise  # a damaged or foreign file: exit 3
     except (ValueError, TypeError, ImportError) as exc:
         raise InputError(str(exc)) from exc
     try:
