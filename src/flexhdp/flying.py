@@ -249,10 +249,8 @@ def _frames(scene: Any, flights: StartFlights, dt: float, titles: Sequence[str])
                 states[k], title=f"{titles[i]}: start {i + 1}, t = {k * dt:.2f} s, return {ret:.0f}"
             )
             fig.canvas.draw()
-            frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+            rgba = fig.canvas.buffer_rgba()  # type: ignore[attr-defined]  # the Agg canvas
+            frames.append(np.asarray(rgba)[..., :3].copy())
     return frames
 
 

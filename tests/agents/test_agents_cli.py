@@ -56,10 +56,8 @@ def test_train_from_continues_and_a_contradicting_config_names_the_keys(
     assert code == 0
     a, b = read_agent_file(more)[1], read_agent_file(tmp_path / "b")[1]
     assert all(np.array_equal(a[k], b[k]) for k in a)
-    code = main(
-        ["train", "flexhdp-ffa", "--from", str(saved), "--set", "agent.alpha_actor=0.2"]
-        + ["--set", "curriculum.exploration_interval=3"]
-    )
+    sets = ["--set", "agent.alpha_actor=0.2", "--set", "curriculum.exploration_interval=3"]
+    code = main(["train", "flexhdp-ffa", "--from", str(saved), *sets])
     assert code == EXIT_INPUT
     err = capsys.readouterr().err
     assert "agent.alpha_actor: saved 0.6, given 0.2" in err

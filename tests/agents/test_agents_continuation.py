@@ -13,9 +13,9 @@ from flexhdp.training import TrialResult, continue_trial, run_trial, start_trial
 SEED = np.random.SeedSequence(2018, spawn_key=(7, 0))
 
 
-def _scripted() -> object:
-    """flexhdp-ffa over 60 episodes, its expansion (a2, theta, thetadot) at episode 42."""
-    d = config_to_dict(load_config("flexhdp-ffa"))
+def _scripted(preset: str = "flexhdp-ffa") -> object:
+    """``preset`` over 60 episodes, its expansion (a2, theta, thetadot) at episode 42."""
+    d = config_to_dict(load_config(preset))
     d["episodes"] = 60
     d["record_episodes"] = [41, 43, 60]
     d["curriculum"]["phases"][0]["start_episode"] = 42
@@ -74,6 +74,14 @@ def test_a_saved_flexible_agent_continues_bit_for_bit(stop: int, tmp_path) -> No
         greedy_returns=whole.greedy_returns[stop:],
     )
     _assert_same(rest, cut)
+
+
+def test_a_saved_global_plant_model_continues_bit_for_bit(tmp_path) -> None:
+    config = _scripted("ffa-global-model")
+    whole = run_trial(config, SEED)
+    rest = _continued(config, 44, tmp_path)
+    np.testing.assert_array_equal(rest.returns, whole.returns[44:])
+    np.testing.assert_array_equal(rest.greedy_returns, whole.greedy_returns[44:])
 
 
 def test_a_saved_automatic_curriculum_continues_bit_for_bit(tmp_path) -> None:

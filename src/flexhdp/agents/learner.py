@@ -231,4 +231,4 @@ def _load(config: Any) -> ExperimentConfig:
     if not isinstance(config, str | os.PathLike):
         expected = "a preset name, a TOML file or an ExperimentConfig"
         fail("config", "MLAC", expected, type_name(config), TypeError)
-    return load_config(config)
+    return load_config(config if isinstance(config, str) else Path(config))
