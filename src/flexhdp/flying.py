@@ -133,11 +133,13 @@ def _sb3_pilot(path: Path, config: ExperimentConfig | None) -> Pilot:
     if isinstance(base, ModelBasedTask):
         reward = reward_functions(base.reward_function)[0]
         transition = base.transition
+    # the policy maps a raw state to a raw action through the wrappers it trained in, so it
+    # flies the raw env, as the trial's greedy evaluation does
     return Pilot(
         kind=cfg.baseline.algorithm,
         label=f"{cfg.name} ({cfg.baseline.algorithm})",
         config=cfg,
-        env=wrapped.env,
+        env=env,
         policy=wrapped.policy(model),
         reward=reward,
         transition=transition,

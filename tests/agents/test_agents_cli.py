@@ -133,6 +133,9 @@ def test_fly_takes_the_committed_sb3_model(capsys) -> None:
     assert main(["fly", str(model), "--no-optimum"]) == 0
     text = capsys.readouterr().out
     assert text.startswith("sac-tuned (SAC), greedy, from s0")
+    # the model flies the raw env as its trial's greedy evaluation did, which measured
+    # -321.229 after the last episode (SB3's float32 networks: a few digits, not all)
+    assert "\n    1     -321.2   150" in text
 
 
 def test_fly_needs_the_config_of_a_model_saved_by_sb3_itself(tmp_path, capsys) -> None:
@@ -153,3 +156,10 @@ def test_the_committed_agent_loads_and_flies(tmp_path) -> None:
     state, _ = load_trial(copy)
     assert state.episodes_done == 150 and state.agent.actions == ("a1", "a2")
     state.close()
+    from flexhdp.flying import fly, load_pilot
+
+    pilot = load_pilot(copy)
+    s0 = np.asarray(pilot.env.unwrapped.initial_state)[None, :]
+    # the greedy return its trial measured after episode 150 (docs/cli.md)
+    assert fly(pilot, s0).returns[0] == pytest.approx(-315.0212239, rel=1e-7)
+    pilot.close()

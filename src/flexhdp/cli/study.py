@@ -261,7 +261,8 @@ def add_experiment(sub: Any) -> None:
         "--save-agents",
         action="store_true",
         help="keep each trial's final agent in <out>/agents/<name>/trial-NNNN.npz (a baseline's "
-        "SB3 model as .zip); about 0.3 MB per flexhdp-ffa trial, 3 MB per SAC trial",
+        "SB3 model as .zip): 1.5 MB per flexhdp-ffa trial of 150 episodes, 3.1 MB per "
+        "sac-tuned trial",
     )
     p.set_defaults(func=_cmd_experiment)
 
