@@ -105,17 +105,8 @@ def train(
     TrialResult
         The episodes ``first_episode .. last_episode``.
     """
-    check_int(episodes, "episodes", "train", low=1)
-    last = episodes if last_episode is None else last_episode
-    check_int(first_episode, "first_episode", "train", low=1)
-    check_int(last, "last_episode", "train", low=first_episode, high=episodes)
-    names = (agent.task.state_names, agent.task.action_names)
-    built_for = (curriculum.task.state_names, curriculum.task.action_names)
-    if built_for != names:
-        fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
+    last = _check_train(agent, curriculum, episodes, first_episode, last_episode, evaluation_env)
     check_int(evaluation_interval, "evaluation_interval", "train", low=0)
-    if evaluation_env is not None:
-        check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
     record = {int(e) for e in record_episodes}
     evaluate = (
         evaluation_episodes(episodes, evaluation_interval) if evaluation_env is not None else ()
@@ -237,6 +228,28 @@ def _held_out_fields(held_out: HeldOutLog, first: int, last: int) -> dict[str, A
     return fields
 
 
+def _check_train(
+    agent: MLACAgent,
+    curriculum: Curriculum | AutoCurriculum,
+    episodes: int,
+    first: int,
+    last: int | None,
+    evaluation_env: gym.Env[Any, Any] | None,
+) -> int:
+    """Refuse what :func:`train` cannot run; the last episode to run."""
+    check_int(episodes, "episodes", "train", low=1)
+    last = episodes if last is None else last
+    check_int(first, "first_episode", "train", low=1)
+    check_int(last, "last_episode", "train", low=first, high=episodes)
+    names = (agent.task.state_names, agent.task.action_names)
+    built_for = (curriculum.task.state_names, curriculum.task.action_names)
+    if built_for != names:
+        fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
+    if evaluation_env is not None:
+        check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
+    return last
+
+
 def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
     """``gymnasium.make`` of the configured env id with its kwargs (registers flexhdp's envs).
 
@@ -335,9 +348,8 @@ def child_seed(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
 
 @dataclass(eq=False)
 class TrialState:
-    """A trial between two episodes: all that its next episode starts from.
-
-    :func:`start_trial` builds it, :func:`continue_trial` runs episodes on it, and
+    """A trial between two episodes: all that its next episode starts from. :func:`start_trial`
+    builds it, :func:`continue_trial` runs episodes on it, and
     :mod:`flexhdp.agents` saves and loads it (a saved agent is this state). ``env`` is the
     trial's own (its generator carries on from episode to episode), ``evaluation_env`` the
     greedy evaluation's (or None); ``agent`` the one that trained last (an automatic
@@ -428,36 +440,25 @@ def continue_trial(
     config = state.config
     held_out = None if state.own_env else held_out_log(config, state.budget)
     try:
-        return _continue(state, last, record_episodes, keep, held_out)
+        return train(
+            state.agent,
+            state.env,
+            state.curriculum,
+            state.budget,
+            state.rng,
+            record_episodes=config.record_episodes if record_episodes is None else record_episodes,
+            env_seed=state.env_seed,
+            evaluation_env=state.evaluation_env,
+            evaluation_interval=config.evaluation_interval,
+            evaluation_seed=state.evaluation_seed,
+            held_out=held_out,
+            first_episode=state.episodes_done + 1,
+            last_episode=last,
+            after_episode=keep,
+        )
     finally:
         if held_out is not None:
             held_out.env.close()
-
-
-def _continue(
-    state: TrialState,
-    last: int,
-    record_episodes: Iterable[int] | None,
-    keep: Callable[[int, MLACAgent], None],
-    held_out: HeldOutLog | None,
-) -> TrialResult:
-    config = state.config
-    return train(
-        state.agent,
-        state.env,
-        state.curriculum,
-        state.budget,
-        state.rng,
-        record_episodes=config.record_episodes if record_episodes is None else record_episodes,
-        env_seed=state.env_seed,
-        evaluation_env=state.evaluation_env,
-        evaluation_interval=config.evaluation_interval,
-        evaluation_seed=state.evaluation_seed,
-        held_out=held_out,
-        first_episode=state.episodes_done + 1,
-        last_episode=last,
-        after_episode=keep,
-    )
 
 
 def run_trial(
