@@ -11,7 +11,8 @@ docs/generalisation.md), after its final episode:
   PD law's worst start;
 * the share of flights out of bounds (over all trials and starts) and the trials with any
   crash;
-* the greedy return from s0 beside them, the paper's single start;
+* the greedy return of the headline table beside them: from s0, the paper's single start (on an
+  env with random starts, from the one start each trial's greedy evaluation draws);
 * the evaluation's cost: the share of the trials' wall time spent on the held-out flights.
 
 The references from the same starts (:func:`flexhdp.reference.start_references`) take
@@ -37,6 +38,7 @@ from flexhdp.report.summary import format_return
 from flexhdp.results import (
     CONFIG,
     CURVES,
+    FIGURES_DIR,
     START_REFERENCES,
     read_curves,
     read_json,
@@ -169,8 +171,33 @@ def _cell(value: float | None, digits: int = 2) -> str:
     return "—" if value is None else f"{value:.{digits}f}x"
 
 
-def generalisation_section(summary: Mapping[str, Any] | None) -> list[str]:
-    """The report's section for :func:`generalisation_summary`; none without one."""
+def _figures(root: Path | None, agents: list[str]) -> list[str]:
+    """Links to the held-out figures that :func:`flexhdp.plotting.plot_study` drew."""
+    if root is None:
+        return []
+    captions = {
+        "held_out_returns": "Each held-out start's return after the final episode (median "
+        "and band over trials) against its offset from s0, beside the PD law and the optimum "
+        "from the same starts.",
+        **{
+            f"held_out_flights_{a}": f"{a}: one trial's greedy flights from every held-out "
+            "start (the trial whose held-out mean is closest to the median); red: out of bounds."
+            for a in agents
+        },
+    }
+    out = []
+    for stem, caption in captions.items():
+        png = Path(FIGURES_DIR) / f"{stem}.png"
+        if (root / png).is_file():
+            out += ["", f"![{caption}]({png.as_posix()})", "", f"*{caption}*"]
+    return out
+
+
+def generalisation_section(
+    summary: Mapping[str, Any] | None, root: str | os.PathLike[str] | None = None
+) -> list[str]:
+    """The report's section for :func:`generalisation_summary` (with the held-out figures of
+    ``root``); none without one."""
     if not summary:
         return []
     lines = [
@@ -182,11 +209,13 @@ def generalisation_section(summary: Mapping[str, Any] | None) -> list[str]:
         "Held-out mean: median [32nd, 68th] over trials of each trial's mean return over the "
         "starts; worst start: median over trials of each trial's worst start; ratios divide "
         "by the reference's mean (its worst start) over the same starts, so 1.00x is as good "
-        "as the reference and 2.00x loses twice as much.",
+        "as the reference and 2.00x loses twice as much. 'Greedy return (one start)' is the "
+        "headline's: from s0, or where the env draws its starts at random, from the one start "
+        "each trial's greedy evaluation draws.",
         "",
         "| Agent | Trials | Held-out mean | x PD | x optimum | Worst start | worst x PD's worst "
-        "| Flights out of bounds | Trials with a crash | Greedy from s0 | Evaluation's share "
-        "of the wall time |",
+        "| Flights out of bounds | Trials with a crash | Greedy return (one start) "
+        "| Evaluation's share of the wall time |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary["agents"]:
@@ -218,4 +247,5 @@ def generalisation_section(summary: Mapping[str, Any] | None) -> list[str]:
                 f"| {names[name]} | {format_return(r['mean'])} | {format_return(r['worst'])} "
                 f"| {r['out_of_bounds_share']:.1%} |"
             )
-    return [*lines, ""]
+    agents = [r["agent"] for r in summary["agents"]]
+    return [*lines, *_figures(None if root is None else Path(root), agents), ""]
