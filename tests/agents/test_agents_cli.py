@@ -163,3 +163,15 @@ def test_the_committed_agent_loads_and_flies(tmp_path) -> None:
     # the greedy return its trial measured after episode 150 (docs/cli.md)
     assert fly(pilot, s0).returns[0] == pytest.approx(-315.0212239, rel=1e-7)
     pilot.close()
+
+
+def test_a_baseline_trial_keeps_its_sb3_model_and_flies_it(tmp_path, capsys) -> None:
+    pytest.importorskip("stable_baselines3")
+    out, saved = tmp_path / "r", tmp_path / "sac.zip"
+    argv = ["train", "sac-tuned", "--episodes", "1", "--quiet", "--out", str(out)]
+    assert main([*argv, "--save", str(saved)]) == 0
+    assert (out / "agents" / "sac-tuned" / "trial-0000.zip").read_bytes() == saved.read_bytes()
+    record = results.read_trial(results.trial_path(out, "sac-tuned", 0))
+    capsys.readouterr()
+    assert main(["fly", str(saved), "--no-optimum"]) == 0
+    assert f"{record.greedy_returns[-1]:10.1f}" in capsys.readouterr().out
