@@ -126,6 +126,16 @@ def test_fly_records_a_gif(trained, tmp_path) -> None:
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
 
 
+def test_fly_records_an_mp4_with_the_render_extra(trained, tmp_path, capsys) -> None:
+    pytest.importorskip("moviepy")
+    _, saved = trained
+    mp4 = tmp_path / "f.mp4"
+    assert main(["fly", str(saved), "--no-optimum", "--video", str(mp4)]) == 0
+    assert mp4.read_bytes()[4:8] == b"ftyp"
+    assert main(["fly", str(saved), "--no-optimum", "--video", str(tmp_path / "f.avi")]) == 2
+    assert ".gif or an .mp4" in capsys.readouterr().err
+
+
 def test_fly_takes_the_committed_sb3_model(capsys) -> None:
     pytest.importorskip("stable_baselines3")
     model = AGENTS / "sac-tuned.zip"

@@ -35,11 +35,15 @@ def print_curve(
         f"{'episode':>7} {'return':>12} {'steps':>5} {'phase':>5} "
         f"{'actor':>6} {'critic':>6} {'model':>6} {'time_s':>7}"
     )
-    m = memory_sizes
+    names = ("actor", "critic", "model")
     for e in range(len(returns)):
+        # a baseline has no memories: its cells stay empty
+        sizes = " ".join(
+            f"{memory_sizes[n][e]:6d}" if n in memory_sizes else " " * 6 for n in names
+        )
         print(
             f"{first + e:7d} {returns[e]:12.1f} {steps[e]:5d} {phase[e]:5d} "
-            f"{m['actor'][e]:6d} {m['critic'][e]:6d} {m['model'][e]:6d} {wall_time[e]:7.3f}"
+            f"{sizes} {wall_time[e]:7.3f}"
         )
 
 
