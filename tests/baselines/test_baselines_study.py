@@ -163,7 +163,14 @@ def test_reproduce_baselines_defaults_are_every_baseline_preset() -> None:
     from flexhdp.cli.study import BASELINE_PRESETS
     from flexhdp.config import list_presets, load_config
 
-    shipped = {name for name in list_presets() if load_config(name).is_baseline}
+    # the baseline presets on the paper's task (the others train on another task, e.g. from
+    # random starts: docs/generalisation.md)
+    task = load_config("paper-ffa").env
+    shipped = {
+        name
+        for name in list_presets()
+        if (cfg := load_config(name)).is_baseline and cfg.env == task
+    }
     assert len(BASELINE_PRESETS) == len(set(BASELINE_PRESETS))
     assert set(BASELINE_PRESETS) == shipped
 
