@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -109,3 +110,22 @@ def test_a_bad_start_distribution_stops_a_study_before_any_trial(tmp_path: Path)
         run_study({"paper-ffa": cfg}, tmp_path / "study", trials=1, root_seed=0)
     assert not trial_path(tmp_path / "study", "paper-ffa", 0).exists()
     assert not (tmp_path / "study" / "curves.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("evaluation.spread=[0.1, 0.2]", r"'evaluation.spread'.*6 entries.*Got \[0.1, 0.2\]"),
+        ("evaluation.spread=[0.1, 0.1, 0.1, -0.1, 0.1, 0.1]", r"'spread'.*>= 0"),
+        ("evaluation.starts=0", r"'starts'.*int >= 1. Got 0"),
+    ],
+)
+def test_the_command_refuses_a_bad_table_with_exit_2(tmp_path: Path, capsys, override, message):
+    from flexhdp.cli import main
+
+    out = tmp_path / "study"
+    argv = ["experiment", "paper-ffa", "--set", override, "--trials", "1", "--episodes", "2"]
+    assert main([*argv, "--jobs", "1", "--quiet", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert not (out / "trials").exists()

@@ -7,8 +7,8 @@ docs/generalisation.md), after its final episode:
   its [32nd, 68th] band, and its ratio to the PD law's mean and to the optimum's mean over the
   same starts (ratios of negative returns: 1 is as good as the reference, 2 loses twice as
   much);
-* the worst start: the median over trials of each trial's worst start, and its ratio to the
-  PD law's worst start;
+* the worst start: the median over trials of each trial's worst start, and its ratios to the
+  PD law's and the optimum's worst start;
 * the share of flights out of bounds (over all trials and starts) and the trials with any
   crash;
 * the greedy return of the headline table beside them: from s0, the paper's single start (on an
@@ -123,12 +123,15 @@ def _agent(curves: Any, agent: str, refs: StartReferences | None) -> dict[str, A
     if refs is not None:
         pd_mean = None if refs.pd is None else float(np.mean(refs.pd))
         opt_mean = None if refs.optimal is None else float(np.mean(refs.optimal))
+        worst_of = {
+            name: None if r is None else float(np.min(r))
+            for name, r in (("pd", refs.pd), ("optimal", refs.optimal))
+        }
         row.update(
             ratio_to_pd=_ratio(med, pd_mean),
             ratio_to_optimal=_ratio(med, opt_mean),
-            worst_ratio_to_pd=_ratio(
-                row["worst_start_median"], None if refs.pd is None else float(np.min(refs.pd))
-            ),
+            worst_ratio_to_pd=_ratio(row["worst_start_median"], worst_of["pd"]),
+            worst_ratio_to_optimal=_ratio(row["worst_start_median"], worst_of["optimal"]),
         )
     return row
 
@@ -213,10 +216,11 @@ def generalisation_section(
         "headline's: from s0, or where the env draws its starts at random, from the one start "
         "each trial's greedy evaluation draws.",
         "",
-        "| Agent | Trials | Held-out mean | x PD | x optimum | Worst start | worst x PD's worst "
+        "| Agent | Trials | Held-out mean | x PD | x optimum | Worst start | x PD's worst "
+        "| x optimum's worst "
         "| Flights out of bounds | Trials with a crash | Greedy return (one start) "
         "| Evaluation's share of the wall time |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary["agents"]:
         share = r.get("evaluation_cpu_share")
@@ -225,6 +229,7 @@ def generalisation_section(
             f"[{format_return(r['held_out_mean_low'])}, {format_return(r['held_out_mean_high'])}]"
             f" | {_cell(r.get('ratio_to_pd'))} | {_cell(r.get('ratio_to_optimal'))} "
             f"| {format_return(r['worst_start_median'])} | {_cell(r.get('worst_ratio_to_pd'))} "
+            f"| {_cell(r.get('worst_ratio_to_optimal'))} "
             f"| {r['out_of_bounds_share']:.1%} | {r['trials_with_a_crash']} of {r['trials']} "
             f"| {format_return(r['greedy_s0_median'])} "
             f"| {'—' if share is None else f'{share:.1%}'} |"
