@@ -117,13 +117,13 @@ def plot_study(
             paths += plot_time_histories(flight, out, formats=formats)
             if animations:
                 paths += plot_animation(flight, out)
-    if (root / HELD_OUT).is_file():
-        paths += _held_out_figures(root, out, formats)
-    return paths
+    return paths + _held_out_figures(root, out, formats)
 
 
 def _held_out_figures(root: Path, out: Path, formats: Sequence[str]) -> list[Path]:
-    """The two held-out figures (:mod:`flexhdp.plotting.held_out`)."""
+    """The two held-out figures (:mod:`flexhdp.plotting.held_out`); none without ``held_out.npz``."""
+    if not (root / HELD_OUT).is_file():
+        return []
     from flexhdp.config import config_from_dict
     from flexhdp.envs import make
     from flexhdp.held_out import start_distribution
