@@ -121,7 +121,7 @@ def plot_study(
 
 
 def _held_out_figures(root: Path, out: Path, formats: Sequence[str]) -> list[Path]:
-    """The two held-out figures (:mod:`flexhdp.plotting.held_out`); none without ``held_out.npz``."""
+    """The held-out figures (:mod:`flexhdp.plotting.held_out`); none without ``held_out.npz``."""
     if not (root / HELD_OUT).is_file():
         return []
     from flexhdp.config import config_from_dict
