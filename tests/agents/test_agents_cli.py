@@ -41,7 +41,7 @@ def test_train_keeps_the_final_agent_and_save_copies_it(trained, capsys) -> None
 
 
 def test_train_from_continues_and_a_contradicting_config_names_the_keys(
-    trained, tmp_path, capsys
+    trained, tmp_path, capsys, monkeypatch
 ) -> None:
     _, saved = trained
     more = tmp_path / "more.npz"
@@ -62,9 +62,12 @@ def test_train_from_continues_and_a_contradicting_config_names_the_keys(
     err = capsys.readouterr().err
     assert "agent.alpha_actor: saved 0.6, given 0.2" in err
     assert "curriculum.exploration_interval: saved 2, given 3" in err
-    # the run's sizes may differ: not a contradiction
+    # the run's sizes may differ: not a contradiction; without --save the agent goes to
+    # results/train-<name>/agents/<name>/continued-NNNN.npz under the working directory
+    monkeypatch.chdir(tmp_path)
     code = main(["train", "--from", str(saved), "--set", "trials=3", "--episodes", "1"])
     assert code == 0
+    assert (tmp_path / "results/train-flexhdp-ffa/agents/flexhdp-ffa/continued-0004.npz").is_file()
 
 
 def test_damaged_truncated_foreign_and_newer_files_exit_3_with_the_path(
