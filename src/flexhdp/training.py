@@ -12,8 +12,8 @@ from 0, so ``returns[i]`` is episode ``i + 1``.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -30,89 +30,21 @@ from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
+from flexhdp.results.trial_result import TrialResult
 from flexhdp.results.trials import HELD_OUT_CURVES
 
 __all__ = [
     "TrialResult",
+    "TrialState",
     "check_config",
     "child_seed",
+    "continue_trial",
     "held_out_log",
     "make_env",
     "run_trial",
+    "start_trial",
     "train",
 ]
-
-
-@dataclass(frozen=True, eq=False)
-class TrialResult:
-    """Per-episode record of one trial.
-
-    Attributes
-    ----------
-    returns : ndarray, shape (episodes,)
-        Episode return: sum of rho(s_t, a_t) over the visited steps, with the unperturbed policy
-        action a_t (spec mlac_llr.md section 4).
-    steps : ndarray of int, shape (episodes,)
-        Steps learned from in each episode. An episode that leaves the state bounds ends after
-        the step taken at the out-of-bounds state (as in the original code), when the task has
-        pure dynamics; otherwise at the transition that left the bounds.
-    memory_sizes : dict of str to ndarray of int, shape (episodes,)
-        Sizes of the "actor", "critic" and "model" memories after the end-of-episode purge.
-    wall_time : ndarray, shape (episodes,)
-        Wall-clock time of each episode [s], including its curriculum changes, purge and greedy
-        evaluation.
-    phase : ndarray of int, shape (episodes,)
-        Curriculum phase of each episode (1 = the initial variable set).
-    trajectories : dict of int to dict of str to ndarray
-        For each recorded 1-based episode: "states" (T + 1, n_s), "actions" (T, n_a) executed
-        (with exploration), "policy_actions" (T, n_a) unperturbed, all over the full state and
-        action vectors.
-    state_names, action_names : tuple of str
-        Names of the full state and action vectors.
-    greedy_returns : ndarray, shape (episodes,)
-        The greedy return measured after the episode (:mod:`flexhdp.evaluation`), NaN after the
-        episodes with no evaluation (all NaN when not given).
-    decisions : tuple of dict
-        The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
-        DECISION_FIELDS`); empty for a scripted one.
-    held_out_mean, held_out_worst, held_out_out_of_bounds : ndarray, shape (episodes,)
-        The held-out evaluation after the episode (:mod:`flexhdp.held_out`): the mean return
-        over the held-out starts, the worst start's and the share of flights out of bounds;
-        NaN after the episodes with none (all NaN without an ``[evaluation]`` table).
-    evaluation_time : ndarray, shape (episodes,)
-        Seconds of each episode's ``wall_time`` spent on the held-out flights (zeros without).
-    held_out_starts : ndarray, shape (M, n_s)
-        The held-out starts; held_out_returns (M,) and held_out_crashes (M,) bool: the last
-        evaluated policy's return and out-of-bounds flag from each (empty without);
-        held_out_flights (M, T + 1, n_s): the final policy's flights, NaN after an early end.
-    """
-
-    returns: NDArray[np.float64]
-    steps: NDArray[np.int64]
-    memory_sizes: dict[str, NDArray[np.int64]]
-    wall_time: NDArray[np.float64]
-    phase: NDArray[np.int64]
-    trajectories: dict[int, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
-    state_names: tuple[str, ...] = ()
-    action_names: tuple[str, ...] = ()
-    greedy_returns: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
-    decisions: tuple[dict[str, Any], ...] = ()
-    held_out_mean: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
-    held_out_worst: NDArray[np.float64] = None  # type: ignore[assignment]
-    held_out_out_of_bounds: NDArray[np.float64] = None  # type: ignore[assignment]
-    evaluation_time: NDArray[np.float64] = None  # type: ignore[assignment]
-    held_out_starts: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
-    held_out_returns: NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
-    held_out_crashes: NDArray[np.bool_] = field(default_factory=lambda: np.empty(0, dtype=bool))
-    held_out_flights: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0, 0)))
-
-    def __post_init__(self) -> None:
-        # a learner of its own (a trial_fn of the study runner) may measure no greedy return
-        for name in ("greedy_returns", *HELD_OUT_CURVES):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, np.full(self.returns.shape, np.nan))
-        if self.evaluation_time is None:
-            object.__setattr__(self, "evaluation_time", np.zeros(self.returns.shape))
 
 
 def train(
@@ -128,6 +60,9 @@ def train(
     evaluation_interval: int = 1,
     evaluation_seed: int = 0,
     held_out: HeldOutLog | None = None,
+    first_episode: int = 1,
+    last_episode: int | None = None,
+    after_episode: Callable[[int, MLACAgent], None] | None = None,
 ) -> TrialResult:
     """Train ``agent`` on ``env`` for ``episodes`` episodes following ``curriculum``.
 
@@ -158,34 +93,37 @@ def train(
     held_out : HeldOutLog, optional
         The held-out evaluation: after its due episodes the greedy policy is flown from its
         starts on its own env (none without it).
+    first_episode, last_episode : int, optional
+        Run only the episodes ``first_episode .. last_episode`` (default 1 .. ``episodes``,
+        which stays the budget the curriculum and the evaluations read), as a trial continued
+        from its :class:`TrialState` does, with the same numbers as the uninterrupted trial.
+    after_episode : callable, optional
+        ``after_episode(episode, agent)`` after each episode, with the agent that trained in it.
 
     Returns
     -------
     TrialResult
+        The episodes ``first_episode .. last_episode``.
     """
-    check_int(episodes, "episodes", "train", low=1)
-    names = (agent.task.state_names, agent.task.action_names)
-    built_for = (curriculum.task.state_names, curriculum.task.action_names)
-    if built_for != names:
-        fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
+    last = _check_train(agent, curriculum, episodes, first_episode, last_episode, evaluation_env)
     check_int(evaluation_interval, "evaluation_interval", "train", low=0)
-    if evaluation_env is not None:
-        check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
     record = {int(e) for e in record_episodes}
     evaluate = (
         evaluation_episodes(episodes, evaluation_interval) if evaluation_env is not None else ()
     )
     terminal_step = agent.task.transition is not None
-    returns = np.zeros(episodes)
-    steps = np.zeros(episodes, dtype=np.int64)
-    sizes = {name: np.zeros(episodes, dtype=np.int64) for name in ("actor", "critic", "model")}
-    wall = np.zeros(episodes)
-    phase = np.zeros(episodes, dtype=np.int64)
-    greedy = np.full(episodes, np.nan)
+    n = last - first_episode + 1
+    returns = np.zeros(n)
+    steps = np.zeros(n, dtype=np.int64)
+    sizes = {name: np.zeros(n, dtype=np.int64) for name in ("actor", "critic", "model")}
+    wall = np.zeros(n)
+    phase = np.zeros(n, dtype=np.int64)
+    greedy = np.full(n, np.nan)
     trajectories: dict[int, dict[str, NDArray[np.float64]]] = {}
 
     observe = curriculum.records_steps
-    for episode in range(1, episodes + 1):
+    for episode in range(first_episode, last + 1):
+        i = episode - first_episode
         started = time.perf_counter()
         # Algorithm 1 l.3-7: expand the function approximators at a phase boundary, then purge;
         # an automatic curriculum may also go on with another agent (a try, or a revert).
@@ -243,7 +181,7 @@ def train(
         curriculum.end_episode(episode, episode_return, np.array(deltas), np.array(seen))
         # the policy the next episode starts with, measured without exploration or learning
         if episode in evaluate:
-            greedy[episode - 1] = greedy_return(
+            greedy[i] = greedy_return(
                 evaluation_env,  # type: ignore[arg-type]
                 agent.greedy_action,
                 agent.reward,
@@ -252,18 +190,20 @@ def train(
             )
         if held_out is not None and held_out.due(episode):
             held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
-        returns[episode - 1] = episode_return
-        steps[episode - 1] = t
+        returns[i] = episode_return
+        steps[i] = t
         for name, mem in agent.memories().items():
-            sizes[name][episode - 1] = len(mem)
-        phase[episode - 1] = curriculum.phase_number(episode)
+            sizes[name][i] = len(mem)
+        phase[i] = curriculum.phase_number(episode)
         if keep:
             trajectories[episode] = {
                 "states": np.array(visited),
                 "actions": np.array(executed),
                 "policy_actions": np.array(policy),
             }
-        wall[episode - 1] = time.perf_counter() - started
+        wall[i] = time.perf_counter() - started
+        if after_episode is not None:
+            after_episode(episode, agent)
 
     return TrialResult(
         returns=returns,
@@ -276,8 +216,38 @@ def train(
         state_names=tuple(agent.task.state_names),
         action_names=tuple(agent.task.action_names),
         decisions=curriculum.decisions,
-        **(held_out.fields() if held_out is not None else {}),
+        **(_held_out_fields(held_out, first_episode, last) if held_out is not None else {}),
     )
+
+
+def _held_out_fields(held_out: HeldOutLog, first: int, last: int) -> dict[str, Any]:
+    """The log's fields over the episodes ``first .. last`` of its trial."""
+    fields = held_out.fields()
+    for name in (*HELD_OUT_CURVES, "evaluation_time"):
+        fields[name] = fields[name][first - 1 : last]
+    return fields
+
+
+def _check_train(
+    agent: MLACAgent,
+    curriculum: Curriculum | AutoCurriculum,
+    episodes: int,
+    first: int,
+    last: int | None,
+    evaluation_env: gym.Env[Any, Any] | None,
+) -> int:
+    """Refuse what :func:`train` cannot run; the last episode to run."""
+    check_int(episodes, "episodes", "train", low=1)
+    last = episodes if last is None else last
+    check_int(first, "first_episode", "train", low=1)
+    check_int(last, "last_episode", "train", low=first, high=episodes)
+    names = (agent.task.state_names, agent.task.action_names)
+    built_for = (curriculum.task.state_names, curriculum.task.action_names)
+    if built_for != names:
+        fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
+    if evaluation_env is not None:
+        check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
+    return last
 
 
 def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
@@ -350,11 +320,15 @@ def check_config(config: ExperimentConfig) -> TaskSpec:
 
 
 def _build(
-    config: ExperimentConfig, env: gym.Env[Any, Any], agent_rng: np.random.Generator
+    config: ExperimentConfig,
+    env: gym.Env[Any, Any],
+    agent_rng: np.random.Generator,
+    task: TaskSpec | None = None,
 ) -> tuple[TaskSpec, Curriculum | AutoCurriculum, MLACAgent]:
-    """The task, curriculum (checked against the task) and agent of ``config`` on ``env``."""
+    """The task (``task``, or read from ``env``), curriculum (checked against the task) and
+    agent of ``config`` on ``env``."""
     assert config.agent is not None and config.curriculum is not None  # _check_mlac_config
-    task = TaskSpec.from_env(env)
+    task = TaskSpec.from_env(env) if task is None else task
     # the phases, or [curriculum.auto]: the agent picks its variables from a pool
     kind = Curriculum if config.curriculum.auto is None else AutoCurriculum
     curriculum = kind(config.curriculum, task, model_inputs=config.agent.model_inputs)
@@ -372,63 +346,147 @@ def child_seed(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
     )
 
 
+@dataclass(eq=False)
+class TrialState:
+    """A trial between two episodes: all that its next episode starts from. :func:`start_trial`
+    builds it, :func:`continue_trial` runs episodes on it, and
+    :mod:`flexhdp.agents` saves and loads it (a saved agent is this state). ``env`` is the
+    trial's own (its generator carries on from episode to episode), ``evaluation_env`` the
+    greedy evaluation's (or None); ``agent`` the one that trained last (an automatic
+    curriculum may swap it); ``rng`` the trial's generator (expansions, purges); ``budget``
+    the trial's episodes, which the curriculum and the evaluation schedule read
+    (``config.episodes`` unless continued past it); ``own_env`` whether ``env`` was passed in.
+    """
+
+    config: ExperimentConfig
+    env: gym.Env[Any, Any]
+    evaluation_env: gym.Env[Any, Any] | None
+    agent: MLACAgent
+    curriculum: Curriculum | AutoCurriculum
+    rng: np.random.Generator
+    env_seed: int
+    evaluation_seed: int
+    episodes_done: int = 0
+    budget: int = 0
+    own_env: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.budget:
+            self.budget = self.config.episodes
+
+    def close(self) -> None:
+        """Close the envs."""
+        self.env.close()
+        if self.evaluation_env is not None:
+            self.evaluation_env.close()
+
+
+def start_trial(
+    config: ExperimentConfig,
+    seed: np.random.SeedSequence,
+    *,
+    env: gym.Env[Any, Any] | None = None,
+    task: TaskSpec | None = None,
+) -> TrialState:
+    """The state of a trial of ``config`` before its first episode, as :func:`run_trial` builds it.
+
+    ``env`` and ``task`` replace the configured env (no greedy or held-out evaluation then) and
+    the task read from it: an environment of one's own (:meth:`TaskSpec.from_env`)."""
+    _check_mlac_config(config, "start_trial")
+    check_instance(seed, "seed", "start_trial", np.random.SeedSequence)
+    own = env is not None
+    env = make_env(config) if env is None else env
+    eval_env = make_env(config) if config.evaluation_interval and not own else None
+    try:
+        _, curriculum, agent = _build(config, env, np.random.default_rng(child_seed(seed, 0)), task)
+    except BaseException:
+        if not own:
+            env.close()
+        if eval_env is not None:
+            eval_env.close()
+        raise
+    return TrialState(
+        config=config,
+        env=env,
+        evaluation_env=eval_env,
+        agent=agent,
+        curriculum=curriculum,
+        rng=np.random.default_rng(child_seed(seed, 1)),
+        env_seed=int(child_seed(seed, 2).generate_state(1)[0]),
+        evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
+        own_env=own,
+    )
+
+
+def continue_trial(
+    state: TrialState,
+    until: int | None = None,
+    *,
+    record_episodes: Iterable[int] | None = None,
+    after_episode: Callable[[int, MLACAgent], None] | None = None,
+) -> TrialResult:
+    """Run the episodes ``state.episodes_done + 1 .. until`` (default and at least: the budget)."""
+    last = state.budget if until is None else check_int(until, "until", "continue_trial")
+    if last <= state.episodes_done:
+        expected = f"an episode after the {state.episodes_done} the trial has run"
+        fail("until", "continue_trial", expected, last)
+    state.budget = max(state.budget, last)
+
+    def keep(episode: int, agent: MLACAgent) -> None:
+        state.agent, state.episodes_done = agent, episode
+        if after_episode is not None:
+            after_episode(episode, agent)
+
+    config = state.config
+    held_out = None if state.own_env else held_out_log(config, state.budget)
+    try:
+        return train(
+            state.agent,
+            state.env,
+            state.curriculum,
+            state.budget,
+            state.rng,
+            record_episodes=config.record_episodes if record_episodes is None else record_episodes,
+            env_seed=state.env_seed,
+            evaluation_env=state.evaluation_env,
+            evaluation_interval=config.evaluation_interval,
+            evaluation_seed=state.evaluation_seed,
+            held_out=held_out,
+            first_episode=state.episodes_done + 1,
+            last_episode=last,
+            after_episode=keep,
+        )
+    finally:
+        if held_out is not None:
+            held_out.env.close()
+
+
 def run_trial(
     config: ExperimentConfig,
     seed: np.random.SeedSequence,
     *,
     record_episodes: Iterable[int] | None = None,
 ) -> TrialResult:
-    """Run one trial of ``config``: build env, agent and curriculum, then :func:`train`.
+    """Run one trial of ``config``: :func:`start_trial`, then :func:`continue_trial` to the end.
 
     A pure function of (config, seed): the agent's Generator (random initial actions,
     exploration), the trial's Generator (expansions, purges), the env's reset seed and the
     greedy evaluation's reset seed are all derived from ``seed``. The greedy evaluation
     (``config.evaluation_interval``) runs on a second env and changes nothing else.
-
-    Parameters
-    ----------
-    config : ExperimentConfig
-    seed : numpy.random.SeedSequence
-        The trial's seed.
-    record_episodes : iterable of int, optional
-        1-based episodes to record; ``config.record_episodes`` when None.
-
-    Returns
-    -------
-    TrialResult
+    ``record_episodes``: 1-based episodes to record (default ``config.record_episodes``).
     """
     _check_mlac_config(config, "run_trial")
     check_instance(seed, "seed", "run_trial", np.random.SeedSequence)
-    env = make_env(config)
-    eval_env = make_env(config) if config.evaluation_interval else None
-    held_out = held_out_log(config)
+    state = start_trial(config, seed)
     try:
-        _, curriculum, agent = _build(config, env, np.random.default_rng(child_seed(seed, 0)))
-        train_rng = np.random.default_rng(child_seed(seed, 1))
-        env_seed = int(child_seed(seed, 2).generate_state(1)[0])
-        return train(
-            agent,
-            env,
-            curriculum,
-            config.episodes,
-            train_rng,
-            record_episodes=config.record_episodes if record_episodes is None else record_episodes,
-            env_seed=env_seed,
-            evaluation_env=eval_env,
-            evaluation_interval=config.evaluation_interval,
-            evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
-            held_out=held_out,
-        )
+        return continue_trial(state, record_episodes=record_episodes)
     finally:
-        env.close()
-        if eval_env is not None:
-            eval_env.close()
-        if held_out is not None:
-            held_out.env.close()
+        state.close()
 
 
-def held_out_log(config: ExperimentConfig) -> HeldOutLog | None:
-    """The held-out evaluation of ``config``'s ``[evaluation]`` table, on an env of its own.
+def held_out_log(config: ExperimentConfig, episodes: int | None = None) -> HeldOutLog | None:
+    """The held-out evaluation of ``config``'s ``[evaluation]`` table, on an env of its own,
+    over ``episodes`` (default ``config.episodes``).
 
     None without the table. The starts come from the table's seed alone, so every trial (and
     every agent on the same env) is flown from the same ones.
@@ -436,6 +494,7 @@ def held_out_log(config: ExperimentConfig) -> HeldOutLog | None:
     table = config.evaluation
     if table is None:
         return None
+    budget = config.episodes if episodes is None else episodes
     starts = held_out_starts(config, table)
-    due = evaluation_episodes(config.episodes, table.interval)
-    return HeldOutLog(make_env(config), starts, config.episodes, due)
+    due = evaluation_episodes(budget, table.interval)
+    return HeldOutLog(make_env(config), starts, budget, due)
