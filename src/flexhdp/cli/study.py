@@ -171,7 +171,7 @@ def _run(
     """Run the study, then its figures and report, holding the directory's lock throughout."""
     try:
         with _results.directory_lock(out, f"flexhdp {args.command}"):
-            return _run_locked(args, configs, out, trials, seed)
+            return _run_locked(args, configs, out, trials, seed, trial_fn)
     except _results.DirectoryLockedError as exc:
         raise InputError(str(exc)) from exc
 
@@ -182,6 +182,7 @@ def _run_locked(
     out: Path,
     trials: int | dict[str, int],
     seed: int,
+    trial_fn: Any,
 ) -> int:
     # Deferred: matplotlib, scipy.optimize and the compiled plants (about 2 s), which
     # `--no-report` never needs.
