@@ -1,8 +1,10 @@
-"""Stable-Baselines3's algorithms by name, and the check of their hyperparameters.
+"""The baselines' algorithms by library and name, and the check of their hyperparameters.
 
-Stable-Baselines3 and torch are the optional ``[baselines]`` extra, so nothing here imports
-them at module level: :func:`algorithm_class` imports ``stable_baselines3`` when a baseline is
-checked or trained, and says how to install it when it is missing.
+Stable-Baselines3 and torch are the optional ``[baselines]`` extra, SBX and JAX the ``[sbx]``
+extra, so nothing here imports them at module level: :func:`algorithm_class` imports
+``stable_baselines3`` or ``sbx`` when a baseline is checked or trained, and says how to install
+it when it is missing. Before it imports SBX it pins JAX to one CPU thread
+(:mod:`flexhdp.baselines.jax_cpu`).
 
 The hyperparameters of a ``[baseline]`` table are the keyword arguments of the algorithm's
 constructor, read from its signature, less the ones the runner sets itself
@@ -21,10 +23,13 @@ from typing import Any
 import numpy as np
 
 from flexhdp._validation import fail
-from flexhdp.config import ALGORITHMS, ActionNoiseConfig
+from flexhdp.baselines.jax_cpu import pin_jax_to_one_cpu_thread
+from flexhdp.config import LIBRARIES, ActionNoiseConfig
 
 __all__ = [
     "INSTALL_HINT",
+    "MODULES",
+    "SBX_INSTALL_HINT",
     "OBJECT_VALUED",
     "RUNNER_SET",
     "action_noise",
@@ -39,6 +44,16 @@ INSTALL_HINT = (
     "without a GPU, install the CPU build of torch first, e.g. pip install torch "
     "--index-url https://download.pytorch.org/whl/cpu)"
 )
+
+SBX_INSTALL_HINT = (
+    "SBX baselines need SBX and JAX: pip install 'flexhdp[sbx]' (it brings the [baselines] "
+    "extra too; install the CPU build of torch first, as for [baselines])"
+)
+
+#: The module of each library's classes.
+MODULES: dict[str, str] = {"sb3": "stable_baselines3", "sbx": "sbx"}
+
+_HINTS: dict[str, str] = {"sb3": INSTALL_HINT, "sbx": SBX_INSTALL_HINT}
 
 #: Constructor arguments the runner sets, and why: a trial is a pure function of its seed and
 #: runs on one CPU thread, silently, on the env the configuration names.
@@ -59,32 +74,38 @@ OBJECT_VALUED: frozenset[str] = frozenset(
 )
 
 
-def algorithm_class(algorithm: str) -> Any:
-    """The Stable-Baselines3 class named ``algorithm`` (one of :data:`ALGORITHMS`).
+def algorithm_class(algorithm: str, library: str = "sb3") -> Any:
+    """The class named ``algorithm`` of ``library`` (``"sb3"`` or ``"sbx"``).
 
     Raises
     ------
     ValueError
-        If ``algorithm`` is not one of :data:`flexhdp.config.ALGORITHMS`.
+        If ``library`` is not one of :data:`flexhdp.config.LIBRARIES`, or ``algorithm`` is not
+        one of its algorithms.
     ImportError
-        If Stable-Baselines3 is not installed (the message says how to install it).
+        If the library is not installed (the message says how to install it).
     """
-    if algorithm not in ALGORITHMS:
-        fail("algorithm", "[baseline]", "one of " + ", ".join(map(repr, ALGORITHMS)), algorithm)
+    if library not in LIBRARIES:
+        fail("library", "[baseline]", "one of " + ", ".join(map(repr, LIBRARIES)), library)
+    if algorithm not in LIBRARIES[library]:
+        valid = ", ".join(map(repr, LIBRARIES[library]))
+        fail("algorithm", "[baseline]", f"one of {library!r}'s algorithms ({valid})", algorithm)
+    if library == "sbx":
+        pin_jax_to_one_cpu_thread()
     try:
-        sb3 = importlib.import_module("stable_baselines3")
+        module = importlib.import_module(MODULES[library])
     except ImportError as exc:
-        raise ImportError(INSTALL_HINT) from exc
-    return getattr(sb3, algorithm)
+        raise ImportError(_HINTS[library]) from exc
+    return getattr(module, algorithm)
 
 
-def hyperparameter_names(algorithm: str) -> tuple[str, ...]:
-    """The hyperparameters a ``[baseline]`` table may give ``algorithm``, sorted.
+def hyperparameter_names(algorithm: str, library: str = "sb3") -> tuple[str, ...]:
+    """The hyperparameters a ``[baseline]`` table may give ``algorithm`` of ``library``, sorted.
 
-    The keyword arguments of the installed Stable-Baselines3 class's constructor, less
-    :data:`RUNNER_SET` and :data:`OBJECT_VALUED`.
+    The keyword arguments of the installed class's constructor, less :data:`RUNNER_SET` and
+    :data:`OBJECT_VALUED`.
     """
-    params = inspect.signature(algorithm_class(algorithm).__init__).parameters
+    params = inspect.signature(algorithm_class(algorithm, library).__init__).parameters
     return tuple(
         sorted(
             name
@@ -97,7 +118,9 @@ def hyperparameter_names(algorithm: str) -> tuple[str, ...]:
     )
 
 
-def check_hyperparameters(algorithm: str, hyperparameters: Mapping[str, Any]) -> None:
+def check_hyperparameters(
+    algorithm: str, hyperparameters: Mapping[str, Any], library: str = "sb3"
+) -> None:
     """Refuse a hyperparameter name that ``algorithm``'s constructor does not take.
 
     Raises
@@ -107,7 +130,7 @@ def check_hyperparameters(algorithm: str, hyperparameters: Mapping[str, Any]) ->
         sets itself, or one that needs a Python object, with the reason.
     """
     owner = "[baseline]"
-    valid = hyperparameter_names(algorithm)
+    valid = hyperparameter_names(algorithm, library)
     for key, value in hyperparameters.items():
         if key in RUNNER_SET:
             expected = f"left out: the runner sets {key!r} itself ({RUNNER_SET[key]})"
@@ -115,14 +138,14 @@ def check_hyperparameters(algorithm: str, hyperparameters: Mapping[str, Any]) ->
         if key in OBJECT_VALUED:
             expected = (
                 f"left out: {key!r} takes a Python object, which a configuration file cannot "
-                "hold (SB3's default is used)"
+                "hold (the library's default is used)"
             )
             fail(f"hyperparameters.{key}", owner, expected, value)
         if key not in valid:
             close = difflib.get_close_matches(key, valid, n=3, cutoff=0.5)
             hint = f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
             expected = (
-                f"a table of keyword arguments of stable_baselines3.{algorithm}{hint}; "
+                f"a table of keyword arguments of {MODULES[library]}.{algorithm}{hint}; "
                 f"valid names: {', '.join(valid)}"
             )
             fail("hyperparameters", owner, expected, key)

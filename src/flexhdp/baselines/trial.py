@@ -26,6 +26,7 @@ import numpy as np
 
 from flexhdp._validation import check_instance, fail, type_name
 from flexhdp.baselines.algorithms import (
+    MODULES,
     action_noise,
     algorithm_class,
     check_hyperparameters,
@@ -106,7 +107,7 @@ def _task(env: gym.Env[Any, Any]) -> tuple[Any, Any, tuple[str, ...], tuple[str,
 
 
 def _model(baseline: BaselineConfig, wrapped: BaselineEnv, seed: int | None) -> Any:
-    cls = algorithm_class(baseline.algorithm)
+    cls = algorithm_class(baseline.algorithm, baseline.library_name)
     # check_spaces made it a flat Box
     n_actions = int(np.prod(wrapped.env.action_space.shape or (1,)))
     noise = action_noise(baseline.action_noise, n_actions)
@@ -144,7 +145,7 @@ def check_baseline(config: ExperimentConfig) -> float:
         SB3 refuses.
     """
     baseline = _baseline(config, "check_baseline")
-    check_hyperparameters(baseline.algorithm, baseline.hyperparameters)
+    check_hyperparameters(baseline.algorithm, baseline.hyperparameters, baseline.library_name)
     env = make_env(config)
     try:
         check_spaces(env, baseline.algorithm)
@@ -158,7 +159,7 @@ def check_baseline(config: ExperimentConfig) -> float:
             _model(baseline, wrapped, seed=0)
         except (AssertionError, TypeError, ValueError) as exc:
             raise ValueError(
-                f"stable_baselines3.{baseline.algorithm} refuses the [baseline] hyperparameters "
+                f"{MODULES[baseline.library_name]}.{baseline.algorithm} refuses the [baseline] hyperparameters "
                 f"{baseline.hyperparameters!r}: {exc}"
             ) from exc
     finally:
@@ -175,7 +176,8 @@ def train_baseline(
     """Train the baseline of ``config`` for ``config.episodes`` episodes from trial seed ``seed``.
 
     Torch runs on one thread (``torch.set_num_threads(1)``), as each worker of a study has one
-    core; in this process that setting stays.
+    core; in this process that setting stays. An SBX baseline's JAX runs on its CPU backend with
+    one thread (:mod:`flexhdp.baselines.jax_cpu`, set before SBX is imported).
 
     SB3 draws from the process's global generators (Python's, numpy's and torch's), which its
     ``seed=`` sets, so two trainings in threads of one process would draw from each other's
@@ -199,7 +201,7 @@ def train_baseline(
     """
     baseline = _baseline(config, "train_baseline")
     check_instance(seed, "seed", "train_baseline", np.random.SeedSequence)
-    check_hyperparameters(baseline.algorithm, baseline.hyperparameters)
+    check_hyperparameters(baseline.algorithm, baseline.hyperparameters, baseline.library_name)
     import torch  # the optional [baselines] extra, which SB3 has just been found to bring
 
     torch.set_num_threads(1)

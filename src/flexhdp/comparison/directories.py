@@ -189,6 +189,9 @@ class StudyComparison:
                             "p_value": s.p_value,
                             "adjusted_p": ac.adjusted_p[m],
                             "prob_a_greater": s.prob_a_greater,
+                            "iqm_a": interval(s.iqm_a),
+                            "iqm_b": interval(s.iqm_b),
+                            "prob_improvement": interval(s.prob_improvement),
                             "differ": ac.differ[m],
                         }
                         for m, s in ac.metrics.items()

@@ -3,7 +3,9 @@
 Pure functions over arrays. :func:`metric_values` reduces a (trials, episodes) array of
 returns to one number per trial (:data:`METRICS`); :func:`compare_samples` tests two such
 samples (two-sided Mann-Whitney U) and gives bootstrap intervals of their medians and of the
-difference; :func:`holm` corrects the p-values of all tests of a comparison together;
+difference, and beside them the field's reliable statistics (IQMs and the probability of
+improvement with stratified-bootstrap intervals, :mod:`flexhdp.comparison.reliable`);
+:func:`holm` corrects the p-values of all tests of a comparison together;
 :func:`min_attainable_p` and :func:`min_trials` say how many trials a test needs to be able to
 reject at all; :func:`identical_trials` counts the trials whose returns are equal to the last
 bit. Why this test, this correction and these intervals: :mod:`flexhdp.comparison`.
@@ -16,6 +18,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from flexhdp.comparison.reliable import iqm, probability_of_improvement, stratified_bootstrap
 
 # scipy.stats is imported where it is used: it takes a second, and the command line's parser
 # reads this module's defaults.
@@ -105,6 +109,11 @@ class SampleComparison:
         counted half (0.5 when the samples do not differ in location).
     confidence : float
         Level of the intervals.
+    iqm_a, iqm_b : Interval
+        The interquartile means with their stratified-bootstrap intervals
+        (:mod:`flexhdp.comparison.reliable`, the field's reliable statistics).
+    prob_improvement : Interval
+        ``prob_a_greater`` with its stratified-bootstrap interval (both samples resampled).
     """
 
     n_a: int
@@ -116,6 +125,9 @@ class SampleComparison:
     p_value: float
     prob_a_greater: float
     confidence: float
+    iqm_a: Interval
+    iqm_b: Interval
+    prob_improvement: Interval
 
 
 def metric_values(returns: np.ndarray, metric: str) -> np.ndarray:
@@ -186,7 +198,7 @@ def compare_samples(
     n_resamples: int = DEFAULT_RESAMPLES,
     seed: int = 0,
 ) -> SampleComparison:
-    """Mann-Whitney U test and bootstrap intervals of the medians of two samples.
+    """Mann-Whitney U test, bootstrap intervals of the medians, IQMs and P(a > b) of two samples.
 
     Parameters
     ----------
@@ -236,7 +248,22 @@ def compare_samples(
         p_value=float(test.pvalue),
         prob_a_greater=u / (x.size * y.size),
         confidence=float(confidence),
+        iqm_a=_reliable(
+            stratified_bootstrap(x, confidence=confidence, n_resamples=n_resamples, seed=seed)
+        ),
+        iqm_b=_reliable(
+            stratified_bootstrap(y, confidence=confidence, n_resamples=n_resamples, seed=seed)
+        ),
+        prob_improvement=_reliable(
+            probability_of_improvement(
+                x, y, confidence=confidence, n_resamples=n_resamples, seed=seed
+            )
+        ),
     )
+
+
+def _reliable(e: Any) -> Interval:
+    return Interval(e.estimate, e.low, e.high)
 
 
 def holm(p_values: Sequence[float] | np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:

@@ -2,7 +2,8 @@
 
 :func:`format_comparison` writes, per agent, the verdict, the bit-identity of the trials, the
 configuration differences and a table of both metrics (medians with their intervals, the
-difference A - B, ``P(A>B)``, U, the raw and Holm-adjusted p-values); then the agents found on
+difference A - B, ``P(A>B)``, U, the raw and Holm-adjusted p-values) and one of the reliable
+statistics (the IQMs and P(A>B) with their intervals); then the agents found on
 one side only, the recorded differences between the manifests and the overall verdict.
 """
 
@@ -11,7 +12,7 @@ from __future__ import annotations
 import math
 import textwrap
 
-from flexhdp.comparison.directories import StudyComparison
+from flexhdp.comparison.directories import AgentComparison, StudyComparison
 from flexhdp.comparison.statistics import METRICS, Interval
 
 __all__ = ["format_comparison"]
@@ -41,6 +42,17 @@ def _table(rows: list[list[str]]) -> list[str]:
     return [ln.rstrip() for ln in lines]
 
 
+def _reliable_rows(ac: AgentComparison, pct: str) -> list[list[str]]:
+    """The IQMs and the probability of improvement of each metric, with their intervals."""
+    rows = [["metric", f"IQM A [{pct}]", f"IQM B [{pct}]", f"P(A>B) [{pct}]"]]
+    for m, s in ac.metrics.items():
+        p = s.prob_improvement
+        rows.append(
+            [m, _band(s.iqm_a), _band(s.iqm_b), f"{p.estimate:.2f} [{p.low:.2f}, {p.high:.2f}]"]
+        )
+    return rows
+
+
 def format_comparison(result: StudyComparison) -> str:
     """The comparison as the text ``flexhdp compare`` prints."""
     pct = f"{result.confidence * 100:g} %"
@@ -48,7 +60,9 @@ def format_comparison(result: StudyComparison) -> str:
         f"Test: {result.test} per agent and metric on the per-trial numbers, Holm-corrected "
         f"over {result.n_tests} tests, family-wise level alpha = {result.alpha:g}. Medians "
         f"with {pct} percentile bootstrap intervals ({result.n_resamples} resamples, seed "
-        f"{result.seed})."
+        f"{result.seed}). Beside them the reliable statistics of Agarwal et al. (NeurIPS "
+        f"2021): interquartile means (IQM) and the probability of improvement P(A>B), with "
+        f"{pct} stratified-bootstrap intervals."
     )
     lines = [f"A: {result.dir_a}", f"B: {result.dir_b}", *textwrap.wrap(method, 96), ""]
     for ac in result.agents:
@@ -101,6 +115,7 @@ def format_comparison(result: StudyComparison) -> str:
                 ]
             )
         lines += _table(rows)
+        lines += _table(_reliable_rows(ac, pct))
         lines.append("")
     tested = {m for ac in result.agents for m in ac.metrics}
     described = [f"{k} = {v} of each trial" for k, v in METRICS.items() if k in tested]

@@ -28,7 +28,14 @@ Examples
 """
 
 from flexhdp.config.auto_curriculum import ASSESSMENTS, AutoCurriculumConfig
-from flexhdp.config.baseline import ALGORITHMS, NOISE_KINDS, ActionNoiseConfig, BaselineConfig
+from flexhdp.config.baseline import (
+    ALGORITHMS,
+    LIBRARIES,
+    NOISE_KINDS,
+    SBX_ALGORITHMS,
+    ActionNoiseConfig,
+    BaselineConfig,
+)
 from flexhdp.config.evaluation import DISTRIBUTIONS, EvaluationConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
@@ -47,6 +54,8 @@ from flexhdp.config.serialization import config_from_dict, config_to_dict
 
 __all__ = [
     "ALGORITHMS",
+    "LIBRARIES",
+    "SBX_ALGORITHMS",
     "ASSESSMENTS",
     "DISTRIBUTIONS",
     "GLOBAL_BASES",
