@@ -123,6 +123,18 @@ def test_the_table_gives_holm_verdicts_and_episodes_to_threshold(tmp_path: Path)
     assert "| 2 / 3 (ffa first) | 2 / never (ffa first) |" in sac
     assert "| no clear difference |" in td3 and "| 2 / 3 (ffa first) | 2 / 3 (ffa first) |" in td3
     assert "over the table's 2 tests" in section
+    # The reliable statistics, known by construction: ffa's final greedy returns are -100 - t
+    # for t = 0..11, so the IQM cuts 3 from each end and averages -103..-108; td3's are
+    # -100.5 - s, and ffa's trial t beats td3's trial s iff s >= t: 78 of 144 pairs.
+    reliable = section.split("### Reliable statistics", 1)[1]
+    assert "| ffa | 12 | -105.5 [" in reliable and "| sac | 12 | -705.5 [" in reliable
+    assert "| td3 | 12 | -106.0 [" in reliable
+    (sac_poi,) = [ln for ln in reliable.splitlines() if ln.startswith("| ffa | sac | 1.00")]
+    assert sac_poi.startswith("| ffa | sac | 1.00 [1.00, 1.00] |")
+    (td3_poi,) = [ln for ln in reliable.splitlines() if ln.startswith("| ffa | td3 |")]
+    assert td3_poi.startswith(f"| ffa | td3 | {78 / 144:.2f} [")
+    assert (tmp_path / "figures" / "performance_profiles.png").stat().st_size > 1000
+    assert "figures/performance_profiles.png" in reliable
 
 
 def test_a_baseline_on_a_longer_budget_is_marked_with_its_episodes(tmp_path: Path) -> None:

@@ -159,13 +159,21 @@ def test_reproduce_with_baselines_runs_the_paper_agents_and_each_baselines_own_t
     assert study["agents"]["tiny-sac"]["baseline"]["algorithm"] == "SAC"
 
 
-def test_reproduce_baselines_defaults_are_every_baseline_preset() -> None:
-    from flexhdp.cli.study import BASELINE_PRESETS
+def test_reproduce_baselines_defaults_are_every_sb3_preset_of_the_paper_task() -> None:
+    from flexhdp.cli.study import BASELINE_PRESETS, FRONTIER_PRESETS
     from flexhdp.config import list_presets, load_config
 
-    shipped = {name for name in list_presets() if load_config(name).is_baseline}
+    paper_task = load_config("paper-ffa").env
+    shipped = {
+        name
+        for name in list_presets()
+        if (cfg := load_config(name)).is_baseline and cfg.env == paper_task
+    }
     assert len(BASELINE_PRESETS) == len(set(BASELINE_PRESETS))
-    assert set(BASELINE_PRESETS) == shipped
+    # the SBX presets need their own extra and hours a trial: named, not run by default
+    assert set(BASELINE_PRESETS) == shipped - set(FRONTIER_PRESETS)
+    assert all(load_config(name).baseline.library == "sbx" for name in FRONTIER_PRESETS)
+    assert all(load_config(name).baseline.library is None for name in BASELINE_PRESETS)
 
 
 def test_a_baseline_on_a_dask_cluster_gives_the_numbers_of_a_local_run(tmp_path: Path) -> None:

@@ -29,9 +29,9 @@ from flexhdp.config import LIBRARIES, ActionNoiseConfig
 __all__ = [
     "INSTALL_HINT",
     "MODULES",
-    "SBX_INSTALL_HINT",
     "OBJECT_VALUED",
     "RUNNER_SET",
+    "SBX_INSTALL_HINT",
     "action_noise",
     "algorithm_class",
     "check_hyperparameters",

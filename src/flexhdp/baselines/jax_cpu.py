@@ -10,6 +10,7 @@ SBX (which imports JAX) is imported, in every process that trains or checks an S
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 
@@ -42,7 +43,6 @@ def pin_jax_to_one_cpu_thread() -> None:
     if jax_started():
         import jax
 
-        try:
+        # a RuntimeError: the backend already started in this process, as it is
+        with contextlib.suppress(RuntimeError):
             jax.config.update("jax_platforms", "cpu")
-        except RuntimeError:  # pragma: no cover - the backend already started in this process
-            pass

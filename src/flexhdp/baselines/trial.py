@@ -159,8 +159,8 @@ def check_baseline(config: ExperimentConfig) -> float:
             _model(baseline, wrapped, seed=0)
         except (AssertionError, TypeError, ValueError) as exc:
             raise ValueError(
-                f"{MODULES[baseline.library_name]}.{baseline.algorithm} refuses the [baseline] hyperparameters "
-                f"{baseline.hyperparameters!r}: {exc}"
+                f"{MODULES[baseline.library_name]}.{baseline.algorithm} refuses the [baseline] "
+                f"hyperparameters {baseline.hyperparameters!r}: {exc}"
             ) from exc
     finally:
         env.close()

@@ -26,6 +26,7 @@ from flexhdp.experiment import StudySummary, run_study
 __all__ = [
     "BASELINE_PRESETS",
     "DEFAULT_OUT",
+    "FRONTIER_PRESETS",
     "PAPER_PRESETS",
     "REPRODUCE_TRIALS",
     "add_experiment",
@@ -48,6 +49,10 @@ BASELINE_PRESETS = (
     "td3-tuned",
     "ppo-tuned",
 )
+#: The frontier of sample efficiency on the same task and budget, in SBX (the ``[sbx]`` extra):
+#: CrossQ, TQC and DroQ at their published settings. Not among ``--baselines``' defaults: they
+#: need the extra, and a CrossQ or DroQ trial takes hours of a core (docs/baselines.md).
+FRONTIER_PRESETS = ("crossq", "tqc", "droq")
 #: Default trials of ``flexhdp reproduce``: the paper's 64 (about 3 min on 2 cores).
 REPRODUCE_TRIALS = 64
 DEFAULT_OUT = Path("results")

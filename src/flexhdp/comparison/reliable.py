@@ -1,4 +1,4 @@
-"""The field's reliable-evaluation statistics: IQM, performance profiles, probability of improvement.
+"""The field's reliable statistics: IQM, performance profiles, probability of improvement.
 
 After Agarwal et al., "Deep reinforcement learning at the edge of the statistical precipice"
 (NeurIPS 2021), the statistics of the ``rliable`` package, computed here with numpy:
@@ -54,12 +54,13 @@ _CUT = 0.25
 _BATCH_VALUES = 20_000_000
 
 Tasks = Sequence[NDArray[np.float64]]
-Statistic = Callable[[Tasks], NDArray[np.float64]]
+#: A statistic of one or more groups of tasks (one group: a sample; two: P(X > Y)).
+Statistic = Callable[..., NDArray[np.float64]]
 
 
 def _tasks(scores: ArrayLike | Sequence[ArrayLike], name: str, owner: str) -> Tasks:
     """``scores`` as a tuple of 1-D float arrays, one per task, each with >= 1 finite value."""
-    if isinstance(scores, np.ndarray) or np.ndim(scores) == 1:
+    if isinstance(scores, np.ndarray) or np.ndim(scores) == 1:  # type: ignore[arg-type]
         arrays = [np.asarray(scores, dtype=np.float64)]
     else:
         arrays = [np.asarray(s, dtype=np.float64) for s in scores]  # type: ignore[union-attr]

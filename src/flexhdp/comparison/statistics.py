@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from flexhdp.comparison.reliable import iqm, probability_of_improvement, stratified_bootstrap
+from flexhdp.comparison.reliable import probability_of_improvement, stratified_bootstrap
 
 # scipy.stats is imported where it is used: it takes a second, and the command line's parser
 # reads this module's defaults.

@@ -54,13 +54,13 @@ from flexhdp.config.serialization import config_from_dict, config_to_dict
 
 __all__ = [
     "ALGORITHMS",
-    "LIBRARIES",
-    "SBX_ALGORITHMS",
     "ASSESSMENTS",
     "DISTRIBUTIONS",
     "GLOBAL_BASES",
+    "LIBRARIES",
     "MEMORY_NAMES",
     "NOISE_KINDS",
+    "SBX_ALGORITHMS",
     "ActionNoiseConfig",
     "AgentConfig",
     "AutoCurriculumConfig",

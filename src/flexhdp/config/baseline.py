@@ -22,11 +22,11 @@ table, as rl-baselines3-zoo spells it with ``noise_type`` and ``noise_std``::
     sigma = 0.1         # in the rescaled action space [-1, 1], the same on every action
 
 This module checks what it can without Stable-Baselines3 (the algorithm's name, that it is one
-of the library's, that the hyperparameters are a table). The hyperparameter *names* are the keyword arguments of the
-algorithm's constructor, so they are checked against the installed Stable-Baselines3 when a
-trial is built (:func:`flexhdp.baselines.check_baseline`), as the environment's keywords are
-checked by the environment: a configuration loads, lists and round-trips without the optional
-``[baselines]`` extra.
+of the library's, that the hyperparameters are a table). The hyperparameter *names* are the
+keyword arguments of the algorithm's constructor, so they are checked against the installed
+library when a trial is built (:func:`flexhdp.baselines.check_baseline`), as the environment's
+keywords are checked by the environment: a configuration loads, lists and round-trips without
+the optional ``[baselines]`` and ``[sbx]`` extras.
 """
 
 from __future__ import annotations

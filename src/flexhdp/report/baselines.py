@@ -15,6 +15,9 @@ A baseline may train for more episodes than the flexible agent (the sample-effic
 multiple of the paper's budget): its row names its number of episodes, so a comparison across
 budgets never reads as one on the same budget.
 
+Beside them, the field's reliable statistics (:mod:`flexhdp.report.reliable`): IQMs, the
+probability of improvement and performance profiles.
+
 Without a flexible agent, every MLAC agent is compared; without a baseline or an MLAC agent,
 or without greedy returns, the section is left out.
 """
@@ -33,6 +36,7 @@ from flexhdp.comparison.statistics import (
     compare_samples,
     holm,
 )
+from flexhdp.report.reliable import reliable_section
 from flexhdp.report.summary import AgentSummary, format_return
 from flexhdp.results import CURVES, Curves, read_curves
 
@@ -139,6 +143,7 @@ def baseline_section(
             f"{_interval(t.difference)} | {t.prob_a_greater:.2f} | {p:.2g} | {verdict} | "
             f"{reached} |"
         )
+    lines += reliable_section(root, curves, mlac, baselines)
     lines.append("")
     return lines
 

@@ -1,0 +1,234 @@
+"""SBX baselines (CrossQ, TQC, DroQ): the library switch, its errors, JAX's pinning, trials.
+
+The configuration checks need no SBX; the trials (a few dozen env steps with tiny networks)
+are skipped without the [sbx] extra. Every check is exact by construction.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexhdp.config import (
+    ALGORITHMS,
+    SBX_ALGORITHMS,
+    BaselineConfig,
+    apply_overrides,
+    config_from_dict,
+    config_to_dict,
+    load_config,
+)
+
+FRONTIER = ("crossq", "tqc", "droq")
+
+#: A trial of a few dozen steps: tiny networks and batches, learning from step 10.
+TINY = ["episodes=3", "record_episodes=[1, 3]", "env.kwargs.max_episode_steps=30"]
+TINY_NETS = {
+    "crossq": "{ net_arch = { pi = [16], qf = [32] } }",
+    "tqc": "{ net_arch = [16], n_critics = 2, n_quantiles = 5 }",
+    "droq": "{ net_arch = [16], dropout_rate = 0.01, layer_norm = true }",
+}
+
+
+def tiny(name: str, *extra: str) -> object:
+    hp = "baseline.hyperparameters"
+    steps = ["gradient_steps=2", "policy_delay=2"] if name == "droq" else []
+    return apply_overrides(
+        load_config(name),
+        [
+            *TINY,
+            f"{hp}.learning_starts=10",
+            f"{hp}.batch_size=8",
+            f"{hp}.buffer_size=1000",
+            f"{hp}.policy_kwargs={TINY_NETS[name]}",
+            *(f"{hp}.{s}" for s in steps),
+            *extra,
+        ],
+    )
+
+
+@pytest.mark.parametrize("name", FRONTIER)
+def test_frontier_presets_run_paper_ffa_task_and_budget_in_sbx(name: str) -> None:
+    cfg, paper = load_config(name), load_config("paper-ffa")
+    assert cfg.baseline is not None and cfg.baseline.library == "sbx"
+    assert (cfg.env, cfg.episodes, cfg.trials) == (paper.env, paper.episodes, 16)
+    assert config_from_dict(config_to_dict(cfg)) == cfg
+    start = load_config(f"{name}-random-start")
+    assert start.baseline == cfg.baseline
+    assert start.evaluation == load_config("flexhdp-ffa-random-start").evaluation
+    assert start.env == load_config("flexhdp-ffa-random-start").env
+
+
+def test_published_settings() -> None:
+    crossq = load_config("crossq").baseline.hyperparameters
+    assert crossq["policy_kwargs"]["net_arch"] == {"pi": [256, 256], "qf": [2048, 2048]}
+    assert (crossq["learning_rate"], crossq["policy_delay"]) == (0.001, 3)
+    tqc = load_config("tqc").baseline.hyperparameters
+    assert (tqc["policy_kwargs"]["n_critics"], tqc["policy_kwargs"]["n_quantiles"]) == (5, 25)
+    assert tqc["top_quantiles_to_drop_per_net"] == 2
+    droq = load_config("droq")
+    assert droq.baseline.algorithm == "SAC"
+    hp = droq.baseline.hyperparameters
+    assert (hp["gradient_steps"], hp["policy_delay"]) == (20, 20)
+    assert hp["policy_kwargs"]["dropout_rate"] == 0.01 and hp["policy_kwargs"]["layer_norm"]
+
+
+def test_sb3_configurations_keep_their_dict_form() -> None:
+    sac = load_config("sac-tuned")
+    assert "library" not in config_to_dict(sac)["baseline"]
+    # "sb3" spelt out is the default
+    assert BaselineConfig("SAC", library="sb3") == BaselineConfig("SAC")
+
+
+@pytest.mark.parametrize("algorithm", sorted(set(SBX_ALGORITHMS) - set(ALGORITHMS)))
+def test_an_sbx_algorithm_in_an_sb3_table_names_the_valid_ones(algorithm: str) -> None:
+    with pytest.raises(ValueError) as err:
+        BaselineConfig(algorithm, owner="[baseline] of my.toml")
+    message = str(err.value)
+    assert message.startswith("The 'algorithm' parameter of [baseline] of my.toml")
+    assert "A2C, DDPG, PPO, SAC, TD3" in message  # SB3's
+    assert "library = 'sbx'" in message and ", ".join(SBX_ALGORITHMS) in message
+    assert f"Got {algorithm!r} instead." in message
+
+
+def test_an_sb3_algorithm_in_an_sbx_table_names_the_valid_ones() -> None:
+    with pytest.raises(ValueError) as err:
+        BaselineConfig("A2C", library="sbx")
+    message = str(err.value)
+    assert f"'sbx''s algorithms ({', '.join(SBX_ALGORITHMS)})" in message
+    assert "'A2C' is an algorithm of 'sb3'" in message
+
+
+def test_an_unknown_library_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"'library' parameter .* 'sbx'.*Got 'jax'"):
+        BaselineConfig("TQC", library="jax")
+
+
+def test_a_missing_sbx_is_reported_before_anything_is_written(tmp_path: Path) -> None:
+    # A fresh interpreter in which `import sbx` fails, as without the [sbx] extra.
+    code = (
+        "import sys; sys.modules['sbx'] = None\n"
+        "from flexhdp.cli import main\n"
+        f"sys.exit(main(['experiment', 'tqc', '--trials', '1', '--out', {str(tmp_path / 'o')!r}]))"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2, run.stderr
+    assert "pip install 'flexhdp[sbx]'" in run.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_pinning_sets_one_cpu_thread_and_keeps_the_users_flags() -> None:
+    code = (
+        "import os; os.environ['XLA_FLAGS'] = '--xla_dump_to=/tmp/x'\n"
+        "from flexhdp.baselines.jax_cpu import pin_jax_to_one_cpu_thread as pin\n"
+        "pin(); pin(); print(os.environ['XLA_FLAGS']); print(os.environ['JAX_PLATFORMS'])"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAX_PLATFORMS")}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    ).stdout.split("\n")
+    assert out[0] == (
+        "--xla_dump_to=/tmp/x --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    )
+    assert out[1] == "cpu"
+
+
+# ---------------------------------------------------------------- with the [sbx] extra
+
+
+def _sbx() -> None:
+    pytest.importorskip("sbx", reason="the SBX baselines need the [sbx] extra (sbx-rl)")
+
+
+def test_an_unknown_hyperparameter_names_sbxs_valid_ones() -> None:
+    _sbx()
+    from flexhdp.baselines import check_baseline, hyperparameter_names
+
+    bad = apply_overrides(load_config("tqc"), ["baseline.hyperparameters.top_quantiles=3"])
+    with pytest.raises(ValueError) as err:
+        check_baseline(bad)
+    message = str(err.value)
+    assert "keyword arguments of sbx.TQC" in message
+    assert "'top_quantiles_to_drop_per_net'" in message  # the close match
+    assert ", ".join(hyperparameter_names("TQC", "sbx")) in message
+    # CrossQ has no target network, so no tau
+    crossq = apply_overrides(load_config("crossq"), ["baseline.hyperparameters.tau=0.005"])
+    with pytest.raises(ValueError, match=r"sbx\.CrossQ.*Got 'tau' instead"):
+        check_baseline(crossq)
+
+
+def test_the_backend_is_jaxs_cpu() -> None:
+    _sbx()
+    from flexhdp.baselines.algorithms import algorithm_class
+
+    algorithm_class("TQC", "sbx")
+    import jax
+
+    assert jax.default_backend() == "cpu"
+
+
+# TQC in the default suite; CrossQ and DroQ (each JIT-compiles its own update) in the slow one
+@pytest.mark.parametrize(
+    "name", ["tqc", *(pytest.param(n, marks=pytest.mark.slow) for n in ("crossq", "droq"))]
+)
+def test_a_trial_records_every_episode_and_repeats_exactly(name: str) -> None:
+    _sbx()
+    from flexhdp.baselines import run_baseline_trial
+
+    cfg = tiny(name)
+    a = run_baseline_trial(cfg, np.random.SeedSequence(5))
+    b = run_baseline_trial(cfg, np.random.SeedSequence(5))
+    assert a.returns.shape == (3,) and np.all(a.steps == 30)
+    assert np.isfinite(a.greedy_returns[-1])
+    assert set(a.trajectories) == {1, 3}
+    for field in ("returns", "greedy_returns", "steps"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    c = run_baseline_trial(cfg, np.random.SeedSequence(6))
+    assert not np.array_equal(a.returns, c.returns)  # the seed reaches the learner
+
+
+@pytest.mark.slow
+def test_one_and_two_workers_give_the_same_files(tmp_path: Path) -> None:
+    _sbx()
+    from baselines_helpers import assert_same_results
+
+    from flexhdp import results
+    from flexhdp.experiment import run_study
+
+    configs = {"tqc": tiny("tqc")}
+    one, two = tmp_path / "one", tmp_path / "two"
+    run_study(configs, one, trials=2, root_seed=4, n_jobs=1, progress=False)
+    run_study(configs, two, trials=2, root_seed=4, n_jobs=2, progress=False)
+    for t in range(2):
+        assert_same_results(
+            results.read_trial(results.trial_path(one, "tqc", t)),
+            results.read_trial(results.trial_path(two, "tqc", t)),
+        )
+
+
+@pytest.mark.slow
+def test_held_out_starts_are_flown() -> None:
+    _sbx()
+    from flexhdp.baselines import run_baseline_trial
+
+    hp = "baseline.hyperparameters"
+    cfg = apply_overrides(
+        load_config("crossq-random-start"),
+        [
+            *TINY,
+            f"{hp}.learning_starts=10",
+            f"{hp}.batch_size=8",
+            f"{hp}.buffer_size=1000",
+            f"{hp}.policy_kwargs={TINY_NETS['crossq']}",
+            "evaluation.starts=3",
+            "evaluation.interval=1",
+        ],
+    )
+    r = run_baseline_trial(cfg, np.random.SeedSequence(1))
+    assert r.held_out_returns.shape == (3,)
+    assert np.all(np.isfinite(r.held_out_mean))
