@@ -91,8 +91,8 @@ def test_an_sbx_algorithm_in_an_sb3_table_names_the_valid_ones(algorithm: str) -
         BaselineConfig(algorithm, owner="[baseline] of my.toml")
     message = str(err.value)
     assert message.startswith("The 'algorithm' parameter of [baseline] of my.toml")
-    assert "A2C, DDPG, PPO, SAC, TD3" in message  # SB3's
-    assert "library = 'sbx'" in message and ", ".join(SBX_ALGORITHMS) in message
+    assert "must be one of 'A2C', 'DDPG', 'PPO', 'SAC', 'TD3' with library = 'sb3'" in message
+    assert "set library = 'sbx'" in message and ", ".join(SBX_ALGORITHMS) in message
     assert f"Got {algorithm!r} instead." in message
 
 
@@ -100,8 +100,8 @@ def test_an_sb3_algorithm_in_an_sbx_table_names_the_valid_ones() -> None:
     with pytest.raises(ValueError) as err:
         BaselineConfig("A2C", library="sbx")
     message = str(err.value)
-    assert f"'sbx''s algorithms ({', '.join(SBX_ALGORITHMS)})" in message
-    assert "'A2C' is an algorithm of 'sb3'" in message
+    assert "must be one of " + ", ".join(map(repr, SBX_ALGORITHMS)) in message
+    assert "'A2C' is an algorithm of 'sb3' (set library = 'sb3'" in message
 
 
 def test_an_unknown_library_is_refused() -> None:
@@ -232,3 +232,41 @@ def test_held_out_starts_are_flown() -> None:
     r = run_baseline_trial(cfg, np.random.SeedSequence(1))
     assert r.held_out_returns.shape == (3,)
     assert np.all(np.isfinite(r.held_out_mean))
+
+
+#: SBX's defaults of the keys the TQC space searches and the preset leaves unset.
+TQC_STARTS = [
+    "baseline.hyperparameters.learning_starts=100",
+    'baseline.hyperparameters.ent_coef="auto"',
+]
+
+
+def test_the_campaign_spaces_fit_their_presets_and_widen_the_old_optimums_bounds() -> None:
+    from flexhdp.tuning.space_files import default_space
+
+    sac = default_space("sac-tuned")
+    sac.validate_for(load_config("sac-tuned"))
+    start = sac.values_in(load_config("sac-tuned"))
+    assert start is not None and set(start) == set(sac.names)
+    old = {p.name: p for p in default_space("sac-zoo").parameters}
+    new = {p.name: p for p in sac.parameters}
+    # the first campaign's optimum sat at these upper bounds: each is widened
+    for name in ("learning_rate", "batch_size"):
+        assert new[name].high > old[name].high == start[name]
+    tqc = default_space("tqc")
+    tqc.validate_for(load_config("tqc"))
+    start = tqc.values_in(apply_overrides(load_config("tqc"), TQC_STARTS))
+    assert start is not None and set(start) == set(tqc.names)
+
+
+def test_the_tqc_campaigns_explicit_values_are_sbxs_defaults() -> None:
+    _sbx()
+    import inspect
+    import tomllib
+
+    import sbx
+
+    defaults = {k: v.default for k, v in inspect.signature(sbx.TQC).parameters.items()}
+    for override in TQC_STARTS:
+        key, value = override.split("=", 1)
+        assert defaults[key.rsplit(".", 1)[1]] == tomllib.loads(f"v = {value}")["v"]

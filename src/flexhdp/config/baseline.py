@@ -35,7 +35,7 @@ from dataclasses import KW_ONLY, InitVar, dataclass, field
 from typing import Any
 
 from flexhdp._validation import fail
-from flexhdp.config._ranges import Choice, Instance, Real, Table, check_fields, ranged
+from flexhdp.config._ranges import Choice, Instance, Name, Real, Table, check_fields, ranged
 
 __all__ = [
     "ALGORITHMS",
@@ -115,9 +115,8 @@ class BaselineConfig:
         directly; a table and file, e.g. "[baseline] of sac-default.toml", when loaded).
     """
 
-    algorithm: str = field(
-        metadata=ranged(Choice(tuple(sorted(set(ALGORITHMS) | set(SBX_ALGORITHMS)))))
-    )
+    # checked against its library's algorithms in __post_init__
+    algorithm: str = field(metadata=ranged(Name()))
     hyperparameters: dict[str, Any] = field(default_factory=dict, metadata=ranged(Table()))
     action_noise: ActionNoiseConfig | None = field(
         default=None, metadata=ranged(Instance(ActionNoiseConfig, optional=True))
@@ -149,17 +148,18 @@ class BaselineConfig:
         return self.library or "sb3"
 
     def _check_library(self, owner: str) -> None:
-        """Refuse an algorithm of the other library, naming this library's and the fix."""
+        """Refuse an algorithm that is not the library's, naming its algorithms (and, for one of
+        the other library's, the library to set)."""
         mine = LIBRARIES[self.library_name]
         if self.algorithm in mine:
             return
+        expected = "one of " + ", ".join(map(repr, mine))
         other = "sbx" if self.library_name == "sb3" else "sb3"
-        hint = (
-            f"; {self.algorithm!r} is an algorithm of {other!r} "
-            f"(library = {other!r}: {', '.join(LIBRARIES[other])})"
-        )
-        expected = (
-            f"one of {self.library_name!r}'s algorithms ({', '.join(mine)}), as library = "
-            f"{self.library_name!r}{' (the default)' if self.library is None else ''}{hint}"
-        )
+        if self.algorithm in LIBRARIES[other]:
+            default = " (the default)" if self.library is None else ""
+            expected += (
+                f" with library = {self.library_name!r}{default}; {self.algorithm!r} is an "
+                f"algorithm of {other!r} (set library = {other!r}, whose algorithms are "
+                f"{', '.join(LIBRARIES[other])})"
+            )
         fail("algorithm", owner, expected, self.algorithm)
