@@ -53,7 +53,8 @@ def test_the_report_names_the_baselines_and_compares_them(mixed: Path) -> None:
     report = (mixed / "report.md").read_text()
     assert report.startswith("# Study report: MLAC and Stable-Baselines3 baselines")
     section = report.split("## Against the baselines", 1)[1].split("\n## ", 1)[0]
-    rows = [ln for ln in section.splitlines() if ln.startswith("| ffa |")]
+    table = section.split("\n### ", 1)[0]  # the reliable statistics follow
+    rows = [ln for ln in table.splitlines() if ln.startswith("| ffa |")]
     assert [r.split("|")[2].strip() for r in rows] == ["sac", "td3"]
     # two trials each can never reject at 0.01 (the least attainable p is 1/3)
     assert all("| no clear difference |" in r for r in rows)
@@ -117,8 +118,9 @@ def test_the_table_gives_holm_verdicts_and_episodes_to_threshold(tmp_path: Path)
     write_report(tmp_path, bounds=False)
     report = (tmp_path / "report.md").read_text()
     section = report.split("## Against the baselines", 1)[1].split("\n## ", 1)[0]
-    (sac,) = [ln for ln in section.splitlines() if ln.startswith("| ffa | sac |")]
-    (td3,) = [ln for ln in section.splitlines() if ln.startswith("| ffa | td3 |")]
+    table = section.split("\n### ", 1)[0].splitlines()  # the reliable statistics follow
+    (sac,) = [ln for ln in table if ln.startswith("| ffa | sac |")]
+    (td3,) = [ln for ln in table if ln.startswith("| ffa | td3 |")]
     assert "| ffa better |" in sac and "| 1.00 |" in sac
     assert "| 2 / 3 (ffa first) | 2 / never (ffa first) |" in sac
     assert "| no clear difference |" in td3 and "| 2 / 3 (ffa first) | 2 / 3 (ffa first) |" in td3
@@ -153,10 +155,11 @@ def test_a_baseline_on_a_longer_budget_is_marked_with_its_episodes(tmp_path: Pat
     write_report(tmp_path, bounds=False)
     report = (tmp_path / "report.md").read_text()
     section = report.split("## Against the baselines", 1)[1].split("\n## ", 1)[0]
-    rows = [ln.split("|")[2].strip() for ln in section.splitlines() if ln.startswith("| ffa |")]
+    table = section.split("\n### ", 1)[0].splitlines()  # the reliable statistics follow
+    rows = [ln.split("|")[2].strip() for ln in table if ln.startswith("| ffa |")]
     assert rows == ["sac", "sac-long (20 episodes)"]
     # its greedy return is the one after its own final episode, not after ffa's
-    (row,) = [ln for ln in section.splitlines() if "sac-long (20 episodes)" in ln]
+    (row,) = [ln for ln in table if "sac-long (20 episodes)" in ln]
     assert row.split("|")[4].strip().startswith("-151")
 
 
