@@ -122,20 +122,58 @@ def test_a_missing_sbx_is_reported_before_anything_is_written(tmp_path: Path) ->
     assert not (tmp_path / "o").exists()
 
 
+#: A jitted matrix product timed in a fresh interpreter: the CPU ticks each thread spent on it.
+THREAD_PROBE = """
+import os, sys
+from flexhdp.baselines.jax_cpu import pin_jax_to_one_cpu_thread
+pin_jax_to_one_cpu_thread()
+import jax, jax.numpy as jnp
+def ticks():
+    out = {}
+    for t in os.listdir("/proc/self/task"):
+        f = open(f"/proc/self/task/{t}/stat").read().rsplit(")", 1)[1].split()
+        out[t] = int(f[11]) + int(f[12])
+    return out
+x = jnp.ones((1200, 1200))
+f = jax.jit(lambda a: (a @ a).sum())
+f(x).block_until_ready()
+before = ticks()
+for _ in range(15):
+    f(x).block_until_ready()
+after = ticks()
+print(" ".join(str(after[t] - before.get(t, 0)) for t in after))
+"""
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="reads Linux's per-thread times")
+def test_jax_computes_on_one_thread() -> None:
+    # Unpinned, XLA spreads a matrix product over a pool of one thread per CPU (on the 2-core
+    # development machine, ticks like 153, 101, 45); pinned, one thread does all of it.
+    pytest.importorskip("jax", reason="needs the [sbx] extra (jax)")
+    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "PJRT_NPROC")}
+    out = subprocess.run(
+        [sys.executable, "-c", THREAD_PROBE], capture_output=True, text=True, env=env, check=True
+    )
+    busy = sorted((int(t) for t in out.stdout.split()), reverse=True)
+    assert busy[0] > 0 and sum(busy[1:]) <= 0.05 * sum(busy), busy
+
+
 def test_pinning_sets_one_cpu_thread_and_keeps_the_users_flags() -> None:
     code = (
         "import os; os.environ['XLA_FLAGS'] = '--xla_dump_to=/tmp/x'\n"
         "from flexhdp.baselines.jax_cpu import pin_jax_to_one_cpu_thread as pin\n"
-        "pin(); pin(); print(os.environ['XLA_FLAGS']); print(os.environ['JAX_PLATFORMS'])"
+        "pin(); pin(); print(os.environ['XLA_FLAGS']); print(os.environ['JAX_PLATFORMS']); "
+        "print(os.environ['PJRT_NPROC'])"
     )
-    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAX_PLATFORMS")}
+    drop = ("XLA_FLAGS", "JAX_PLATFORMS", "PJRT_NPROC")
+    env = {k: v for k, v in os.environ.items() if k not in drop}
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     ).stdout.split("\n")
     assert out[0] == (
         "--xla_dump_to=/tmp/x --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
     )
-    assert out[1] == "cpu"
+    assert out[1] == "cpu" and out[2] == "1"
 
 
 # ---------------------------------------------------------------- with the [sbx] extra
