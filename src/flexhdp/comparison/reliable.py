@@ -113,12 +113,19 @@ def _check_level(confidence: float, n_resamples: int, owner: str) -> None:
 
 
 def _resampled(
-    groups: Sequence[Tasks], statistic: Statistic, n_resamples: int, seed: int
+    groups: Sequence[Tasks],
+    statistic: Statistic,
+    n_resamples: int,
+    seed: int,
+    values: int | None = None,
 ) -> NDArray[np.float64]:
     """``statistic`` of ``n_resamples`` stratified resamples: every task of every group resampled
-    with replacement, independently; shape (n_resamples, ...) of the statistic's values."""
+    with replacement, independently; shape (n_resamples, ...) of the statistic's values.
+
+    ``values``: how many values the statistic builds per resample (the runs by default), which
+    bounds the resamples drawn at once."""
     rng = np.random.default_rng(seed)
-    size = sum(t.size for tasks in groups for t in tasks)
+    size = values if values is not None else sum(t.size for tasks in groups for t in tasks)
     batch = max(1, min(n_resamples, _BATCH_VALUES // max(1, size)))
     out: list[NDArray[np.float64]] = []
     done = 0
@@ -215,7 +222,8 @@ def probability_of_improvement(
             f"Got {len(ty)} instead."
         )
     _check_level(confidence, n_resamples, owner)
-    values = _resampled([tx, ty], _improvement, int(n_resamples), seed)
+    pairs = sum(a.size * b.size for a, b in zip(tx, ty, strict=True))
+    values = _resampled([tx, ty], _improvement, int(n_resamples), seed, values=pairs)
     low, high = _percentile(values, confidence)
     return Estimate(float(_improvement(tx, ty)), float(low), float(high))
 
@@ -264,6 +272,7 @@ def performance_profile(
     def share(ts: Tasks) -> NDArray[np.float64]:
         return np.asarray(np.mean([(a[..., None] > t).mean(axis=-2) for a in ts], axis=0))
 
-    values = _resampled([tasks], share, int(n_resamples), seed)
+    cells = sum(a.size for a in tasks) * t.size
+    values = _resampled([tasks], share, int(n_resamples), seed, values=cells)
     low, high = _percentile(values, confidence)
     return PerformanceProfile(taus=t, share=share(tasks), low=low, high=high)
