@@ -53,7 +53,8 @@ def test_the_report_names_the_baselines_and_compares_them(mixed: Path) -> None:
     report = (mixed / "report.md").read_text()
     assert report.startswith("# Study report: MLAC and Stable-Baselines3 baselines")
     section = report.split("## Against the baselines", 1)[1].split("\n## ", 1)[0]
-    rows = [ln for ln in section.splitlines() if ln.startswith("| ffa |")]
+    table = section.split("\n### ", 1)[0]  # the reliable statistics follow
+    rows = [ln for ln in table.splitlines() if ln.startswith("| ffa |")]
     assert [r.split("|")[2].strip() for r in rows] == ["sac", "td3"]
     # two trials each can never reject at 0.01 (the least attainable p is 1/3)
     assert all("| no clear difference |" in r for r in rows)
@@ -117,12 +118,25 @@ def test_the_table_gives_holm_verdicts_and_episodes_to_threshold(tmp_path: Path)
     write_report(tmp_path, bounds=False)
     report = (tmp_path / "report.md").read_text()
     section = report.split("## Against the baselines", 1)[1].split("\n## ", 1)[0]
-    (sac,) = [ln for ln in section.splitlines() if ln.startswith("| ffa | sac |")]
-    (td3,) = [ln for ln in section.splitlines() if ln.startswith("| ffa | td3 |")]
+    table = section.split("\n### ", 1)[0].splitlines()  # the reliable statistics follow
+    (sac,) = [ln for ln in table if ln.startswith("| ffa | sac |")]
+    (td3,) = [ln for ln in table if ln.startswith("| ffa | td3 |")]
     assert "| ffa better |" in sac and "| 1.00 |" in sac
     assert "| 2 / 3 (ffa first) | 2 / never (ffa first) |" in sac
     assert "| no clear difference |" in td3 and "| 2 / 3 (ffa first) | 2 / 3 (ffa first) |" in td3
     assert "over the table's 2 tests" in section
+    # The reliable statistics, known by construction: ffa's final greedy returns are -100 - t
+    # for t = 0..11, so the IQM cuts 3 from each end and averages -103..-108; td3's are
+    # -100.5 - s, and ffa's trial t beats td3's trial s iff s >= t: 78 of 144 pairs.
+    reliable = section.split("### Reliable statistics", 1)[1]
+    assert "| ffa | 12 | -105.5 [" in reliable and "| sac | 12 | -705.5 [" in reliable
+    assert "| td3 | 12 | -106.0 [" in reliable
+    (sac_poi,) = [ln for ln in reliable.splitlines() if ln.startswith("| ffa | sac | 1.00")]
+    assert sac_poi.startswith("| ffa | sac | 1.00 [1.00, 1.00] |")
+    (td3_poi,) = [ln for ln in reliable.splitlines() if ln.startswith("| ffa | td3 |")]
+    assert td3_poi.startswith(f"| ffa | td3 | {78 / 144:.2f} [")
+    assert (tmp_path / "figures" / "performance_profiles.png").stat().st_size > 1000
+    assert "figures/performance_profiles.png" in reliable
 
 
 def test_a_baseline_on_a_longer_budget_is_marked_with_its_episodes(tmp_path: Path) -> None:
@@ -141,10 +155,11 @@ def test_a_baseline_on_a_longer_budget_is_marked_with_its_episodes(tmp_path: Pat
     write_report(tmp_path, bounds=False)
     report = (tmp_path / "report.md").read_text()
     section = report.split("## Against the baselines", 1)[1].split("\n## ", 1)[0]
-    rows = [ln.split("|")[2].strip() for ln in section.splitlines() if ln.startswith("| ffa |")]
+    table = section.split("\n### ", 1)[0].splitlines()  # the reliable statistics follow
+    rows = [ln.split("|")[2].strip() for ln in table if ln.startswith("| ffa |")]
     assert rows == ["sac", "sac-long (20 episodes)"]
     # its greedy return is the one after its own final episode, not after ffa's
-    (row,) = [ln for ln in section.splitlines() if "sac-long (20 episodes)" in ln]
+    (row,) = [ln for ln in table if "sac-long (20 episodes)" in ln]
     assert row.split("|")[4].strip().startswith("-151")
 
 

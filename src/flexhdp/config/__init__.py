@@ -28,7 +28,14 @@ Examples
 """
 
 from flexhdp.config.auto_curriculum import ASSESSMENTS, AutoCurriculumConfig
-from flexhdp.config.baseline import ALGORITHMS, NOISE_KINDS, ActionNoiseConfig, BaselineConfig
+from flexhdp.config.baseline import (
+    ALGORITHMS,
+    LIBRARIES,
+    NOISE_KINDS,
+    SBX_ALGORITHMS,
+    ActionNoiseConfig,
+    BaselineConfig,
+)
 from flexhdp.config.evaluation import DISTRIBUTIONS, EvaluationConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
@@ -50,8 +57,10 @@ __all__ = [
     "ASSESSMENTS",
     "DISTRIBUTIONS",
     "GLOBAL_BASES",
+    "LIBRARIES",
     "MEMORY_NAMES",
     "NOISE_KINDS",
+    "SBX_ALGORITHMS",
     "ActionNoiseConfig",
     "AgentConfig",
     "AutoCurriculumConfig",
