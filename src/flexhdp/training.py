@@ -172,6 +172,7 @@ def train(
     if evaluation_env is not None:
         check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
     record = {int(e) for e in record_episodes}
+    held = held_out or HeldOutLog.disabled(episodes)
     evaluate = (
         evaluation_episodes(episodes, evaluation_interval) if evaluation_env is not None else ()
     )
@@ -250,8 +251,7 @@ def train(
                 agent.task.transition,
                 evaluation_seed,
             )
-        if held_out is not None and held_out.due(episode):
-            held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
+        held.after_episode(episode, agent.greedy_action, agent.reward, agent.task.transition)
         returns[episode - 1] = episode_return
         steps[episode - 1] = t
         for name, mem in agent.memories().items():
@@ -276,7 +276,7 @@ def train(
         state_names=tuple(agent.task.state_names),
         action_names=tuple(agent.task.action_names),
         decisions=curriculum.decisions,
-        **(held_out.fields() if held_out is not None else {}),
+        **held.fields(),
     )
 
 
@@ -424,7 +424,7 @@ def run_trial(
         if eval_env is not None:
             eval_env.close()
         if held_out is not None:
-            held_out.env.close()
+            held_out.close()
 
 
 def held_out_log(config: ExperimentConfig) -> HeldOutLog | None:

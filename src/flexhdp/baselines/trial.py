@@ -260,7 +260,7 @@ def _train(
         if eval_env is not None:
             eval_env.close()
         if held_out is not None:
-            held_out.env.close()
+            held_out.close()
     if log.done != config.episodes:  # pragma: no cover - the step bound is never reached first
         raise RuntimeError(f"training stopped after {log.done} of {config.episodes} episodes")
     result = TrialResult(

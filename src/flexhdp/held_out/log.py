@@ -27,8 +27,9 @@ class HeldOutLog:
 
     Parameters
     ----------
-    env : gymnasium.Env
-        An env of its own for the flights (reset from each start).
+    env : gymnasium.Env or None
+        An env of its own for the flights (reset from each start); None for a log that
+        measures nothing (:meth:`disabled`).
     starts : ndarray, shape (M, n_s)
     episodes : int
         Episodes of the trial.
@@ -48,7 +49,7 @@ class HeldOutLog:
 
     def __init__(
         self,
-        env: gym.Env[Any, Any],
+        env: gym.Env[Any, Any] | None,
         starts: NDArray[np.float64],
         episodes: int,
         due: frozenset[int] | set[int],
@@ -60,6 +61,28 @@ class HeldOutLog:
         self.time = np.zeros(episodes)
         self.last: StartFlights | None = None
         self._final = max(self._due, default=0)
+
+    @classmethod
+    def disabled(cls, episodes: int) -> HeldOutLog:
+        """A log that measures nothing (no ``[evaluation]`` table): its fields are the
+        defaults of a trial without a held-out evaluation."""
+        return cls(None, np.empty((0, 0)), episodes, frozenset())
+
+    def after_episode(
+        self,
+        episode: int,
+        policy: Policy,
+        reward: Reward | None = None,
+        transition: Transition | None = None,
+    ) -> None:
+        """:meth:`measure` after ``episode`` if it is due; nothing otherwise."""
+        if self.due(episode):
+            self.measure(episode, policy, reward, transition)
+
+    def close(self) -> None:
+        """Close the flights' env."""
+        if self.env is not None:
+            self.env.close()
 
     def due(self, episode: int) -> bool:
         """Whether the starts are flown after 1-based ``episode``."""
@@ -73,6 +96,7 @@ class HeldOutLog:
         transition: Transition | None = None,
     ) -> StartFlights:
         """Fly ``policy`` from the starts after ``episode`` and record the numbers."""
+        assert self.env is not None, "a disabled log has no due episode"
         started = time.perf_counter()
         flights = fly_from_starts(
             self.env,
