@@ -458,7 +458,7 @@ def continue_trial(
         )
     finally:
         if held_out is not None:
-            held_out.env.close()
+            held_out.close()
 
 
 def run_trial(
