@@ -73,3 +73,22 @@ def test_the_held_out_figures_are_drawn_and_linked(study: Path) -> None:
     assert {"held_out_returns.png", "held_out_flights_paper-ffa.png"} <= names
     write_report(study)
     assert "figures/held_out_returns.png" in (study / "report.md").read_text()
+
+
+def test_one_references_table_per_set_of_held_out_starts() -> None:
+    # Two agents whose envs differ only in how training starts (random_start) fly the same
+    # held-out starts; their references are shown once, another set of starts apart.
+    refs = {"pd": {"mean": -132.5, "worst": -472.9, "out_of_bounds_share": 0.0, "starts": 32}}
+    other = {"pd": {"mean": -160.2, "worst": -500.0, "out_of_bounds_share": 0.0, "starts": 32}}
+    task = {"id": "flexhdp/Quadrotor2D-v0", "evaluation": {"seed": 31}}
+    summary = {
+        "agents": [],
+        "references": {
+            json.dumps({**task, "kwargs": {}}): refs,
+            json.dumps({**task, "kwargs": {"random_start": True}}): refs,
+            json.dumps({**task, "evaluation": {"seed": 0}}): other,
+        },
+    }
+    text = "\n".join(gen.generalisation_section(summary))
+    assert text.count("| PD law |") == 2
+    assert text.count("-132.5") == 1 and text.count("-160.2") == 1

@@ -234,23 +234,34 @@ def generalisation_section(
             f"| {format_return(r['greedy_s0_median'])} "
             f"| {'—' if share is None else f'{share:.1%}'} |"
         )
+    shown: list[list[str]] = []
     for key, refs in summary.get("references", {}).items():
-        task = json.loads(key)
-        ev = task["evaluation"]
-        lines += [
-            "",
-            f"References from the same {next(iter(refs.values()))['starts']} starts "
-            f"({task['id']}, {ev.get('distribution', 'normal')} spread "
-            f"{ev.get('spread', 'of the env (start_std)')}, seed {ev.get('seed', 0)}):",
-            "",
-            "| Reference | Mean | Worst start | Flights out of bounds |",
-            "|---|---|---|---|",
-        ]
-        names = {"do_nothing": "Do nothing", "pd": "PD law", "optimal": "Optimum per start"}
-        for name, r in refs.items():
-            lines.append(
-                f"| {names[name]} | {format_return(r['mean'])} | {format_return(r['worst'])} "
-                f"| {r['out_of_bounds_share']:.1%} |"
-            )
+        block = _references_block(json.loads(key), refs)
+        # agents whose envs differ only in how training starts (random_start) fly the same
+        # held-out starts: their references are one table, shown once
+        if block not in shown:
+            shown.append(block)
+            lines += block
     agents = [r["agent"] for r in summary["agents"]]
     return [*lines, *_figures(None if root is None else Path(root), agents), ""]
+
+
+def _references_block(task: dict[str, Any], refs: dict[str, Any]) -> list[str]:
+    """The references' table of one set of held-out starts."""
+    ev = task["evaluation"]
+    lines = [
+        "",
+        f"References from the same {next(iter(refs.values()))['starts']} starts "
+        f"({task['id']}, {ev.get('distribution', 'normal')} spread "
+        f"{ev.get('spread', 'of the env (start_std)')}, seed {ev.get('seed', 0)}):",
+        "",
+        "| Reference | Mean | Worst start | Flights out of bounds |",
+        "|---|---|---|---|",
+    ]
+    names = {"do_nothing": "Do nothing", "pd": "PD law", "optimal": "Optimum per start"}
+    for name, r in refs.items():
+        lines.append(
+            f"| {names[name]} | {format_return(r['mean'])} | {format_return(r['worst'])} "
+            f"| {r['out_of_bounds_share']:.1%} |"
+        )
+    return lines
