@@ -13,6 +13,7 @@ damping a4 = -0.5 r changed that median by less than 0.01.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -27,7 +28,10 @@ __all__ = [
     "best_pitch_gains",
     "noisy_pd_returns",
     "pd_actions",
+    "pd_policy",
 ]
+
+Policy = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 #: The altitude gain grid (k_p, k_d) of :func:`best_pd`.
 ALTITUDE_KP = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0)
@@ -35,6 +39,37 @@ ALTITUDE_KD = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0)
 #: The pitch gain grid (k_theta, k_thetadot) of :func:`best_pitch_gains`.
 PITCH_KP = (0.05, 0.1, 0.2, 0.4)
 PITCH_KD = (0.0, 0.01, 0.03, 0.06)
+
+
+def pd_policy(task: Any, gains: tuple[float, float, float, float]) -> Policy:
+    """The PD law as a policy ``s -> a`` over the full state (clipped to the action Box).
+
+    a1 = k_p (z - z_goal) + k_d zdot; a2 = -(k_theta theta + k_thetadot thetadot); on the 3D
+    task a3 the same on the roll; the other actions zero.
+    """
+    names = list(task.state_names)
+    iz, izd = names.index("z"), names.index("zdot")
+    ith = names.index("theta") if "theta" in names else -1
+    iq = names.index("thetadot") if "thetadot" in names else -1
+    low, high = task.action_space.low, task.action_space.high
+    # the 3D task's roll and its rate; a3 is its roll action
+    iphi = names.index("phi") if "phi" in names and low.shape[0] > 2 else -1
+    ip = names.index("phidot") if "phidot" in names else -1
+    z_goal = float(task.reward_function.s_desired[iz])
+    k_p, k_d, k_th, k_q = gains
+
+    def act(s: NDArray[np.float64]) -> NDArray[np.float64]:
+        a = np.zeros(low.shape[0])
+        a[0] = k_p * (s[iz] - z_goal) + k_d * s[izd]
+        if a.shape[0] > 1 and ith >= 0:
+            # a2 > 0 pitches the nose up, so a positive pitch asks for a2 < 0.
+            a[1] = -(k_th * s[ith] + (k_q * s[iq] if iq >= 0 else 0.0))
+        if iphi >= 0:
+            # a3 > 0 speeds up the left rotor and rolls right (phi up): as for the pitch
+            a[2] = -(k_th * s[iphi] + (k_q * s[ip] if ip >= 0 else 0.0))
+        return np.clip(a, low, high)
+
+    return act
 
 
 def pd_actions(
@@ -108,30 +143,14 @@ def noisy_pd_returns(
     state has a roll phi (the 3D task), on a3 as well.
     """
     task = env.unwrapped
-    names = list(task.state_names)
-    iz, izd = names.index("z"), names.index("zdot")
-    ith = names.index("theta") if "theta" in names else -1
-    iq = names.index("thetadot") if "thetadot" in names else -1
     low, high = env.action_space.low, env.action_space.high
-    # the 3D task's roll and its rate; a3 is its roll action
-    iphi = names.index("phi") if "phi" in names and low.shape[0] > 2 else -1
-    ip = names.index("phidot") if "phidot" in names else -1
-    z_goal = float(task.reward_function.s_desired[iz])
-    k_p, k_d, k_th, k_q = gains
+    act = pd_policy(task, gains)
     out = np.empty(noise.shape[0])
     for e in range(noise.shape[0]):
         s, _ = env.reset(seed=0)
         total = 0.0
         for t in range(noise.shape[1]):
-            a = np.zeros(low.shape[0])
-            a[0] = k_p * (s[iz] - z_goal) + k_d * s[izd]
-            if a.shape[0] > 1 and ith >= 0:
-                # a2 > 0 pitches the nose up, so a positive pitch asks for a2 < 0.
-                a[1] = -(k_th * s[ith] + (k_q * s[iq] if iq >= 0 else 0.0))
-            if iphi >= 0:
-                # a3 > 0 speeds up the left rotor and rolls right (phi up): as for the pitch
-                a[2] = -(k_th * s[iphi] + (k_q * s[ip] if ip >= 0 else 0.0))
-            a = np.clip(a, low, high)
+            a = act(s)
             total += float(task.reward_function(s, a))
             a_exec = a
             if t > 0 and t % interval == 0:

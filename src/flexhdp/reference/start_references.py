@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from flexhdp._validation import check_array, fail
 from flexhdp.envs import MotorPendulumEnv, Quadrotor2DEnv, Quadrotor3DEnv, make
 from flexhdp.reference.adjoint import solve_open_loop
-from flexhdp.reference.pd import PITCH_KD, PITCH_KP, best_pd
+from flexhdp.reference.pd import PITCH_KD, PITCH_KP, best_pd, pd_policy
 from flexhdp.reference.plants import FunctionPlant, Plant, Quadrotor3DPlant, QuadrotorPlant
 from flexhdp.reference.swing_up import swing_up_optimum
 from flexhdp.reference.value_iteration import pendulum_value_iteration
@@ -113,34 +113,6 @@ class StartReferences:
             optimal_out_of_bounds=arr("optimal_out_of_bounds", bool),
             optimal_wall_time=float(d.get("optimal_wall_time_s", 0.0)),
         )
-
-
-def pd_policy(task: Any, gains: tuple[float, float, float, float]) -> Policy:
-    """The PD law of :mod:`flexhdp.reference.pd` as a policy ``s -> a`` (clipped to the Box).
-
-    a1 = k_p (z - z_goal) + k_d zdot; a2 = -(k_theta theta + k_thetadot thetadot); on the 3D
-    task a3 the same on the roll; the other actions zero.
-    """
-    names = list(task.state_names)
-    iz, izd = names.index("z"), names.index("zdot")
-    ith = names.index("theta") if "theta" in names else -1
-    iq = names.index("thetadot") if "thetadot" in names else -1
-    low, high = task.action_space.low, task.action_space.high
-    iphi = names.index("phi") if "phi" in names and low.shape[0] > 2 else -1
-    ip = names.index("phidot") if "phidot" in names else -1
-    z_goal = float(task.reward_function.s_desired[iz])
-    k_p, k_d, k_th, k_q = gains
-
-    def act(s: NDArray[np.float64]) -> NDArray[np.float64]:
-        a = np.zeros(low.shape[0])
-        a[0] = k_p * (s[iz] - z_goal) + k_d * s[izd]
-        if a.shape[0] > 1 and ith >= 0:
-            a[1] = -(k_th * s[ith] + (k_q * s[iq] if iq >= 0 else 0.0))
-        if iphi >= 0:
-            a[2] = -(k_th * s[iphi] + (k_q * s[ip] if ip >= 0 else 0.0))
-        return np.clip(a, low, high)
-
-    return act
 
 
 def _fly(
