@@ -18,6 +18,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: from its own part, never from a higher layer or a part beside it on the same layer.
 LAYERS: dict[str, int] = {
     "flexhdp._version": 0,
+    "flexhdp._lazy": 0,
     "flexhdp._validation": 0,
     "flexhdp.errors": 0,
     "flexhdp.argtypes": 0,

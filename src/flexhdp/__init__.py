@@ -11,10 +11,10 @@ Importing the package registers the Gymnasium environments ``flexhdp/Quadrotor2D
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING, Any
 
 import flexhdp.envs  # noqa: F401  (registers the environments with Gymnasium)
+from flexhdp._lazy import lazy_exports
 from flexhdp._version import __version__
 
 if TYPE_CHECKING:
@@ -48,17 +48,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    part = _LAZY.get(name)
-    if part is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{part}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_LAZY})
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _LAZY)
 
 
 __all__ = [

@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any
 import gymnasium
 from gymnasium.envs.registration import EnvSpec
 
+from flexhdp._lazy import lazy_exports
+
 if TYPE_CHECKING:
     from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
     from flexhdp.envs.protocol import ModelBasedTask, RewardFunction, UncheckedReward
@@ -48,17 +50,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_LAZY})
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _LAZY)
 
 
 __all__ = [
