@@ -11,7 +11,7 @@ Importing the package registers the Gymnasium environments ``flexhdp/Quadrotor2D
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import flexhdp.envs  # noqa: F401  (registers the environments with Gymnasium)
 from flexhdp._lazy import lazy_exports
