@@ -355,10 +355,14 @@ def test_7_compare_of_a_truncated_curves_file_exits_3(studies, tmp_path, capsys,
     assert "curves.csv" in err and "Traceback" not in err
 
 
-def test_7_docs_say_compare_tests_three_metrics():
+def test_7_docs_say_how_many_metrics_compare_tests_and_name_each():
     from pathlib import Path
+
+    from flexhdp.comparison.statistics import METRICS
 
     text = (Path(__file__).parents[2] / "docs" / "cli.md").read_text()
     section = text[text.index("## `flexhdp compare") :]
     section = section[: section.index("\n## ", 5)]
-    assert "two numbers per trial" not in section and "three" in section
+    words = ("zero", "one", "two", "three", "four", "five", "six", "seven")
+    assert f"up to {words[len(METRICS)]} numbers per trial" in " ".join(section.split())
+    assert all(f"`{metric}`" in section for metric in METRICS)
