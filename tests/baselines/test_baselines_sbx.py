@@ -315,34 +315,6 @@ def test_an_sbx_baseline_on_a_dask_cluster_gives_the_numbers_of_a_local_run(
     tmp_path: Path,
 ) -> None:
     _sbx()
-    distributed = pytest.importorskip("distributed")
-    from baselines_helpers import assert_same_results
+    from baselines_helpers import assert_dask_matches_local
 
-    from flexhdp import results
-    from flexhdp.experiment import run_study
-
-    configs = {"tqc": tiny("tqc")}
-    local = run_study(configs, tmp_path / "local", trials=2, root_seed=3, n_jobs=1, progress=False)
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        remote = run_study(
-            configs,
-            tmp_path / "dask",
-            trials=2,
-            root_seed=3,
-            backend="dask",
-            scheduler=cluster.scheduler_address,
-            progress=False,
-        )
-    assert local.complete and remote.complete
-    for t in range(2):
-        assert_same_results(
-            results.read_trial(results.trial_path(tmp_path / "local", "tqc", t)),
-            results.read_trial(results.trial_path(tmp_path / "dask", "tqc", t)),
-        )
+    assert_dask_matches_local({"tqc": tiny("tqc")}, tmp_path)

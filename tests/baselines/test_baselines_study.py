@@ -19,7 +19,13 @@ pytest.importorskip(
     "stable_baselines3", reason="the baselines need the [baselines] extra (stable-baselines3)"
 )
 
-from baselines_helpers import TINY, assert_same_results, tiny_config, tiny_ffa
+from baselines_helpers import (
+    TINY,
+    assert_dask_matches_local,
+    assert_same_results,
+    tiny_config,
+    tiny_ffa,
+)
 
 from flexhdp import results
 from flexhdp.baselines import run_baseline_trial
@@ -177,31 +183,6 @@ def test_reproduce_baselines_defaults_are_every_sb3_preset_of_the_paper_task() -
 
 
 def test_a_baseline_on_a_dask_cluster_gives_the_numbers_of_a_local_run(tmp_path: Path) -> None:
-    distributed = pytest.importorskip("distributed")
-    configs = {"sac": tiny_config("SAC")}
-    local = run_study(configs, tmp_path / "local", trials=2, root_seed=3, n_jobs=1, progress=False)
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        remote = run_study(
-            configs,
-            tmp_path / "dask",
-            trials=2,
-            root_seed=3,
-            backend="dask",
-            scheduler=cluster.scheduler_address,
-            progress=False,
-        )
-    assert local.complete and remote.complete
-    for t in range(2):
-        assert_same_results(
-            results.read_trial(results.trial_path(tmp_path / "local", "sac", t)),
-            results.read_trial(results.trial_path(tmp_path / "dask", "sac", t)),
-        )
+    assert_dask_matches_local({"sac": tiny_config("SAC")}, tmp_path)
     manifest = results.read_json(tmp_path / "dask" / results.MANIFEST)
     assert manifest["timings"]["sessions"][-1]["backend"] == "dask"
