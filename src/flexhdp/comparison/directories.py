@@ -245,6 +245,30 @@ def _read_optional(path: Path, reader: Any) -> dict[str, Any] | None:
     return data if isinstance(data, dict) else None
 
 
+def _agent_returns(
+    curves_a: Any, curves_b: Any, common: list[str]
+) -> tuple[
+    dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    dict[tuple[str, str], tuple[np.ndarray, np.ndarray]],
+]:
+    """Per common agent (trials A, returns A, trials B, returns B), and the metrics measured
+    only where a study measured them (greedy and held-out returns) where both sides did after
+    every trial's final episode."""
+    data: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    measured: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
+    for agent in common:
+        try:
+            ra, rb = curves_a.matrix(agent), curves_b.matrix(agent)
+            for m, column in MEASURED_COLUMNS.items():
+                ga, gb = curves_a.matrix(agent, column), curves_b.matrix(agent, column)
+                if not (np.isnan(ga[:, -1]).any() or np.isnan(gb[:, -1]).any()):
+                    measured[(agent, m)] = (ga, gb)
+        except (KeyError, ValueError) as exc:
+            raise ComparisonError(str(exc)) from exc
+        data[agent] = (curves_a.trials(agent), ra, curves_b.trials(agent), rb)
+    return data, measured
+
+
 def compare_directories(
     dir_a: str | os.PathLike[str],
     dir_b: str | os.PathLike[str],
@@ -291,19 +315,7 @@ def compare_directories(
             f"'{a}' (agents {curves_a.agents}) and '{b}' (agents {curves_b.agents}) have no "
             "agent in common: nothing to compare."
         )
-    data: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
-    # the metrics measured only where a study measured them: greedy and held-out returns
-    measured: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
-    for agent in common:
-        try:
-            ra, rb = curves_a.matrix(agent), curves_b.matrix(agent)
-            for m, column in MEASURED_COLUMNS.items():
-                ga, gb = curves_a.matrix(agent, column), curves_b.matrix(agent, column)
-                if not (np.isnan(ga[:, -1]).any() or np.isnan(gb[:, -1]).any()):
-                    measured[(agent, m)] = (ga, gb)
-        except (KeyError, ValueError) as exc:
-            raise ComparisonError(str(exc)) from exc
-        data[agent] = (curves_a.trials(agent), ra, curves_b.trials(agent), rb)
+    data, measured = _agent_returns(curves_a, curves_b, common)
     tested = {
         a: [m for m in METRICS if m not in MEASURED_COLUMNS or (a, m) in measured] for a in common
     }
