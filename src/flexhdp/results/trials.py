@@ -152,15 +152,7 @@ class TrialRecord:
     @property
     def identity(self) -> TrialIdentity:
         """The study trial this record was made for."""
-        return TrialIdentity(
-            agent=self.agent,
-            trial=int(self.trial),
-            seed_entropy=int(self.seed_entropy),
-            spawn_key=tuple(int(k) for k in self.spawn_key),
-            episodes=self.n_episodes if self.episodes is None else int(self.episodes),
-            fingerprint=self.fingerprint,
-            format_version=self.format_version,
-        )
+        return _identity_of(self, self.n_episodes if self.episodes is None else self.episodes)
 
     @property
     def n_episodes(self) -> int:
@@ -203,15 +195,7 @@ class FailureRecord:
     @property
     def identity(self) -> TrialIdentity:
         """The study trial this record was made for."""
-        return TrialIdentity(
-            agent=self.agent,
-            trial=int(self.trial),
-            seed_entropy=int(self.seed_entropy),
-            spawn_key=tuple(int(k) for k in self.spawn_key),
-            episodes=None if self.episodes is None else int(self.episodes),
-            fingerprint=self.fingerprint,
-            format_version=self.format_version,
-        )
+        return _identity_of(self, self.episodes)
 
 
 def trial_path(out_dir: str | os.PathLike[str], agent: str, trial: int) -> Path:
@@ -361,3 +345,16 @@ def _recorded_identity(meta: dict[str, Any]) -> dict[str, Any]:
         "fingerprint": None if fingerprint is None else str(fingerprint),
         "format_version": int(meta.get("format_version", 1)),
     }
+
+
+def _identity_of(record: TrialRecord | FailureRecord, episodes: int | None) -> TrialIdentity:
+    """The identity a trial or failure record carries, with ``episodes`` as it resolves them."""
+    return TrialIdentity(
+        agent=record.agent,
+        trial=int(record.trial),
+        seed_entropy=int(record.seed_entropy),
+        spawn_key=tuple(int(k) for k in record.spawn_key),
+        episodes=None if episodes is None else int(episodes),
+        fingerprint=record.fingerprint,
+        format_version=record.format_version,
+    )
