@@ -19,6 +19,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 LAYERS: dict[str, int] = {
     "flexhdp._version": 0,
     "flexhdp._lazy": 0,
+    "flexhdp._types": 0,
     "flexhdp._validation": 0,
     "flexhdp.errors": 0,
     "flexhdp.argtypes": 0,
@@ -30,7 +31,7 @@ LAYERS: dict[str, int] = {
     "flexhdp.results": 1,
     "flexhdp.mlac": 2,
     "flexhdp.reference": 2,
-    "flexhdp.evaluation": 2,
+    "flexhdp.greedy": 2,
     "flexhdp.held_out": 2,
     "flexhdp.training": 3,
     "flexhdp.baselines": 4,

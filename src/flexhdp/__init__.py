@@ -1,12 +1,12 @@
 """flexhdp: flexible model-based reinforcement learning.
 
 Local Linear Regression function approximators that gain and lose variables while keeping their
-experience, the Model-Learning Actor-Critic built from three of them, and the 2D AR.Drone 2.0
+experience, the Model-Learning Actor-Critic built from three of them, and the AR.Drone 2.0
 hover task of Helmer, de Visser & van Kampen, *Flexible Heuristic Dynamic Programming for
-Reinforcement Learning in Quadrotors* (AIAA 2018-2134).
+Reinforcement Learning in Quadrotors* (AIAA 2018-2134), in 2D and 3D.
 
-Importing the package registers the Gymnasium environments ``flexhdp/Quadrotor2D-v0`` and
-``flexhdp/MotorPendulum-v0``.
+Importing the package registers the Gymnasium environments ``flexhdp/Quadrotor2D-v0``,
+``flexhdp/Quadrotor3D-v0`` and ``flexhdp/MotorPendulum-v0``.
 """
 
 from __future__ import annotations
@@ -19,16 +19,31 @@ from flexhdp._version import __version__
 
 if TYPE_CHECKING:
     from flexhdp.agents import MLAC
-    from flexhdp.config import ExperimentConfig, apply_overrides, list_presets, load_config
-    from flexhdp.envs import MotorPendulumEnv, QuadraticReward, Quadrotor2DEnv, QuadrotorParams
+    from flexhdp.config import (
+        AgentConfig,
+        ExperimentConfig,
+        apply_overrides,
+        list_presets,
+        load_config,
+    )
+    from flexhdp.envs import (
+        MotorPendulumEnv,
+        QuadraticReward,
+        Quadrotor2DEnv,
+        Quadrotor2DParams,
+        Quadrotor3DEnv,
+    )
+    from flexhdp.experiment import run_study
     from flexhdp.llr import LLR, LLRQuery
     from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
-    from flexhdp.training import TrialResult, run_trial, train
+    from flexhdp.results.trial_result import TrialResult
+    from flexhdp.training import run_trial, train
 
 #: The public names and the part each comes from, imported when first used, so that
 #: ``import flexhdp`` and ``flexhdp --help`` do not wait for numba, scipy or the compiled plants.
 _LAZY = {
     "MLAC": "agents",
+    "AgentConfig": "config",
     "ExperimentConfig": "config",
     "apply_overrides": "config",
     "list_presets": "config",
@@ -36,13 +51,15 @@ _LAZY = {
     "MotorPendulumEnv": "envs",
     "QuadraticReward": "envs",
     "Quadrotor2DEnv": "envs",
-    "QuadrotorParams": "envs",
+    "Quadrotor2DParams": "envs",
+    "Quadrotor3DEnv": "envs",
+    "run_study": "experiment",
     "LLR": "llr",
     "LLRQuery": "llr",
     "Curriculum": "mlac",
     "MLACAgent": "mlac",
     "TaskSpec": "mlac",
-    "TrialResult": "training",
+    "TrialResult": "results.trial_result",
     "run_trial": "training",
     "train": "training",
 }
@@ -54,6 +71,7 @@ __getattr__, __dir__ = lazy_exports(__name__, globals(), _LAZY)
 __all__ = [
     "LLR",
     "MLAC",
+    "AgentConfig",
     "Curriculum",
     "ExperimentConfig",
     "LLRQuery",
@@ -61,13 +79,15 @@ __all__ = [
     "MotorPendulumEnv",
     "QuadraticReward",
     "Quadrotor2DEnv",
-    "QuadrotorParams",
+    "Quadrotor2DParams",
+    "Quadrotor3DEnv",
     "TaskSpec",
     "TrialResult",
     "__version__",
     "apply_overrides",
     "list_presets",
     "load_config",
+    "run_study",
     "run_trial",
     "train",
 ]

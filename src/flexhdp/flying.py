@@ -26,8 +26,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
 
+from flexhdp._types import Array
 from flexhdp.agents.checkpoint import read_header
 from flexhdp.agents.learner import MLAC
 from flexhdp.agents.saving import read_sb3_config
@@ -40,8 +40,6 @@ from flexhdp.results.files import ResultsFileError
 from flexhdp.training import make_env
 
 __all__ = ["Pilot", "fly", "load_pilot", "ratios", "write_video"]
-
-Array = NDArray[np.float64]
 
 
 @dataclass(eq=False)

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from flexhdp._validation import check_instance, check_int, fail, type_name
 from flexhdp.config import ExperimentConfig
 from flexhdp.envs import make as make_registered_env
-from flexhdp.evaluation import evaluation_episodes, greedy_return
+from flexhdp.greedy import evaluation_episodes, greedy_return
 from flexhdp.held_out.log import HeldOutLog
 from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.agent import MLACAgent

@@ -25,7 +25,7 @@ from flexhdp.baselines import (
 from flexhdp.baselines.wrappers import wrap_env
 from flexhdp.config import apply_overrides
 from flexhdp.envs.quadrotor2d import paper_reward
-from flexhdp.evaluation import evaluation_episodes
+from flexhdp.greedy import evaluation_episodes
 from flexhdp.training import child_seed, make_env
 
 SEED = np.random.SeedSequence(5, spawn_key=(7, 0))

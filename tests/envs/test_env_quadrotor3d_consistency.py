@@ -37,9 +37,9 @@ import numpy as np
 import pytest
 
 from flexhdp.envs import Quadrotor2DEnv, Quadrotor3DEnv
+from flexhdp.envs.quadrotor2d_dynamics import rotor_speeds
 from flexhdp.envs.quadrotor3d_dynamics import state_from_2d, state_to_2d, step
 from flexhdp.envs.quadrotor3d_params import Quadrotor3DParams
-from flexhdp.envs.quadrotor_dynamics import rotor_speeds
 
 #: 3D Euler-state indices of the 2D state (x, z, xdot, zdot, theta, thetadot), and the rest.
 IN_PLANE = [0, 2, 3, 5, 7, 10]

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import flexhdp.envs
-from flexhdp.envs import ModelBasedTask, Quadrotor2DEnv, QuadrotorParams
+from flexhdp.envs import ModelBasedTask, Quadrotor2DEnv, Quadrotor2DParams
 from flexhdp.envs.quadrotor2d import is_out_of_bounds
-from flexhdp.envs.quadrotor_dynamics import rotor_speeds, step
+from flexhdp.envs.quadrotor2d_dynamics import rotor_speeds, step
 
 S0 = np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0])
 ENV_ID = "flexhdp/Quadrotor2D-v0"
@@ -28,7 +28,7 @@ def test_registration_and_kwargs() -> None:
     env = gym.make(ENV_ID, integrator="rk4", blade_flapping=False, dt=0.01)
     inner = env.unwrapped
     assert isinstance(inner, Quadrotor2DEnv)
-    assert inner.params == QuadrotorParams(integrator="rk4", blade_flapping=False, dt=0.01)
+    assert inner.params == Quadrotor2DParams(integrator="rk4", blade_flapping=False, dt=0.01)
     assert inner.dt == 0.01
     env.close()
 
@@ -240,7 +240,7 @@ def test_transition_uses_the_configured_integrator() -> None:
     a = np.array([0.2, 0.05])
     e = Quadrotor2DEnv().transition(s, a)
     r = Quadrotor2DEnv(integrator="rk4").transition(s, a)
-    np.testing.assert_array_equal(r, step(s, a, QuadrotorParams(integrator="rk4")))
+    np.testing.assert_array_equal(r, step(s, a, Quadrotor2DParams(integrator="rk4")))
     assert not np.allclose(e, r, atol=1e-6)
 
 
@@ -313,7 +313,7 @@ def test_bad_constructor_values_raise(kwargs: dict[str, object], name: str) -> N
 
 
 def test_params_and_overrides_combine() -> None:
-    base = QuadrotorParams(mass=0.45)
+    base = Quadrotor2DParams(mass=0.45)
     env = Quadrotor2DEnv(base, dt=0.01)
     assert env.params.mass == 0.45 and env.params.dt == 0.01
     with pytest.raises(TypeError, match="'params' parameter"):

@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
-from flexhdp.envs import Quadrotor2DEnv, QuadrotorParams
-from flexhdp.envs.quadrotor_dynamics import step
+from flexhdp.envs import Quadrotor2DEnv, Quadrotor2DParams
+from flexhdp.envs.quadrotor2d_dynamics import step
 
 S0 = np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0])
-UNWRAPPED = QuadrotorParams()
-FOLDED = QuadrotorParams(pitch="folded")
+UNWRAPPED = Quadrotor2DParams()
+FOLDED = Quadrotor2DParams(pitch="folded")
 
 
-def _rollout(params: QuadrotorParams, a: np.ndarray, n: int) -> np.ndarray:
+def _rollout(params: Quadrotor2DParams, a: np.ndarray, n: int) -> np.ndarray:
     states = [S0]
     for _ in range(n):
         states.append(step(states[-1], a, params))
@@ -32,8 +32,8 @@ def test_default_is_unwrapped() -> None:
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
 def test_folded_step_is_arcsin_of_the_unwrapped_pitch(integrator: str) -> None:
     rng = np.random.default_rng(3)
-    unwrapped = QuadrotorParams(integrator=integrator)
-    folded = QuadrotorParams(integrator=integrator, pitch="folded")
+    unwrapped = Quadrotor2DParams(integrator=integrator)
+    folded = Quadrotor2DParams(integrator=integrator, pitch="folded")
     for _ in range(50):
         s = np.array([0.0, -9.0, *rng.normal(0, 2, 2), rng.uniform(-1.5, 1.5), rng.normal(0, 8)])
         a = rng.uniform([-1, -0.3], [1, 0.3])
@@ -78,7 +78,7 @@ def test_env_step_and_transition_use_the_pitch_mode() -> None:
 def test_bad_pitch_mode() -> None:
     with pytest.raises(
         ValueError,
-        match=r"The 'pitch' parameter of QuadrotorParams must be one of 'unwrapped', 'folded'\. "
+        match=r"The 'pitch' parameter of Quadrotor2DParams must be one of 'unwrapped', 'folded'\. "
         r"Got 'wrapped' instead\.",
     ):
-        QuadrotorParams(pitch="wrapped")
+        Quadrotor2DParams(pitch="wrapped")

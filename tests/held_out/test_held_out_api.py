@@ -16,7 +16,7 @@ from flexhdp.config import (
     config_to_dict,
     load_config,
 )
-from flexhdp.evaluation import greedy_return
+from flexhdp.greedy import greedy_return
 from flexhdp.held_out import MAX_REDRAWS, fly_from_starts, held_out_starts
 from flexhdp.mlac import TaskSpec
 from flexhdp.reference import StartReferences, pd_policy, start_references

@@ -7,7 +7,7 @@ import pytest
 from _lq_oracle import lq_solution
 
 from flexhdp.envs.quadrotor2d import paper_reward
-from flexhdp.envs.quadrotor_params import QuadrotorParams
+from flexhdp.envs.quadrotor2d_params import Quadrotor2DParams
 from flexhdp.reference import (
     LinearPlant,
     QuadrotorPlant,
@@ -51,7 +51,7 @@ def test_tiny_horizon_with_active_bounds_matches_brute_force():
 
 
 def test_adjoint_gradient_of_the_quadrotor_equals_finite_differences():
-    plant = QuadrotorPlant(QuadrotorParams().as_array())
+    plant = QuadrotorPlant(Quadrotor2DParams().as_array())
     r = paper_reward()
     s0 = np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0])
     rng = np.random.default_rng(0)
@@ -78,7 +78,7 @@ def test_quadrotor_references_are_ordered_and_consistent():
     # The env's own return of the optimal actions equals the optimiser's objective.
     assert b.optimal == pytest.approx(b.solution.objective, rel=1e-10)
     # A local optimum: small feasible perturbations do not improve it.
-    plant = QuadrotorPlant(QuadrotorParams().as_array())
+    plant = QuadrotorPlant(Quadrotor2DParams().as_array())
     r = paper_reward()
     s0 = b.optimal_states[0]
     rng = np.random.default_rng(1)

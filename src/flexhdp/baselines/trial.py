@@ -35,7 +35,7 @@ from flexhdp.baselines.algorithms import (
 from flexhdp.baselines.wrappers import BaselineEnv, check_spaces, wrap_env
 from flexhdp.config import BaselineConfig, ExperimentConfig
 from flexhdp.envs import ModelBasedTask
-from flexhdp.evaluation import evaluation_episodes, greedy_return
+from flexhdp.greedy import evaluation_episodes, greedy_return
 from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.task import reward_functions
 from flexhdp.training import TrialResult, child_seed, held_out_log, make_env
@@ -295,7 +295,7 @@ def run_baseline_trial(
     -------
     TrialResult
         ``returns``: each episode's sum of env rewards, earned with the algorithm's own
-        exploration; ``greedy_returns``: as for MLAC (:mod:`flexhdp.evaluation`), measured
+        exploration; ``greedy_returns``: as for MLAC (:mod:`flexhdp.greedy`), measured
         after every ``config.evaluation_interval``-th episode and the last; the held-out
         fields (an ``[evaluation]`` table): the deterministic policy flown from the same
         held-out starts as MLAC's (:mod:`flexhdp.held_out`); ``steps``: env

@@ -15,7 +15,7 @@ possible. This package makes it, per agent and for two or three per-trial number
     there are fewer), the "last 10 episodes" column of the report. The mean, not the median,
     so that the compared number is the one the report prints;
 ``greedy``
-    the greedy return after the final episode (:mod:`flexhdp.evaluation`), where both
+    the greedy return after the final episode (:mod:`flexhdp.greedy`), where both
     directories measured it for every trial.
 
 Choice of test

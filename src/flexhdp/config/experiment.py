@@ -48,7 +48,7 @@ class ExperimentConfig:
     evaluation_interval : int
         n: after every n-th episode, and after the last, a trial measures the greedy return,
         one rollout of the unperturbed policy from s0 with learning off
-        (:mod:`flexhdp.evaluation`); 0 measures none. The training itself is the same either
+        (:mod:`flexhdp.greedy`); 0 measures none. The training itself is the same either
         way.
     description : str
     baseline : BaselineConfig or None

@@ -3,7 +3,7 @@
 Importing this package registers ``flexhdp/Quadrotor2D-v0``, ``flexhdp/Quadrotor3D-v0`` and
 ``flexhdp/MotorPendulum-v0`` with Gymnasium (once; re-importing is harmless), with
 ``max_episode_steps`` 150, 150 and 100 as
-Gymnasium's convention asks. Both environments also truncate their episodes themselves, at
+Gymnasium's convention asks. The environments also truncate their episodes themselves, at
 their ``max_episode_steps`` argument, so the ``TimeLimit`` wrapper that ``gymnasium.make`` adds
 truncates at the same step. ``gymnasium.make(id, max_episode_steps=n)`` sets only the wrapper's
 limit; :func:`make` hands ``n`` to the environment as well.
@@ -25,10 +25,9 @@ if TYPE_CHECKING:
     from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
     from flexhdp.envs.protocol import ModelBasedTask, RewardFunction, UncheckedReward
     from flexhdp.envs.quadrotor2d import Quadrotor2DEnv
+    from flexhdp.envs.quadrotor2d_params import Quadrotor2DParams
     from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
     from flexhdp.envs.quadrotor3d_params import Quadrotor3DParams
-    from flexhdp.envs.quadrotor_dynamics import derivative, rotor_speeds, step
-    from flexhdp.envs.quadrotor_params import QuadrotorParams
     from flexhdp.envs.reward import QuadraticReward
 
 #: The environments and their parts, imported when first used: their modules compile the
@@ -42,10 +41,7 @@ _LAZY = {
     "Quadrotor2DEnv": "quadrotor2d",
     "Quadrotor3DEnv": "quadrotor3d",
     "Quadrotor3DParams": "quadrotor3d_params",
-    "derivative": "quadrotor_dynamics",
-    "rotor_speeds": "quadrotor_dynamics",
-    "step": "quadrotor_dynamics",
-    "QuadrotorParams": "quadrotor_params",
+    "Quadrotor2DParams": "quadrotor2d_params",
     "QuadraticReward": "reward",
 }
 
@@ -62,17 +58,14 @@ __all__ = [
     "PendulumParams",
     "QuadraticReward",
     "Quadrotor2DEnv",
+    "Quadrotor2DParams",
     "Quadrotor3DEnv",
     "Quadrotor3DParams",
-    "QuadrotorParams",
     "RewardFunction",
     "UncheckedReward",
-    "derivative",
     "find_spec",
     "make",
     "register_envs",
-    "rotor_speeds",
-    "step",
 ]
 
 QUADROTOR2D_ID = "flexhdp/Quadrotor2D-v0"

@@ -16,7 +16,7 @@ an agent is given when it asks for them. Both conversions follow ``euler2quat`` 
 
 so theta lies in [-pi/2, pi/2] and phi, psi in [-pi, pi]: a vehicle pitched past the vertical is
 read back as pitched less than 90 degrees, rolled and yawed by pi (the same rotation). The
-original's 2D plant reads its pitch this way, which is the fold of ``QuadrotorParams.pitch``.
+original's 2D plant reads its pitch this way, which is the fold of ``Quadrotor2DParams.pitch``.
 Both conversions normalise the quaternion first, as the original does. The arcsin argument is
 clipped to [-1, 1]: rounding can put it a few ulp outside at the vertical, where the original
 retried with a perturbed quaternion instead.

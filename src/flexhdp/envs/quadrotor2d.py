@@ -1,9 +1,9 @@
 """The hover task of the 2D AR.Drone 2.0 and its Gymnasium environment (Helmer et al. 2018, V).
 
 The task: climb from 9 m to 10 m and hover there (paper Section V, Table 1). As in Gymnasium's
-functional ``phys2d`` environments, the dynamics (:mod:`flexhdp.envs.quadrotor_dynamics`), the
+functional ``phys2d`` environments, the dynamics (:mod:`flexhdp.envs.quadrotor2d_dynamics`), the
 reward, the observation and the termination test are separate pure functions over the frozen
-:class:`~flexhdp.envs.quadrotor_params.QuadrotorParams`; :class:`Quadrotor2DEnv` only holds the
+:class:`~flexhdp.envs.quadrotor2d_params.Quadrotor2DParams`; :class:`Quadrotor2DEnv` only holds the
 episode state.
 """
 
@@ -24,8 +24,12 @@ from flexhdp.envs._arguments import (
     raise_shape,
     resolve_params,
 )
-from flexhdp.envs.quadrotor_dynamics import env_step_kernel, rotor_speeds_kernel, transition_kernel
-from flexhdp.envs.quadrotor_params import QuadrotorParams
+from flexhdp.envs.quadrotor2d_dynamics import (
+    env_step_kernel,
+    rotor_speeds_kernel,
+    transition_kernel,
+)
+from flexhdp.envs.quadrotor2d_params import Quadrotor2DParams
 from flexhdp.envs.rendering import RENDER_MODES, HoverScene, StateRendering
 from flexhdp.envs.reward import QuadraticReward
 
@@ -74,10 +78,10 @@ def paper_reward() -> QuadraticReward:
     return QuadraticReward(PAPER_S_DESIRED, PAPER_WS, PAPER_WA)
 
 
-def hover_scene(params: QuadrotorParams | None = None) -> HoverScene:
+def hover_scene(params: Quadrotor2DParams | None = None) -> HoverScene:
     """The side view of the hover task: the airframe of ``params`` (default the AR.Drone's)
     and the goal of the paper's reward."""
-    p = QuadrotorParams() if params is None else params
+    p = Quadrotor2DParams() if params is None else params
     return HoverScene(
         arm_length=p.arm_length,
         rotor_radius=p.rotor_radius,
@@ -171,8 +175,8 @@ class Quadrotor2DEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.flo
     ``gymnasium.make("flexhdp/Quadrotor2D-v0", ...)`` takes the same keywords (importing
     :mod:`flexhdp.envs` registers the id).
 
-    - ``params`` (QuadrotorParams, optional): the plant; defaults to ``QuadrotorParams()``.
-    - any field of :class:`QuadrotorParams` as a keyword (``dt``, ``integrator``, ``pitch``,
+    - ``params`` (Quadrotor2DParams, optional): the plant; defaults to ``Quadrotor2DParams()``.
+    - any field of :class:`Quadrotor2DParams` as a keyword (``dt``, ``integrator``, ``pitch``,
       ``blade_flapping``, ``mass``, ...), overriding ``params``.
     - ``initial_state`` (array (6,), default ``[0, -9, 0, 0, 0, 0]``).
     - ``random_start`` (bool, default False) and ``start_std`` (array (6,) >= 0, default
@@ -193,7 +197,7 @@ class Quadrotor2DEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.flo
 
     def __init__(
         self,
-        params: QuadrotorParams | None = None,
+        params: Quadrotor2DParams | None = None,
         *,
         initial_state: ArrayLike = PAPER_START,
         random_start: bool = False,
@@ -203,9 +207,9 @@ class Quadrotor2DEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.flo
         **param_overrides: Any,
     ) -> None:
         owner = _ENV_OWNER
-        params = resolve_params(params, param_overrides, owner, QuadrotorParams, _ENV_ARGS)
+        params = resolve_params(params, param_overrides, owner, Quadrotor2DParams, _ENV_ARGS)
         mode = check_render_mode(render_mode, owner, RENDER_MODES)
-        self.params: QuadrotorParams = params
+        self.params: Quadrotor2DParams = params
         self.dt: float = params.dt
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / params.dt}
         self.rate_of: dict[str, str] = {"x": "xdot", "z": "zdot", "theta": "thetadot"}

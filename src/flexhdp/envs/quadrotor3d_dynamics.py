@@ -2,7 +2,7 @@
 
 The model is the one the 2D plant of the paper is cut from (Helmer et al. 2018, Section V; its
 ref. 29): amchelmer/FHDP ``lib/plants/quad_rotor_plant/quad_rotor_3d_plant.py``, "ported from the
-Simulink model by Djim Molenkamp". The 2D plant (:mod:`flexhdp.envs.quadrotor_dynamics`, spec
+Simulink model by Djim Molenkamp". The 2D plant (:mod:`flexhdp.envs.quadrotor2d_dynamics`, spec
 quadrotor_plant.md) is this model with y, roll and yaw held at zero; every term below reduces to
 its 2D counterpart there. As in 2D, the equations are compiled numba kernels over packed
 parameters (:class:`~flexhdp.envs.quadrotor3d_params.Quadrotor3DParams`), with validated pure
@@ -68,18 +68,7 @@ from flexhdp.envs.attitude import (
     normalize_quaternion_at,
     quaternion_to_euler_into,
 )
-from flexhdp.envs.quadrotor3d_params import (
-    N3_PACKED,
-    P3_A_HIGH,
-    P3_A_LOW,
-    P3_CP,
-    P3_CQ,
-    P3_IXX,
-    P3_IZZ,
-    P3_QFACTOR,
-    Quadrotor3DParams,
-)
-from flexhdp.envs.quadrotor_dynamics import (
+from flexhdp.envs.quadrotor2d_dynamics import (
     ALPHA_MIN_SPEED,
     CD_AMPLITUDE,
     CD_MEAN,
@@ -90,7 +79,7 @@ from flexhdp.envs.quadrotor_dynamics import (
     TR_VZ,
     _lift_coefficient,
 )
-from flexhdp.envs.quadrotor_params import (
+from flexhdp.envs.quadrotor2d_params import (
     P_AREA,
     P_ARM,
     P_BETA,
@@ -108,6 +97,17 @@ from flexhdp.envs.quadrotor_params import (
     P_OMEGA_MIN,
     P_RHO,
     P_RK4,
+)
+from flexhdp.envs.quadrotor3d_params import (
+    N3_PACKED,
+    P3_A_HIGH,
+    P3_A_LOW,
+    P3_CP,
+    P3_CQ,
+    P3_IXX,
+    P3_IZZ,
+    P3_QFACTOR,
+    Quadrotor3DParams,
 )
 
 __all__ = [

@@ -1,6 +1,6 @@
 """Parameters of the 3D AR.Drone 2.0 plant, and their packed layout.
 
-:class:`Quadrotor3DParams` is :class:`~flexhdp.envs.quadrotor_params.AirframeParams` (the fields
+:class:`Quadrotor3DParams` is :class:`~flexhdp.envs.quadrotor2d_params.AirframeParams` (the fields
 the 2D plant has, with the same defaults and checks) plus the terms that act only outside the x-z
 plane: the roll and yaw inertias, the rotor reaction torque and the fuselage yaw damping of the
 original ``QuadRotor3DPlant`` (amchelmer/FHDP, ``lib/plants/quad_rotor_plant/
@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexhdp._validation import check_real
-from flexhdp.envs.quadrotor_params import N_SHARED, AirframeParams
+from flexhdp.envs.quadrotor2d_params import N_SHARED, AirframeParams
 
 __all__ = ["Quadrotor3DParams"]
 
@@ -38,7 +38,7 @@ N3_TASK_PACKED = N3_PACKED + 8
 class Quadrotor3DParams(AirframeParams):
     """Physical and numerical parameters of the 3D AR.Drone 2.0 plant.
 
-    Every field of :class:`~flexhdp.envs.quadrotor_params.QuadrotorParams` but ``pitch`` (the 3D
+    Every field of :class:`~flexhdp.envs.quadrotor2d_params.Quadrotor2DParams` but ``pitch`` (the 3D
     attitude is a quaternion; there is no pitch representation to choose), with the same
     defaults and checks, and:
 
@@ -82,7 +82,7 @@ class Quadrotor3DParams(AirframeParams):
     def as_array(self) -> NDArray[np.float64]:
         """Parameters packed for the compiled kernels, shape (22,), read-only and cached.
 
-        Slots 0..16 are laid out as in ``QuadrotorParams.as_array()`` (the ``P_*`` constants of
-        :mod:`flexhdp.envs.quadrotor_params`), slots 17..21 by this module's ``P3_*``.
+        Slots 0..16 are laid out as in ``Quadrotor2DParams.as_array()`` (the ``P_*`` constants of
+        :mod:`flexhdp.envs.quadrotor2d_params`), slots 17..21 by this module's ``P3_*``.
         """
         return self._packed

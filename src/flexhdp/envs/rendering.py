@@ -92,7 +92,7 @@ class HoverScene:
     Parameters
     ----------
     arm_length, rotor_radius : float
-        Centre-to-rotor distance and rotor radius [m] (the plant's ``QuadrotorParams``).
+        Centre-to-rotor distance and rotor radius [m] (the plant's ``Quadrotor2DParams``).
     goal_x, goal_z : float
         Hover goal [m, NED: ``goal_z = -10`` is 10 m up].
     width, height : float

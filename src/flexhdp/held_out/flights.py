@@ -1,6 +1,6 @@
 """Greedy flights from many starts: one policy flown from each held-out start, learning off.
 
-:func:`fly_from_starts` is the held-out counterpart of :func:`flexhdp.evaluation.greedy_return`
+:func:`fly_from_starts` is the held-out counterpart of :func:`flexhdp.greedy.greedy_return`
 and sums each flight exactly as it does (the task's rho on the policy action; one more step at
 the out-of-bounds state where the task has pure dynamics), so a held-out return from s0 is the
 greedy return. Everything that judges a policy on the held-out starts (a trial, the SB3
@@ -10,7 +10,6 @@ faster rollout (a compiled greedy flight) replaces the Python loop behind it alo
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,13 +17,11 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from flexhdp._types import Policy, Reward, Transition
 from flexhdp._validation import check_array, check_instance
 
 __all__ = ["StartFlights", "fly_from_starts"]
 
-Policy = Callable[[NDArray[np.float64]], NDArray[np.float64]]
-Reward = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
-Transition = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
 _OWNER = "fly_from_starts"
 
@@ -38,7 +35,7 @@ class StartFlights:
     starts : ndarray, shape (M, n_s)
         The start states flown from.
     returns : ndarray, shape (M,)
-        Each flight's return, summed as :func:`flexhdp.evaluation.greedy_return` sums it.
+        Each flight's return, summed as :func:`flexhdp.greedy.greedy_return` sums it.
     steps : ndarray of int, shape (M,)
         Steps flown (the episode length unless the flight left the bounds).
     out_of_bounds : ndarray of bool, shape (M,)

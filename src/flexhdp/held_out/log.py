@@ -35,7 +35,7 @@ class HeldOutLog:
         Episodes of the trial.
     due : collection of int
         1-based episodes after which the starts are flown
-        (:func:`flexhdp.evaluation.evaluation_episodes`).
+        (:func:`flexhdp.greedy.evaluation_episodes`).
 
     Attributes
     ----------

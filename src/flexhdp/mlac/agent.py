@@ -28,6 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from flexhdp._types import Array
 from flexhdp._validation import check_generator
 from flexhdp.config import AgentConfig
 from flexhdp.llr import LLR, LLRQuery
@@ -55,8 +56,6 @@ from flexhdp.mlac.variables import (
 )
 
 __all__ = ["MLACAgent"]
-
-Array = NDArray[np.float64]
 
 
 class MLACAgent:

@@ -34,8 +34,8 @@ import itertools
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 
+from flexhdp._types import Array
 from flexhdp._validation import check_choice, fail
 from flexhdp.config import GLOBAL_BASES, AgentConfig, GlobalModelConfig
 from flexhdp.llr import LLR, LLRQuery
@@ -43,7 +43,6 @@ from flexhdp.mlac.variables import fit_options, scales
 
 __all__ = ["GlobalPlantModel", "PlantModel", "plant_model"]
 
-Array = NDArray[np.float64]
 _NO_INDICES = np.empty(0, dtype=np.int64)
 _NO_DISTANCES = np.empty(0, dtype=np.float64)
 

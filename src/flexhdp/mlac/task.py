@@ -20,12 +20,12 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from flexhdp._types import Transition
 from flexhdp._validation import check_array, check_real, fail
 from flexhdp.envs.protocol import RewardFunction, UncheckedReward
 
 __all__ = ["GradientFn", "RewardFn", "TaskSpec", "Transition", "reward_functions"]
 
-Transition = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 #: rho(s, a) and d rho / d a over the full state and action, as the step calls them.
 RewardFn = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
 GradientFn = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]

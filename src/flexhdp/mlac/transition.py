@@ -17,9 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import partial
 
-import numpy as np
-from numpy.typing import NDArray
-
+from flexhdp._types import Array
 from flexhdp._validation import fail
 from flexhdp.mlac.task import RewardFn, TaskSpec, Transition
 
@@ -32,7 +30,6 @@ __all__ = [
     "uses_counterfactual",
 ]
 
-Array = NDArray[np.float64]
 LearningTransition = Callable[[Array, Array, Array, Array, float], tuple[bool, Array, float]]
 
 

@@ -4,7 +4,7 @@ The median episode return over the trials of an agent is drawn with the band bet
 and 68th percentiles (the original plots' "1 sigma conf.", spec mlac_llr.md §9), one figure per
 agent and one with all agents, on the paper's y-range 0 to -12000 by default. The episode at
 which the curriculum changes phase is marked. Where the study measured greedy returns
-(:mod:`flexhdp.evaluation`), their median is drawn beside the training return's, dotted. Beside
+(:mod:`flexhdp.greedy`), their median is drawn beside the training return's, dotted. Beside
 them: the curves on a symmetric-log axis against the task's reference returns, and the number of
 samples in each memory. A figure of several agents whose budgets differ (a baseline run for 4
 times the paper's episodes) has two panels, the episodes they share and every run whole, so that

@@ -13,11 +13,12 @@ damping a4 = -0.5 r changed that median by less than 0.01.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from flexhdp._types import Policy
 
 __all__ = [
     "ALTITUDE_KD",
@@ -31,7 +32,6 @@ __all__ = [
     "pd_policy",
 ]
 
-Policy = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 #: The altitude gain grid (k_p, k_d) of :func:`best_pd`.
 ALTITUDE_KP = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0)

@@ -33,8 +33,8 @@ from numpy.typing import NDArray
 
 from flexhdp.envs.attitude import euler_to_quaternion_into, quaternion_to_euler_into
 from flexhdp.envs.pendulum import pendulum_step_kernel
+from flexhdp.envs.quadrotor2d_dynamics import step_kernel
 from flexhdp.envs.quadrotor3d_dynamics import step_kernel as step_kernel_3d
-from flexhdp.envs.quadrotor_dynamics import step_kernel
 
 __all__ = [
     "FunctionPlant",
@@ -207,12 +207,12 @@ def _quad_linearize(
 class QuadrotorPlant:
     """The 2D quadrotor's one-step map, compiled.
 
-    The map is :func:`flexhdp.envs.quadrotor_dynamics.step_kernel`, the one the env steps with.
+    The map is :func:`flexhdp.envs.quadrotor2d_dynamics.step_kernel`, the one the env steps with.
 
     Parameters
     ----------
     params : ndarray, shape (17,)
-        ``QuadrotorParams.as_array()`` (integrator and dt included).
+        ``Quadrotor2DParams.as_array()`` (integrator and dt included).
     step : float
         Relative central-difference step for the Jacobians.
     """

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from flexhdp._types import Policy
 from flexhdp._validation import check_array, fail
 from flexhdp.envs import MotorPendulumEnv, Quadrotor2DEnv, Quadrotor3DEnv, make
 from flexhdp.reference.adjoint import solve_open_loop
@@ -43,7 +44,6 @@ from flexhdp.reference.value_iteration import pendulum_value_iteration
 __all__ = ["StartReferences", "pd_policy", "start_references"]
 
 _OWNER = "start_references"
-Policy = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,7 +20,7 @@ The *normalised score* (median - do-nothing) / (optimal - do-nothing) is 0 for d
 * :mod:`~flexhdp.report.generalisation`: the held-out table and the references from the
   held-out starts, cached (:func:`start_references_cached`);
 * :mod:`~flexhdp.report.breakdown`: a flight's return split into the terms of eq. 18;
-* :mod:`~flexhdp.report.attitude`: the final flights that pitch past 80 degrees;
+* :mod:`~flexhdp.report.flips`: the final flights that pitch past 80 degrees;
 * :mod:`~flexhdp.report.document`: ``report.md`` itself (:func:`write_report`).
 """
 

@@ -4,7 +4,7 @@ The report puts side by side, per agent, what the paper reports in Section VI (f
 episode return: SFA about -800, FFA about -240, after 150 episodes and over 64 trials) and what
 the study measured (:mod:`flexhdp.report.summary`), next to the task's reference returns
 (:mod:`flexhdp.report.bounds`), where the reward is lost (:mod:`flexhdp.report.breakdown`),
-the flights that pitch past 80 degrees (:mod:`flexhdp.report.attitude`) and the figures that
+the flights that pitch past 80 degrees (:mod:`flexhdp.report.flips`) and the figures that
 :func:`flexhdp.plotting.plot_study` drew. A section without its input file is left out, so a
 report can be written for any results directory.
 """
@@ -24,11 +24,11 @@ import numpy as np
 
 from flexhdp.experiment import agent_trials
 from flexhdp.paper import CITATION, MILESTONES
-from flexhdp.report.attitude import attitude_section
 from flexhdp.report.baselines import baseline_section
 from flexhdp.report.bounds import compute_bounds
 from flexhdp.report.breakdown import breakdown_section
 from flexhdp.report.decisions import decisions_section
+from flexhdp.report.flips import attitude_section
 from flexhdp.report.generalisation import generalisation_section, generalisation_summary
 from flexhdp.report.summary import AgentSummary, format_return, summarize
 from flexhdp.results import (

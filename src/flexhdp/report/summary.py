@@ -6,7 +6,7 @@ curves file only: the final episode's median over the trials with its 32nd-68th 
 :data:`LAST_EPISODES` episodes, the first episode at which the median curve reaches each threshold,
 the compute time, and, next to the task's reference returns, the gap to optimal control and the
 normalised score (median - do-nothing) / (optimal - do-nothing). Where the study measured greedy
-returns (:mod:`flexhdp.evaluation`), the median and band of the greedy return after the final
+returns (:mod:`flexhdp.greedy`), the median and band of the greedy return after the final
 episode too: training returns are the paper's metric, greedy returns the policy's quality.
 """
 

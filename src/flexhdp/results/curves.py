@@ -23,7 +23,7 @@ __all__ = ["CURVE_COLUMNS", "HELD_OUT_COLUMNS", "Curves", "read_curves", "write_
 #: Columns of ``curves.csv``, in order. ``episode`` is 1-based (the paper's "training episode
 #: number"); ``return`` is the episode's training return, the sum of rho(s_t, a_t) while the
 #: agent explores and learns; ``greedy_return`` is the greedy return measured after the episode
-#: (:mod:`flexhdp.evaluation`), empty after an episode with no evaluation; the memory sizes are
+#: (:mod:`flexhdp.greedy`), empty after an episode with no evaluation; the memory sizes are
 #: counted after the end-of-episode purge; ``wall_time_s`` is the episode's wall-clock time in
 #: seconds. The held-out columns (:mod:`flexhdp.held_out`, an ``[evaluation]`` table) follow:
 #: ``held_out_mean`` (the mean greedy return over the held-out starts), ``held_out_worst`` (the

@@ -45,7 +45,7 @@ class TrialResult:
     state_names, action_names : tuple of str
         Names of the full state and action vectors.
     greedy_returns : ndarray, shape (episodes,)
-        The greedy return measured after the episode (:mod:`flexhdp.evaluation`), NaN after the
+        The greedy return measured after the episode (:mod:`flexhdp.greedy`), NaN after the
         episodes with no evaluation (all NaN when not given).
     decisions : tuple of dict
         The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.

@@ -82,7 +82,7 @@ class TrialRecord:
     dt : float
         Control step of the trajectories [s].
     greedy_returns : ndarray, shape (n_episodes,)
-        Greedy return measured after each episode (:mod:`flexhdp.evaluation`), NaN where none
+        Greedy return measured after each episode (:mod:`flexhdp.greedy`), NaN where none
         was; all NaN when not given (and in the files of studies that measured none).
     decisions : tuple of dict
         The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.

@@ -8,10 +8,10 @@ can tune several agents under the same goal and budget (:func:`tune_fair`).
 """
 
 from flexhdp.tuning.convergence import plot_convergence
+from flexhdp.tuning.fair import AgentSetup, tune_fair
 from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
 from flexhdp.tuning.optimiser import WARPS
-from flexhdp.tuning.protocol import AgentSetup, tune_fair
 from flexhdp.tuning.space import Parameter, SearchSpace
 from flexhdp.tuning.space_files import default_space, list_default_spaces, load_space
 from flexhdp.tuning.tuner import evaluation_seeds, tune, tune_config, tune_function

@@ -45,7 +45,7 @@ class ObjectiveSpec:
         held-out starts (:mod:`flexhdp.held_out`, docs/generalisation.md), after the
         evaluated episodes of the window (every ``[evaluation] interval``-th and the last);
         the tuner adds the default ``[evaluation]`` table where the config has none.
-        ``"greedy"``: the greedy return measured after the episode (:mod:`flexhdp.evaluation`),
+        ``"greedy"``: the greedy return measured after the episode (:mod:`flexhdp.greedy`),
         the policy's own quality; the tuner then measures it after every episode.
         ``"abs_error"``: minus the cumulative ``|s_t[state] - target|`` over the visited
         states of an episode (the author's BO objective with ``state="z"``); needs the window's

@@ -292,7 +292,7 @@ def tuning_settings(
     check_choice(warp, "warp", "tune_config", WARPS)
     space.validate_for(config)
     start = space.values_in(config) if use_start else None
-    # The greedy evaluation changes no training return (flexhdp.evaluation), and the tuner
+    # The greedy evaluation changes no training return (flexhdp.greedy), and the tuner
     # measures it after every episode exactly when the objective reads it: the interval of
     # the configuration is not a setting.
     evaluated = config_to_dict(config)

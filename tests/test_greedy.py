@@ -8,7 +8,7 @@ import pytest
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import apply_overrides, load_config
-from flexhdp.evaluation import evaluation_episodes, greedy_return
+from flexhdp.greedy import evaluation_episodes, greedy_return
 from flexhdp.mlac import MLACAgent, TaskSpec
 from flexhdp.training import run_trial
 

@@ -1,12 +1,12 @@
 """Physical and numerical parameters of the 2D AR.Drone 2.0 plant, and their packed layout.
 
-:class:`QuadrotorParams` is the frozen, validated dataclass the dynamics, the hover environment and
-the optimal-control reference share (Helmer et al. 2018, Section V; spec quadrotor_plant.md §3).
-The compiled kernels of :mod:`flexhdp.envs.quadrotor_dynamics` read it as one float array
-(:meth:`QuadrotorParams.as_array`); the ``P_*`` constants give that array's layout.
+:class:`Quadrotor2DParams` is the frozen, validated dataclass the dynamics, the hover environment
+and the optimal-control reference share (Helmer et al. 2018, Section V; spec quadrotor_plant.md §3).
+The compiled kernels of :mod:`flexhdp.envs.quadrotor2d_dynamics` read it as one float array
+(:meth:`Quadrotor2DParams.as_array`); the ``P_*`` constants give that array's layout.
 
 The airframe and rotor fields the 2D and the 3D plant share live in :class:`AirframeParams`;
-:class:`QuadrotorParams` adds the 2D pitch representation, and
+:class:`Quadrotor2DParams` adds the 2D pitch representation, and
 :class:`~flexhdp.envs.quadrotor3d_params.Quadrotor3DParams` the roll and yaw terms. The shared
 fields take the first ``N_SHARED`` slots of both packed arrays, at the same indices.
 """
@@ -23,9 +23,9 @@ from numpy.typing import NDArray
 
 from flexhdp._validation import check_bool, check_choice, check_real
 
-__all__ = ["AirframeParams", "QuadrotorParams"]
+__all__ = ["AirframeParams", "Quadrotor2DParams"]
 
-# Layout of the packed parameter array the compiled kernels read (QuadrotorParams.as_array()).
+# Layout of the packed parameter array the compiled kernels read (Quadrotor2DParams.as_array()).
 P_G, P_RHO, P_MASS, P_ARM, P_IYY, P_KT = 0, 1, 2, 3, 4, 5
 P_OMEGA_LO, P_KAPPA, P_OMEGA_MIN, P_OMEGA_MAX = 6, 7, 8, 9
 P_BETA, P_MBF, P_AREA, P_EDGE, P_FLAP, P_DT, P_RK4 = 10, 11, 12, 13, 14, 15, 16
@@ -43,7 +43,7 @@ class AirframeParams:
     """The AR.Drone 2.0 fields shared by the 2D and the 3D plant (spec quadrotor_plant.md §3).
 
     Every field is validated on construction (errors name the concrete class); derived quantities
-    are properties. The fields are documented in :class:`QuadrotorParams`.
+    are properties. The fields are documented in :class:`Quadrotor2DParams`.
     """
 
     gravity: float = 9.80665
@@ -159,7 +159,7 @@ class AirframeParams:
 
 
 @dataclasses.dataclass(frozen=True)
-class QuadrotorParams(AirframeParams):
+class Quadrotor2DParams(AirframeParams):
     """Physical and numerical parameters of the 2D AR.Drone 2.0 plant (spec quadrotor_plant.md §3).
 
     Every field is validated on construction; derived quantities are properties.

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from flexhdp.envs.quadrotor_dynamics import (
+from flexhdp.envs.quadrotor2d_dynamics import (
     CL_TABLE,
     _lift_coefficient,
     derivative,
@@ -16,17 +16,17 @@ from flexhdp.envs.quadrotor_dynamics import (
     step,
     step_kernel,
 )
-from flexhdp.envs.quadrotor_params import QuadrotorParams
+from flexhdp.envs.quadrotor2d_params import Quadrotor2DParams
 
-P = QuadrotorParams()
-P_NO_FLAP = QuadrotorParams(blade_flapping=False)
-P_RK4 = QuadrotorParams(integrator="rk4")
+P = Quadrotor2DParams()
+P_NO_FLAP = Quadrotor2DParams(blade_flapping=False)
+P_RK4 = Quadrotor2DParams(integrator="rk4")
 S_HOVER = np.array([0.0, -10.0, 0.0, 0.0, 0.0, 0.0])
 S0 = np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0])
 ZERO = np.zeros(2)
 
 
-def rollout(s: np.ndarray, a: tuple[float, float], n: int, params: QuadrotorParams) -> np.ndarray:
+def rollout(s: np.ndarray, a: tuple[float, float], n: int, params: Quadrotor2DParams) -> np.ndarray:
     for _ in range(n):
         s = step(s, a, params)
     return s
@@ -164,7 +164,7 @@ def test_body_lift_is_perpendicular_to_airspeed() -> None:
     # Rotors off, flapping off, theta = 0: only drag, lift and gravity act. Drag is along
     # -(u, w); removing it must leave a force perpendicular to (u, w).
     # With a 4000 RPM limit, kappa = omega_lo and a1 = -1 stops every rotor.
-    p = QuadrotorParams(blade_flapping=False, rotor_speed_max=4000.0)
+    p = Quadrotor2DParams(blade_flapping=False, rotor_speed_max=4000.0)
     np.testing.assert_array_equal(rotor_speeds((-1.0, 0.0), p), 0.0)
     u, w = 3.0, -1.2  # alpha = -21.8 deg, inside the lift range
     f = derivative([0, -10, u, w, 0, 0], (-1.0, 0.0), p)
@@ -220,7 +220,7 @@ def test_rk4_differs_from_euler_with_flapping_and_pitch() -> None:
     r = rollout(S0, (0.05, 0.05), 25, P_RK4)
     assert not np.allclose(e, r, atol=1e-3)
     # Halving the step brings Euler towards RK4 (first-order convergence).
-    e_half = rollout(S0, (0.05, 0.05), 50, QuadrotorParams(dt=0.01))
+    e_half = rollout(S0, (0.05, 0.05), 50, Quadrotor2DParams(dt=0.01))
     assert np.linalg.norm(e_half - r) < 0.6 * np.linalg.norm(e - r)
 
 
@@ -239,7 +239,7 @@ def test_rk4_matches_a_fine_reference() -> None:
 # -- fact 8: the original author's test vector ----------------------------------------------------
 S8 = np.array([0.4, -0.1, 1.1, -1.3, -0.14724409963507371, -0.013])
 A8 = np.array([0.1, -0.05])
-P8 = QuadrotorParams(dt=0.005)
+P8 = Quadrotor2DParams(dt=0.005)
 
 
 def test_author_vector_rotor_speeds() -> None:
@@ -309,7 +309,7 @@ def test_wrong_shapes_raise() -> None:
 @pytest.mark.parametrize(("alpha_deg", "has_lift"), [(87.0, False), (84.0, True), (-87.0, False)])
 def test_no_body_lift_beyond_the_edge_angle(alpha_deg: float, has_lift: bool) -> None:
     # Rotors stopped (kappa = omega_lo with a 4000 RPM limit) and flapping off: drag and lift only.
-    p = QuadrotorParams(blade_flapping=False, rotor_speed_max=4000.0)
+    p = Quadrotor2DParams(blade_flapping=False, rotor_speed_max=4000.0)
     v, alpha = 10.0, math.radians(alpha_deg)
     u, w = v * math.cos(alpha), v * math.sin(alpha)
     f = derivative([0, -10, u, w, 0, 0], (-1.0, 0.0), p)

@@ -1,4 +1,4 @@
-"""QuadrotorParams: defaults and derived constants (spec quadrotor_plant.md §3), validation."""
+"""Quadrotor2DParams: defaults and derived constants (spec quadrotor_plant.md §3), validation."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import pickle
 import numpy as np
 import pytest
 
-from flexhdp.envs.quadrotor_params import N_PACKED, P_KAPPA, P_KT, P_OMEGA_LO, QuadrotorParams
+from flexhdp.envs.quadrotor2d_params import N_PACKED, P_KAPPA, P_KT, P_OMEGA_LO, Quadrotor2DParams
 
 
 def test_derived_constants_match_spec() -> None:
-    p = QuadrotorParams()
+    p = Quadrotor2DParams()
     assert p.k_T == pytest.approx(2.78584e-7, rel=2e-6)
     # The same coefficient per (rad/s)^2.
     assert p.k_T * (30.0 / math.pi) ** 2 == pytest.approx(2.54038e-5, rel=2e-6)
@@ -29,7 +29,7 @@ def test_derived_constants_match_spec() -> None:
 
 def test_paper_rounding_1920_sinks() -> None:
     # Spec §8: at 1920 RPM four rotors give 4.1079 N against m g = 4.1188 N, 0.26 % short.
-    p = QuadrotorParams()
+    p = Quadrotor2DParams()
     thrust = 4 * p.k_T * 1920.0**2
     assert thrust == pytest.approx(4.1079, abs=1e-4)
     assert p.mass * p.gravity == pytest.approx(4.1188, abs=1e-4)
@@ -39,21 +39,21 @@ def test_paper_rounding_1920_sinks() -> None:
 
 
 def test_defaults_are_the_papers() -> None:
-    p = QuadrotorParams()
+    p = Quadrotor2DParams()
     assert p.blade_flapping is True
     assert p.dt == 0.02
     assert p.integrator == "euler"
 
 
 def test_derived_quantities_follow_the_inputs() -> None:
-    heavy = QuadrotorParams(mass=0.5)
-    assert heavy.omega_lift_off > QuadrotorParams().omega_lift_off
+    heavy = Quadrotor2DParams(mass=0.5)
+    assert heavy.omega_lift_off > Quadrotor2DParams().omega_lift_off
     assert 4 * heavy.k_T * heavy.omega_lift_off**2 == pytest.approx(0.5 * heavy.gravity)
     assert heavy.kappa == pytest.approx(3400.0 - heavy.omega_lift_off)
 
 
 def test_packed_array_is_cached_read_only_and_consistent() -> None:
-    p = QuadrotorParams()
+    p = Quadrotor2DParams()
     arr = p.as_array()
     assert arr.shape == (N_PACKED,)
     assert arr.dtype == np.float64
@@ -62,11 +62,11 @@ def test_packed_array_is_cached_read_only_and_consistent() -> None:
     assert arr[P_KT] == p.k_T
     assert arr[P_OMEGA_LO] == p.omega_lift_off
     assert arr[P_KAPPA] == p.kappa
-    assert not np.array_equal(arr, QuadrotorParams(integrator="rk4").as_array())
+    assert not np.array_equal(arr, Quadrotor2DParams(integrator="rk4").as_array())
 
 
 def test_frozen_and_picklable() -> None:
-    p = QuadrotorParams(dt=0.01)
+    p = Quadrotor2DParams(dt=0.01)
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.dt = 0.02  # type: ignore[misc]
     q = pickle.loads(pickle.dumps(p))
@@ -97,8 +97,10 @@ def test_frozen_and_picklable() -> None:
     ],
 )
 def test_non_physical_parameters_are_rejected(name: str, value: object) -> None:
-    with pytest.raises(ValueError, match=f"The '{name}' parameter of QuadrotorParams must be") as e:
-        QuadrotorParams(**{name: value})  # type: ignore[arg-type]
+    with pytest.raises(
+        ValueError, match=f"The '{name}' parameter of Quadrotor2DParams must be"
+    ) as e:
+        Quadrotor2DParams(**{name: value})  # type: ignore[arg-type]
     assert repr(value) in str(e.value) or str(value) in str(e.value)
 
 
@@ -107,17 +109,17 @@ def test_non_physical_parameters_are_rejected(name: str, value: object) -> None:
     [("mass", "heavy"), ("dt", None), ("blade_flapping", 1), ("blade_flapping", "yes")],
 )
 def test_wrong_types_are_rejected(name: str, value: object) -> None:
-    with pytest.raises(TypeError, match=f"The '{name}' parameter of QuadrotorParams must be"):
-        QuadrotorParams(**{name: value})  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=f"The '{name}' parameter of Quadrotor2DParams must be"):
+        Quadrotor2DParams(**{name: value})  # type: ignore[arg-type]
 
 
 def test_rotor_limit_below_lift_off_is_rejected() -> None:
     with pytest.raises(ValueError, match=r"'rotor_speed_max'.*lift-off speed 1922\.547"):
-        QuadrotorParams(rotor_speed_max=1500.0)
+        Quadrotor2DParams(rotor_speed_max=1500.0)
     with pytest.raises(ValueError, match="'rotor_speed_max'"):
-        QuadrotorParams(rotor_speed_min=3400.0, rotor_speed_max=3400.0)
+        Quadrotor2DParams(rotor_speed_min=3400.0, rotor_speed_max=3400.0)
 
 
 def test_unknown_field_is_rejected() -> None:
     with pytest.raises(TypeError, match="masss"):
-        QuadrotorParams(masss=0.4)  # type: ignore[call-arg]
+        Quadrotor2DParams(masss=0.4)  # type: ignore[call-arg]

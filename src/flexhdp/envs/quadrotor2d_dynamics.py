@@ -3,7 +3,7 @@
 The plant is the one the paper trained on (its eqs. 14-17, resolved in spec quadrotor_plant.md):
 momentum-theory rotor thrust with an empirical thrust-ratio law, blade flapping, body drag and lift,
 in the x-z plane of a north-east-down frame. The equations are compiled numba kernels over the
-packed parameters of :class:`~flexhdp.envs.quadrotor_params.QuadrotorParams` (no checks, for the
+packed parameters of :class:`~flexhdp.envs.quadrotor2d_params.Quadrotor2DParams` (no checks, for the
 per-step paths of the environment and the optimal-control reference), with validated pure
 functions on top, in the manner of Gymnasium's functional ``phys2d`` environments.
 
@@ -11,7 +11,7 @@ Conventions: state s = [x, z, xdot, zdot, theta, thetadot] in m, m/s, rad, rad/s
 (altitude is -z); theta is positive nose-up. Action a = (a1, a2): a1 collective, a2 differential
 front/rear, both scaled by kappa [RPM] around the lift-off speed.
 
-Pitch representation (``QuadrotorParams.pitch``): "unwrapped" keeps theta as a plain angle (the
+Pitch representation (``Quadrotor2DParams.pitch``): "unwrapped" keeps theta as a plain angle (the
 default; the physical rigid body). "folded" replicates the original implementation, which stores
 the attitude as a quaternion and reads the pitch back with arcsin(2 q0 q2): after every step theta
 becomes arcsin(sin(theta)), so it folds back at +-pi/2 and the vehicle can never pitch past the
@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexhdp.envs._arguments import as_finite
-from flexhdp.envs.quadrotor_params import (
+from flexhdp.envs.quadrotor2d_params import (
     N_PACKED,
     P_A_HIGH,
     P_A_LOW,
@@ -49,7 +49,7 @@ from flexhdp.envs.quadrotor_params import (
     P_OMEGA_MIN,
     P_RHO,
     P_RK4,
-    QuadrotorParams,
+    Quadrotor2DParams,
 )
 
 __all__ = [
@@ -85,13 +85,13 @@ CL_TABLE_STEP = math.radians(2.0)
 CL_SCALE = 0.1
 
 
-def _params_array(params: QuadrotorParams | NDArray[np.float64]) -> NDArray[np.float64]:
-    if isinstance(params, QuadrotorParams):
+def _params_array(params: Quadrotor2DParams | NDArray[np.float64]) -> NDArray[np.float64]:
+    if isinstance(params, Quadrotor2DParams):
         return params.as_array()
     p = np.asarray(params, dtype=np.float64)
     if p.shape != (N_PACKED,):
         raise ValueError(
-            "The 'params' parameter must be a QuadrotorParams or its as_array() of shape "
+            "The 'params' parameter must be a Quadrotor2DParams or its as_array() of shape "
             f"({N_PACKED},). Got shape {p.shape} instead."
         )
     return p
@@ -333,7 +333,7 @@ def env_step_kernel(
 # Public pure functions (validated wrappers of the kernels).
 # ------------------------------------------------------------------------------------------------
 def rotor_speeds(
-    a: ArrayLike, params: QuadrotorParams | NDArray[np.float64]
+    a: ArrayLike, params: Quadrotor2DParams | NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Rotor speeds [RPM] after mixing and saturation (spec §2).
 
@@ -341,7 +341,7 @@ def rotor_speeds(
     ----------
     a : array_like, shape (2,)
         Action (a1, a2), dimensionless; not clipped to the Box here (only the rotors saturate).
-    params : QuadrotorParams or ndarray, shape (18,)
+    params : Quadrotor2DParams or ndarray, shape (18,)
         Plant parameters or their ``as_array()``.
 
     Returns
@@ -353,7 +353,7 @@ def rotor_speeds(
 
 
 def derivative(
-    s: ArrayLike, a: ArrayLike, params: QuadrotorParams | NDArray[np.float64]
+    s: ArrayLike, a: ArrayLike, params: Quadrotor2DParams | NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """State derivative ds/dt of the plant (spec §4 and §6).
 
@@ -363,7 +363,7 @@ def derivative(
         State [x, z, xdot, zdot, theta, thetadot] in m, m/s, rad, rad/s.
     a : array_like, shape (2,)
         Action (a1, a2); rotor speeds saturate, the action itself is not clipped.
-    params : QuadrotorParams or ndarray, shape (18,)
+    params : Quadrotor2DParams or ndarray, shape (18,)
         Plant parameters or their ``as_array()``.
 
     Returns
@@ -375,7 +375,7 @@ def derivative(
 
 
 def step(
-    s: ArrayLike, a: ArrayLike, params: QuadrotorParams | NDArray[np.float64]
+    s: ArrayLike, a: ArrayLike, params: Quadrotor2DParams | NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Next state after one control step ``params.dt`` by ``params.integrator`` (spec §7).
 
@@ -388,7 +388,7 @@ def step(
         State.
     a : array_like, shape (2,)
         Action (not clipped; rotor speeds saturate).
-    params : QuadrotorParams or ndarray, shape (18,)
+    params : Quadrotor2DParams or ndarray, shape (18,)
         Plant parameters or their ``as_array()``.
 
     Returns

@@ -21,18 +21,14 @@ the environment returns, which on flexhdp's environments are the same numbers.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
+
+from flexhdp._types import Policy, Reward, Transition
 
 __all__ = ["evaluation_episodes", "greedy_return"]
-
-Policy = Callable[[NDArray[np.float64]], NDArray[np.float64]]
-Reward = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
-Transition = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
 
 def evaluation_episodes(episodes: int, interval: int) -> frozenset[int]:
