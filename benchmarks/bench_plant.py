@@ -22,8 +22,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from flexhdp.envs import Quadrotor2DEnv, QuadrotorParams
-from flexhdp.envs.quadrotor_dynamics import CL_TABLE, derivative_kernel, step_kernel
+from flexhdp.envs import Quadrotor2DEnv, Quadrotor2DParams
+from flexhdp.envs.quadrotor2d_dynamics import CL_TABLE, derivative_kernel, step_kernel
 
 Array = NDArray[np.float64]
 
@@ -34,7 +34,7 @@ Array = NDArray[np.float64]
 class NumpyPlant:
     """The plant equations in plain numpy (one state at a time)."""
 
-    def __init__(self, p: QuadrotorParams) -> None:
+    def __init__(self, p: Quadrotor2DParams) -> None:
         self.p = p
         self.k_t = p.k_T
         self.w_lo = p.omega_lift_off
@@ -113,7 +113,7 @@ def per_call_us(fn: Callable[[], object], n: int, repeats: int) -> float:
     return best * 1e6
 
 
-def check_agreement(ref: NumpyPlant, params: QuadrotorParams, rng: np.random.Generator) -> float:
+def check_agreement(ref: NumpyPlant, params: Quadrotor2DParams, rng: np.random.Generator) -> float:
     p = params.as_array()
     s8 = np.array([0.4, -0.1, 1.1, -1.3, -0.14724409963507371, -0.013])
     a8 = np.array([0.1, -0.05])
@@ -150,7 +150,7 @@ def main() -> int:
     rng = np.random.default_rng(0)
     rows: list[tuple[str, str, float, float | None]] = []
     for flapping in (True, False):
-        params = QuadrotorParams(blade_flapping=flapping)
+        params = Quadrotor2DParams(blade_flapping=flapping)
         ref = NumpyPlant(params)
         err = check_agreement(ref, params, rng)
         print(f"agreement (blade_flapping={flapping}): max relative difference {err:.2e}")
@@ -158,7 +158,7 @@ def main() -> int:
             print("numpy reference and compiled plant disagree", file=sys.stderr)
             return 1
 
-    params = QuadrotorParams()
+    params = Quadrotor2DParams()
     ref = NumpyPlant(params)
     p = params.as_array()
     s = np.array([0.3, -9.2, 1.1, -0.7, 0.12, -0.4])
@@ -181,7 +181,7 @@ def main() -> int:
         best = min(best, (time.perf_counter() - t0) / (n_eps * 150))
     rows.append(("Euler step (inside a compiled loop)", "us/step", best * 1e6, t_ref_step))
 
-    p_rk4 = QuadrotorParams(integrator="rk4").as_array()
+    p_rk4 = Quadrotor2DParams(integrator="rk4").as_array()
     t_rk4 = per_call_us(lambda: step_kernel(s, a, p_rk4), n, repeats)
     rows.append(("RK4 step (one call from Python)", "us/call", t_rk4, None))
 
