@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexhdp.envs._arguments import as_finite
+from flexhdp.envs.integration import euler_into, rk4_into
 from flexhdp.envs.quadrotor2d_params import (
     N_PACKED,
     P_A_HIGH,
@@ -240,24 +241,19 @@ def _step_into(
     _derivative_at(s, w1, w2, w3, w4, p, k1)
     out = np.empty(6)
     if p[P_RK4] == 0.0:
-        for i in range(6):
-            out[i] = s[i] + dt * k1[i]
+        euler_into(s, k1, dt, out)
         return _fold_pitch(out, p)
     k2 = np.empty(6)
     k3 = np.empty(6)
     k4 = np.empty(6)
     tmp = np.empty(6)
-    for i in range(6):
-        tmp[i] = s[i] + 0.5 * dt * k1[i]
+    euler_into(s, k1, 0.5 * dt, tmp)
     _derivative_at(tmp, w1, w2, w3, w4, p, k2)
-    for i in range(6):
-        tmp[i] = s[i] + 0.5 * dt * k2[i]
+    euler_into(s, k2, 0.5 * dt, tmp)
     _derivative_at(tmp, w1, w2, w3, w4, p, k3)
-    for i in range(6):
-        tmp[i] = s[i] + dt * k3[i]
+    euler_into(s, k3, dt, tmp)
     _derivative_at(tmp, w1, w2, w3, w4, p, k4)
-    for i in range(6):
-        out[i] = s[i] + dt * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) / 6.0
+    rk4_into(s, k1, k2, k3, k4, dt, out)
     return _fold_pitch(out, p)
 
 

@@ -68,6 +68,7 @@ from flexhdp.envs.attitude import (
     normalize_quaternion_at,
     quaternion_to_euler_into,
 )
+from flexhdp.envs.integration import euler_into, rk4_into
 from flexhdp.envs.quadrotor2d_dynamics import (
     ALPHA_MIN_SPEED,
     CD_AMPLITUDE,
@@ -292,24 +293,19 @@ def _step_into(
     _derivative_at(s0, w1, w2, w3, w4, p, k1)
     out = np.empty(13)
     if p[P_RK4] == 0.0:
-        for i in range(13):
-            out[i] = s0[i] + dt * k1[i]
+        euler_into(s0, k1, dt, out)
     else:
         k2 = np.empty(13)
         k3 = np.empty(13)
         k4 = np.empty(13)
         tmp = np.empty(13)
-        for i in range(13):
-            tmp[i] = s0[i] + 0.5 * dt * k1[i]
+        euler_into(s0, k1, 0.5 * dt, tmp)
         _derivative_at(tmp, w1, w2, w3, w4, p, k2)
-        for i in range(13):
-            tmp[i] = s0[i] + 0.5 * dt * k2[i]
+        euler_into(s0, k2, 0.5 * dt, tmp)
         _derivative_at(tmp, w1, w2, w3, w4, p, k3)
-        for i in range(13):
-            tmp[i] = s0[i] + dt * k3[i]
+        euler_into(s0, k3, dt, tmp)
         _derivative_at(tmp, w1, w2, w3, w4, p, k4)
-        for i in range(13):
-            out[i] = s0[i] + dt * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) / 6.0
+        rk4_into(s0, k1, k2, k3, k4, dt, out)
     normalize_quaternion_at(out, Q0)
     return out
 

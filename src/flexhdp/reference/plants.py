@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numba
 import numpy as np
@@ -162,84 +162,10 @@ class FunctionPlant:
         return jac_s, jac_a
 
 
-@numba.njit(cache=True)
-def _quad_rollout(
-    s0: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    horizon = actions.shape[0]
-    states = np.empty((horizon + 1, s0.shape[0]))
-    states[0] = s0
-    for t in range(horizon):
-        states[t + 1] = step_kernel(states[t], actions[t], p)
-    return states
-
-
-@numba.njit(cache=True)
-def _quad_linearize(
-    states: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64], rel: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    horizon = actions.shape[0]
-    n_s = states.shape[1]
-    n_a = actions.shape[1]
-    jac_s = np.empty((horizon, n_s, n_s))
-    jac_a = np.empty((horizon, n_s, n_a))
-    x = np.empty(n_s + n_a)
-    for t in range(horizon):
-        # central differences over the stacked (state, action) vector, one column at a time
-        x[:n_s] = states[t]
-        x[n_s:] = actions[t]
-        for i in range(n_s + n_a):
-            h = rel * max(1.0, abs(x[i]))
-            keep = x[i]
-            x[i] = keep + h
-            fp = step_kernel(x[:n_s].copy(), x[n_s:].copy(), p)
-            x[i] = keep - h
-            fm = step_kernel(x[:n_s].copy(), x[n_s:].copy(), p)
-            x[i] = keep
-            jac = jac_s[t] if i < n_s else jac_a[t]
-            col = i if i < n_s else i - n_s
-            for r in range(n_s):
-                jac[r, col] = (fp[r] - fm[r]) / (2.0 * h)
-    return jac_s, jac_a
-
-
-@dataclass(frozen=True)
-class QuadrotorPlant:
-    """The 2D quadrotor's one-step map, compiled.
-
-    The map is :func:`flexhdp.envs.quadrotor2d_dynamics.step_kernel`, the one the env steps with.
-
-    Parameters
-    ----------
-    params : ndarray, shape (17,)
-        ``Quadrotor2DParams.as_array()`` (integrator and dt included).
-    step : float
-        Relative central-difference step for the Jacobians.
-    """
-
-    params: NDArray[np.float64]
-    step: float = 1e-6
-    n_states: int = 6
-    n_actions: int = 2
-
-    def rollout(self, s0: NDArray[np.float64], actions: NDArray[np.float64]) -> NDArray[np.float64]:
-        """States (T+1, 6)."""
-        return _quad_rollout(
-            np.ascontiguousarray(s0, dtype=np.float64),
-            np.ascontiguousarray(actions, dtype=np.float64),
-            self.params,
-        )
-
-    def linearize(
-        self, states: NDArray[np.float64], actions: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Central-difference Jacobians (T, 6, 6) and (T, 6, 2)."""
-        return _quad_linearize(
-            np.ascontiguousarray(states, dtype=np.float64),
-            np.ascontiguousarray(actions, dtype=np.float64),
-            self.params,
-            self.step,
-        )
+#: Which compiled one-step map the kernels below take. One rollout and one Jacobian kernel serve
+#: all three compiled plants; the map is picked by this code rather than passed as a function,
+#: because numba cannot cache a kernel that takes a function argument across processes.
+QUADROTOR_2D, QUADROTOR_3D, PENDULUM = 0, 1, 2
 
 
 @numba.njit(cache=True)
@@ -261,51 +187,127 @@ def _quad3d_step(
 
 
 @numba.njit(cache=True)
-def _quad3d_rollout(
-    s0: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64]
+def _step(
+    plant: int, s: NDArray[np.float64], a: NDArray[np.float64], p: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    if plant == QUADROTOR_2D:
+        return step_kernel(s, a, p)
+    if plant == QUADROTOR_3D:
+        return _quad3d_step(s, a, p)
+    return pendulum_step_kernel(s, a, p)
+
+
+@numba.njit(cache=True)
+def _rollout(
+    plant: int, s0: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     horizon = actions.shape[0]
-    states = np.empty((horizon + 1, 12))
+    states = np.empty((horizon + 1, s0.shape[0]))
     states[0] = s0
     for t in range(horizon):
-        states[t + 1] = _quad3d_step(states[t], actions[t], p)
+        states[t + 1] = _step(plant, states[t], actions[t], p)
     return states
 
 
 @numba.njit(cache=True)
-def _quad3d_linearize(
-    states: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64], rel: float
+def _linearize(
+    plant: int,
+    states: NDArray[np.float64],
+    actions: NDArray[np.float64],
+    p: NDArray[np.float64],
+    rel: float,
+    wrapped: NDArray[np.bool_],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     horizon = actions.shape[0]
-    jac_s = np.empty((horizon, 12, 12))
-    jac_a = np.empty((horizon, 12, 4))
-    x = np.empty(16)
+    n_s = states.shape[1]
+    n_a = actions.shape[1]
+    jac_s = np.empty((horizon, n_s, n_s))
+    jac_a = np.empty((horizon, n_s, n_a))
+    x = np.empty(n_s + n_a)
     two_pi = 2.0 * np.pi
     for t in range(horizon):
-        x[:12] = states[t]
-        x[12:] = actions[t]
-        for i in range(16):
+        # central differences over the stacked (state, action) vector, one column at a time
+        x[:n_s] = states[t]
+        x[n_s:] = actions[t]
+        for i in range(n_s + n_a):
             h = rel * max(1.0, abs(x[i]))
             keep = x[i]
             x[i] = keep + h
-            fp = _quad3d_step(x[:12].copy(), x[12:].copy(), p)
+            fp = _step(plant, x[:n_s].copy(), x[n_s:].copy(), p)
             x[i] = keep - h
-            fm = _quad3d_step(x[:12].copy(), x[12:].copy(), p)
+            fm = _step(plant, x[:n_s].copy(), x[n_s:].copy(), p)
             x[i] = keep
-            jac = jac_s[t] if i < 12 else jac_a[t]
-            col = i if i < 12 else i - 12
-            for r in range(12):
+            jac = jac_s[t] if i < n_s else jac_a[t]
+            col = i if i < n_s else i - n_s
+            for r in range(n_s):
                 d = fp[r] - fm[r]
-                if r == 6 or r == 8:
-                    # roll and yaw are read back in [-pi, pi]; the two successors may lie
-                    # either side of the cut (the pendulum's wrap)
+                if wrapped[r]:
+                    # an angle read back in [-pi, pi): the two successors may lie either side
+                    # of the cut
                     d = (d + np.pi) % two_pi - np.pi
                 jac[r, col] = d / (2.0 * h)
     return jac_s, jac_a
 
 
+class _CompiledPlant:
+    """Rollout and Jacobians of a compiled one-step map, for the frozen plant records below."""
+
+    params: NDArray[np.float64]
+    step: float
+    #: The map (QUADROTOR_2D, QUADROTOR_3D or PENDULUM) and the state rows that are angles
+    #: wrapped to [-pi, pi), whose differences are taken modulo 2 pi.
+    _plant: ClassVar[int]
+    _wrapped: ClassVar[tuple[int, ...]] = ()
+
+    def rollout(self, s0: NDArray[np.float64], actions: NDArray[np.float64]) -> NDArray[np.float64]:
+        """States (T+1, n_s) from s0 (n_s,) under actions (T, n_a)."""
+        return _rollout(
+            self._plant,
+            np.ascontiguousarray(s0, dtype=np.float64),
+            np.ascontiguousarray(actions, dtype=np.float64),
+            self.params,
+        )
+
+    def linearize(
+        self, states: NDArray[np.float64], actions: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Central-difference Jacobians (T, n_s, n_s) and (T, n_s, n_a); wrapped rows mod 2 pi."""
+        states = np.ascontiguousarray(states, dtype=np.float64)
+        wrapped = np.zeros(states.shape[1], dtype=np.bool_)
+        wrapped[list(self._wrapped)] = True
+        return _linearize(
+            self._plant,
+            states,
+            np.ascontiguousarray(actions, dtype=np.float64),
+            self.params,
+            self.step,
+            wrapped,
+        )
+
+
 @dataclass(frozen=True)
-class Quadrotor3DPlant:
+class QuadrotorPlant(_CompiledPlant):
+    """The 2D quadrotor's one-step map, compiled.
+
+    The map is :func:`flexhdp.envs.quadrotor2d_dynamics.step_kernel`, the one the env steps with.
+
+    Parameters
+    ----------
+    params : ndarray, shape (17,)
+        ``Quadrotor2DParams.as_array()`` (integrator and dt included).
+    step : float
+        Relative central-difference step for the Jacobians.
+    """
+
+    params: NDArray[np.float64]
+    step: float = 1e-6
+    n_states: int = 6
+    n_actions: int = 2
+    _plant: ClassVar[int] = QUADROTOR_2D
+
+
+@dataclass(frozen=True)
+class Quadrotor3DPlant(_CompiledPlant):
     """The 3D quadrotor's one-step map on the Euler 12-state, compiled.
 
     The state is the env's ``attitude="euler"`` observation (x, y, z, xdot, ydot, zdot, phi,
@@ -313,7 +315,8 @@ class Quadrotor3DPlant:
     :func:`flexhdp.envs.quadrotor3d_dynamics.step_kernel` (the map the env steps with) and
     converts back, exactly as ``Quadrotor3DEnv.transition`` does, less its checks and its clip
     to the action box (keep the actions in the box, as :func:`solve_open_loop` does). The
-    Jacobians are compiled central differences (the module docstring says why).
+    Jacobians are compiled central differences (the module docstring says why); roll and yaw
+    are read back in [-pi, pi], so their differences are wrapped.
 
     Parameters
     ----------
@@ -327,74 +330,17 @@ class Quadrotor3DPlant:
     step: float = 1e-6
     n_states: int = 12
     n_actions: int = 4
-
-    def rollout(self, s0: NDArray[np.float64], actions: NDArray[np.float64]) -> NDArray[np.float64]:
-        """States (T+1, 12)."""
-        return _quad3d_rollout(
-            np.ascontiguousarray(s0, dtype=np.float64),
-            np.ascontiguousarray(actions, dtype=np.float64),
-            self.params,
-        )
-
-    def linearize(
-        self, states: NDArray[np.float64], actions: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Central-difference Jacobians (T, 12, 12) and (T, 12, 4), roll and yaw wrapped."""
-        return _quad3d_linearize(
-            np.ascontiguousarray(states, dtype=np.float64),
-            np.ascontiguousarray(actions, dtype=np.float64),
-            self.params,
-            self.step,
-        )
-
-
-@numba.njit(cache=True)
-def _pendulum_rollout(
-    s0: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    horizon = actions.shape[0]
-    states = np.empty((horizon + 1, 2))
-    states[0] = s0
-    for t in range(horizon):
-        states[t + 1] = pendulum_step_kernel(states[t], actions[t], p)
-    return states
-
-
-@numba.njit(cache=True)
-def _pendulum_linearize(
-    states: NDArray[np.float64], actions: NDArray[np.float64], p: NDArray[np.float64], rel: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    horizon = actions.shape[0]
-    jac_s = np.empty((horizon, 2, 2))
-    jac_a = np.empty((horizon, 2, 1))
-    x = np.empty(3)
-    two_pi = 2.0 * np.pi
-    for t in range(horizon):
-        x[:2] = states[t]
-        x[2] = actions[t, 0]
-        for i in range(3):
-            h = rel * max(1.0, abs(x[i]))
-            keep = x[i]
-            x[i] = keep + h
-            fp = pendulum_step_kernel(x[:2].copy(), x[2:].copy(), p)
-            x[i] = keep - h
-            fm = pendulum_step_kernel(x[:2].copy(), x[2:].copy(), p)
-            x[i] = keep
-            # the two successors may lie either side of the cut at +-pi
-            d0 = (fp[0] - fm[0] + np.pi) % two_pi - np.pi
-            jac = jac_s[t] if i < 2 else jac_a[t]
-            col = i if i < 2 else 0
-            jac[0, col] = d0 / (2.0 * h)
-            jac[1, col] = (fp[1] - fm[1]) / (2.0 * h)
-    return jac_s, jac_a
+    _plant: ClassVar[int] = QUADROTOR_3D
+    _wrapped: ClassVar[tuple[int, ...]] = (6, 8)
 
 
 @dataclass(frozen=True)
-class PendulumPlant:
+class PendulumPlant(_CompiledPlant):
     """The motor pendulum's one-step map, compiled, angle wrapped to [-pi, pi).
 
     The map is :func:`flexhdp.envs.pendulum.pendulum_step_kernel`, the one the env steps with
-    (the env clips the voltage first; keep the actions in the box).
+    (the env clips the voltage first; keep the actions in the box). Its angle differences are
+    wrapped.
 
     Parameters
     ----------
@@ -408,22 +354,5 @@ class PendulumPlant:
     step: float = 1e-6
     n_states: int = 2
     n_actions: int = 1
-
-    def rollout(self, s0: NDArray[np.float64], actions: NDArray[np.float64]) -> NDArray[np.float64]:
-        """States (T+1, 2)."""
-        return _pendulum_rollout(
-            np.ascontiguousarray(s0, dtype=np.float64),
-            np.ascontiguousarray(actions, dtype=np.float64),
-            self.params,
-        )
-
-    def linearize(
-        self, states: NDArray[np.float64], actions: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Central-difference Jacobians (T, 2, 2) and (T, 2, 1), angle differences wrapped."""
-        return _pendulum_linearize(
-            np.ascontiguousarray(states, dtype=np.float64),
-            np.ascontiguousarray(actions, dtype=np.float64),
-            self.params,
-            self.step,
-        )
+    _plant: ClassVar[int] = PENDULUM
+    _wrapped: ClassVar[tuple[int, ...]] = (0,)
