@@ -92,3 +92,31 @@ def test_one_references_table_per_set_of_held_out_starts() -> None:
     text = "\n".join(gen.generalisation_section(summary))
     assert text.count("| PD law |") == 2
     assert text.count("-132.5") == 1 and text.count("-160.2") == 1
+
+
+def test_studies_that_differ_only_in_the_interval_share_their_references(
+    study: Path, tmp_path: Path, monkeypatch
+) -> None:
+    # The interval says when the starts are flown, not which: the references of a study run
+    # with another interval are found under the same key, and so are those of a file written
+    # when the key still held the interval.
+    def as_json(refs: dict) -> str:
+        return json.dumps({k: v.to_dict() for k, v in refs.items()}, sort_keys=True)
+
+    refs = as_json(gen.start_references_cached(study))
+    cfg = json.loads(json.dumps(results.read_study_config(study / results.CONFIG)))
+    cfg["agents"]["paper-ffa"]["evaluation"]["interval"] = 7
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / results.CONFIG).write_text((study / results.CONFIG).read_text())
+    monkeypatch.setattr(gen, "read_study_config", lambda path: cfg)
+    cached = json.loads((study / results.START_REFERENCES).read_text())
+    (entry,) = cached.values()
+    legacy = gen._key(cfg["agents"]["paper-ffa"], with_interval=True)
+    assert legacy != gen._key(cfg["agents"]["paper-ffa"])
+    (other / results.START_REFERENCES).write_text(json.dumps({legacy: entry}))
+    monkeypatch.setattr(gen, "start_references", lambda *a, **k: pytest.fail("recomputed"))
+    assert as_json(gen.start_references_cached(other)) == refs
+    # with this interval the first study's own file gives the same references
+    (other / results.START_REFERENCES).write_text(json.dumps(cached))
+    assert as_json(gen.start_references_cached(other)) == refs

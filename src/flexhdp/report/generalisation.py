@@ -49,13 +49,27 @@ from flexhdp.results import (
 __all__ = ["generalisation_section", "generalisation_summary", "start_references_cached"]
 
 
-def _key(cfg: Mapping[str, Any]) -> str:
-    """A start distribution's key: the JSON of its env id, kwargs and ``[evaluation]`` table."""
+def _key(cfg: Mapping[str, Any], *, with_interval: bool = False) -> str:
+    """A set of held-out starts' key: the JSON of its env id, kwargs and ``[evaluation]`` table.
+
+    The table's ``interval`` says when the starts are flown, not which they are, so it is left
+    out: studies that differ only in it share their references. ``with_interval`` gives the key
+    files written before this kept it under.
+    """
     env = cfg["env"]
+    table = dict(cfg["evaluation"])
+    if not with_interval:
+        table.pop("interval", None)
     return json.dumps(
-        {"id": env["id"], "kwargs": env.get("kwargs", {}), "evaluation": cfg["evaluation"]},
-        sort_keys=True,
+        {"id": env["id"], "kwargs": env.get("kwargs", {}), "evaluation": table}, sort_keys=True
     )
+
+
+def _cached_entry(cached: Mapping[str, Any], cfg: Mapping[str, Any]) -> str:
+    """The key ``cached`` holds ``cfg``'s references under: today's, else the older one."""
+    key = _key(cfg)
+    legacy = _key(cfg, with_interval=True)
+    return legacy if key not in cached and legacy in cached else key
 
 
 def start_references_cached(
@@ -77,7 +91,7 @@ def start_references_cached(
     for agent, cfg in study["agents"].items():
         if "evaluation" not in cfg:
             continue
-        key = _key(cfg)
+        key = _cached_entry(cached, cfg)
         if key not in cached or (optimal and cached[key].get("optimal") is None):
             starts = held_out_starts(config_from_dict(cfg))
             env = cfg["env"]
