@@ -46,32 +46,23 @@ def tiny_ffa() -> ExperimentConfig:
     )
 
 
-def assert_dask_matches_local(configs: dict[str, ExperimentConfig], tmp_path, trials: int = 2):
-    """Run ``configs`` locally and on a loopback Dask cluster, check every trial's numbers are
-    the same, and return the Dask run's summary."""
-    import pytest
-
-    distributed = pytest.importorskip("distributed")
+def assert_dask_matches_local(
+    configs: dict[str, ExperimentConfig], tmp_path, scheduler: str, trials: int = 2
+):
+    """Run ``configs`` locally and on the Dask cluster at ``scheduler`` (the ``dask_scheduler``
+    fixture), check every trial's numbers are the same, and return the Dask run's summary."""
     from flexhdp import results
     from flexhdp.experiment import run_study
 
     kwargs = {"trials": trials, "root_seed": 3, "progress": False}
     local = run_study(configs, tmp_path / "local", n_jobs=1, **kwargs)
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        remote = run_study(
-            configs,
-            tmp_path / "dask",
-            backend="dask",
-            scheduler=cluster.scheduler_address,
-            **kwargs,
-        )
+    remote = run_study(
+        configs,
+        tmp_path / "dask",
+        backend="dask",
+        scheduler=scheduler,
+        **kwargs,
+    )
     assert local.complete and remote.complete
     for name in configs:
         for t in range(trials):

@@ -312,9 +312,9 @@ def test_the_tqc_campaigns_explicit_values_are_sbxs_defaults() -> None:
 
 @pytest.mark.slow
 def test_an_sbx_baseline_on_a_dask_cluster_gives_the_numbers_of_a_local_run(
-    tmp_path: Path,
+    tmp_path: Path, dask_scheduler: str
 ) -> None:
     _sbx()
     from baselines_helpers import assert_dask_matches_local
 
-    assert_dask_matches_local({"tqc": tiny("tqc")}, tmp_path)
+    assert_dask_matches_local({"tqc": tiny("tqc")}, tmp_path, dask_scheduler)

@@ -182,7 +182,9 @@ def test_reproduce_baselines_defaults_are_every_sb3_preset_of_the_paper_task() -
     assert all(load_config(name).baseline.library is None for name in BASELINE_PRESETS)
 
 
-def test_a_baseline_on_a_dask_cluster_gives_the_numbers_of_a_local_run(tmp_path: Path) -> None:
-    assert_dask_matches_local({"sac": tiny_config("SAC")}, tmp_path)
+def test_a_baseline_on_a_dask_cluster_gives_the_numbers_of_a_local_run(
+    tmp_path: Path, dask_scheduler: str
+) -> None:
+    assert_dask_matches_local({"sac": tiny_config("SAC")}, tmp_path, dask_scheduler)
     manifest = results.read_json(tmp_path / "dask" / results.MANIFEST)
     assert manifest["timings"]["sessions"][-1]["backend"] == "dask"

@@ -329,21 +329,12 @@ def test_a_study_whose_trials_all_fail_still_gets_a_report(tmp_path, monkeypatch
     assert "| paper-sfa | 0 (2) |" in report and "no plant today" in report
 
 
-def test_scheduler_option_runs_the_study_on_dask_with_the_same_results(tmp_path):
-    distributed = pytest.importorskip("distributed")
+def test_scheduler_option_runs_the_study_on_dask_with_the_same_results(tmp_path, dask_scheduler):
     argv = ["experiment", "paper-ffa", "--trials", "2", "--episodes", "3", "--no-report"]
     argv += ["--quiet", *SETS]
     assert main([*argv, "--jobs", "1", "--out", str(tmp_path / "local")]) == 0
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        out = tmp_path / "dask"
-        assert main([*argv, "--scheduler", cluster.scheduler_address, "--out", str(out)]) == 0
+    out = tmp_path / "dask"
+    assert main([*argv, "--scheduler", dask_scheduler, "--out", str(out)]) == 0
     local = results.read_curves(tmp_path / "local" / "curves.csv")
     remote = results.read_curves(out / "curves.csv")
     np.testing.assert_array_equal(local.matrix("paper-ffa"), remote.matrix("paper-ffa"))

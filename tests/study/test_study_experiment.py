@@ -82,21 +82,10 @@ def test_results_do_not_depend_on_the_number_of_workers(configs):
     np.testing.assert_array_equal(alone.returns, one[3].returns)
 
 
-def test_dask_backend_on_a_local_cluster(configs):
-    distributed = pytest.importorskip("distributed")
+def test_dask_backend_on_a_local_cluster(configs, dask_scheduler):
     tasks = _tasks({"paper-ffa": configs["paper-ffa"]})
     expected = _by_index(map_trials(tasks, n_jobs=1, progress=False))
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        got = _by_index(
-            map_trials(tasks, backend="dask", scheduler=cluster.scheduler_address, progress=False)
-        )
+    got = _by_index(map_trials(tasks, backend="dask", scheduler=dask_scheduler, progress=False))
     assert sorted(got) == sorted(expected)
     for i in got:
         np.testing.assert_array_equal(got[i].returns, expected[i].returns)

@@ -228,27 +228,15 @@ def test_abs_error_objective_records_the_window_and_scores_it(tmp_path, tiny_sfa
 
 
 @pytest.mark.slow
-def test_tuning_on_a_dask_cluster_gives_the_local_history(tmp_path, tiny_sfa, small_sfa_space):
-    distributed = pytest.importorskip("distributed")
+def test_tuning_on_a_dask_cluster_gives_the_local_history(
+    tmp_path, tiny_sfa, small_sfa_space, dask_scheduler
+):
     space = load_space(small_sfa_space)
     kw = {"evaluations": 3, "initial": 1, "trials": 2, "seed": 4}
     local = tune_config(tiny_sfa, space, tmp_path / "local", n_jobs=1, **kw)
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        remote = tune_config(
-            tiny_sfa,
-            space,
-            tmp_path / "dask",
-            backend="dask",
-            scheduler=cluster.scheduler_address,
-            **kw,
-        )
+    remote = tune_config(
+        tiny_sfa, space, tmp_path / "dask", backend="dask", scheduler=dask_scheduler, **kw
+    )
     assert [(r.params, r.objective) for r in remote.records] == [
         (r.params, r.objective) for r in local.records
     ]
