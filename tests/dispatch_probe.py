@@ -29,10 +29,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "mlac"))
 from regen_golden import GOLDEN_OVERRIDES, GOLDEN_PRESET, GOLDEN_SEED
 
 from flexhdp.config import apply_overrides, load_config
+from flexhdp.envs import make_from_config
 from flexhdp.llr import LLR
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.training import make_env, run_trial
+from flexhdp.training import run_trial
 
 #: (states, actions) of the agent probe: the FFA's first phase, the paper's four states with
 #: either action set, and all six states.
@@ -73,7 +74,7 @@ def _filled_agent(states: tuple[str, ...], actions: tuple[str, ...]) -> MLACAgen
             f"curriculum.actions={list(actions)}".replace("'", '"'),
         ],
     )
-    env = make_env(cfg)
+    env = make_from_config(cfg.env)
     task = TaskSpec.from_env(env)
     env.close()
     rng = np.random.default_rng(7)
@@ -122,7 +123,7 @@ def llr() -> str:
 
 def plant() -> str:
     """The quadrotor's pure transition at random states and actions."""
-    env = make_env(load_config("paper-sfa"))
+    env = make_from_config(load_config("paper-sfa").env)
     rng = np.random.default_rng(3)
     out = []
     for _ in range(2000):

@@ -30,7 +30,7 @@ import pytest
 
 from flexhdp.config import load_config
 from flexhdp.experiment import map_trials, trial_seeds
-from flexhdp.training import TrialResult
+from flexhdp.results import TrialResult
 
 pytestmark = pytest.mark.slow
 

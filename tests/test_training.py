@@ -19,7 +19,8 @@ from flexhdp.config import (
     load_config,
 )
 from flexhdp.mlac import Curriculum, MLACAgent, TaskSpec
-from flexhdp.training import TrialResult, run_trial, train
+from flexhdp.results import TrialResult
+from flexhdp.training import run_trial, train
 
 
 def _short_ffa(episodes: int = 6, start: int = 4) -> ExperimentConfig:

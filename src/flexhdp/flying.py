@@ -32,12 +32,11 @@ from flexhdp.agents.checkpoint import read_header
 from flexhdp.agents.learner import MLAC
 from flexhdp.agents.saving import read_sb3_config
 from flexhdp.config import ExperimentConfig
-from flexhdp.envs import ModelBasedTask
+from flexhdp.envs import ModelBasedTask, make_from_config
 from flexhdp.held_out import StartFlights, fly_from_starts
 from flexhdp.mlac.task import reward_functions
 from flexhdp.reference import StartReferences, start_references
 from flexhdp.results.files import ResultsFileError
-from flexhdp.training import make_env
 
 __all__ = ["Pilot", "fly", "load_pilot", "ratios", "write_video"]
 
@@ -124,7 +123,7 @@ def _sb3_pilot(path: Path, config: ExperimentConfig | None) -> Pilot:
         model = algorithm_class(cfg.baseline.algorithm).load(str(path), device="cpu")
     except (ValueError, KeyError, RuntimeError, zipfile.BadZipFile) as exc:
         raise ResultsFileError(f"'{path}' cannot be read as an SB3 model ({exc}).") from exc
-    env = make_env(cfg)
+    env = make_from_config(cfg.env)
     wrapped = wrap_env(env)
     base = env.unwrapped
     reward = transition = None

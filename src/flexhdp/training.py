@@ -13,38 +13,24 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from flexhdp._validation import check_instance, check_int, fail, type_name
+from flexhdp._validation import check_instance, check_int, fail
 from flexhdp.config import ExperimentConfig
-from flexhdp.envs import make as make_registered_env
 from flexhdp.greedy import evaluation_episodes, greedy_return
 from flexhdp.held_out.log import HeldOutLog
-from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
-from flexhdp.mlac.task import TaskSpec
 from flexhdp.results.trial_result import TrialResult
 from flexhdp.results.trials import HELD_OUT_CURVES
+from flexhdp.trial_state import check_mlac_config, next_episodes, start_trial
 
-__all__ = [
-    "TrialResult",
-    "TrialState",
-    "check_config",
-    "child_seed",
-    "continue_trial",
-    "held_out_log",
-    "make_env",
-    "run_trial",
-    "start_trial",
-    "train",
-]
+__all__ = ["run_trial", "train"]
 
 
 def train(
@@ -250,251 +236,27 @@ def _check_train(
     return last
 
 
-def make_env(config: ExperimentConfig) -> gym.Env[Any, Any]:
-    """``gymnasium.make`` of the configured env id with its kwargs (registers flexhdp's envs).
-
-    Made by :func:`flexhdp.envs.make`, so that ``env.kwargs.max_episode_steps`` sets the
-    episode length of flexhdp's environments and of their ``TimeLimit`` wrapper alike.
-
-    Raises
-    ------
-    ValueError
-        If ``config.env.id`` is not a registered environment id (the message names
-        ``env.id``).
-    """
-    _check_config_type(config, "make_env")
-    return make_registered_env(
-        config.env.id, param="env.id", disable_env_checker=True, **config.env.kwargs
-    )
-
-
-def _check_config_type(config: Any, owner: str) -> None:
-    if not isinstance(config, ExperimentConfig):
-        hint = (
-            " (build one from a dict with flexhdp.config.config_from_dict)"
-            if isinstance(config, dict)
-            else ""
-        )
-        expected = f"an ExperimentConfig, e.g. flexhdp.config.load_config('paper-ffa'){hint}"
-        fail("config", owner, expected, type_name(config), TypeError)
-
-
-def _check_mlac_config(config: Any, owner: str) -> None:
-    """``config`` is an ExperimentConfig of the MLAC agent (a baseline's runs elsewhere)."""
-    _check_config_type(config, owner)
-    if config.baseline is not None:
-        expected = (
-            "a configuration of the MLAC agent ([agent] and [curriculum]); a baseline's trial "
-            "is flexhdp.baselines.run_baseline_trial, which run_study picks by itself"
-        )
-        fail("config", owner, expected, f"the {config.baseline.algorithm} baseline {config.name!r}")
-
-
-def check_config(config: ExperimentConfig) -> TaskSpec:
-    """Build what a trial of ``config`` builds (environment, curriculum, agent), without training.
-
-    Every error a trial would raise before its first episode is raised here, so that a study
-    can refuse a configuration before it writes anything.
-
-    Returns
-    -------
-    TaskSpec
-        The task of the configured environment.
-
-    Raises
-    ------
-    TypeError, ValueError
-        On an unknown env id or env keyword, a curriculum that names variables the environment
-        lacks, missing scales, and the like.
-    """
-    _check_mlac_config(config, "check_config")
-    env = make_env(config)
-    try:
-        task = _build(config, env, np.random.default_rng(0))[0]
-        if config.evaluation is not None:
-            # a start distribution that does not fit the env is refused before any trial
-            held_out_starts(env, config.evaluation)
-        return task
-    finally:
-        env.close()
-
-
-def _build(
-    config: ExperimentConfig,
-    env: gym.Env[Any, Any],
-    agent_rng: np.random.Generator,
-    task: TaskSpec | None = None,
-) -> tuple[TaskSpec, Curriculum | AutoCurriculum, MLACAgent]:
-    """The task (``task``, or read from ``env``), curriculum (checked against the task) and
-    agent of ``config`` on ``env``."""
-    assert config.agent is not None and config.curriculum is not None  # _check_mlac_config
-    task = TaskSpec.from_env(env) if task is None else task
-    # the phases, or [curriculum.auto]: the agent picks its variables from a pool
-    kind = Curriculum if config.curriculum.auto is None else AutoCurriculum
-    curriculum = kind(config.curriculum, task, model_inputs=config.agent.model_inputs)
-    agent = MLACAgent(task, config.agent, curriculum.states, curriculum.actions, rng=agent_rng)
-    return task, curriculum, agent
-
-
-def child_seed(seed: np.random.SeedSequence, i: int) -> np.random.SeedSequence:
-    """Child ``i`` of a trial's seed: 0 the learner, 1 the trial's Generator, 2 the env's reset
-    seed, 3 the greedy evaluation's reset seed (the same scheme for MLAC and the baselines)."""
-    # Children derived from the spawn key rather than seed.spawn(), which would advance the
-    # SeedSequence's counter and make a second call with the same object differ.
-    return np.random.SeedSequence(
-        entropy=seed.entropy, spawn_key=(*seed.spawn_key, i), pool_size=seed.pool_size
-    )
-
-
-@dataclass(eq=False)
-class TrialState:
-    """A trial between two episodes: all that its next episode starts from. :func:`start_trial`
-    builds it, :func:`continue_trial` runs episodes on it, and
-    :mod:`flexhdp.agents` saves and loads it (a saved agent is this state). ``env`` is the
-    trial's own (its generator carries on from episode to episode), ``evaluation_env`` the
-    greedy evaluation's (or None); ``agent`` the one that trained last (an automatic
-    curriculum may swap it); ``rng`` the trial's generator (expansions, purges); ``budget``
-    the trial's episodes, which the curriculum and the evaluation schedule read
-    (``config.episodes`` unless continued past it); ``own_env`` whether ``env`` was passed in.
-    """
-
-    config: ExperimentConfig
-    env: gym.Env[Any, Any]
-    evaluation_env: gym.Env[Any, Any] | None
-    agent: MLACAgent
-    curriculum: Curriculum | AutoCurriculum
-    rng: np.random.Generator
-    env_seed: int
-    evaluation_seed: int
-    episodes_done: int = 0
-    budget: int = 0
-    own_env: bool = False
-
-    def __post_init__(self) -> None:
-        if not self.budget:
-            self.budget = self.config.episodes
-
-    def close(self) -> None:
-        """Close the envs."""
-        self.env.close()
-        if self.evaluation_env is not None:
-            self.evaluation_env.close()
-
-
-def start_trial(
-    config: ExperimentConfig,
-    seed: np.random.SeedSequence,
-    *,
-    env: gym.Env[Any, Any] | None = None,
-    task: TaskSpec | None = None,
-) -> TrialState:
-    """The state of a trial of ``config`` before its first episode, as :func:`run_trial` builds it.
-
-    ``env`` and ``task`` replace the configured env (no greedy or held-out evaluation then) and
-    the task read from it: an environment of one's own (:meth:`TaskSpec.from_env`)."""
-    _check_mlac_config(config, "start_trial")
-    check_instance(seed, "seed", "start_trial", np.random.SeedSequence)
-    own = env is not None
-    env = make_env(config) if env is None else env
-    eval_env = make_env(config) if config.evaluation_interval and not own else None
-    try:
-        _, curriculum, agent = _build(config, env, np.random.default_rng(child_seed(seed, 0)), task)
-    except BaseException:
-        if not own:
-            env.close()
-        if eval_env is not None:
-            eval_env.close()
-        raise
-    return TrialState(
-        config=config,
-        env=env,
-        evaluation_env=eval_env,
-        agent=agent,
-        curriculum=curriculum,
-        rng=np.random.default_rng(child_seed(seed, 1)),
-        env_seed=int(child_seed(seed, 2).generate_state(1)[0]),
-        evaluation_seed=int(child_seed(seed, 3).generate_state(1)[0]),
-        own_env=own,
-    )
-
-
-def continue_trial(
-    state: TrialState,
-    until: int | None = None,
-    *,
-    record_episodes: Iterable[int] | None = None,
-    after_episode: Callable[[int, MLACAgent], None] | None = None,
-) -> TrialResult:
-    """Run the episodes ``state.episodes_done + 1 .. until`` (default and at least: the budget)."""
-    last = state.budget if until is None else check_int(until, "until", "continue_trial")
-    if last <= state.episodes_done:
-        expected = f"an episode after the {state.episodes_done} the trial has run"
-        fail("until", "continue_trial", expected, last)
-    state.budget = max(state.budget, last)
-
-    def keep(episode: int, agent: MLACAgent) -> None:
-        state.agent, state.episodes_done = agent, episode
-        if after_episode is not None:
-            after_episode(episode, agent)
-
-    config = state.config
-    held_out = None if state.own_env else held_out_log(config, state.budget)
-    try:
-        return train(
-            state.agent,
-            state.env,
-            state.curriculum,
-            state.budget,
-            state.rng,
-            record_episodes=config.record_episodes if record_episodes is None else record_episodes,
-            env_seed=state.env_seed,
-            evaluation_env=state.evaluation_env,
-            evaluation_interval=config.evaluation_interval,
-            evaluation_seed=state.evaluation_seed,
-            held_out=held_out,
-            first_episode=state.episodes_done + 1,
-            last_episode=last,
-            after_episode=keep,
-        )
-    finally:
-        if held_out is not None:
-            held_out.close()
-
-
 def run_trial(
     config: ExperimentConfig,
     seed: np.random.SeedSequence,
     *,
     record_episodes: Iterable[int] | None = None,
 ) -> TrialResult:
-    """Run one trial of ``config``: :func:`start_trial`, then :func:`continue_trial` to the end.
+    """Run one trial of ``config``: :func:`~flexhdp.trial_state.start_trial`, then :func:`train`
+    on all its episodes (:func:`~flexhdp.trial_state.next_episodes`).
 
     A pure function of (config, seed): the agent's Generator (random initial actions,
     exploration), the trial's Generator (expansions, purges), the env's reset seed and the
-    greedy evaluation's reset seed are all derived from ``seed``. The greedy evaluation
-    (``config.evaluation_interval``) runs on a second env and changes nothing else.
-    ``record_episodes``: 1-based episodes to record (default ``config.record_episodes``).
+    greedy evaluation's reset seed are all named children of ``seed`` (:mod:`flexhdp.seeds`).
+    The greedy evaluation (``config.evaluation_interval``) runs on a second env and changes
+    nothing else. ``record_episodes``: 1-based episodes to record (default
+    ``config.record_episodes``).
     """
-    _check_mlac_config(config, "run_trial")
+    check_mlac_config(config, "run_trial")
     check_instance(seed, "seed", "run_trial", np.random.SeedSequence)
     state = start_trial(config, seed)
     try:
-        return continue_trial(state, record_episodes=record_episodes)
+        with next_episodes(state, record_episodes=record_episodes, owner="run_trial") as arguments:
+            return train(**arguments)
     finally:
         state.close()
-
-
-def held_out_log(config: ExperimentConfig, episodes: int | None = None) -> HeldOutLog | None:
-    """The held-out evaluation of ``config``'s ``[evaluation]`` table, on an env of its own,
-    over ``episodes`` (default ``config.episodes``).
-
-    None without the table. The starts come from the table's seed alone, so every trial (and
-    every agent on the same env) is flown from the same ones.
-    """
-    table = config.evaluation
-    if table is None:
-        return None
-    budget = config.episodes if episodes is None else episodes
-    starts = held_out_starts(config, table)
-    due = evaluation_episodes(budget, table.interval)
-    return HeldOutLog(make_env(config), starts, budget, due)

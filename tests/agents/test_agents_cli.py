@@ -36,7 +36,7 @@ def test_train_keeps_the_final_agent_and_save_copies_it(trained, capsys) -> None
     record = results.read_trial(results.trial_path(out, "flexhdp-ffa", 0))
     # the agent kept is the trial's: its memories have the sizes the trial recorded last
     assert state.episodes_done == 3
-    assert len(state.agent.critic) == record.memory_sizes["critic"][-1]
+    assert len(state.agent.critic) == record.result.memory_sizes["critic"][-1]
     state.close()
 
 
@@ -102,7 +102,7 @@ def test_experiment_save_agents_keeps_every_trial_and_states_the_size(tmp_path, 
     for t in (0, 1):
         a = results.read_trial(results.trial_path(out, "flexhdp-ffa", t))
         b = results.read_trial(results.trial_path(plain, "flexhdp-ffa", t))
-        np.testing.assert_array_equal(a.returns, b.returns)
+        np.testing.assert_array_equal(a.result.returns, b.result.returns)
 
 
 def test_fly_prints_the_table_of_a_saved_agent_and_its_greedy_return(trained, capsys) -> None:
@@ -111,7 +111,7 @@ def test_fly_prints_the_table_of_a_saved_agent_and_its_greedy_return(trained, ca
     text = capsys.readouterr().out
     record = results.read_trial(results.trial_path(out, "flexhdp-ffa", 0))
     # from s0 the flight is the trial's last greedy evaluation
-    assert f"{record.greedy_returns[-1]:10.1f}" in text
+    assert f"{record.result.greedy_returns[-1]:10.1f}" in text
     assert "x PD" in text and "out of bounds" in text
     assert main(["fly", str(saved), "--starts", "3", "--no-optimum"]) == 0
     text = capsys.readouterr().out
@@ -187,4 +187,4 @@ def test_a_baseline_trial_keeps_its_sb3_model_and_flies_it(tmp_path, capsys) -> 
     record = results.read_trial(results.trial_path(out, "sac-tuned", 0))
     capsys.readouterr()
     assert main(["fly", str(saved), "--no-optimum"]) == 0
-    assert f"{record.greedy_returns[-1]:10.1f}" in capsys.readouterr().out
+    assert f"{record.result.greedy_returns[-1]:10.1f}" in capsys.readouterr().out

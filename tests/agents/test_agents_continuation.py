@@ -6,9 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexhdp.agents import load_trial, save_trial
+from flexhdp.agents import continue_trial, load_trial, save_trial
 from flexhdp.config import config_from_dict, config_to_dict, load_config
-from flexhdp.training import TrialResult, continue_trial, run_trial, start_trial
+from flexhdp.results import TrialResult
+from flexhdp.training import run_trial
+from flexhdp.trial_state import start_trial
 
 SEED = np.random.SeedSequence(2018, spawn_key=(7, 0))
 

@@ -37,7 +37,7 @@ def test_learn_is_the_trial_of_flexhdp_train_and_goes_on_where_it_stopped(tmp_pa
 
 
 def rest_key() -> tuple[int, int]:
-    from flexhdp.experiment.seeds import agent_seed_key
+    from flexhdp.seeds import agent_seed_key
 
     return (agent_seed_key("flexhdp-ffa"), 0)
 

@@ -23,8 +23,12 @@ def tiny_config(algorithm: str = "SAC", *extra: str) -> ExperimentConfig:
 
 def assert_same_results(a, b) -> None:
     """Two TrialResults (or TrialRecords) hold the same numbers, wall times excluded."""
-    for name in ("returns", "greedy_returns", "steps", "phase"):
+    a, b = (getattr(x, "result", x) for x in (a, b))
+    for name in ("returns", "greedy_returns", "steps"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert (a.phase is None) == (b.phase is None)
+    if a.phase is not None:
+        np.testing.assert_array_equal(a.phase, b.phase)
     assert a.memory_sizes.keys() == b.memory_sizes.keys()
     assert a.trajectories.keys() == b.trajectories.keys()
     for e in a.trajectories:

@@ -29,7 +29,8 @@ from flexhdp.config import (
 )
 from flexhdp.experiment import study_fingerprint
 from flexhdp.experiment.directory import study_dict
-from flexhdp.training import check_config, run_trial
+from flexhdp.training import run_trial
+from flexhdp.trial_state import check_config
 from flexhdp.tuning import load_space
 
 ROOT = Path(__file__).resolve().parents[2]

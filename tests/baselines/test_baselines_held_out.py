@@ -14,9 +14,9 @@ from baselines_helpers import assert_same_results, tiny_config
 from flexhdp.baselines import check_baseline, run_baseline_trial, train_baseline
 from flexhdp.baselines.wrappers import wrap_env
 from flexhdp.config import EvaluationConfig
+from flexhdp.envs import make_from_config
 from flexhdp.held_out import fly_from_starts, held_out_starts
 from flexhdp.mlac.task import reward_functions
-from flexhdp.training import make_env
 
 SEED = np.random.SeedSequence(5, spawn_key=(7, 0))
 
@@ -32,9 +32,9 @@ def test_a_baseline_flies_the_held_out_starts_and_trains_the_same() -> None:
         assert np.isfinite(result.held_out_mean).tolist() == [False, True, True]
         np.testing.assert_array_equal(result.held_out_starts, held_out_starts(held))
         # the final model flown by hand from the same starts gives the recorded returns
-        env = make_env(held)
+        env = make_from_config(held.env)
         task = env.unwrapped
-        policy = wrap_env(make_env(held)).policy(run.model)
+        policy = wrap_env(make_from_config(held.env)).policy(run.model)
         flights = fly_from_starts(
             env,
             policy,

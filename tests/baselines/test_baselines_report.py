@@ -81,16 +81,13 @@ def test_a_baselines_cost_breakdown_adds_up_to_its_return(mixed: Path) -> None:
 def _record(agent: str, trial: int, greedy: np.ndarray) -> results.TrialRecord:
     n = greedy.size
     return results.TrialRecord(
-        agent=agent,
-        trial=trial,
-        seed_entropy=1,
-        spawn_key=(0, trial),
-        returns=greedy.copy(),
-        steps=np.full(n, 150),
-        phase=np.ones(n, dtype=np.int64),
-        memory_sizes={},
-        wall_time=np.ones(n),
-        greedy_returns=greedy,
+        identity=results.TrialIdentity(agent, trial, 1, (0, trial), n, None),
+        result=results.TrialResult(
+            returns=greedy.copy(),
+            steps=np.full(n, 150),
+            wall_time=np.ones(n),
+            greedy_returns=greedy,
+        ),
     )
 
 

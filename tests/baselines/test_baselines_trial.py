@@ -24,9 +24,10 @@ from flexhdp.baselines import (
 )
 from flexhdp.baselines.wrappers import wrap_env
 from flexhdp.config import apply_overrides
+from flexhdp.envs import make_from_config
 from flexhdp.envs.quadrotor2d import paper_reward
 from flexhdp.greedy import evaluation_episodes
-from flexhdp.training import child_seed, make_env
+from flexhdp.seeds import Child, child_int
 
 SEED = np.random.SeedSequence(5, spawn_key=(7, 0))
 
@@ -41,7 +42,7 @@ def test_record_has_one_entry_per_episode(algorithm: str) -> None:
     assert np.all((result.steps >= 1) & (result.steps <= 30))
     measured = sorted(int(e) + 1 for e in np.flatnonzero(np.isfinite(result.greedy_returns)))
     assert measured == sorted(evaluation_episodes(n, 2)) == [2, 3]
-    np.testing.assert_array_equal(result.phase, np.ones(n, dtype=np.int64))
+    assert result.phase is None  # a baseline has no curriculum
     assert result.memory_sizes == {}
     assert sorted(result.trajectories) == [1, 3]
     assert result.state_names == ("x", "z", "xdot", "zdot", "theta", "thetadot")
@@ -75,8 +76,8 @@ def test_greedy_return_is_a_deterministic_rollout_of_the_trained_model() -> None
     try:
         # a rollout written out by hand: the returned model, on a fresh env in the same
         # wrappers, reset with the trial's evaluation seed, summing the env's rewards
-        wrapped = wrap_env(make_env(cfg))
-        obs, _ = wrapped.env.reset(seed=int(child_seed(SEED, 3).generate_state(1)[0]))
+        wrapped = wrap_env(make_from_config(cfg.env))
+        obs, _ = wrapped.env.reset(seed=child_int(SEED, Child.EVALUATION))
         total, done, terminated = 0.0, False, False
         while not done:
             action, _ = run.model.predict(obs, deterministic=True)

@@ -67,10 +67,10 @@ def test_make_passes_other_ids_to_gymnasium() -> None:
 
 def test_the_training_env_has_the_configured_episode_length() -> None:
     from flexhdp.config import apply_overrides, load_config
-    from flexhdp.training import make_env
+    from flexhdp.envs import make_from_config
 
     cfg = apply_overrides(load_config("pendulum"), ["env.kwargs.max_episode_steps=12"])
-    env = make_env(cfg)
+    env = make_from_config(cfg.env)
     assert env.unwrapped.max_episode_steps == 12 and env.spec.max_episode_steps == 12
 
 

@@ -10,8 +10,8 @@ import pytest
 
 from flexhdp import comparison, results
 from flexhdp.config import apply_overrides, load_config
-from flexhdp.results import TrialRecord
-from flexhdp.training import TrialResult, run_trial
+from flexhdp.results import TrialIdentity, TrialRecord, TrialResult
+from flexhdp.training import run_trial
 from flexhdp.tuning import ObjectiveSpec, Parameter, SearchSpace, tune_config
 
 TRIALS, EPISODES = 64, 6
@@ -30,16 +30,14 @@ def _write(path: Path, returns: np.ndarray, held: np.ndarray | None) -> Path:
             extra = {"held_out_mean": held[t], "held_out_worst": 2.0 * held[t]}
         records.append(
             TrialRecord(
-                agent="ffa",
-                trial=t,
-                seed_entropy=0,
-                spawn_key=(0, t),
-                returns=returns[t],
-                steps=np.full(EPISODES, 150),
-                phase=np.ones(EPISODES, dtype=np.int64),
-                memory_sizes={},
-                wall_time=np.full(EPISODES, 0.01),
-                **extra,
+                identity=TrialIdentity("ffa", t, 0, (0, t), EPISODES, None),
+                result=TrialResult(
+                    returns=returns[t],
+                    steps=np.full(EPISODES, 150),
+                    phase=np.ones(EPISODES, dtype=np.int64),
+                    wall_time=np.full(EPISODES, 0.01),
+                    **extra,
+                ),
             )
         )
     path.mkdir()

@@ -67,8 +67,6 @@ def test_the_trial_records_the_held_out_numbers_after_its_due_episodes(pair) -> 
 
 
 def _record(result, agent: str = "a") -> TrialRecord:
-    from flexhdp.experiment.study import _to_record
-
     seed = np.random.SeedSequence(11)
     identity = TrialIdentity(
         agent=agent,
@@ -78,7 +76,7 @@ def _record(result, agent: str = "a") -> TrialRecord:
         episodes=len(result.returns),
         fingerprint=None,
     )
-    return _to_record(identity, result, 0.02)
+    return TrialRecord(identity=identity, result=result, dt=0.02)
 
 
 def test_trial_files_and_curves_keep_the_held_out_numbers(pair, tmp_path: Path) -> None:
@@ -87,15 +85,17 @@ def test_trial_files_and_curves_keep_the_held_out_numbers(pair, tmp_path: Path) 
     write_trial(tmp_path / "t.npz", rec)
     back = read_trial(tmp_path / "t.npz")
     for name in ("held_out_mean", "held_out_worst", "held_out_out_of_bounds", "evaluation_time"):
-        np.testing.assert_array_equal(getattr(back, name), getattr(rec, name))
-    np.testing.assert_array_equal(back.held_out_returns, rec.held_out_returns)
-    np.testing.assert_array_equal(back.held_out_crashes, rec.held_out_crashes)
-    np.testing.assert_array_equal(back.held_out_starts, rec.held_out_starts)
-    assert back.has_held_out and not _record(plain).has_held_out
-    write_curves(tmp_path / "curves.csv", [rec, dataclasses.replace(_record(plain), agent="b")])
+        np.testing.assert_array_equal(getattr(back.result, name), getattr(rec.result, name))
+    np.testing.assert_array_equal(back.result.held_out_returns, rec.result.held_out_returns)
+    np.testing.assert_array_equal(back.result.held_out_crashes, rec.result.held_out_crashes)
+    np.testing.assert_array_equal(back.result.held_out_starts, rec.result.held_out_starts)
+    assert back.result.has_held_out and not _record(plain).result.has_held_out
+    write_curves(tmp_path / "curves.csv", [rec, _record(plain, agent="b")])
     curves = read_curves(tmp_path / "curves.csv")
-    np.testing.assert_array_equal(curves.matrix("a", "held_out_mean")[0], rec.held_out_mean)
-    np.testing.assert_array_equal(curves.matrix("a", "evaluation_time_s")[0], rec.evaluation_time)
+    np.testing.assert_array_equal(curves.matrix("a", "held_out_mean")[0], rec.result.held_out_mean)
+    np.testing.assert_array_equal(
+        curves.matrix("a", "evaluation_time_s")[0], rec.result.evaluation_time
+    )
     assert np.all(np.isnan(curves.matrix("b", "held_out_worst")))
 
 
@@ -117,7 +117,7 @@ def test_older_files_without_the_held_out_columns_still_read(pair, tmp_path: Pat
         }
     np.savez_compressed(path, **arrays)
     old = read_trial(path)
-    assert np.all(np.isnan(old.held_out_mean)) and old.held_out_returns.size == 0
+    assert np.all(np.isnan(old.result.held_out_mean)) and old.result.held_out_returns.size == 0
 
 
 def test_a_bad_start_distribution_stops_a_study_before_any_trial(tmp_path: Path) -> None:

@@ -27,8 +27,16 @@ from flexhdp.mlac.auto_curriculum import DECISION_FIELDS, AutoCurriculum
 from flexhdp.mlac.relevance import td_relevance
 from flexhdp.mlac.stall import stall_test
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.results import TrialRecord, active_at, read_decisions, write_decisions
-from flexhdp.training import check_config, run_trial
+from flexhdp.results import (
+    TrialIdentity,
+    TrialRecord,
+    TrialResult,
+    active_at,
+    read_decisions,
+    write_decisions,
+)
+from flexhdp.training import run_trial
+from flexhdp.trial_state import check_config
 
 # -- the stall test ---------------------------------------------------------------------------
 
@@ -257,9 +265,11 @@ def test_the_decisions_file_round_trips_and_gives_the_active_set_of_every_episod
     )
     assert all(tuple(d) == DECISION_FIELDS for d in cur.decisions)
     record = TrialRecord(
-        agent="auto", trial=3, seed_entropy=1, spawn_key=(3,), returns=np.zeros(10),
-        steps=np.zeros(10, dtype=np.int64), phase=np.ones(10, dtype=np.int64),
-        memory_sizes={}, wall_time=np.zeros(10), decisions=cur.decisions,
+        identity=TrialIdentity("auto", 3, 1, (3,), 10, None),
+        result=TrialResult(
+            returns=np.zeros(10), steps=np.zeros(10, dtype=np.int64),
+            phase=np.ones(10, dtype=np.int64), wall_time=np.zeros(10), decisions=cur.decisions,
+        ),
     )  # fmt: skip
     path = tmp_path / "decisions.csv"
     assert write_decisions(path, [record])

@@ -13,7 +13,8 @@ import pytest
 
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.llr import LLR
-from flexhdp.training import TrialResult, run_trial
+from flexhdp.results import TrialResult
+from flexhdp.training import run_trial
 
 OVERRIDES = ["episodes=8", "curriculum.phases.0.start_episode=4"]
 

@@ -13,7 +13,8 @@ from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
 from flexhdp.mlac.variables import model_states
-from flexhdp.training import check_config, run_trial
+from flexhdp.training import run_trial
+from flexhdp.trial_state import check_config
 
 UNPAIRED = ['agent.model_inputs="rates_and_unpaired"']
 

@@ -28,12 +28,13 @@ def tiny_configs() -> dict[str, ExperimentConfig]:
 
 def assert_same_records(a, b) -> None:
     """Two TrialRecords hold the same results (timings excluded)."""
-    assert (a.agent, a.trial, a.seed_entropy, a.spawn_key) == (
+    assert (a.agent, a.trial, a.identity.seed_entropy, a.identity.spawn_key) == (
         b.agent,
         b.trial,
-        b.seed_entropy,
-        b.spawn_key,
+        b.identity.seed_entropy,
+        b.identity.spawn_key,
     )
+    a, b = a.result, b.result
     np.testing.assert_array_equal(a.returns, b.returns)
     np.testing.assert_array_equal(a.steps, b.steps)
     np.testing.assert_array_equal(a.phase, b.phase)

@@ -28,7 +28,7 @@ from scipy import stats
 
 from flexhdp import comparison, results
 from flexhdp.cli import main
-from flexhdp.results import TrialRecord
+from flexhdp.results import TrialIdentity, TrialRecord, TrialResult
 
 TRIALS, EPISODES = 64, 12
 STRICT = ["--alpha", "1e-4"]
@@ -48,15 +48,14 @@ def write_dir(path, agents, *, manifest=None, config=True):
         for t in range(n):
             records.append(
                 TrialRecord(
-                    agent=agent,
-                    trial=t,
-                    seed_entropy=0,
-                    spawn_key=(0, t),
-                    returns=returns[t],
-                    steps=np.full(e, 150),
-                    phase=np.ones(e, dtype=np.int64),
-                    memory_sizes={k: np.zeros(e, dtype=np.int64) for k in ("actor", "critic")},
-                    wall_time=np.full(e, 0.01),
+                    identity=TrialIdentity(agent, t, 0, (0, t), e, None),
+                    result=TrialResult(
+                        returns=returns[t],
+                        steps=np.full(e, 150),
+                        phase=np.ones(e, dtype=np.int64),
+                        memory_sizes={k: np.zeros(e, dtype=np.int64) for k in ("actor", "critic")},
+                        wall_time=np.full(e, 0.01),
+                    ),
                 )
             )
     results.write_curves(path / results.CURVES, records)

@@ -237,14 +237,13 @@ def test_run_study_rejects_agent_names_that_are_not_file_names(tmp_path, configs
 
 def test_the_figure_flight_is_the_trial_closest_to_the_median():
     from flexhdp.experiment import choose_flight
-    from flexhdp.results import TrialRecord
+    from flexhdp.results import TrialIdentity, TrialRecord, TrialResult
 
     def rec(trial, final, recorded=True):
         traj = {3: {"states": np.zeros((2, 6)), "actions": np.zeros((1, 2))}} if recorded else {}
         z = np.zeros(3, dtype=np.int64)
-        return TrialRecord(
-            "a", trial, 0, (0, trial), np.array([0.0, 0.0, final]), z, z, {}, np.zeros(3), traj
-        )
+        result = TrialResult(np.array([0.0, 0.0, final]), z, np.zeros(3), trajectories=traj)
+        return TrialRecord(TrialIdentity("a", trial, 0, (0, trial), 3, None), result)
 
     records = [rec(0, -100.0), rec(1, -300.0), rec(2, -500.0), rec(3, -900.0)]
     # median of the finals is -400: trials 1 and 2 are equally close, the lower index wins

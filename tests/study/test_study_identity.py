@@ -6,6 +6,7 @@ of another seed, of another trial or of another episode count was taken as this 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import warnings
@@ -79,8 +80,11 @@ def test_every_trial_file_records_its_identity(studies):
     for t in range(2):
         record = results.read_trial(_trial(studies / "ref", t))
         assert record.identity == expected_identity(study, AGENT, t, seeds[(AGENT, t)])
-        assert record.episodes == 2 and record.format_version == results.TRIAL_FORMAT_VERSION
-        assert record.fingerprint == agent_fingerprint(study, AGENT)
+        assert (
+            record.identity.episodes == 2
+            and record.identity.format_version == results.TRIAL_FORMAT_VERSION
+        )
+        assert record.identity.fingerprint == agent_fingerprint(study, AGENT)
         assert not record.identity.legacy
 
 
@@ -141,10 +145,8 @@ def test_a_failed_trial_file_of_another_study_is_set_aside(studies, tmp_path):
     out = _copy(studies, tmp_path)
     record = results.read_trial(_trial(out, 1))
     _trial(out, 1).unlink()
-    failure = results.FailureRecord(
-        AGENT, 1, record.seed_entropy, record.spawn_key, "RuntimeError", "boom",
-        episodes=2, fingerprint="0" * 64,
-    )  # fmt: skip
+    identity = dataclasses.replace(record.identity, episodes=2, fingerprint="0" * 64)
+    failure = results.FailureRecord(identity, "RuntimeError", "boom")
     results.write_failure(results.failure_path(out, AGENT, 1), failure)
     summary, caught = _resume(out)
     assert summary.complete and len(caught) == 1

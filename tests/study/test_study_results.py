@@ -7,16 +7,12 @@ import pytest
 from study_helpers import assert_same_records
 
 from flexhdp import results
-from flexhdp.results import FailureRecord, Flight, TrialRecord
+from flexhdp.results import FailureRecord, Flight, TrialIdentity, TrialRecord, TrialResult
 
 
 def _record(agent: str = "a", trial: int = 3, episodes: int = 5) -> TrialRecord:
     rng = np.random.default_rng(trial)
-    return TrialRecord(
-        agent=agent,
-        trial=trial,
-        seed_entropy=2018,
-        spawn_key=(12345, trial),
+    result = TrialResult(
         returns=rng.normal(-500.0, 100.0, episodes),
         steps=rng.integers(1, 151, episodes),
         phase=np.array([1] * (episodes - 2) + [2, 2]),
@@ -33,8 +29,9 @@ def _record(agent: str = "a", trial: int = 3, episodes: int = 5) -> TrialRecord:
         },
         state_names=("x", "z", "xdot", "zdot", "theta", "thetadot"),
         action_names=("a1", "a2"),
-        dt=0.02,
     )
+    identity = TrialIdentity(agent, trial, 2018, (12345, trial), episodes, None)
+    return TrialRecord(identity=identity, result=result, dt=0.02)
 
 
 def test_trial_record_round_trip(tmp_path):
@@ -44,13 +41,14 @@ def test_trial_record_round_trip(tmp_path):
     assert path.name == "trial-0003.npz"
     back = results.read_trial(path)
     assert_same_records(rec, back)
-    np.testing.assert_array_equal(back.wall_time, rec.wall_time)
-    assert back.state_names == rec.state_names and back.dt == 0.02
+    np.testing.assert_array_equal(back.result.wall_time, rec.result.wall_time)
+    assert back.result.state_names == rec.result.state_names and back.dt == 0.02
     assert list(path.parent.iterdir()) == [path]  # no temporary file left behind
 
 
 def test_failure_round_trip(tmp_path):
-    rec = FailureRecord("a", 1, 7, (1, 1), "RuntimeError", "boom", "Traceback ...", 0.5)
+    identity = TrialIdentity("a", 1, 7, (1, 1), None, None)
+    rec = FailureRecord(identity, "RuntimeError", "boom", "Traceback ...", 0.5)
     path = results.failure_path(tmp_path, "a", 1)
     results.write_failure(path, rec)
     assert results.read_failure(path) == rec
@@ -61,9 +59,11 @@ def test_curves_round_trip_is_exact(tmp_path):
     results.write_curves(tmp_path / "curves.csv", recs)
     curves = results.read_curves(tmp_path / "curves.csv")
     assert curves.agents == ["b", "a"]
-    np.testing.assert_array_equal(curves.matrix("b"), np.stack([r.returns for r in recs[:2]]))
     np.testing.assert_array_equal(
-        curves.matrix("a", "model_size"), recs[2].memory_sizes["model"][None]
+        curves.matrix("b"), np.stack([r.result.returns for r in recs[:2]])
+    )
+    np.testing.assert_array_equal(
+        curves.matrix("a", "model_size"), recs[2].result.memory_sizes["model"][None]
     )
     np.testing.assert_array_equal(curves.episodes("a"), np.arange(1, 6))
     with pytest.raises(KeyError, match="agent 'c'"):
@@ -72,13 +72,13 @@ def test_curves_round_trip_is_exact(tmp_path):
 
 def test_curves_keep_the_greedy_returns_and_their_gaps(tmp_path):
     recs = [_record("a", 0), _record("a", 1)]
-    recs[0].greedy_returns[-1] = -0.1 + 1e-17  # a value repr must round-trip
+    recs[0].result.greedy_returns[-1] = -0.1 + 1e-17  # a value repr must round-trip
     results.write_curves(tmp_path / "curves.csv", recs)
     text = (tmp_path / "curves.csv").read_text().splitlines()
     assert text[0].split(",")[3:5] == ["return", "greedy_return"]
     assert text[1].split(",")[4] == ""  # episode 1: not measured, left empty
     greedy = results.read_curves(tmp_path / "curves.csv").matrix("a", "greedy_return")
-    np.testing.assert_array_equal(greedy, np.stack([r.greedy_returns for r in recs]))
+    np.testing.assert_array_equal(greedy, np.stack([r.result.greedy_returns for r in recs]))
 
 
 def test_curves_of_a_study_without_greedy_returns_read_as_nan(tmp_path):
@@ -89,7 +89,7 @@ def test_curves_of_a_study_without_greedy_returns_read_as_nan(tmp_path):
     old = "\n".join(",".join(r[:4] + r[5:]) for r in rows) + "\n"
     (tmp_path / "old.csv").write_text(old)
     curves = results.read_curves(tmp_path / "old.csv")
-    np.testing.assert_array_equal(curves.matrix("a"), rec.returns[None])
+    np.testing.assert_array_equal(curves.matrix("a"), rec.result.returns[None])
     assert np.isnan(curves.matrix("a", "greedy_return")).all()
     # an empty training return is still damage, not a missing measurement
     rows[1][3] = ""
@@ -106,7 +106,10 @@ def test_trial_files_without_greedy_returns_read_as_nan(tmp_path):
         arrays = {k: data[k] for k in data.files if k != "greedy_returns"}
     np.savez_compressed(path, **arrays)
     back = results.read_trial(path)
-    assert back.greedy_returns.shape == rec.returns.shape and np.isnan(back.greedy_returns).all()
+    assert (
+        back.result.greedy_returns.shape == rec.result.returns.shape
+        and np.isnan(back.result.greedy_returns).all()
+    )
 
 
 def test_read_curves_rejects_other_csv(tmp_path):
@@ -117,7 +120,7 @@ def test_read_curves_rejects_other_csv(tmp_path):
 
 def test_trajectories_round_trip(tmp_path):
     rec = _record()
-    traj = rec.trajectories[5]
+    traj = rec.result.trajectories[5]
     flight = Flight(
         "a",
         3,
@@ -125,8 +128,8 @@ def test_trajectories_round_trip(tmp_path):
         traj["states"],
         traj["actions"],
         traj["policy_actions"],
-        rec.state_names,
-        rec.action_names,
+        rec.result.state_names,
+        rec.result.action_names,
         0.02,
         -123.5,
     )

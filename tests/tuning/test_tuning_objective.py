@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from flexhdp.training import TrialResult
+from flexhdp.results import TrialResult
 from flexhdp.tuning import ObjectiveSpec
 
 

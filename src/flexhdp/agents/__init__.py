@@ -5,7 +5,15 @@ no pickle), :mod:`~flexhdp.agents.checkpoint` saves and loads a trial's state in
 """
 
 from flexhdp.agents.checkpoint import load_trial, save_trial
+from flexhdp.agents.continuation import continue_trial
 from flexhdp.agents.file import FORMAT_VERSION, AgentFileError
 from flexhdp.agents.learner import MLAC
 
-__all__ = ["FORMAT_VERSION", "MLAC", "AgentFileError", "load_trial", "save_trial"]
+__all__ = [
+    "FORMAT_VERSION",
+    "MLAC",
+    "AgentFileError",
+    "continue_trial",
+    "load_trial",
+    "save_trial",
+]

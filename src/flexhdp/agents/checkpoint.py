@@ -1,6 +1,6 @@
 """Save and load a trained MLAC agent: a trial's state between two episodes, in one file.
 
-:func:`save_trial` writes a :class:`~flexhdp.training.TrialState` to a saved-agent file
+:func:`save_trial` writes a :class:`~flexhdp.trial_state.TrialState` to a saved-agent file
 (:mod:`flexhdp.agents.file`); :func:`load_trial` reads it back onto an env, checked against it
 first. The header holds the configuration, the env (id, keyword arguments, step limit), the
 task (variable names, rates, dt, the spaces' bounds among the arrays), the trial's seed and
@@ -37,7 +37,7 @@ from flexhdp.mlac.state import (
     split_arrays,
 )
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.training import TrialState, start_trial
+from flexhdp.trial_state import TrialState, start_trial
 
 __all__ = ["env_description", "load_trial", "save_trial", "trial_seed"]
 
@@ -172,7 +172,7 @@ def load_trial(
     Returns
     -------
     (TrialState, numpy.random.SeedSequence)
-        The state, ready for :func:`flexhdp.training.continue_trial`, and the trial's seed.
+        The state, ready for :func:`flexhdp.agents.continue_trial`, and the trial's seed.
 
     Raises
     ------

@@ -8,8 +8,8 @@
     agent.save("ffa.npz")
     agent = flexhdp.MLAC.load("ffa.npz")         # and learn on, bit for bit
 
-It holds one trial's :class:`~flexhdp.training.TrialState`: the agent, its curriculum, the
-trial's generators and envs. ``learn`` runs episodes on it (:func:`~flexhdp.training.
+It holds one trial's :class:`~flexhdp.trial_state.TrialState`: the agent, its curriculum, the
+trial's generators and envs. ``learn`` runs episodes on it (:func:`~flexhdp.agents.
 continue_trial`), ``save`` and ``load`` are :mod:`flexhdp.agents.checkpoint`, so a saved agent
 learns on exactly as the one never saved. ``predict`` has SB3's signature, so
 ``stable_baselines3.common.evaluation.evaluate_policy(agent, env)`` works unmodified.
@@ -27,18 +27,15 @@ from numpy.typing import NDArray
 
 from flexhdp._validation import check_instance, check_int, fail, type_name
 from flexhdp.agents.checkpoint import load_trial, save_trial
+from flexhdp.agents.continuation import continue_trial
 from flexhdp.config import ExperimentConfig, load_config
-from flexhdp.experiment.seeds import trial_seeds
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.training import TrialResult, TrialState, child_seed, continue_trial, start_trial
+from flexhdp.results.trial_result import TrialResult
+from flexhdp.seeds import Child, child_rng, trial_seeds
+from flexhdp.trial_state import TrialState, start_trial
 
 __all__ = ["MLAC"]
-
-#: The child of the trial's seed that ``predict(deterministic=False)`` draws from; children
-#: 0-3 are the trial's own (:func:`flexhdp.training.child_seed`), so predicting never changes
-#: what the agent learns.
-PREDICT_CHILD = 4
 
 
 class MLAC:
@@ -84,7 +81,8 @@ class MLAC:
     def _begin(self, state: TrialState, seed: np.random.SeedSequence) -> None:
         self._state = state
         self._seed = seed
-        self._predict_rng = np.random.default_rng(child_seed(seed, PREDICT_CHILD))
+        # a child apart from the trial's own, so predicting never changes what the agent learns
+        self._predict_rng = child_rng(seed, Child.PREDICT)
         self._steps = np.zeros(0, dtype=np.int64)
 
     # -- what it holds -------------------------------------------------------------------------

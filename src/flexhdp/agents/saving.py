@@ -20,9 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from flexhdp.agents.checkpoint import save_trial
+from flexhdp.agents.continuation import continue_trial
 from flexhdp.config import ExperimentConfig, config_from_dict, config_to_dict
 from flexhdp.results.files import ResultsFileError
-from flexhdp.training import TrialResult, continue_trial, start_trial
+from flexhdp.results.trial_result import TrialResult
+from flexhdp.trial_state import start_trial
 
 __all__ = [
     "AGENTS_DIR",

@@ -2,7 +2,7 @@
 
 A configuration with a ``[baseline]`` table (:class:`flexhdp.config.BaselineConfig`) names an
 SB3 algorithm and its hyperparameters instead of the MLAC agent. Its trial,
-:func:`run_baseline_trial`, returns the same :class:`~flexhdp.training.TrialResult` as
+:func:`run_baseline_trial`, returns the same :class:`~flexhdp.results.TrialResult` as
 :func:`flexhdp.training.run_trial`, from the same trial seed, on the same env, so a study may
 hold both kinds of agent and its results files, report and ``compare`` treat them alike
 (docs/baselines.md).

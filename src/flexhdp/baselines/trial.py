@@ -2,11 +2,12 @@
 
 :func:`run_baseline_trial` is to a ``[baseline]`` configuration what
 :func:`flexhdp.training.run_trial` is to an MLAC one: a pure function of (config, seed) that
-returns a :class:`~flexhdp.training.TrialResult`, so the study runner, the results files, the
-report and ``compare`` treat both alike. The seeds come from the trial's seed as in
-``run_trial`` (:func:`flexhdp.training.child_seed`): child 0 seeds SB3 (``seed=``: Python's,
-numpy's global and torch's generators and the action space), child 2 the training env's first
-reset (later resets continue the env's own stream), child 3 every greedy evaluation's reset.
+returns a :class:`~flexhdp.results.TrialResult`, so the study runner, the results files, the
+report and ``compare`` treat both alike. The seeds are the trial seed's children of
+:mod:`flexhdp.seeds`, as in ``run_trial``: ``Child.LEARNER`` seeds SB3 (``seed=``: Python's,
+numpy's global and torch's generators and the action space), ``Child.ENV_RESET`` the training
+env's first reset (later resets continue the env's own stream), ``Child.EVALUATION`` every
+greedy evaluation's reset.
 
 Training runs ``model.learn`` with ``StopTrainingOnMaxEpisodes(episodes)``; ``total_timesteps``
 is ``episodes`` times the env's step limit, the most the episodes can take, so that the
@@ -34,11 +35,13 @@ from flexhdp.baselines.algorithms import (
 )
 from flexhdp.baselines.wrappers import BaselineEnv, check_spaces, wrap_env
 from flexhdp.config import BaselineConfig, ExperimentConfig
-from flexhdp.envs import ModelBasedTask
+from flexhdp.envs import ModelBasedTask, make_from_config
 from flexhdp.greedy import evaluation_episodes, greedy_return
 from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.task import reward_functions
-from flexhdp.training import TrialResult, child_seed, held_out_log, make_env
+from flexhdp.results.trial_result import TrialResult
+from flexhdp.seeds import Child, child_int
+from flexhdp.trial_state import held_out_log
 
 __all__ = ["BaselineRun", "check_baseline", "run_baseline_trial", "train_baseline"]
 
@@ -146,7 +149,7 @@ def check_baseline(config: ExperimentConfig) -> float:
     """
     baseline = _baseline(config, "check_baseline")
     check_hyperparameters(baseline.algorithm, baseline.hyperparameters, baseline.library_name)
-    env = make_env(config)
+    env = make_from_config(config.env)
     try:
         check_spaces(env, baseline.algorithm)
         _step_limit(env, baseline.algorithm)
@@ -220,19 +223,19 @@ def _train(
     from flexhdp.baselines._callback import EpisodeLog
 
     record = set(config.record_episodes if record_episodes is None else record_episodes)
-    env = make_env(config)
-    eval_env = make_env(config) if config.evaluation_interval else None
+    env = make_from_config(config.env)
+    eval_env = make_from_config(config.env) if config.evaluation_interval else None
     held_out = held_out_log(config)
     try:
         check_spaces(env, baseline.algorithm)
         limit = _step_limit(env, baseline.algorithm)
         rho, transition, states, actions, _ = _task(env)
         wrapped = wrap_env(env)
-        model = _model(baseline, wrapped, seed=int(child_seed(seed, 0).generate_state(1)[0]))
+        model = _model(baseline, wrapped, seed=child_int(seed, Child.LEARNER))
         # SB3's seed= also seeds the env's next reset; the env's own seed replaces it, as in
         # run_trial. It applies to the first reset only.
-        model.get_env().seed(int(child_seed(seed, 2).generate_state(1)[0]))
-        evaluation_seed = int(child_seed(seed, 3).generate_state(1)[0])
+        model.get_env().seed(child_int(seed, Child.ENV_RESET))
+        evaluation_seed = child_int(seed, Child.EVALUATION)
         policy = wrapped.policy(model)
 
         def greedy() -> float:
@@ -265,12 +268,11 @@ def _train(
             held_out.close()
     if log.done != config.episodes:  # pragma: no cover - the step bound is never reached first
         raise RuntimeError(f"training stopped after {log.done} of {config.episodes} episodes")
+    # no memory sizes and no phases: a baseline has neither LLR memories nor a curriculum
     result = TrialResult(
         returns=log.returns,
         steps=log.steps,
-        memory_sizes={},
         wall_time=log.wall_time,
-        phase=np.ones(config.episodes, dtype=np.int64),
         trajectories=log.trajectories,
         state_names=states,
         action_names=actions,
@@ -301,7 +303,7 @@ def run_baseline_trial(
         held-out starts as MLAC's (:mod:`flexhdp.held_out`); ``steps``: env
         steps per episode; ``wall_time``: seconds per episode, its learning updates and greedy
         evaluation included; ``memory_sizes``: empty (a baseline has no LLR memories);
-        ``phase``: 1 throughout (its variables never change).
+        ``phase``: None (it has no curriculum).
     """
     run = train_baseline(config, seed, record_episodes=record_episodes)
     run.model.get_env().close()

@@ -2,7 +2,7 @@
 
 From the inside out (:func:`wrap_env`):
 
-1. the configured env, made as for MLAC (:func:`flexhdp.training.make_env`, with its
+1. the configured env, made as for MLAC (:func:`flexhdp.envs.make_from_config`, with its
    ``TimeLimit``);
 2. ``stable_baselines3.common.monitor.Monitor``, which SB3 adds itself when it is missing; its
    per-episode returns and lengths are the trial's training returns and steps (the sum of the

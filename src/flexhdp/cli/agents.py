@@ -11,39 +11,32 @@ from __future__ import annotations
 import argparse
 import shutil
 import sys
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from flexhdp.errors import InputError
+from flexhdp.results.trial_result import TrialResult
 
 __all__ = ["continue_from", "kept_agents", "print_curve", "report_agent"]
 
 
-def print_curve(
-    returns: Any,
-    steps: Any,
-    phase: Any,
-    memory_sizes: Mapping[str, Any],
-    wall_time: Any,
-    first: int = 1,
-) -> None:
-    """One line per episode: return, steps, phase, memory sizes and seconds."""
+def print_curve(result: TrialResult, first: int = 1) -> None:
+    """One line per episode of ``result``: return, steps, phase, memory sizes and seconds."""
     print(
         f"{'episode':>7} {'return':>12} {'steps':>5} {'phase':>5} "
         f"{'actor':>6} {'critic':>6} {'model':>6} {'time_s':>7}"
     )
     names = ("actor", "critic", "model")
-    for e in range(len(returns)):
-        # a baseline has no memories: its cells stay empty
-        sizes = " ".join(
-            f"{memory_sizes[n][e]:6d}" if n in memory_sizes else " " * 6 for n in names
-        )
+    sizes_of, phase = result.memory_sizes, result.phase
+    for e in range(result.n_episodes):
+        # a baseline has no memories and no phases: its cells stay empty
+        sizes = " ".join(f"{sizes_of[n][e]:6d}" if n in sizes_of else " " * 6 for n in names)
+        phase_cell = " " * 5 if phase is None else f"{phase[e]:5d}"
         print(
-            f"{first + e:7d} {returns[e]:12.1f} {steps[e]:5d} {phase[e]:5d} "
-            f"{sizes} {wall_time[e]:7.3f}"
+            f"{first + e:7d} {result.returns[e]:12.1f} {result.steps[e]:5d} {phase_cell} "
+            f"{sizes} {result.wall_time[e]:7.3f}"
         )
 
 
@@ -122,14 +115,7 @@ def continue_from(args: argparse.Namespace) -> int:
     first = agent.episodes_done + 1
     try:
         result = agent.learn(args.episodes)
-        print_curve(
-            result.returns,
-            result.steps,
-            result.phase,
-            result.memory_sizes,
-            result.wall_time,
-            first=first,
-        )
+        print_curve(result, first=first)
         out = args.save
         if out is None:
             folder = args.out or Path("results") / f"train-{saved.name}"

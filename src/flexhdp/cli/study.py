@@ -401,7 +401,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         print(f"trial failed: {f.error_type}: {f.message}", file=sys.stderr)
         return 1
     rec = _results.read_trial(_results.trial_path(out, name, 0))
-    print_curve(rec.returns, rec.steps, rec.phase, rec.memory_sizes, rec.wall_time)
+    print_curve(rec.result)
     print(f"results: {out}")
     report_agent(out, name, cfg.baseline is not None, args.save)
     return 0

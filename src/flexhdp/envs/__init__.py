@@ -14,12 +14,14 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import importlib
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Protocol
 
 import gymnasium
 from gymnasium.envs.registration import EnvSpec
 
 from flexhdp._lazy import lazy_exports
+from flexhdp._validation import fail, type_name
 
 if TYPE_CHECKING:
     from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
@@ -65,6 +67,7 @@ __all__ = [
     "UncheckedReward",
     "find_spec",
     "make",
+    "make_from_config",
     "register_envs",
 ]
 
@@ -151,6 +154,38 @@ def make(env_id: str, *, param: str = "env_id", **kwargs: Any) -> gymnasium.Env[
         spec, max_episode_steps=steps, kwargs={**spec.kwargs, "max_episode_steps": steps}
     )
     return gymnasium.make(spec, **kwargs)
+
+
+class EnvTable(Protocol):
+    """A configuration's ``[env]`` table as :func:`make_from_config` reads it
+    (:class:`flexhdp.config.EnvConfig`)."""
+
+    @property
+    def id(self) -> str: ...
+
+    @property
+    def kwargs(self) -> Mapping[str, Any]: ...
+
+
+def make_from_config(env: EnvTable) -> gymnasium.Env[Any, Any]:
+    """The env of a configuration's ``[env]`` table (``config.env``): :func:`make` of its id
+    with its kwargs, without Gymnasium's env checker (the envs check themselves).
+
+    The one place a configuration becomes an env: MLAC's trial, a baseline's, the held-out
+    flights, the preflight checks and ``flexhdp fly`` all make theirs here.
+
+    Raises
+    ------
+    TypeError
+        If ``env`` is not an ``[env]`` table (``id`` and ``kwargs``).
+    ValueError
+        If ``env.id`` is not a registered environment id (the message names ``env.id``).
+    """
+    env_id, kwargs = getattr(env, "id", None), getattr(env, "kwargs", None)
+    if not isinstance(env_id, str) or not isinstance(kwargs, Mapping):
+        expected = "a configuration's [env] table (config.env, a flexhdp.config.EnvConfig)"
+        fail("env", "make_from_config", expected, type_name(env), TypeError)
+    return make(env_id, param="env.id", disable_env_checker=True, **kwargs)
 
 
 register_envs()

@@ -7,7 +7,7 @@ runs such studies:
 * :func:`trial_seeds` gives every (agent, trial) its own :class:`numpy.random.SeedSequence`,
   derived from one root seed, so that a trial's result depends on nothing but its configuration
   and its seed: not on the number of workers, the order of execution or the other trials
-  (:mod:`~flexhdp.experiment.seeds`, which states the seed scheme).
+  (:mod:`flexhdp.seeds`, which states the seed scheme).
 * :func:`map_trials` runs (configuration, seed) tasks through joblib, with local processes
   (loky, the default; no server) or on a ``dask.distributed`` cluster (joblib's Dask backend,
   the ``[dask]`` extra), and yields the results as they finish
@@ -26,8 +26,8 @@ from flexhdp.experiment.directory import StudyMismatchError, agent_trials, study
 from flexhdp.experiment.integrity import check_study_files
 from flexhdp.experiment.parallel import BACKENDS, TrialFailure, map_trials
 from flexhdp.experiment.preflight import check_run
-from flexhdp.experiment.seeds import SEED_SCHEME, agent_seed_key, trial_seeds
 from flexhdp.experiment.study import StudySummary, run_study
+from flexhdp.seeds import SEED_SCHEME, agent_seed_key, trial_seeds
 
 __all__ = [
     "BACKENDS",

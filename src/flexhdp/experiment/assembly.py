@@ -28,8 +28,8 @@ from flexhdp.experiment.directory import (
     identity_differences,
     study_fingerprint,
 )
-from flexhdp.experiment.seeds import SEED_SCHEME, agent_seed_key, trial_seeds
 from flexhdp.results import FailureRecord, Flight, TrialRecord
+from flexhdp.seeds import SEED_SCHEME, agent_seed_key, trial_seeds
 
 __all__ = ["assemble_study", "choose_flight"]
 
@@ -52,11 +52,13 @@ def choose_flight(records: Sequence[TrialRecord], episode: int) -> TrialRecord |
     TrialRecord or None
         None when no trial recorded ``episode``.
     """
-    candidates = [r for r in records if episode in r.trajectories]
+    candidates = [r for r in records if episode in r.result.trajectories]
     if not candidates:
         return None
-    median = float(np.median([r.returns[episode - 1] for r in records]))
-    return min(candidates, key=lambda r: (abs(float(r.returns[episode - 1]) - median), r.trial))
+    median = float(np.median([r.result.returns[episode - 1] for r in records]))
+    return min(
+        candidates, key=lambda r: (abs(float(r.result.returns[episode - 1]) - median), r.trial)
+    )
 
 
 def _previous_sessions(path: Path, fingerprint: str, agents: Sequence[str]) -> list[Any]:
@@ -168,7 +170,7 @@ def assemble_study(
         chosen = choose_flight(records[agent], episodes)
         if chosen is None:
             continue
-        traj = chosen.trajectories[episodes]
+        traj = chosen.result.trajectories[episodes]
         flights.append(
             Flight(
                 agent=agent,
@@ -177,10 +179,10 @@ def assemble_study(
                 states=traj["states"],
                 actions=traj["actions"],
                 policy_actions=traj.get("policy_actions", traj["actions"]),
-                state_names=chosen.state_names,
-                action_names=chosen.action_names,
+                state_names=chosen.result.state_names,
+                action_names=chosen.result.action_names,
                 dt=chosen.dt,
-                episode_return=float(chosen.returns[episodes - 1]),
+                episode_return=float(chosen.result.returns[episodes - 1]),
             )
         )
     _results.write_trajectories(out / _results.TRAJECTORIES, flights)
@@ -194,9 +196,9 @@ def assemble_study(
     compute = {
         a: {
             "trials": len(records[a]),
-            "sum_s": math.fsum(float(np.sum(r.wall_time)) for r in records[a]),
+            "sum_s": math.fsum(float(np.sum(r.result.wall_time)) for r in records[a]),
             "mean_per_trial_s": (
-                math.fsum(float(np.sum(r.wall_time)) for r in records[a]) / len(records[a])
+                math.fsum(float(np.sum(r.result.wall_time)) for r in records[a]) / len(records[a])
                 if records[a]
                 else None
             ),

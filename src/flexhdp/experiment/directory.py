@@ -27,7 +27,7 @@ import tomli_w
 
 from flexhdp import results as _results
 from flexhdp.config import ExperimentConfig, config_to_dict
-from flexhdp.experiment.seeds import SEED_SCHEME
+from flexhdp.seeds import SEED_SCHEME
 
 __all__ = [
     "LegacyTrialFileWarning",
@@ -175,8 +175,10 @@ def identity_differences(
 ) -> list[str]:
     """How a trial file's record differs from the identity the study expects (empty: none)."""
     found = record.identity.differences(expected)
-    if isinstance(record, _results.TrialRecord) and record.n_episodes != expected.episodes:
-        found.append(f"{record.n_episodes} episodes of results, {expected.episodes} in the study")
+    if isinstance(record, _results.TrialRecord) and record.result.n_episodes != expected.episodes:
+        found.append(
+            f"{record.result.n_episodes} episodes of results, {expected.episodes} in the study"
+        )
     return list(dict.fromkeys(found))
 
 

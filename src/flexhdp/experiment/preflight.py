@@ -21,8 +21,9 @@ from typing import Any
 from flexhdp._validation import fail
 from flexhdp.baselines import check_baseline
 from flexhdp.config import ExperimentConfig
+from flexhdp.envs import make_from_config
 from flexhdp.experiment.parallel import check_execution, check_scheduler
-from flexhdp.training import check_config, make_env
+from flexhdp.trial_state import check_config
 
 __all__ = ["AGENT_NAME", "check_run", "check_thresholds"]
 
@@ -48,7 +49,7 @@ def check_run(
     configs : mapping of str to ExperimentConfig, optional
         Agent name -> configuration. Each name must name files (letters, digits, ``_.+-``);
         each configuration's environment, curriculum and agent are built once
-        (:func:`flexhdp.training.check_config`), a baseline's model once
+        (:func:`flexhdp.trial_state.check_config`), a baseline's model once
         (:func:`flexhdp.baselines.check_baseline`).
     owner : str
         What the messages name as the owner of a bad parameter (``run_study``, ``tune``, ...).
@@ -138,7 +139,7 @@ def _check_config(name: str, config: Any, owner: str, states: Sequence[str]) -> 
 
 def _check_states(config: ExperimentConfig, states: Sequence[str]) -> None:
     """Each of ``states`` is a state of ``config``'s environment (where it names its states)."""
-    env = make_env(config)
+    env = make_from_config(config.env)
     try:
         names = getattr(env.unwrapped, "state_names", None)
     finally:

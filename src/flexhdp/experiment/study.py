@@ -3,7 +3,7 @@
 The paper evaluates each agent by the distribution of its learning curve over 64 independent
 trials (Section V.C, "both agents are trained 64 times"; Section VI, Figures 6-7).
 :func:`run_study` runs such a study: every trial gets its own seed
-(:mod:`flexhdp.experiment.seeds`), the trials run in parallel
+(:mod:`flexhdp.seeds`), the trials run in parallel
 (:mod:`flexhdp.experiment.parallel`), and every finished trial is written at once, atomically,
 to ``trials/<agent>/``. A study that is killed (even with SIGKILL) and started again with the
 same arguments runs only the missing trials (:mod:`flexhdp.experiment.directory`) and ends with
@@ -20,8 +20,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from flexhdp import results as _results
 from flexhdp._validation import check_int, fail
@@ -42,10 +40,8 @@ from flexhdp.experiment.parallel import (
     map_trials,
 )
 from flexhdp.experiment.preflight import check_run
-from flexhdp.experiment.seeds import trial_seeds
 from flexhdp.results import FailureRecord, TrialIdentity, TrialRecord
-from flexhdp.results.trials import HELD_OUT_FIELDS
-from flexhdp.training import TrialResult
+from flexhdp.seeds import trial_seeds
 
 __all__ = ["StudySummary", "run_study"]
 
@@ -91,44 +87,13 @@ class StudySummary:
         return 0 if self.complete else 1
 
 
-def _to_record(identity: TrialIdentity, result: TrialResult, dt: float) -> TrialRecord:
-    return TrialRecord(
-        agent=identity.agent,
-        trial=identity.trial,
-        seed_entropy=identity.seed_entropy,
-        spawn_key=identity.spawn_key,
-        returns=np.asarray(result.returns, dtype=np.float64),
-        steps=np.asarray(result.steps, dtype=np.int64),
-        phase=np.asarray(result.phase, dtype=np.int64),
-        memory_sizes={k: np.asarray(v, dtype=np.int64) for k, v in result.memory_sizes.items()},
-        wall_time=np.asarray(result.wall_time, dtype=np.float64),
-        greedy_returns=np.asarray(result.greedy_returns, dtype=np.float64),
-        trajectories={
-            int(ep): {k: np.asarray(v, dtype=np.float64) for k, v in traj.items()}
-            for ep, traj in result.trajectories.items()
-        },
-        state_names=tuple(result.state_names),
-        action_names=tuple(result.action_names),
-        dt=dt,
-        decisions=tuple(result.decisions),
-        episodes=identity.episodes,
-        fingerprint=identity.fingerprint,
-        **{name: getattr(result, name) for name in HELD_OUT_FIELDS},
-    )
-
-
 def _to_failure(identity: TrialIdentity, failure: TrialFailure) -> FailureRecord:
     return FailureRecord(
-        agent=identity.agent,
-        trial=identity.trial,
-        seed_entropy=identity.seed_entropy,
-        spawn_key=identity.spawn_key,
+        identity=identity,
         error_type=failure.error_type,
         message=failure.message,
         traceback=failure.traceback,
         wall_time=failure.wall_time,
-        episodes=identity.episodes,
-        fingerprint=identity.fingerprint,
     )
 
 
@@ -186,7 +151,7 @@ def run_study(
     ValueError, TypeError
         On invalid parameters, an unknown env id or env keyword, or a curriculum or agent that
         does not fit the environment: each configuration's environment, curriculum and agent
-        are built once (:func:`flexhdp.training.check_config`) before anything is written; a
+        are built once (:func:`flexhdp.trial_state.check_config`) before anything is written; a
         baseline's model once (:func:`flexhdp.baselines.check_baseline`: unknown
         hyperparameters, spaces the baseline cannot handle).
     ImportError
@@ -301,7 +266,8 @@ def _write_outcome(
         _results.write_failure(bad_path, _to_failure(identity, outcome))
         ok_path.unlink(missing_ok=True)
     else:
-        _results.write_trial(ok_path, _to_record(identity, outcome, dts[agent]))
+        record = TrialRecord(identity=identity, result=outcome, dt=dts[agent])
+        _results.write_trial(ok_path, record)
         bad_path.unlink(missing_ok=True)
 
 

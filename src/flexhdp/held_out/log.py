@@ -114,7 +114,7 @@ class HeldOutLog:
         return flights
 
     def fields(self) -> dict[str, Any]:
-        """The :class:`flexhdp.training.TrialResult` fields of the log."""
+        """The :class:`flexhdp.results.TrialResult` fields of the log."""
         last = self.last
         return {
             "held_out_mean": self.mean,

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from flexhdp._validation import check_instance, fail
 from flexhdp.config.evaluation import EvaluationConfig
 from flexhdp.config.experiment import ExperimentConfig
-from flexhdp.envs import make
+from flexhdp.envs import make_from_config
 
 __all__ = ["MAX_REDRAWS", "StartDistribution", "held_out_starts", "start_distribution"]
 
@@ -139,7 +139,7 @@ def held_out_starts(
     """
     if isinstance(env_or_config, ExperimentConfig):
         table = evaluation or env_or_config.evaluation or EvaluationConfig()
-        env = make(env_or_config.env.id, param="env.id", **env_or_config.env.kwargs)
+        env = make_from_config(env_or_config.env)
         try:
             return start_distribution(env, table).draw(table.starts, table.seed)
         finally:

@@ -125,7 +125,7 @@ def _held_out_figures(root: Path, out: Path, formats: Sequence[str]) -> list[Pat
     if not (root / HELD_OUT).is_file():
         return []
     from flexhdp.config import config_from_dict
-    from flexhdp.envs import make
+    from flexhdp.envs import make_from_config
     from flexhdp.held_out import start_distribution
 
     held = read_held_out(root / HELD_OUT)
@@ -134,7 +134,7 @@ def _held_out_figures(root: Path, out: Path, formats: Sequence[str]) -> list[Pat
     distributions, references, dts = {}, {}, {}
     for agent in held:
         cfg = config_from_dict(study["agents"][agent])
-        env = make(cfg.env.id, param="env.id", **cfg.env.kwargs)
+        env = make_from_config(cfg.env)
         try:
             assert cfg.evaluation is not None  # the agent flew held-out starts
             dist = start_distribution(env, cfg.evaluation)

@@ -94,6 +94,7 @@ from flexhdp.results.study_files import (
     write_bounds,
     write_study_config,
 )
+from flexhdp.results.trial_result import TrialResult
 from flexhdp.results.trials import (
     FailureRecord,
     TrialRecord,
@@ -133,6 +134,7 @@ __all__ = [
     "StaleLockWarning",
     "TrialIdentity",
     "TrialRecord",
+    "TrialResult",
     "active_at",
     "active_label",
     "active_names",

@@ -72,23 +72,24 @@ def write_curves(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(CURVE_COLUMNS)
         for rec in records:
-            sizes = [rec.memory_sizes.get(k) for k in ("actor", "critic", "model")]
-            for e in range(rec.n_episodes):
+            result = rec.result
+            sizes = [result.memory_sizes.get(k) for k in ("actor", "critic", "model")]
+            for e in range(result.n_episodes):
                 writer.writerow(
                     [
                         rec.agent,
                         rec.trial,
                         e + 1,
-                        repr(float(rec.returns[e])),
-                        _float_cell(float(rec.greedy_returns[e])),
-                        int(rec.steps[e]),
-                        int(rec.phase[e]),
+                        repr(float(result.returns[e])),
+                        _float_cell(float(result.greedy_returns[e])),
+                        int(result.steps[e]),
+                        "" if result.phase is None else int(result.phase[e]),
                         *("" if s is None else int(s[e]) for s in sizes),
-                        repr(float(rec.wall_time[e])),
-                        _float_cell(float(rec.held_out_mean[e])),
-                        _float_cell(float(rec.held_out_worst[e])),
-                        _float_cell(float(rec.held_out_out_of_bounds[e])),
-                        repr(float(rec.evaluation_time[e])),
+                        repr(float(result.wall_time[e])),
+                        _float_cell(float(result.held_out_mean[e])),
+                        _float_cell(float(result.held_out_worst[e])),
+                        _float_cell(float(result.held_out_out_of_bounds[e])),
+                        repr(float(result.evaluation_time[e])),
                     ]
                 )
 

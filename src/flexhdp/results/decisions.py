@@ -56,7 +56,7 @@ def active_names(label: str) -> list[str]:
 
 def write_decisions(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -> bool:
     """Write the decisions of ``records`` (atomically); False, writing nothing, if none has any."""
-    rows = [(r, d) for r in records for d in r.decisions]
+    rows = [(r, d) for r in records for d in r.result.decisions]
     if not rows:
         return False
     with atomic_write(path, "w") as fh:

@@ -37,24 +37,24 @@ def write_flight_stats(path: str | os.PathLike[str], records: Iterable[TrialReco
     file; records with other state names are skipped).
     """
     recs = list(records)
-    names = next((r.state_names for r in recs if r.trajectories), ())
+    names = next((r.result.state_names for r in recs if r.result.trajectories), ())
     header = ["agent", "trial", "episode", "return", "steps"]
     header += [f"max_abs_{n}" for n in names] + [f"final_{n}" for n in names]
     with atomic_write(path, "w") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(header)
         for rec in recs:
-            if rec.state_names != names:
+            if rec.result.state_names != names:
                 continue
-            for episode, traj in rec.trajectories.items():
+            for episode, traj in rec.result.trajectories.items():
                 states = np.asarray(traj["states"])
                 writer.writerow(
                     [
                         rec.agent,
                         rec.trial,
                         episode,
-                        repr(float(rec.returns[episode - 1])),
-                        int(rec.steps[episode - 1]),
+                        repr(float(rec.result.returns[episode - 1])),
+                        int(rec.result.steps[episode - 1]),
                     ]
                     + [repr(float(v)) for v in np.max(np.abs(states), axis=0)]
                     + [repr(float(v)) for v in states[-1]]

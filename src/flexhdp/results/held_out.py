@@ -52,15 +52,15 @@ class HeldOutResults:
 
 
 def _chosen(records: list[TrialRecord]) -> TrialRecord:
-    median = float(np.median([r.held_out_mean[-1] for r in records]))
-    return min(records, key=lambda r: (abs(float(r.held_out_mean[-1]) - median), r.trial))
+    median = float(np.median([r.result.held_out_mean[-1] for r in records]))
+    return min(records, key=lambda r: (abs(float(r.result.held_out_mean[-1]) - median), r.trial))
 
 
 def write_held_out(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -> bool:
     """Write the file for the trials with held-out flights; False (nothing written) if none."""
     by_agent: dict[str, list[TrialRecord]] = {}
     for r in records:
-        if r.held_out_returns.size and np.isfinite(r.held_out_mean[-1]):
+        if r.result.held_out_returns.size and np.isfinite(r.result.held_out_mean[-1]):
             by_agent.setdefault(r.agent, []).append(r)
     if not by_agent:
         return False
@@ -69,15 +69,15 @@ def write_held_out(path: str | os.PathLike[str], records: Iterable[TrialRecord])
     for i, (agent, recs) in enumerate(by_agent.items()):
         chosen = _chosen(recs)
         arrays[f"a{i}_trials"] = np.array([r.trial for r in recs], dtype=np.int64)
-        arrays[f"a{i}_starts"] = np.asarray(recs[0].held_out_starts, dtype=np.float64)
-        arrays[f"a{i}_returns"] = np.stack([r.held_out_returns for r in recs])
-        arrays[f"a{i}_crashes"] = np.stack([r.held_out_crashes for r in recs]).astype(bool)
-        arrays[f"a{i}_flights"] = np.asarray(chosen.held_out_flights, dtype=np.float32)
-        has = chosen.held_out_flights.size > 0
+        arrays[f"a{i}_starts"] = np.asarray(recs[0].result.held_out_starts, dtype=np.float64)
+        arrays[f"a{i}_returns"] = np.stack([r.result.held_out_returns for r in recs])
+        arrays[f"a{i}_crashes"] = np.stack([r.result.held_out_crashes for r in recs]).astype(bool)
+        arrays[f"a{i}_flights"] = np.asarray(chosen.result.held_out_flights, dtype=np.float32)
+        has = chosen.result.held_out_flights.size > 0
         meta[agent] = {
             "index": i,
             "flight_trial": int(chosen.trial) if has else -1,
-            "state_names": list(chosen.state_names),
+            "state_names": list(chosen.result.state_names),
         }
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
     buffer = io.BytesIO()

@@ -1,8 +1,12 @@
-"""The per-episode record of one trial: what training returns and every later part reads.
+"""The per-episode result of one trial: what every learner's trial returns.
 
 :class:`TrialResult` is the contract between a learner's trial (MLAC's
 :func:`flexhdp.training.run_trial`, a baseline's, or one's own ``trial_fn``) and the study
-runner, the trial files, the report and ``compare``.
+runner, the trial files, the report and ``compare``. A study's trial file holds one with the
+identity of the trial it was made for (:class:`~flexhdp.results.trials.TrialRecord`). What a
+learner does not have is absent, not faked: a learner without LLR memories has no
+``memory_sizes``, one without a curriculum no ``phase``; what it did not measure (a greedy or
+held-out return after an episode) is NaN.
 """
 
 from __future__ import annotations
@@ -13,9 +17,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from flexhdp.results.trials import HELD_OUT_CURVES
+__all__ = ["HELD_OUT_CURVES", "HELD_OUT_FIELDS", "HELD_OUT_FINAL", "TrialResult"]
 
-__all__ = ["TrialResult"]
+#: The per-episode held-out arrays of a trial (NaN where not measured; absent in older files).
+HELD_OUT_CURVES = ("held_out_mean", "held_out_worst", "held_out_out_of_bounds")
+#: The final held-out flights' arrays (empty where none; absent in older files).
+HELD_OUT_FINAL = ("held_out_starts", "held_out_returns", "held_out_crashes", "held_out_flights")
+#: Every held-out field of a trial result.
+HELD_OUT_FIELDS = (*HELD_OUT_CURVES, "evaluation_time", *HELD_OUT_FINAL)
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,12 +41,14 @@ class TrialResult:
         the step taken at the out-of-bounds state (as in the original code), when the task has
         pure dynamics; otherwise at the transition that left the bounds.
     memory_sizes : dict of str to ndarray of int, shape (episodes,)
-        Sizes of the "actor", "critic" and "model" memories after the end-of-episode purge.
+        Sizes of the "actor", "critic" and "model" memories after the end-of-episode purge;
+        empty for a learner without LLR memories (a baseline).
     wall_time : ndarray, shape (episodes,)
         Wall-clock time of each episode [s], including its curriculum changes, purge and greedy
         evaluation.
-    phase : ndarray of int, shape (episodes,)
-        Curriculum phase of each episode (1 = the initial variable set).
+    phase : ndarray of int, shape (episodes,), or None
+        Curriculum phase of each episode (1 = the initial variable set); None for a learner
+        without a curriculum (a baseline).
     trajectories : dict of int to dict of str to ndarray
         For each recorded 1-based episode: "states" (T + 1, n_s), "actions" (T, n_a) executed
         (with exploration), "policy_actions" (T, n_a) unperturbed, all over the full state and
@@ -64,9 +75,9 @@ class TrialResult:
 
     returns: NDArray[np.float64]
     steps: NDArray[np.int64]
-    memory_sizes: dict[str, NDArray[np.int64]]
     wall_time: NDArray[np.float64]
-    phase: NDArray[np.int64]
+    memory_sizes: dict[str, NDArray[np.int64]] = field(default_factory=dict)
+    phase: NDArray[np.int64] | None = None
     trajectories: dict[int, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
     state_names: tuple[str, ...] = ()
     action_names: tuple[str, ...] = ()
@@ -88,3 +99,13 @@ class TrialResult:
                 object.__setattr__(self, name, np.full(self.returns.shape, np.nan))
         if self.evaluation_time is None:
             object.__setattr__(self, "evaluation_time", np.zeros(self.returns.shape))
+
+    @property
+    def n_episodes(self) -> int:
+        """Number of episodes."""
+        return int(self.returns.shape[0])
+
+    @property
+    def has_held_out(self) -> bool:
+        """Whether the trial measured a held-out return."""
+        return bool(np.any(np.isfinite(self.held_out_mean)))

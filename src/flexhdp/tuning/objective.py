@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp._validation import check_choice, check_int, check_name, check_real
-from flexhdp.training import TrialResult
+from flexhdp.results.trial_result import TrialResult
 
 __all__ = ["EvaluationOutcome", "ObjectiveSpec"]
 

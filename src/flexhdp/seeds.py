@@ -1,4 +1,4 @@
-"""The seed of every trial of a study, derived from one root seed.
+"""The seed scheme: a study's trial seeds from one root seed, and each trial's named children.
 
 Trial ``t`` of agent ``name`` uses ::
 
@@ -8,10 +8,17 @@ The agent part of the key is derived from the agent's *name* (not its position i
 so adding or removing an agent, or changing the number of trials, never changes the other
 trials' seeds. ``SeedSequence(entropy, spawn_key=...)`` is numpy's own mechanism for
 independent child streams (it is what ``SeedSequence.spawn`` produces).
+
+Within a trial every random stream is one named child of the trial's seed (:class:`Child`),
+the same for MLAC and the baselines: the learner's generator, the trial's generator, the
+env's first reset and the greedy evaluation's resets, and the draws of
+``MLAC.predict(deterministic=False)``. The children's numbers are part of the scheme: a
+child's number never changes, or every trial would.
 """
 
 from __future__ import annotations
 
+import enum
 import zlib
 from collections.abc import Sequence
 
@@ -19,12 +26,57 @@ import numpy as np
 
 from flexhdp._validation import check_int, fail
 
-__all__ = ["SEED_SCHEME", "agent_seed_key", "trial_seeds"]
+__all__ = [
+    "SEED_SCHEME",
+    "Child",
+    "agent_seed_key",
+    "child_int",
+    "child_rng",
+    "child_seed",
+    "trial_seeds",
+]
 
 SEED_SCHEME = (
     "trial t of agent NAME uses numpy.random.SeedSequence(root_seed, "
     "spawn_key=(zlib.crc32(NAME.encode('utf-8')), t))"
 )
+
+
+class Child(enum.IntEnum):
+    """The children of a trial's seed, by what each one seeds (its number is its spawn key)."""
+
+    #: The learner: MLAC's generator (random initial actions, exploration), SB3's ``seed=``.
+    LEARNER = 0
+    #: The trial's generator: MLAC's expansion draws and purges.
+    TRIAL = 1
+    #: The training env's first reset (later resets continue the env's own stream).
+    ENV_RESET = 2
+    #: Every greedy evaluation's reset, so that each starts from the same state.
+    EVALUATION = 3
+    #: ``MLAC.predict(deterministic=False)``'s draws, apart from what the agent learns from.
+    PREDICT = 4
+
+
+def child_seed(seed: np.random.SeedSequence, child: Child) -> np.random.SeedSequence:
+    """The ``child`` of a trial's seed."""
+    # Children derived from the spawn key rather than seed.spawn(), which would advance the
+    # SeedSequence's counter and make a second call with the same object differ.
+    return np.random.SeedSequence(
+        entropy=seed.entropy,
+        spawn_key=(*seed.spawn_key, int(Child(child))),
+        pool_size=seed.pool_size,
+    )
+
+
+def child_rng(seed: np.random.SeedSequence, child: Child) -> np.random.Generator:
+    """A generator on the ``child`` of a trial's seed."""
+    return np.random.default_rng(child_seed(seed, child))
+
+
+def child_int(seed: np.random.SeedSequence, child: Child) -> int:
+    """The ``child`` of a trial's seed as one int in [0, 2**32), for an API that takes an int
+    (``env.reset(seed=...)``, SB3's ``seed=``)."""
+    return int(child_seed(seed, child).generate_state(1)[0])
 
 
 def agent_seed_key(agent: str) -> int:
