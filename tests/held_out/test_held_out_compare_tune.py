@@ -12,7 +12,7 @@ from flexhdp import comparison, results
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.results import TrialIdentity, TrialRecord, TrialResult
 from flexhdp.training import run_trial
-from flexhdp.tuning import ObjectiveSpec, Parameter, SearchSpace, tune_config
+from flexhdp.tuning import ObjectiveSpec, Parameter, SearchSpace, TuningSettings, tune_config
 
 TRIALS, EPISODES = 64, 6
 
@@ -107,11 +107,13 @@ def test_tuning_on_the_held_out_objective_flies_the_held_out_starts(tmp_path: Pa
         cfg,
         space,
         tmp_path / "t",
-        objective=ObjectiveSpec.parse("held_out,window=3"),
-        evaluations=1,
-        initial=1,
-        trials=1,
-        n_jobs=1,
+        TuningSettings(
+            objective=ObjectiveSpec.parse("held_out,window=3"),
+            evaluations=1,
+            initial=1,
+            trials=1,
+            n_jobs=1,
+        ),
         trial_fn=recording_trial,
     )
     assert seen[0] is not None and seen[0].starts == 32

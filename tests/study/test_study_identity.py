@@ -174,7 +174,7 @@ def test_format_1_files_are_reused_with_one_warning_and_checked_on_what_they_rec
     for t in range(2):
         _as_format_1(_trial(out, t))
     legacy = results.read_trial(_trial(out, 0))
-    assert legacy.identity.legacy and legacy.fingerprint is None
+    assert legacy.identity.legacy and legacy.identity.fingerprint is None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         summary = _study(out)

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from flexhdp.config import load_config
-from flexhdp.tuning import ObjectiveSpec, TuningHistory, default_space, load_space
-from flexhdp.tuning.tuner import propose, tuning_settings
+from flexhdp.tuning import TuningHistory, TuningSettings, default_space, load_space
+from flexhdp.tuning.tuner import history_settings, propose
 
 RUN = Path(__file__).resolve().parents[2] / "docs" / "results" / "tuning" / "paper-ffa"
 
@@ -19,15 +19,10 @@ RUN = Path(__file__).resolve().parents[2] / "docs" / "results" / "tuning" / "pap
 def run():
     """The history opened with the settings of ``flexhdp tune paper-ffa --evaluations 30
     --initial 5 --trials 8`` (docs/tuning.md), and those settings."""
-    settings = tuning_settings(
+    settings = history_settings(
         load_config("paper-ffa"),
         default_space("paper-ffa"),
-        ObjectiveSpec(),
-        trials=8,
-        seed=2018,
-        initial=5,
-        use_start=True,
-        xi=0.01,
+        TuningSettings(trials=8, seed=2018, initial=5, use_start=True, xi=0.01),
     )
     # Opening an existing history checks its fingerprint and writes nothing.
     return TuningHistory(RUN / "history.jsonl", settings), settings

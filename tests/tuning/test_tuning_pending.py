@@ -11,7 +11,7 @@ from tuning_helpers import SMALL_SFA_SPACE, TINY_SFA
 
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.training import run_trial
-from flexhdp.tuning import load_space, tune_config
+from flexhdp.tuning import TuningSettings, load_space, tune_config
 from flexhdp.tuning.evaluator import PENDING_FILE, PendingEvaluation
 
 TRIALS = 3
@@ -50,11 +50,7 @@ def _tune(config, space, out, log=None, evaluations=3):
         config,
         space,
         out,
-        evaluations=evaluations,
-        initial=1,
-        trials=TRIALS,
-        seed=3,
-        n_jobs=1,
+        TuningSettings(evaluations=evaluations, initial=1, trials=TRIALS, seed=3, n_jobs=1),
         trial_fn=counted_trial,
         log=log,
     )

@@ -118,13 +118,13 @@ def test_a_configuration_holding_infinity_has_a_history(tmp_path):
     """JSON has no infinity: the pendulum's max_age = inf is written as its text, and the history
     opens again under the same settings."""
     from flexhdp.config import apply_overrides, load_config
-    from flexhdp.tuning import ObjectiveSpec, default_space
-    from flexhdp.tuning.tuner import tuning_settings
+    from flexhdp.tuning import TuningSettings, default_space
+    from flexhdp.tuning.tuner import history_settings
 
     config = load_config("pendulum")
     assert config.agent.max_age == math.inf
     kw = {"trials": 2, "seed": 1, "initial": 2, "use_start": True, "xi": 0.01}
-    settings = tuning_settings(config, default_space("pendulum"), ObjectiveSpec(), **kw)
+    settings = history_settings(config, default_space("pendulum"), TuningSettings(**kw))
     assert settings["config"]["agent"]["max_age"] == "inf"
     TuningHistory(tmp_path / "history.jsonl", settings)
     assert TuningHistory(tmp_path / "history.jsonl", settings).fingerprint
@@ -132,5 +132,5 @@ def test_a_configuration_holding_infinity_has_a_history(tmp_path):
     with pytest.raises(ValueError, match=r"different settings \(config.agent.max_age differ\)"):
         TuningHistory(
             tmp_path / "history.jsonl",
-            tuning_settings(other, default_space("pendulum"), ObjectiveSpec(), **kw),
+            history_settings(other, default_space("pendulum"), TuningSettings(**kw)),
         )

@@ -11,8 +11,14 @@ from pathlib import Path
 import pytest
 
 from flexhdp.config import apply_overrides, load_config
-from flexhdp.tuning import ObjectiveSpec, TuningHistory, default_space, load_space
-from flexhdp.tuning.tuner import propose, tuning_settings
+from flexhdp.tuning import (
+    ObjectiveSpec,
+    TuningHistory,
+    TuningSettings,
+    default_space,
+    load_space,
+)
+from flexhdp.tuning.tuner import history_settings, propose
 
 RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "tuning"
 #: The `--set` of the campaign: the start point holds the guard and the step bound at values
@@ -32,16 +38,18 @@ def _settings(tuned: str, base: str) -> dict:
     """The settings of `flexhdp tune BASE --space flexhdp-X --evaluations N --initial 5
     --trials 16 --set ... --objective OBJECTIVE --warp symlog --seed 2026` (docs/robustness.md;
     the quadrotor agents under --protocol fair, which gives each agent these settings)."""
-    return tuning_settings(
+    return history_settings(
         apply_overrides(load_config(base), SETS),
         default_space(tuned),
-        ObjectiveSpec.parse(OBJECTIVE),
-        trials=16,
-        seed=2026,
-        initial=5,
-        use_start=True,
-        xi=0.01,
-        warp="symlog",
+        TuningSettings(
+            objective=ObjectiveSpec.parse(OBJECTIVE),
+            trials=16,
+            seed=2026,
+            initial=5,
+            use_start=True,
+            xi=0.01,
+            warp="symlog",
+        ),
     )
 
 

@@ -15,6 +15,7 @@ from flexhdp.training import run_trial
 from flexhdp.tuning import (
     AgentSetup,
     ObjectiveSpec,
+    TuningSettings,
     evaluation_seeds,
     load_space,
     tune_config,
@@ -73,11 +74,7 @@ def test_smoke_run_exports_a_preset_that_loads_and_runs(tmp_path, tiny_ffa, smal
         tiny_ffa,
         space,
         tmp_path,
-        evaluations=3,
-        initial=1,
-        trials=2,
-        seed=7,
-        n_jobs=1,
+        TuningSettings(evaluations=3, initial=1, trials=2, seed=7, n_jobs=1),
         export_config=export_base,
     )
     assert [r.source for r in result.records] == ["start", "random", "expected-improvement"]
@@ -111,11 +108,13 @@ def test_failed_trials_count_as_bad_values_not_crashes(tmp_path, tiny_sfa, small
         tiny_sfa,
         space,
         tmp_path,
-        evaluations=2,
-        initial=1,
-        trials=3,
-        n_jobs=1,
-        objective=ObjectiveSpec(statistic="median"),
+        TuningSettings(
+            evaluations=2,
+            initial=1,
+            trials=3,
+            n_jobs=1,
+            objective=ObjectiveSpec(statistic="median"),
+        ),
         trial_fn=failing_trial,
     )
     for record in result.records:
@@ -127,10 +126,9 @@ def test_failed_trials_count_as_bad_values_not_crashes(tmp_path, tiny_sfa, small
         tiny_sfa,
         space,
         tmp_path / "mean",
-        evaluations=1,
-        trials=2,
-        n_jobs=1,
-        objective=ObjectiveSpec(statistic="mean"),
+        TuningSettings(
+            evaluations=1, trials=2, n_jobs=1, objective=ObjectiveSpec(statistic="mean")
+        ),
         trial_fn=failing_trial,
     )
     assert mean.records[0].objective == -math.inf and mean.best is None
@@ -185,7 +183,9 @@ def test_fair_protocol_uses_the_same_goal_budget_and_seeds(
         "paper-sfa": AgentSetup(tiny_sfa, load_space(small_sfa_space)),
         "paper-ffa": AgentSetup(tiny_ffa, load_space(small_ffa_space)),
     }
-    results = tune_fair(agents, tmp_path, evaluations=2, initial=1, trials=2, seed=11, n_jobs=1)
+    results = tune_fair(
+        agents, tmp_path, TuningSettings(evaluations=2, initial=1, trials=2, seed=11, n_jobs=1)
+    )
     assert set(results) == {"paper-sfa", "paper-ffa"}
     for name, result in results.items():
         assert len(result.records) == 2 and (tmp_path / name / "best.toml").is_file()
@@ -206,7 +206,7 @@ def test_fair_protocol_uses_the_same_goal_budget_and_seeds(
         ),
     }
     with pytest.raises(ValueError, match="same episode count"):
-        tune_fair(longer, tmp_path / "x", evaluations=1)
+        tune_fair(longer, tmp_path / "x", TuningSettings(evaluations=1))
 
 
 def test_abs_error_objective_records_the_window_and_scores_it(tmp_path, tiny_sfa, small_sfa_space):
@@ -215,11 +215,7 @@ def test_abs_error_objective_records_the_window_and_scores_it(tmp_path, tiny_sfa
         tiny_sfa,
         load_space(small_sfa_space),
         tmp_path,
-        evaluations=1,
-        trials=1,
-        seed=2,
-        n_jobs=1,
-        objective=objective,
+        TuningSettings(evaluations=1, trials=1, seed=2, n_jobs=1, objective=objective),
     )
     trial = run_trial(tiny_sfa, evaluation_seeds(2, 1)[0], record_episodes=(3, 4))
     z = [trial.trajectories[e]["states"][:-1, 1] for e in (3, 4)]
@@ -232,7 +228,7 @@ def test_tuning_on_a_dask_cluster_gives_the_local_history(tmp_path, tiny_sfa, sm
     distributed = pytest.importorskip("distributed")
     space = load_space(small_sfa_space)
     kw = {"evaluations": 3, "initial": 1, "trials": 2, "seed": 4}
-    local = tune_config(tiny_sfa, space, tmp_path / "local", n_jobs=1, **kw)
+    local = tune_config(tiny_sfa, space, tmp_path / "local", TuningSettings(n_jobs=1, **kw))
     with distributed.LocalCluster(
         n_workers=1,
         threads_per_worker=2,
@@ -245,9 +241,7 @@ def test_tuning_on_a_dask_cluster_gives_the_local_history(tmp_path, tiny_sfa, sm
             tiny_sfa,
             space,
             tmp_path / "dask",
-            backend="dask",
-            scheduler=cluster.scheduler_address,
-            **kw,
+            TuningSettings(backend="dask", scheduler=cluster.scheduler_address, **kw),
         )
     assert [(r.params, r.objective) for r in remote.records] == [
         (r.params, r.objective) for r in local.records
@@ -265,10 +259,14 @@ def test_a_greedy_objective_gets_greedy_returns_and_others_skip_them(
         seen.append(config.evaluation_interval)
         return run_trial(config, seed, record_episodes=record_episodes)
 
-    kw = {"evaluations": 1, "initial": 1, "trials": 1, "n_jobs": 1, "trial_fn": recording_trial}
+    kw = {"evaluations": 1, "initial": 1, "trials": 1, "n_jobs": 1}
     greedy = tune_config(
-        tiny_sfa, space, tmp_path / "g", objective=ObjectiveSpec.parse("greedy,window=2"), **kw
+        tiny_sfa,
+        space,
+        tmp_path / "g",
+        TuningSettings(objective=ObjectiveSpec.parse("greedy,window=2"), **kw),
+        trial_fn=recording_trial,
     )
     assert seen == [1] and math.isfinite(greedy.records[0].objective)
-    tune_config(tiny_sfa, space, tmp_path / "r", objective=ObjectiveSpec(), **kw)
+    tune_config(tiny_sfa, space, tmp_path / "r", TuningSettings(**kw), trial_fn=recording_trial)
     assert seen == [1, 0]

@@ -9,14 +9,15 @@ import pytest
 from tuning_helpers import synthetic
 
 from flexhdp.config import load_config
-from flexhdp.tuning import ObjectiveSpec, default_space, tune_function
+from flexhdp.tuning import default_space, tune_function
 from flexhdp.tuning.optimiser import (
     optimiser_random_state,
     propose_expected_improvement,
     propose_random,
     warp_objective,
 )
-from flexhdp.tuning.tuner import tuning_settings
+from flexhdp.tuning.settings import TuningSettings
+from flexhdp.tuning.tuner import history_settings
 
 
 def test_symlog_is_odd_monotone_and_exact_at_known_points():
@@ -55,10 +56,10 @@ def test_the_process_sees_the_warped_objective_and_nothing_else(synthetic_space)
 def test_the_warp_is_in_the_fingerprint_only_when_set(tmp_path, synthetic_space):
     config = load_config("paper-ffa")
     kw = {"trials": 2, "seed": 1, "initial": 2, "use_start": True, "xi": 0.01}
-    plain = tuning_settings(config, default_space("paper-ffa"), ObjectiveSpec(), **kw)
+    plain = history_settings(config, default_space("paper-ffa"), TuningSettings(**kw))
     assert "warp" not in plain  # histories written before the warp existed still resume
-    warped = tuning_settings(
-        config, default_space("paper-ffa"), ObjectiveSpec(), **kw, warp="symlog"
+    warped = history_settings(
+        config, default_space("paper-ffa"), TuningSettings(**kw, warp="symlog")
     )
     assert warped == {**plain, "warp": "symlog"}
 
@@ -80,18 +81,8 @@ def test_an_unknown_warp_is_named_before_any_evaluation(tmp_path, synthetic_spac
             warp="log",
         )
     assert calls == []
-    with pytest.raises(ValueError, match=r"'warp' parameter of tune_config"):
-        tuning_settings(
-            load_config("paper-ffa"),
-            default_space("paper-ffa"),
-            ObjectiveSpec(),
-            trials=2,
-            seed=1,
-            initial=2,
-            use_start=True,
-            xi=0.01,
-            warp="log",
-        )
+    with pytest.raises(ValueError, match=r"'warp' parameter of TuningSettings"):
+        TuningSettings(trials=2, seed=1, initial=2, use_start=True, xi=0.01, warp="log")
 
 
 def test_a_warped_run_is_drawn_on_the_scale_it_was_optimised_on(tmp_path, synthetic_space):

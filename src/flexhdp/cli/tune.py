@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ from flexhdp.tuning import (
     AgentSetup,
     ObjectiveSpec,
     SearchSpace,
+    TuningSettings,
     default_space,
     load_space,
     tune_config,
@@ -182,24 +184,113 @@ def _space(name: str, config: ExperimentConfig, given: str | None) -> SearchSpac
 
 
 def _tune(
-    protocol: str, setups: dict[str, AgentSetup], out: Path, common: dict[str, Any]
+    protocol: str,
+    setups: dict[str, AgentSetup],
+    out: Path,
+    settings: TuningSettings,
+    log: Callable[[str], None],
 ) -> dict[str, Any]:
     """Tune under the output directory's lock; bad input (raised before the first trial of
     any agent and before any file) as an :class:`InputError`, a damaged history as itself."""
     try:
         with directory_lock(out, "flexhdp tune"):
             if protocol == "fair":
-                return tune_fair(setups, out, **common)
+                return tune_fair(setups, out, settings, log=log)
             name, setup = next(iter(setups.items()))
             return {
                 name: tune_config(
-                    setup.config, setup.space, out, export_config=setup.export_config, **common
+                    setup.config, setup.space, out, settings, export_config=setup.export_config,
+                    log=log,
                 )
-            }
+            }  # fmt: skip
     except ResultsFileError:
         raise  # a file error (exit 3), though a ValueError
     except (ValueError, TypeError) as exc:  # DirectoryLockedError included
         raise InputError(str(exc)) from exc
+
+
+def _agent_names(args: argparse.Namespace) -> list[str]:
+    """The agents to tune: CONFIG alone, or the ``--agents`` of ``--protocol fair``."""
+    if args.protocol == "fair":
+        if args.config is not None:
+            raise InputError("--protocol fair takes the agents from --agents, not CONFIG.")
+        names = list(args.agents or [])
+        if len(names) < 2:
+            raise InputError(
+                "--protocol fair needs at least two --agents, e.g. --agents paper-sfa paper-ffa."
+            )
+        return names
+    if args.agents:
+        raise InputError("--agents needs --protocol fair.")
+    if args.config is None:
+        raise InputError("give a CONFIG (preset name or TOML file) to tune.")
+    return [args.config]
+
+
+def _objective(args: argparse.Namespace) -> ObjectiveSpec:
+    """``--objective``, parsed (and ``--xi`` checked beside it, before any config is loaded)."""
+    try:
+        objective = ObjectiveSpec.parse(args.objective)
+    except (ValueError, TypeError) as exc:
+        raise InputError(str(exc)) from exc
+    if args.xi < 0:
+        raise InputError(f"--xi must be a float >= 0. Got {args.xi} instead.")
+    return objective
+
+
+def _setups(args: argparse.Namespace, names: list[str]) -> dict[str, AgentSetup]:
+    """Each agent's evaluated configuration, search space and export base, by its name."""
+    spaces_given = list(args.space or [])
+    if spaces_given and len(spaces_given) != len(names):
+        raise InputError(
+            f"--space must give one search space per agent ({len(names)}). "
+            f"Got {len(spaces_given)} instead."
+        )
+    setups: dict[str, AgentSetup] = {}
+    for i, name in enumerate(names):
+        evaluated, base = _load(name, args.overrides, args.episodes)
+        space = _space(name, evaluated, spaces_given[i] if spaces_given else None)
+        if evaluated.name in setups:
+            raise InputError(f"Two agents are named {evaluated.name!r}.")
+        setups[evaluated.name] = AgentSetup(evaluated, space, base)
+    return setups
+
+
+def _settings(args: argparse.Namespace, objective: ObjectiveSpec, seed: int) -> TuningSettings:
+    """The run's :class:`TuningSettings` from the options."""
+    try:
+        return TuningSettings(
+            objective=objective,
+            evaluations=args.evaluations,
+            initial=args.initial,
+            trials=args.trials,
+            seed=seed,
+            use_start=not args.no_start,
+            xi=args.xi,
+            warp=args.warp,
+            n_jobs=args.jobs,
+            backend="dask" if args.scheduler else "loky",
+            scheduler=args.scheduler,
+        )
+    except (ValueError, TypeError) as exc:
+        raise InputError(str(exc)) from exc
+
+
+def _print_results(protocol: str, results: dict[str, Any], out: Path) -> int:
+    """One line per agent (its best, or that every evaluation failed); 1 if one failed all."""
+    for name, result in results.items():
+        where = result.out_dir if protocol == "single" else out / name
+        if result.best is None:
+            print(f"{name}: every evaluation failed; see {where}/history.jsonl")
+            continue
+        print(
+            f"{name}: best objective {result.best.objective:.6g} at evaluation "
+            f"#{result.best.index} of {len(result.records)} "
+            f"({result.new_evaluations} new); preset: {where}/best.toml"
+        )
+    if protocol == "fair":
+        print(f"comparison: {out}/comparison.md")
+    return 0 if all(r.best is not None for r in results.values()) else 1
 
 
 def run(args: argparse.Namespace) -> int:
@@ -210,74 +301,16 @@ def run(args: argparse.Namespace) -> int:
     flexhdp.errors.InputError
         On bad input, before any training.
     """
-    if args.protocol == "fair":
-        if args.config is not None:
-            raise InputError("--protocol fair takes the agents from --agents, not CONFIG.")
-        names = list(args.agents or [])
-        if len(names) < 2:
-            raise InputError(
-                "--protocol fair needs at least two --agents, e.g. --agents paper-sfa paper-ffa."
-            )
-    else:
-        if args.agents:
-            raise InputError("--agents needs --protocol fair.")
-        if args.config is None:
-            raise InputError("give a CONFIG (preset name or TOML file) to tune.")
-        names = [args.config]
-    spaces_given = list(args.space or [])
-    if spaces_given and len(spaces_given) != len(names):
-        raise InputError(
-            f"--space must give one search space per agent ({len(names)}). "
-            f"Got {len(spaces_given)} instead."
-        )
-    try:
-        objective = ObjectiveSpec.parse(args.objective)
-    except (ValueError, TypeError) as exc:
-        raise InputError(str(exc)) from exc
-    if args.xi < 0:
-        raise InputError(f"--xi must be a float >= 0. Got {args.xi} instead.")
-
-    setups: dict[str, AgentSetup] = {}
-    for i, name in enumerate(names):
-        evaluated, base = _load(name, args.overrides, args.episodes)
-        space = _space(name, evaluated, spaces_given[i] if spaces_given else None)
-        if evaluated.name in setups:
-            raise InputError(f"Two agents are named {evaluated.name!r}.")
-        setups[evaluated.name] = AgentSetup(evaluated, space, base)
+    names = _agent_names(args)
+    objective = _objective(args)
+    setups = _setups(args, names)
     first = next(iter(setups.values())).config
-    seed = args.seed if args.seed is not None else int(first.seed)
-    backend = "dask" if args.scheduler else "loky"
+    settings = _settings(args, objective, args.seed if args.seed is not None else int(first.seed))
     out = args.out or Path("results") / ("tune-" + "-".join(setups))
 
     def log(line: str) -> None:
         if not args.quiet:
             print(line, file=sys.stderr, flush=True)
 
-    common: dict[str, Any] = {
-        "objective": objective,
-        "evaluations": args.evaluations,
-        "initial": args.initial,
-        "trials": args.trials,
-        "seed": seed,
-        "use_start": not args.no_start,
-        "xi": args.xi,
-        "warp": args.warp,
-        "n_jobs": args.jobs,
-        "backend": backend,
-        "scheduler": args.scheduler,
-        "log": log,
-    }
-    results = _tune(args.protocol, setups, out, common)
-    for name, result in results.items():
-        where = result.out_dir if args.protocol == "single" else out / name
-        if result.best is None:
-            print(f"{name}: every evaluation failed; see {where}/history.jsonl")
-            continue
-        print(
-            f"{name}: best objective {result.best.objective:.6g} at evaluation "
-            f"#{result.best.index} of {len(result.records)} "
-            f"({result.new_evaluations} new); preset: {where}/best.toml"
-        )
-    if args.protocol == "fair":
-        print(f"comparison: {out}/comparison.md")
-    return 0 if all(r.best is not None for r in results.values()) else 1
+    results = _tune(args.protocol, setups, out, settings, log)
+    return _print_results(args.protocol, results, out)

@@ -12,7 +12,7 @@ import dataclasses
 import difflib
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, NoReturn
 
 from flexhdp._validation import fail
@@ -106,61 +106,93 @@ def build(tp: Any, value: Any, source: str = "") -> Any:
 
 
 def _build(tp: Any, value: Any, place: _Place) -> Any:
-    origin = typing.get_origin(tp)
+    """``value`` as the type ``tp``, by the builder of its kind."""
     if dataclasses.is_dataclass(tp) and isinstance(tp, type):
-        if not isinstance(value, Mapping):
+        return _build_dataclass(tp, value, place)
+    builder = _BY_ORIGIN.get(typing.get_origin(tp)) or _SCALARS.get(tp)
+    if builder is None:  # pragma: no cover - a schema type the builder does not know
+        raise TypeError(f"Unsupported configuration type {tp!r} at '{place.path}'.")
+    return builder(tp, value, place)
+
+
+def _build_dataclass(tp: type, value: Any, place: _Place) -> Any:
+    """A table: every key a field (close matches offered), every required field present."""
+    if not isinstance(value, Mapping):
+        _wrong_type(place, tp, value)
+    table = _Place(place.path, place.path, place.source)
+    fields = fields_by_key(tp)
+    unknown = [k for k in value if k not in fields]
+    if unknown:
+        path = join(place.path, unknown[0])
+        raise ValueError(unknown_key_message(path, unknown[0], fields, place.source))
+    types_ = hints(tp)
+    kwargs: dict[str, Any] = {}
+    for key, f in fields.items():
+        if key in value:
+            kwargs[f.name] = _build(types_[f.name], value[key], table.child(key))
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ValueError(f"The {key!r} parameter of {table.owner} is required but missing.")
+    return typing.cast(Any, tp)(**kwargs, owner=table.owner)
+
+
+def _build_optional(tp: Any, value: Any, place: _Place) -> Any:
+    """``X | None``: None, or the first other member."""
+    if value is None:
+        return None
+    members = [a for a in typing.get_args(tp) if a is not type(None)]
+    return _build(members[0], value, place)
+
+
+def _build_tuple(tp: Any, value: Any, place: _Place) -> Any:
+    """``tuple[X, ...]`` of any length, or ``tuple[X, Y]`` of exactly its length."""
+    if not isinstance(value, list | tuple):
+        _wrong_type(place, tp, value)
+    args = typing.get_args(tp)
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_build(args[0], v, place.child(i)) for i, v in enumerate(value))
+    if len(value) != len(args):
+        fail(place.param, place.owner, f"a list of {len(args)} values", list(value))
+    return tuple(
+        _build(a, v, place.child(i)) for i, (a, v) in enumerate(zip(args, value, strict=True))
+    )
+
+
+def _build_dict(tp: Any, value: Any, place: _Place) -> Any:
+    """``dict[str, X]``: string keys, each value built as ``X``."""
+    if not isinstance(value, Mapping):
+        _wrong_type(place, tp, value)
+    _, vt = typing.get_args(tp)
+    return {str(k): _build(vt, v, place.child(str(k))) for k, v in value.items()}
+
+
+def _scalar(accepts: Callable[[Any], bool], convert: Callable[[Any], Any] = lambda v: v) -> Any:
+    """A scalar builder: ``value`` converted if ``accepts(value)``, else a type error."""
+
+    def build(tp: Any, value: Any, place: _Place) -> Any:
+        if not accepts(value):
             _wrong_type(place, tp, value)
-        table = _Place(place.path, place.path, place.source)
-        fields = fields_by_key(tp)
-        unknown = [k for k in value if k not in fields]
-        if unknown:
-            path = join(place.path, unknown[0])
-            raise ValueError(unknown_key_message(path, unknown[0], fields, place.source))
-        types_ = hints(tp)
-        kwargs: dict[str, Any] = {}
-        for key, f in fields.items():
-            if key in value:
-                kwargs[f.name] = _build(types_[f.name], value[key], table.child(key))
-            elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise ValueError(f"The {key!r} parameter of {table.owner} is required but missing.")
-        return typing.cast(Any, tp)(**kwargs, owner=table.owner)
-    if origin in (typing.Union, types.UnionType):
-        if value is None:
-            return None
-        members = [a for a in typing.get_args(tp) if a is not type(None)]
-        return _build(members[0], value, place)
-    if origin is tuple:
-        if not isinstance(value, list | tuple):
-            _wrong_type(place, tp, value)
-        args = typing.get_args(tp)
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_build(args[0], v, place.child(i)) for i, v in enumerate(value))
-        if len(value) != len(args):
-            fail(place.param, place.owner, f"a list of {len(args)} values", list(value))
-        return tuple(
-            _build(a, v, place.child(i)) for i, (a, v) in enumerate(zip(args, value, strict=True))
-        )
-    if origin is dict:
-        if not isinstance(value, Mapping):
-            _wrong_type(place, tp, value)
-        _, vt = typing.get_args(tp)
-        return {str(k): _build(vt, v, place.child(str(k))) for k, v in value.items()}
-    if tp is Any:
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            _wrong_type(place, tp, value)
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            _wrong_type(place, tp, value)
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            _wrong_type(place, tp, value)
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            _wrong_type(place, tp, value)
-        return value
-    raise TypeError(f"Unsupported configuration type {tp!r} at '{place.path}'.")  # pragma: no cover
+        return convert(value)
+
+    return build
+
+
+def _not_bool(kinds: type | types.UnionType) -> Callable[[Any], bool]:
+    """Accepts ``kinds`` but not a bool (which Python counts as an int)."""
+    return lambda v: not isinstance(v, bool) and isinstance(v, kinds)
+
+
+#: The builders of the generic types, by their origin.
+_BY_ORIGIN: dict[Any, Callable[[Any, Any, _Place], Any]] = {
+    typing.Union: _build_optional,
+    types.UnionType: _build_optional,
+    tuple: _build_tuple,
+    dict: _build_dict,
+}
+#: The builders of the scalar types: a bool is not an int, an int is a float.
+_SCALARS: dict[Any, Callable[[Any, Any, _Place], Any]] = {
+    Any: lambda tp, value, place: value,
+    bool: _scalar(lambda v: isinstance(v, bool)),
+    int: _scalar(_not_bool(int)),
+    float: _scalar(_not_bool(int | float), float),
+    str: _scalar(lambda v: isinstance(v, str)),
+}

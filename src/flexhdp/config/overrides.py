@@ -14,6 +14,7 @@ import tomllib
 import types
 import typing
 from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import Any
 
 from flexhdp.config._builder import hints, join, unknown_key_message
@@ -65,6 +66,17 @@ def _split_key(dotted: str, item: str) -> list[str]:
     return keys
 
 
+@dataclass(frozen=True)
+class _Cursor:
+    """A place in a :func:`_walk`: the declared type, the value there (``_ABSENT`` where the
+    dict holds none), its dotted path, and the keys its table allows (None: any)."""
+
+    tp: Any
+    node: Any
+    path: str = ""
+    fixed: tuple[str, ...] | None = None
+
+
 def _walk(keys: list[str], dotted: str, node: Any, *, must_exist: bool) -> tuple[Any, Any]:
     """The declared type and the value in ``node`` (a :func:`config_to_dict` dict) at a path.
 
@@ -72,56 +84,69 @@ def _walk(keys: list[str], dotted: str, node: Any, *, must_exist: bool) -> tuple
     table entry it lacks (an override may add one; with ``must_exist`` that is an error). A
     table whose keys the configuration fixes (the memory names) refuses any other key.
     """
-    tp: Any = ExperimentConfig
-    path = ""
-    fixed: tuple[str, ...] | None = None
+    at = _Cursor(ExperimentConfig, node)
     for key in keys:
+        tp = at.tp
         if typing.get_origin(tp) in (typing.Union, types.UnionType):
             tp = next(a for a in typing.get_args(tp) if a is not type(None))
         origin = typing.get_origin(tp)
-        if not isinstance(node, list if origin is tuple else dict):
-            node = _ABSENT
-        here = join(path, key)
+        node = at.node if isinstance(at.node, list if origin is tuple else dict) else _ABSENT
+        at = dataclasses.replace(at, tp=tp, node=node)
         if dataclasses.is_dataclass(tp):
-            fields = fields_by_key(typing.cast(type, tp))
-            if key not in fields:
-                raise ValueError(unknown_key_message(here, key, fields))
-            f = fields[key]
-            tp = hints(typing.cast(type, tp))[f.name]
-            fixed = table_keys(f)
-            node = node.get(key, _ABSENT) if node is not _ABSENT else _ABSENT
+            at = _into_table(at, key)
         elif origin is tuple:
-            if not key.isdigit():
-                raise ValueError(
-                    f"Unknown configuration key '{dotted}': '{here}' must be a list index (an int)."
-                )
-            args = typing.get_args(tp)
-            variadic = args[-1] is Ellipsis
-            size = len(args) if not variadic else None if node is _ABSENT else len(node)
-            if size is not None and int(key) >= size:
-                raise ValueError(
-                    f"Unknown configuration key '{dotted}': index {key} is out of range "
-                    f"(the list has {size} items)."
-                )
-            tp = args[0] if variadic else args[int(key)]
-            node = node if node is _ABSENT else node[int(key)]
+            at = _into_list(at, key, dotted)
         elif origin is dict:
-            if fixed is not None and key not in fixed:
-                raise ValueError(unknown_key_message(here, key, fixed))
-            if must_exist and node is not _ABSENT and key not in node:
-                raise ValueError(
-                    f"Unknown configuration key '{here}': the table '{path}' has no entry {key!r}. "
-                    f"Valid keys here: {', '.join(node) or '(none)'}."
-                )
-            tp = typing.get_args(tp)[1]
-            fixed = None
-            node = node.get(key, _ABSENT) if node is not _ABSENT else _ABSENT
+            at = _into_dict(at, key, must_exist)
         else:
             raise ValueError(
-                f"Unknown configuration key '{dotted}': '{path}' is a value, not a table."
+                f"Unknown configuration key '{dotted}': '{at.path}' is a value, not a table."
             )
-        path = here
-    return tp, node
+    return at.tp, at.node
+
+
+def _into_table(at: _Cursor, key: str) -> _Cursor:
+    """A dataclass's field ``key`` (an unknown key is refused, with close matches)."""
+    here = join(at.path, key)
+    fields = fields_by_key(typing.cast(type, at.tp))
+    if key not in fields:
+        raise ValueError(unknown_key_message(here, key, fields))
+    f = fields[key]
+    node = at.node.get(key, _ABSENT) if at.node is not _ABSENT else _ABSENT
+    return _Cursor(hints(typing.cast(type, at.tp))[f.name], node, here, table_keys(f))
+
+
+def _into_list(at: _Cursor, key: str, dotted: str) -> _Cursor:
+    """A list's item ``key`` (an int index, within the list's length where it is known)."""
+    here = join(at.path, key)
+    if not key.isdigit():
+        raise ValueError(
+            f"Unknown configuration key '{dotted}': '{here}' must be a list index (an int)."
+        )
+    args = typing.get_args(at.tp)
+    variadic = args[-1] is Ellipsis
+    size = len(args) if not variadic else None if at.node is _ABSENT else len(at.node)
+    if size is not None and int(key) >= size:
+        raise ValueError(
+            f"Unknown configuration key '{dotted}': index {key} is out of range "
+            f"(the list has {size} items)."
+        )
+    node = at.node if at.node is _ABSENT else at.node[int(key)]
+    return _Cursor(args[0] if variadic else args[int(key)], node, here, at.fixed)
+
+
+def _into_dict(at: _Cursor, key: str, must_exist: bool) -> _Cursor:
+    """A table's entry ``key`` (among the fixed keys where the table has them)."""
+    here = join(at.path, key)
+    if at.fixed is not None and key not in at.fixed:
+        raise ValueError(unknown_key_message(here, key, at.fixed))
+    if must_exist and at.node is not _ABSENT and key not in at.node:
+        raise ValueError(
+            f"Unknown configuration key '{here}': the table '{at.path}' has no entry {key!r}. "
+            f"Valid keys here: {', '.join(at.node) or '(none)'}."
+        )
+    node = at.node.get(key, _ABSENT) if at.node is not _ABSENT else _ABSENT
+    return _Cursor(typing.get_args(at.tp)[1], node, here, None)
 
 
 def _parse_literal(text: str) -> Any:

@@ -12,6 +12,7 @@ from flexhdp.tuning.fair import AgentSetup, tune_fair
 from flexhdp.tuning.history import EvaluationRecord, TuningHistory, TuningResult
 from flexhdp.tuning.objective import EvaluationOutcome, ObjectiveSpec
 from flexhdp.tuning.optimiser import WARPS
+from flexhdp.tuning.settings import TuningSettings
 from flexhdp.tuning.space import Parameter, SearchSpace
 from flexhdp.tuning.space_files import default_space, list_default_spaces, load_space
 from flexhdp.tuning.tuner import evaluation_seeds, tune, tune_config, tune_function
@@ -26,6 +27,7 @@ __all__ = [
     "SearchSpace",
     "TuningHistory",
     "TuningResult",
+    "TuningSettings",
     "default_space",
     "evaluation_seeds",
     "list_default_spaces",

@@ -18,10 +18,10 @@ from flexhdp.config import ExperimentConfig
 from flexhdp.tuning.convergence import plot_convergence
 from flexhdp.tuning.export import write_comparison
 from flexhdp.tuning.history import TuningHistory, TuningResult
-from flexhdp.tuning.objective import ObjectiveSpec
 from flexhdp.tuning.preflight import check_tuning
+from flexhdp.tuning.settings import TuningSettings
 from flexhdp.tuning.space import SearchSpace
-from flexhdp.tuning.tuner import HISTORY_FILE, tune_config, tuning_settings
+from flexhdp.tuning.tuner import HISTORY_FILE, history_settings, tune_config
 
 __all__ = ["AgentSetup", "tune_fair"]
 
@@ -51,18 +51,8 @@ class AgentSetup:
 def tune_fair(
     agents: Mapping[str, AgentSetup],
     out_dir: str | Path,
+    settings: TuningSettings | None = None,
     *,
-    objective: ObjectiveSpec | None = None,
-    evaluations: int = 30,
-    initial: int = 5,
-    trials: int = 4,
-    seed: int = 0,
-    use_start: bool = True,
-    xi: float = 0.01,
-    warp: str = "none",
-    n_jobs: int = -1,
-    backend: str = "loky",
-    scheduler: str | None = None,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, TuningResult]:
     """Tune every agent with the same goal, budget and seeds; report them side by side.
@@ -73,8 +63,9 @@ def tune_fair(
         At least two agents; names become sub-directories of ``out_dir``.
     out_dir : str or Path
         Output directory.
-    objective, evaluations, initial, trials, seed, use_start, xi, warp, n_jobs, backend, scheduler
-        Shared by all agents; see :func:`flexhdp.tuning.tune_config`.
+    settings : TuningSettings, optional
+        Shared by all agents (default ``TuningSettings()``); see
+        :func:`flexhdp.tuning.tune_config`.
     log : callable, optional
         Receives progress lines.
 
@@ -98,52 +89,27 @@ def tune_fair(
             f"The fair protocol needs the same episode count for every agent. Got {episodes}; "
             "set it with --episodes."
         )
-    objective = objective if objective is not None else ObjectiveSpec()
+    run = TuningSettings() if settings is None else settings
     out = Path(out_dir)
     # Validate every space and every existing history before the first trial of any agent.
     for i, (name, setup) in enumerate(agents.items()):
         check_tuning(
             setup.config,
             setup.space,
-            objective,
-            n_jobs=n_jobs,
-            backend=backend,
-            scheduler=scheduler,
+            run.objective,
+            n_jobs=run.n_jobs,
+            backend=run.backend,
+            scheduler=run.scheduler,
             connect=i == 0,
         )
-        settings = tuning_settings(
-            setup.config,
-            setup.space,
-            objective,
-            trials=trials,
-            seed=seed,
-            initial=initial,
-            use_start=use_start,
-            xi=xi,
-            warp=warp,
-        )
-        TuningHistory.check(out / name / HISTORY_FILE, settings)
+        recorded = history_settings(setup.config, setup.space, run)
+        TuningHistory.check(out / name / HISTORY_FILE, recorded)
     results: dict[str, TuningResult] = {}
     for name, setup in agents.items():
         if log is not None:
             log(f"== tuning {name} ==")
         results[name] = tune_config(
-            setup.config,
-            setup.space,
-            out / name,
-            objective=objective,
-            evaluations=evaluations,
-            initial=initial,
-            trials=trials,
-            seed=seed,
-            use_start=use_start,
-            xi=xi,
-            warp=warp,
-            n_jobs=n_jobs,
-            backend=backend,
-            scheduler=scheduler,
-            export_config=setup.export_config,
-            log=log,
+            setup.config, setup.space, out / name, run, export_config=setup.export_config, log=log
         )
     plot_convergence(
         {name: out / name / HISTORY_FILE for name in agents},
@@ -153,8 +119,8 @@ def tune_fair(
     write_comparison(
         out / COMPARISON_FILE,
         [(name, results[name], agents[name].space, agents[name].config) for name in agents],
-        objective,
-        trials=trials,
-        seed=seed,
+        run.objective,
+        trials=run.trials,
+        seed=run.seed,
     )
     return results

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from flexhdp._validation import check_choice, check_int, check_real
+from flexhdp._validation import check_choice, check_instance, check_int, check_real
 from flexhdp.config import EvaluationConfig, ExperimentConfig, config_to_dict
 from flexhdp.tuning.convergence import plot_convergence
 from flexhdp.tuning.evaluator import PENDING_FILE, Evaluator, make_training_evaluator
@@ -44,16 +44,17 @@ from flexhdp.tuning.optimiser import (
     propose_random,
 )
 from flexhdp.tuning.preflight import check_tuning
+from flexhdp.tuning.settings import TuningSettings
 from flexhdp.tuning.space import SearchSpace, Value
 
 __all__ = [
     "TRIAL_STREAM",
     "evaluation_seeds",
+    "history_settings",
     "propose",
     "tune",
     "tune_config",
     "tune_function",
-    "tuning_settings",
 ]
 
 #: spawn_key stream of the trial seeds (the optimiser uses stream 1).
@@ -268,30 +269,19 @@ def _json_numbers(value: Any) -> Any:
     return value
 
 
-def tuning_settings(
-    config: ExperimentConfig,
-    space: SearchSpace,
-    objective: ObjectiveSpec,
-    *,
-    trials: int,
-    seed: int,
-    initial: int,
-    use_start: bool,
-    xi: float,
-    warp: str = "none",
+def history_settings(
+    config: ExperimentConfig, space: SearchSpace, settings: TuningSettings
 ) -> dict[str, Any]:
-    """Validate the inputs of :func:`tune_config` and return the history's settings.
+    """The settings a tuning history records of a run of ``config`` over ``space``.
 
-    Everything the objective values depend on is in the settings (and so in the history's
+    Everything the objective values depend on is in them (and so in the history's
     fingerprint): the space, the evaluated configuration, the objective, the trial count, the
-    seed and the proposal settings. ``settings["start"]`` is the starting assignment or None.
+    seed and the proposal settings; not where the trials run, nor the budget, which a resumed
+    run may raise. ``["start"]`` is the starting assignment or None.
     """
-    check_int(trials, "trials", "tune_config", low=1)
-    check_int(initial, "initial", "tune_config", low=0)
-    check_int(seed, "seed", "tune_config", low=0)
-    check_choice(warp, "warp", "tune_config", WARPS)
+    check_instance(settings, "settings", "tune_config", TuningSettings)
     space.validate_for(config)
-    start = space.values_in(config) if use_start else None
+    start = space.values_in(config) if settings.use_start else None
     # The greedy evaluation changes no training return (flexhdp.greedy), and the tuner
     # measures it after every episode exactly when the objective reads it: the interval of
     # the configuration is not a setting.
@@ -304,38 +294,28 @@ def tuning_settings(
     for key, default in _LATER_AGENT_KEYS.items():
         if agent.get(key) == default:
             del agent[key]
-    settings = {
+    recorded = {
         "space": space.to_dict(),
         "config": _json_numbers(evaluated),
-        "objective": objective.to_dict(),
-        "trials": trials,
-        "seed": seed,
-        "initial": initial,
+        "objective": settings.objective.to_dict(),
+        "trials": settings.trials,
+        "seed": settings.seed,
+        "initial": settings.initial,
         "start": start,
-        "xi": xi,
+        "xi": settings.xi,
     }
     # Only a warp changes the proposals, so histories written before it existed still resume.
-    if warp != "none":
-        settings["warp"] = warp
-    return settings
+    if settings.warp != "none":
+        recorded["warp"] = settings.warp
+    return recorded
 
 
 def tune_config(
     config: ExperimentConfig,
     space: SearchSpace,
     out_dir: str | Path,
+    settings: TuningSettings | None = None,
     *,
-    objective: ObjectiveSpec | None = None,
-    evaluations: int = 30,
-    initial: int = 5,
-    trials: int = 4,
-    seed: int = 0,
-    use_start: bool = True,
-    xi: float = 0.01,
-    warp: str = "none",
-    n_jobs: int = -1,
-    backend: str = "loky",
-    scheduler: str | None = None,
     export_config: ExperimentConfig | None = None,
     log: Callable[[str], None] | None = None,
     trial_fn: Callable[..., Any] | None = None,
@@ -351,16 +331,9 @@ def tune_config(
     out_dir : str or Path
         Receives ``history.jsonl``, ``space.toml``, ``best.toml`` (after every evaluation),
         ``summary.md`` and ``convergence.png`` (at the end).
-    objective : ObjectiveSpec, optional
-        Default: median over trials of the mean return of the last 20 episodes.
-    evaluations, initial, seed, xi, warp
-        See :func:`tune`.
-    trials : int
-        Training trials per evaluation, on the seeds of :func:`evaluation_seeds`.
-    use_start : bool
-        Evaluate the configuration's own values first, when they lie inside the space.
-    n_jobs, backend, scheduler
-        Passed to :func:`flexhdp.experiment.parallel.map_trials`.
+    settings : TuningSettings, optional
+        The objective, budget, seed, proposal settings and execution (default:
+        ``TuningSettings()``).
     export_config : ExperimentConfig, optional
         Base of the exported ``best.toml`` (default ``config``); the CLI passes the preset
         without the tuning-only episode count, so the export is a full-length preset.
@@ -383,38 +356,24 @@ def tune_config(
     flexhdp.results.ResultsFileError
         If the history in ``out_dir`` is damaged.
     """
-    objective = objective if objective is not None else ObjectiveSpec()
-    settings = tuning_settings(
-        config,
-        space,
-        objective,
-        trials=trials,
-        seed=seed,
-        initial=initial,
-        use_start=use_start,
-        xi=xi,
-        warp=warp,
-    )
-    start = settings["start"]
+    run = TuningSettings() if settings is None else settings
+    recorded = history_settings(config, space, run)
+    objective = run.objective
     out = Path(out_dir)
     # Every check before the history's first line: a refused run leaves no trace.
-    check_tuning(config, space, objective, n_jobs=n_jobs, backend=backend, scheduler=scheduler)
-    history = TuningHistory(out / HISTORY_FILE, settings)
+    check_tuning(
+        config, space, objective, n_jobs=run.n_jobs, backend=run.backend, scheduler=run.scheduler
+    )
+    history = TuningHistory(out / HISTORY_FILE, recorded)
     write_space(space, out / SPACE_FILE)
-    # the greedy evaluation only where the objective reads it (see tuning_settings)
-    interval = 1 if objective.metric == "greedy" else 0
-    evaluated = dataclasses.replace(config, evaluation_interval=interval)
-    if objective.metric.startswith("held_out") and config.evaluation is None:
-        # the held-out objective flies the default held-out starts (docs/generalisation.md)
-        evaluated = dataclasses.replace(evaluated, evaluation=EvaluationConfig())
     evaluate = make_training_evaluator(
-        evaluated,
+        _evaluated(config, objective),
         space,
         objective,
-        evaluation_seeds(seed, trials),
-        n_jobs=n_jobs,
-        backend=backend,
-        scheduler=scheduler,
+        evaluation_seeds(run.seed, run.trials),
+        n_jobs=run.n_jobs,
+        backend=run.backend,
+        scheduler=run.scheduler,
         trial_fn=trial_fn,
         pending=(out / PENDING_FILE, history.fingerprint),
         log=log,
@@ -428,27 +387,38 @@ def tune_config(
         if best is not None and best.index == record.index:
             write_best_preset(base, space, best, out / BEST_PRESET_FILE)
         if log is not None:
-            log(_progress_line(record, best, len(hist), evaluations))
+            log(_progress_line(record, best, len(hist), run.evaluations))
 
     if log is not None and len(history):
-        log(f"resuming {out / HISTORY_FILE}: {len(history)} of {evaluations} evaluations done")
+        log(f"resuming {out / HISTORY_FILE}: {len(history)} of {run.evaluations} evaluations done")
     result = tune(
         evaluate,
         space,
         history,
-        evaluations=evaluations,
-        initial=initial,
-        seed=seed,
-        start=start,
-        xi=xi,
-        warp=warp,
+        evaluations=run.evaluations,
+        initial=run.initial,
+        seed=run.seed,
+        start=recorded["start"],
+        xi=run.xi,
+        warp=run.warp,
         on_evaluation=on_evaluation,
     )
     if result.best is not None:
         write_best_preset(base, space, result.best, out / BEST_PRESET_FILE)
     plot_convergence(out / HISTORY_FILE, out / CONVERGENCE_FILE)
-    write_summary(out / SUMMARY_FILE, result, space, objective, config, trials=trials)
+    write_summary(out / SUMMARY_FILE, result, space, objective, config, trials=run.trials)
     return TuningResult(result.records, result.best, result.new_evaluations, out)
+
+
+def _evaluated(config: ExperimentConfig, objective: ObjectiveSpec) -> ExperimentConfig:
+    """``config`` as the trials of a tuning run train it: the greedy evaluation only where the
+    objective reads it (see :func:`history_settings`), held-out starts where it flies them."""
+    interval = 1 if objective.metric == "greedy" else 0
+    evaluated = dataclasses.replace(config, evaluation_interval=interval)
+    if objective.metric.startswith("held_out") and config.evaluation is None:
+        # the held-out objective flies the default held-out starts (docs/generalisation.md)
+        evaluated = dataclasses.replace(evaluated, evaluation=EvaluationConfig())
+    return evaluated
 
 
 def _progress_line(
