@@ -117,38 +117,42 @@ def test_no_back_edges(graph: dict[str, set[str]]) -> None:
     assert sorted(bad) == []
 
 
-def test_no_circles(graph: dict[str, set[str]]) -> None:
-    # A module that imports its own package's __init__ closes a circle through the re-exports.
+def _components(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of the import graph (Tarjan's algorithm)."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
-    on_stack: set[str] = set()
-    circles: list[list[str]] = []
+    found: list[list[str]] = []
 
     def visit(v: str) -> None:
         index[v] = low[v] = len(index)
         stack.append(v)
-        on_stack.add(v)
         for w in graph[v]:
             if w not in index:
                 visit(w)
                 low[v] = min(low[v], low[w])
-            elif w in on_stack:
+            elif w in stack:
                 low[v] = min(low[v], index[w])
         if low[v] == index[v]:
-            component = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                component.append(w)
-                if w == v:
-                    break
-            if len(component) > 1:
-                circles.append(sorted(component))
+            found.append(_pop_component(stack, v))
 
     for v in graph:
         if v not in index:
             visit(v)
+    return found
+
+
+def _pop_component(stack: list[str], root: str) -> list[str]:
+    """The component ``root`` heads: the stack down to it, popped."""
+    at = len(stack) - 1 - stack[::-1].index(root)
+    component = sorted(stack[at:])
+    del stack[at:]
+    return component
+
+
+def test_no_circles(graph: dict[str, set[str]]) -> None:
+    # A module that imports its own package's __init__ closes a circle through the re-exports.
+    circles = [c for c in _components(graph) if len(c) > 1]
     assert circles == []
 
 

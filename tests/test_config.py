@@ -315,30 +315,44 @@ def _instances(cfg: ExperimentConfig) -> list[Any]:
     return [cfg, cfg.env, agent, *memories, cfg.curriculum, *phases, *changes]
 
 
+def _bad_int(check: Int) -> object:
+    return check.low - 1 if check.low is not None else check.high + 1  # type: ignore[operator]
+
+
+def _bad_real(check: Real) -> object:
+    if check.low is not None:
+        return check.low if not check.low_inclusive else check.low - 1.0
+    return check.high + 1.0 if check.high is not None else math.nan
+
+
+def _bad_table(check: Table) -> object:
+    if check.keys is not None:
+        return {"planner": 1}
+    if check.entry is None:
+        return "not a table"
+    return {"x": _bad_value(check.entry, None)}
+
+
+#: For each kind of declared range, a value of the field's type outside it.
+_BAD_VALUES: dict[type, Any] = {
+    Int: _bad_int,
+    Real: _bad_real,
+    Name: lambda check: "",
+    Choice: lambda check: "bogus",
+    Text: lambda check: 3,
+    Flag: lambda check: 3,
+    Interval: lambda check: (1.0, 0.0),
+    Instance: lambda check: "a table",
+    Table: _bad_table,
+    Items: lambda check: () if check.non_empty else (_bad_value(check.item, None),),
+}
+
+
 def _bad_value(check: Range, value: object) -> object:
     """A value of the field's type outside the declared range ``check``."""
-    if isinstance(check, Int):
-        return check.low - 1 if check.low is not None else check.high + 1  # type: ignore[operator]
-    if isinstance(check, Real):
-        if check.low is not None:
-            return check.low if not check.low_inclusive else check.low - 1.0
-        return check.high + 1.0 if check.high is not None else math.nan
-    if isinstance(check, Choice | Name):
-        return "" if isinstance(check, Name) else "bogus"
-    if isinstance(check, Text | Flag):
-        return 3
-    if isinstance(check, Interval):
-        return (1.0, 0.0)
-    if isinstance(check, Instance):
-        return "a table"
-    if isinstance(check, Table):
-        if check.keys is not None:
-            return {"planner": 1}
-        if check.entry is None:
-            return "not a table"
-        return {"x": _bad_value(check.entry, None)}
-    if isinstance(check, Items):
-        return () if check.non_empty else (_bad_value(check.item, None),)
+    for kind, bad in _BAD_VALUES.items():
+        if isinstance(check, kind):
+            return bad(check)
     raise AssertionError(f"no bad value for {check!r}: add one")
 
 

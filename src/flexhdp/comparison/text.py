@@ -53,6 +53,104 @@ def _reliable_rows(ac: AgentComparison, pct: str) -> list[list[str]]:
     return rows
 
 
+def _identity_line(ac: AgentComparison) -> str:
+    """Whether the agent's common trials are bit-identical."""
+    if ac.bit_identical:
+        ident = f"yes, all {ac.common_trials} trials (every return equal to the last bit)"
+    else:
+        n = ac.metrics["final"]
+        ident = f"no, {ac.identical_trials} of {ac.common_trials} common trials identical"
+        if not n.n_a == n.n_b == ac.common_trials:
+            ident += f" (A has {n.n_a} trials, B {n.n_b})"
+    return f"  bit-identical: {ident}"
+
+
+def _configuration_line(ac: AgentComparison) -> str:
+    """Whether the agent's two configurations differ, and in which keys (the first six)."""
+    if ac.config_differences is None:
+        return "  configuration: not compared (config.toml missing or unreadable)"
+    if not ac.config_differences:
+        return "  configuration: identical"
+    shown = ", ".join(ac.config_differences[:6])
+    more = len(ac.config_differences) - 6
+    return f"  configuration differs: {shown}" + (f" (+{more})" if more > 0 else "")
+
+
+def _test_rows(ac: AgentComparison, pct: str) -> list[list[str]]:
+    """The medians, their difference and the Holm-corrected test of each metric."""
+    rows = [
+        [
+            "metric",
+            "n A",
+            "n B",
+            f"median A [{pct}]",
+            f"median B [{pct}]",
+            f"A - B [{pct}]",
+            "P(A>B)",
+            "U",
+            "p",
+            "p (Holm)",
+            "verdict",
+        ]
+    ]
+    for m, s in ac.metrics.items():
+        rows.append(
+            [
+                m,
+                str(s.n_a),
+                str(s.n_b),
+                _band(s.median_a),
+                _band(s.median_b),
+                _band(s.difference),
+                f"{s.prob_a_greater:.2f}",
+                f"{s.statistic:g}",
+                _p(s.p_value),
+                _p(ac.adjusted_p[m]),
+                "differ" if ac.differ[m] else "agree",
+            ]
+        )
+    return rows
+
+
+def _agent_lines(ac: AgentComparison, pct: str) -> list[str]:
+    """One agent's section: its verdict, bit identity, configuration and both tables."""
+    return [
+        f"{ac.agent}: {ac.verdict.upper()}",
+        _identity_line(ac),
+        _configuration_line(ac),
+        *_table(_test_rows(ac, pct)),
+        *_table(_reliable_rows(ac, pct)),
+        "",
+    ]
+
+
+def _machine_lines(result: StudyComparison) -> list[str]:
+    """What the two manifests record of their machines, and where they differ."""
+    lines = []
+    if not any(result.provenance_recorded):
+        lines.append(
+            "machines: neither manifest records the CPU, BLAS or numpy/numba targets (written "
+            "by an older flexhdp, or missing)"
+        )
+    if result.provenance:
+        lines.append("recorded differences between the manifests (A | B):")
+        lines += [f"  {f}: {va} | {vb}" for f, va, vb in result.provenance]
+    else:
+        lines.append("recorded differences between the manifests: none")
+    return lines
+
+
+def _verdict_line(result: StudyComparison) -> str:
+    """The family-wise verdict over every agent compared."""
+    differ = [ac.agent for ac in result.agents if ac.verdict == "differ"]
+    if differ:
+        return f"verdict: DIFFER at family-wise level {result.alpha:g}: {', '.join(differ)}"
+    return (
+        f"verdict: AGREE at family-wise level {result.alpha:g} "
+        f"({len(result.agents)} agent(s) compared)"
+    )
+
+
 def format_comparison(result: StudyComparison) -> str:
     """The comparison as the text ``flexhdp compare`` prints."""
     pct = f"{result.confidence * 100:g} %"
@@ -66,82 +164,12 @@ def format_comparison(result: StudyComparison) -> str:
     )
     lines = [f"A: {result.dir_a}", f"B: {result.dir_b}", *textwrap.wrap(method, 96), ""]
     for ac in result.agents:
-        lines.append(f"{ac.agent}: {ac.verdict.upper()}")
-        n = ac.metrics["final"]
-        if ac.bit_identical:
-            ident = f"yes, all {ac.common_trials} trials (every return equal to the last bit)"
-        else:
-            ident = f"no, {ac.identical_trials} of {ac.common_trials} common trials identical"
-            if not n.n_a == n.n_b == ac.common_trials:
-                ident += f" (A has {n.n_a} trials, B {n.n_b})"
-        lines.append(f"  bit-identical: {ident}")
-        if ac.config_differences is None:
-            lines.append("  configuration: not compared (config.toml missing or unreadable)")
-        elif ac.config_differences:
-            shown = ", ".join(ac.config_differences[:6])
-            more = len(ac.config_differences) - 6
-            lines.append(f"  configuration differs: {shown}" + (f" (+{more})" if more > 0 else ""))
-        else:
-            lines.append("  configuration: identical")
-        rows = [
-            [
-                "metric",
-                "n A",
-                "n B",
-                f"median A [{pct}]",
-                f"median B [{pct}]",
-                f"A - B [{pct}]",
-                "P(A>B)",
-                "U",
-                "p",
-                "p (Holm)",
-                "verdict",
-            ]
-        ]
-        for m, s in ac.metrics.items():
-            rows.append(
-                [
-                    m,
-                    str(s.n_a),
-                    str(s.n_b),
-                    _band(s.median_a),
-                    _band(s.median_b),
-                    _band(s.difference),
-                    f"{s.prob_a_greater:.2f}",
-                    f"{s.statistic:g}",
-                    _p(s.p_value),
-                    _p(ac.adjusted_p[m]),
-                    "differ" if ac.differ[m] else "agree",
-                ]
-            )
-        lines += _table(rows)
-        lines += _table(_reliable_rows(ac, pct))
-        lines.append("")
+        lines += _agent_lines(ac, pct)
     tested = {m for ac in result.agents for m in ac.metrics}
     described = [f"{k} = {v} of each trial" for k, v in METRICS.items() if k in tested]
     lines.append("metrics: " + "; ".join(described))
     for side, names in (("A", result.only_a), ("B", result.only_b)):
         if names:
             lines.append(f"only in {side} (not compared): {', '.join(names)}")
-    lines.append("")
-    if not any(result.provenance_recorded):
-        lines.append(
-            "machines: neither manifest records the CPU, BLAS or numpy/numba targets (written "
-            "by an older flexhdp, or missing)"
-        )
-    if result.provenance:
-        lines.append("recorded differences between the manifests (A | B):")
-        for f, va, vb in result.provenance:
-            lines.append(f"  {f}: {va} | {vb}")
-    else:
-        lines.append("recorded differences between the manifests: none")
-    lines.append("")
-    differ = [ac.agent for ac in result.agents if ac.verdict == "differ"]
-    if differ:
-        lines.append(f"verdict: DIFFER at family-wise level {result.alpha:g}: {', '.join(differ)}")
-    else:
-        lines.append(
-            f"verdict: AGREE at family-wise level {result.alpha:g} "
-            f"({len(result.agents)} agent(s) compared)"
-        )
+    lines += ["", *_machine_lines(result), "", _verdict_line(result)]
     return "\n".join(lines)

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -159,6 +160,77 @@ def solve_ilqr(
     owner = "solve_ilqr"
     horizon = check_int(horizon, "horizon", owner, low=1)
     maxiter = check_int(maxiter, "maxiter", owner, low=1)
+    problem = _checked_problem(plant, s0, s_desired, Ws, Wa, action_low, action_high, periodic)
+    if not initial_guesses:
+        fail("initial_guesses", owner, "a non-empty mapping of name to (T, n_a) array", {})
+    t0 = time.perf_counter()
+    best: tuple[str, _Descent] | None = None
+    starts: dict[str, float] = {}
+    n_it = n_ev = 0
+    for name, guess in initial_guesses.items():
+        shape = (horizon, plant.n_actions)
+        guess_array = check_array(guess, f"initial_guesses[{name}]", owner, shape)
+        descent = _descend(problem, np.clip(guess_array, problem.low, problem.high), maxiter, rtol)
+        n_it += descent.n_iterations
+        n_ev += descent.n_evaluations
+        starts[name] = descent.value
+        if best is None or descent.value > best[1].value:
+            best = (name, descent)
+    assert best is not None
+    name, found = best
+    return OpenLoopSolution(
+        actions=found.actions,
+        states=found.states,
+        objective=found.value,
+        start=name,
+        starts=starts,
+        success=found.converged,
+        message=found.message,
+        n_iterations=n_it,
+        n_evaluations=n_ev,
+        wall_time=time.perf_counter() - t0,
+    )
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The checked problem: plant, start, reward weights (eq. 18), action box, wrapped states."""
+
+    plant: Plant
+    x0: NDArray[np.float64]
+    sd: NDArray[np.float64]
+    ws: NDArray[np.float64]
+    wa: NDArray[np.float64]
+    low: NDArray[np.float64]
+    high: NDArray[np.float64]
+    wrap: NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class _Descent:
+    """Where one start's iterations ended, and what they cost."""
+
+    value: float
+    actions: NDArray[np.float64]
+    states: NDArray[np.float64]
+    converged: bool
+    message: str
+    n_iterations: int
+    n_evaluations: int
+
+
+def _checked_problem(
+    plant: Plant,
+    s0: ArrayLike,
+    s_desired: ArrayLike,
+    Ws: ArrayLike,
+    Wa: ArrayLike,
+    action_low: ArrayLike,
+    action_high: ArrayLike,
+    periodic: Sequence[bool] | None,
+) -> _Problem:
+    """:func:`solve_ilqr`'s arrays, each checked against the plant's sizes."""
+    owner = "solve_ilqr"
     n_s, n_a = plant.n_states, plant.n_actions
     x0 = check_array(s0, "s0", owner, (n_s,))
     low = check_array(action_low, "action_low", owner, (n_a,))
@@ -173,59 +245,58 @@ def solve_ilqr(
     wrap = np.zeros(n_s, dtype=bool) if periodic is None else np.asarray(periodic, dtype=bool)
     if wrap.shape != (n_s,):
         fail("periodic", owner, f"a sequence of {n_s} bools", periodic)
-    if not initial_guesses:
-        fail("initial_guesses", owner, "a non-empty mapping of name to (T, n_a) array", {})
-    t0 = time.perf_counter()
-    best: tuple[float, str, NDArray[np.float64], NDArray[np.float64], bool, str] | None = None
-    starts: dict[str, float] = {}
+    return _Problem(plant, x0, sd, ws, wa, low, high, wrap)
+
+
+def _descend(
+    problem: _Problem, actions: NDArray[np.float64], maxiter: int, rtol: float
+) -> _Descent:
+    """iLQR from one start: backward pass, line search on the step, Levenberg-Marquardt
+    damping ``mu`` raised until a step improves (converged when none does at 1e6)."""
+    p = problem
+    states = p.plant.rollout(p.x0, actions)
+    value = _objective(states, actions, p.sd, p.ws, p.wa)
+    mu, converged, message = 1e-6, False, "iteration limit reached"
     n_it = n_ev = 0
-    for name, guess in initial_guesses.items():
-        actions = np.clip(
-            check_array(guess, f"initial_guesses[{name}]", owner, (horizon, n_a)), low, high
-        )
-        states = plant.rollout(x0, actions)
-        value = _objective(states, actions, sd, ws, wa)
-        mu, converged, message = 1e-6, False, "iteration limit reached"
-        for _ in range(maxiter):
-            n_it += 1
-            jac_s, jac_a = plant.linearize(states, actions)
-            ks, gains = _backward(states, actions, jac_s, jac_a, sd, ws, wa, low, high, mu)
-            improved = False
-            for alpha in 0.5 ** np.arange(12):
-                n_ev += 1
-                new_s, new_a = _forward(
-                    plant, x0, states, actions, ks, gains, alpha, low, high, wrap
-                )
-                new_value = _objective(new_s, new_a, sd, ws, wa)
-                if new_value > value:
-                    improved = True
-                    break
-            if not improved:
-                if mu >= 1e6:
-                    converged, message = True, "no improving step (local optimum)"
-                    break
-                mu *= 10.0
-                continue
-            gain_rel = (new_value - value) / max(1.0, abs(value))
-            states, actions, value = new_s, new_a, new_value
-            mu = max(mu / 10.0, 1e-9)
-            if gain_rel < rtol:
-                converged, message = True, "relative improvement below rtol"
+    for _ in range(maxiter):
+        n_it += 1
+        jac_s, jac_a = p.plant.linearize(states, actions)
+        ks, gains = _backward(states, actions, jac_s, jac_a, p.sd, p.ws, p.wa, p.low, p.high, mu)
+        step, tried = _line_search(p, states, actions, ks, gains, value)
+        n_ev += tried
+        if step is None:
+            if mu >= 1e6:
+                converged, message = True, "no improving step (local optimum)"
                 break
-        starts[name] = value
-        if best is None or value > best[0]:
-            best = (value, name, actions, states, converged, message)
-    assert best is not None
-    value, name, actions, states, converged, message = best
-    return OpenLoopSolution(
-        actions=actions,
-        states=states,
-        objective=value,
-        start=name,
-        starts=starts,
-        success=converged,
-        message=message,
-        n_iterations=n_it,
-        n_evaluations=n_ev,
-        wall_time=time.perf_counter() - t0,
-    )
+            mu *= 10.0
+            continue
+        new_s, new_a, new_value = step
+        gain_rel = (new_value - value) / max(1.0, abs(value))
+        states, actions, value = new_s, new_a, new_value
+        mu = max(mu / 10.0, 1e-9)
+        if gain_rel < rtol:
+            converged, message = True, "relative improvement below rtol"
+            break
+    return _Descent(value, actions, states, converged, message, n_it, n_ev)
+
+
+def _line_search(
+    p: _Problem,
+    states: NDArray[np.float64],
+    actions: NDArray[np.float64],
+    ks: NDArray[np.float64],
+    gains: NDArray[np.float64],
+    value: float,
+) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64], float] | None, int]:
+    """The first of the steps alpha = 1, 1/2, ..., 1/2**11 that improves the objective (None if
+    none does), and the rollouts tried."""
+    tried = 0
+    for alpha in 0.5 ** np.arange(12):
+        tried += 1
+        new_s, new_a = _forward(
+            p.plant, p.x0, states, actions, ks, gains, alpha, p.low, p.high, p.wrap
+        )
+        new_value = _objective(new_s, new_a, p.sd, p.ws, p.wa)
+        if new_value > value:
+            return (new_s, new_a, new_value), tried
+    return None, tried

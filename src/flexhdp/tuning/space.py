@@ -426,47 +426,19 @@ def _reject_unknown_fields(table: Mapping[str, Any], known: frozenset[str], wher
 
 
 def _parameter_from_dict(entry: object, *, where: str) -> Parameter:
+    """A ``[[parameter]]`` table of a space file: its keys and name, then a choice's settings
+    or a number's bounds."""
     if not isinstance(entry, Mapping):
         raise TypeError(f"The {where} must be a TOML table. Got {entry!r} instead.")
     _reject_unknown_fields(entry, _PARAMETER_FIELDS, f"The {where}")
-    if "key" in entry and "keys" in entry:
-        raise ValueError(f"The {where} must give either 'key' or 'keys', not both.")
-    if "key" in entry:
-        keys_raw: object = [entry["key"]]
-    elif "keys" in entry:
-        keys_raw = entry["keys"]
-    else:
-        raise ValueError(f"The {where} must give the configuration key(s) as 'key' or 'keys'.")
-    if isinstance(keys_raw, str):
-        keys_raw = [keys_raw]
-    if not isinstance(keys_raw, list):
-        raise TypeError(f"The 'keys' of the {where} must be a list of str. Got {keys_raw!r}.")
-    keys = tuple(keys_raw)
+    keys = _keys_from_dict(entry, where)
     name = entry.get("name")
     if name is None:
         if len(keys) != 1:
             raise ValueError(f"The {where} sets several keys and must therefore have a 'name'.")
         name = keys[0]
     if entry.get("type") == "choice":
-        for field in ("low", "high", "log"):
-            if field in entry:
-                raise ValueError(
-                    f"The {where} ({name!r}) is a 'choice' and takes 'choices', not {field!r}."
-                )
-        choices_raw = entry.get("choices")
-        if not isinstance(choices_raw, list):
-            raise ValueError(
-                f"The {where} ({name!r}) must give its settings as 'choices', a list of str. "
-                f"Got {choices_raw!r} instead."
-            )
-        return Parameter(
-            name=name,
-            keys=keys,
-            low=0,
-            high=max(len(choices_raw) - 1, 0),
-            type="choice",
-            choices=tuple(choices_raw),
-        )
+        return _choice_from_dict(entry, where, name, keys)
     if "choices" in entry:
         raise ValueError(f"The {where} ({name!r}) takes 'choices' only with type = 'choice'.")
     for field in ("low", "high"):
@@ -479,4 +451,46 @@ def _parameter_from_dict(entry: object, *, where: str) -> Parameter:
         high=entry["high"],
         type=entry.get("type", "float"),
         log=entry.get("log", False),
+    )
+
+
+def _keys_from_dict(entry: Mapping[str, Any], where: str) -> tuple[Any, ...]:
+    """The configuration keys a parameter sets: ``key`` (one) or ``keys`` (a list), not both."""
+    if "key" in entry and "keys" in entry:
+        raise ValueError(f"The {where} must give either 'key' or 'keys', not both.")
+    if "key" in entry:
+        keys_raw: object = [entry["key"]]
+    elif "keys" in entry:
+        keys_raw = entry["keys"]
+    else:
+        raise ValueError(f"The {where} must give the configuration key(s) as 'key' or 'keys'.")
+    if isinstance(keys_raw, str):
+        keys_raw = [keys_raw]
+    if not isinstance(keys_raw, list):
+        raise TypeError(f"The 'keys' of the {where} must be a list of str. Got {keys_raw!r}.")
+    return tuple(keys_raw)
+
+
+def _choice_from_dict(
+    entry: Mapping[str, Any], where: str, name: Any, keys: tuple[Any, ...]
+) -> Parameter:
+    """A ``type = "choice"`` parameter: its ``choices``, and no bounds or log scale."""
+    for field in ("low", "high", "log"):
+        if field in entry:
+            raise ValueError(
+                f"The {where} ({name!r}) is a 'choice' and takes 'choices', not {field!r}."
+            )
+    choices_raw = entry.get("choices")
+    if not isinstance(choices_raw, list):
+        raise ValueError(
+            f"The {where} ({name!r}) must give its settings as 'choices', a list of str. "
+            f"Got {choices_raw!r} instead."
+        )
+    return Parameter(
+        name=name,
+        keys=keys,
+        low=0,
+        high=max(len(choices_raw) - 1, 0),
+        type="choice",
+        choices=tuple(choices_raw),
     )
