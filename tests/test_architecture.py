@@ -22,6 +22,7 @@ LAYERS: dict[str, int] = {
     "flexhdp._types": 0,
     "flexhdp._validation": 0,
     "flexhdp.errors": 0,
+    "flexhdp.formats": 0,
     "flexhdp.argtypes": 0,
     "flexhdp.paper": 0,
     "flexhdp.provenance": 0,

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexhdp import results
+from flexhdp import formats, results
 from flexhdp.config import EvaluationConfig, apply_overrides, load_config
 from flexhdp.experiment import run_study
 from flexhdp.plotting import plot_study
@@ -92,3 +92,40 @@ def test_one_references_table_per_set_of_held_out_starts() -> None:
     text = "\n".join(gen.generalisation_section(summary))
     assert text.count("| PD law |") == 2
     assert text.count("-132.5") == 1 and text.count("-160.2") == 1
+
+
+def test_the_held_out_file_records_its_format_and_a_newer_one_is_refused(study: Path) -> None:
+    path = study / results.HELD_OUT
+    with np.load(path) as data:
+        assert int(data["format_version"]) == formats.HELD_OUT_FLIGHTS
+        arrays = {k: data[k] for k in data.files}
+    older = study / "older.npz"  # written before the version was recorded: version 1
+    np.savez(older, **{k: v for k, v in arrays.items() if k != "format_version"})
+    before = results.read_held_out(path)["paper-ffa"]
+    np.testing.assert_array_equal(results.read_held_out(older)["paper-ffa"].returns, before.returns)
+    newer = study / "newer.npz"
+    np.savez(newer, **{**arrays, "format_version": np.array(formats.HELD_OUT_FLIGHTS + 1)})
+    with pytest.raises(results.ResultsFileError, match=r"of format 2, newer than this flexhdp"):
+        results.read_held_out(newer)
+
+
+def test_a_references_cache_of_another_format_is_computed_again(study: Path, monkeypatch) -> None:
+    path = study / results.START_REFERENCES
+    gen.start_references_cached(study, optimal=False)
+    kept = path.read_text()
+    cache = json.loads(kept)
+    assert cache["format_version"] == formats.START_REFERENCES
+    computed = []
+    real = gen.start_references
+    monkeypatch.setattr(
+        gen, "start_references", lambda *a, **k: computed.append(1) or real(*a, **k)
+    )
+    gen.start_references_cached(study, optimal=False)
+    assert computed == []  # this format's cache is used as it is
+    path.write_text(json.dumps({**cache, "format_version": formats.START_REFERENCES + 1}))
+    try:
+        refs = gen.start_references_cached(study, optimal=False)
+        assert computed == [1] and set(refs) == {"paper-ffa"}
+        assert json.loads(path.read_text())["format_version"] == formats.START_REFERENCES
+    finally:
+        path.write_text(kept)

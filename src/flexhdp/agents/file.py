@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from flexhdp import formats
 from flexhdp._version import __version__
 from flexhdp.results.files import ResultsFileError, atomic_write
 
@@ -35,7 +36,7 @@ __all__ = ["FORMAT", "FORMAT_VERSION", "AgentFileError", "read_agent_file", "wri
 #: The ``format`` entry of every saved agent's header.
 FORMAT = "flexhdp-agent"
 #: The layout this version writes and reads.
-FORMAT_VERSION = 1
+FORMAT_VERSION = formats.SAVED_AGENT
 _HEADER = "header"
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from flexhdp import provenance
+from flexhdp import formats, provenance
 from flexhdp import results as _results
 from flexhdp.experiment.directory import (
     agent_trials,
@@ -209,7 +209,7 @@ def assemble_study(
     # Each session keeps its own, so a study resumed elsewhere records both machines.
     machine = provenance.collect()
     manifest = {
-        "format_version": 1,
+        "format_version": formats.MANIFEST,
         "study": {
             "agents": agents,
             "trials": int(study["study"]["trials"]),
@@ -241,7 +241,10 @@ def assemble_study(
             {
                 "agent": f.agent,
                 "trial": f.trial,
-                "seed": {"entropy": f.seed_entropy, "spawn_key": list(f.spawn_key)},
+                "seed": {
+                    "entropy": f.identity.seed_entropy,
+                    "spawn_key": list(f.identity.spawn_key),
+                },
                 "error_type": f.error_type,
                 "message": f.message,
             }

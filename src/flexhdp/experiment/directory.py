@@ -25,6 +25,7 @@ from typing import Any
 
 import tomli_w
 
+from flexhdp import formats
 from flexhdp import results as _results
 from flexhdp.config import ExperimentConfig, config_to_dict
 from flexhdp.seeds import SEED_SCHEME
@@ -83,7 +84,7 @@ def study_dict(
         agents[name] = d
     study = {
         "study": {
-            "format_version": 1,
+            "format_version": formats.STUDY_CONFIG,
             "agents": list(configs),
             "trials": max(per_agent.values()),
             "root_seed": root_seed,

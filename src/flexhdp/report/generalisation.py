@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from flexhdp import formats
 from flexhdp.config import config_from_dict
 from flexhdp.held_out import held_out_starts
 from flexhdp.reference import StartReferences, start_references
@@ -58,6 +59,10 @@ def _key(cfg: Mapping[str, Any]) -> str:
     )
 
 
+#: The cache's entry that holds its format's version (beside the entries keyed by task).
+_VERSION_KEY = "format_version"
+
+
 def start_references_cached(
     results_dir: str | os.PathLike[str], *, optimal: bool = True
 ) -> dict[str, StartReferences]:
@@ -72,8 +77,11 @@ def start_references_cached(
     study = read_study_config(root / CONFIG)
     path = root / START_REFERENCES
     cached: dict[str, Any] = read_json(path) if path.is_file() else {}
+    # a cache without a version is version 1; one of another version is computed again
+    changed = cached.pop(_VERSION_KEY, formats.START_REFERENCES) != formats.START_REFERENCES
+    if changed:
+        cached = {}
     out: dict[str, StartReferences] = {}
-    changed = False
     for agent, cfg in study["agents"].items():
         if "evaluation" not in cfg:
             continue
@@ -86,7 +94,7 @@ def start_references_cached(
             changed = True
         out[agent] = StartReferences.from_dict(cached[key])
     if changed:
-        write_json(path, cached)
+        write_json(path, {_VERSION_KEY: formats.START_REFERENCES, **cached})
     return out
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flexhdp import formats
 from flexhdp.results.files import ResultsFileError, atomic_write, reader
 from flexhdp.results.trials import TrialRecord
 
@@ -80,6 +81,7 @@ def write_held_out(path: str | os.PathLike[str], records: Iterable[TrialRecord])
             "state_names": list(chosen.result.state_names),
         }
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    arrays["format_version"] = np.array(formats.HELD_OUT_FLIGHTS)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
     with atomic_write(path, "wb") as fh:
@@ -99,6 +101,13 @@ def read_held_out(path: str | os.PathLike[str]) -> dict[str, HeldOutResults]:
     with np.load(path, allow_pickle=False) as data:
         if "meta" not in data.files:
             raise ResultsFileError(f"'{path}' is not a held-out flights file (no metadata).")
+        # absent from the files written before the version was recorded: version 1
+        version = int(data["format_version"]) if "format_version" in data.files else 1
+        if version > formats.HELD_OUT_FLIGHTS:
+            raise ResultsFileError(
+                f"'{path}' is a held-out flights file of format {version}, newer than this "
+                f"flexhdp reads ({formats.HELD_OUT_FLIGHTS})."
+            )
         meta = json.loads(str(data["meta"]))
         out = {}
         for agent, m in meta.items():

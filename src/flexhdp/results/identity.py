@@ -18,11 +18,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from flexhdp import formats
+
 __all__ = ["TRIAL_FORMAT_VERSION", "TrialIdentity"]
 
-#: Version of the trial files written now. 1: no identity beyond agent, trial and seed;
-#: 2: the episodes and the agent's configuration fingerprint too.
-TRIAL_FORMAT_VERSION = 2
+#: Version of the trial files written now (:data:`flexhdp.formats.TRIAL_FILE`).
+TRIAL_FORMAT_VERSION = formats.TRIAL_FILE
 
 
 @dataclass(frozen=True)

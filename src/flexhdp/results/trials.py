@@ -200,7 +200,11 @@ def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
             # absent: a learner without a curriculum
             phase=data["phase"] if "phase" in data.files else None,
             # absent from the files of studies that measured no greedy return
-            greedy_returns=data["greedy_returns"] if "greedy_returns" in data.files else None,
+            greedy_returns=(
+                data["greedy_returns"]
+                if "greedy_returns" in data.files
+                else np.full(data["returns"].shape, np.nan)
+            ),
             trajectories=dict(sorted(trajectories.items())),
             state_names=tuple(meta["state_names"]),
             action_names=tuple(meta["action_names"]),

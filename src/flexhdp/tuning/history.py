@@ -32,12 +32,13 @@ from typing import Any
 
 import numpy as np
 
+from flexhdp import formats
 from flexhdp.results import ResultsFileError, atomic_write_text
 from flexhdp.tuning.space import Value
 
 __all__ = ["EvaluationRecord", "TuningHistory", "TuningResult", "fingerprint"]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = formats.TUNING_HISTORY
 SOURCES = ("start", "random", "expected-improvement")
 
 

@@ -13,33 +13,26 @@ Output of that command: learning_on.txt beside this file.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import sys
 import zlib
 
 import numpy as np
 
 from flexhdp.config import load_config
-from flexhdp.training import _build, _child, make_env, train  # run_trial's own seed scheme
+from flexhdp.training import train
+from flexhdp.trial_state import next_episodes, start_trial  # run_trial's own seed scheme
 
 cfg = load_config(sys.argv[1] if len(sys.argv) > 1 else "paper-ffa")
 n_trials = int(sys.argv[2]) if len(sys.argv) > 2 else 12
 rows = []
 for t in range(n_trials):
     seed = np.random.SeedSequence(7001, spawn_key=(zlib.crc32(cfg.name.encode()), t))
-    env, eval_env = make_env(cfg), make_env(cfg)
-    eval_seed = int(_child(seed, 3).generate_state(1)[0])
-    _, curriculum, agent = _build(cfg, env, np.random.default_rng(_child(seed, 0)))
-    result = train(
-        agent,
-        env,
-        curriculum,
-        cfg.episodes,
-        np.random.default_rng(_child(seed, 1)),
-        env_seed=int(_child(seed, 2).generate_state(1)[0]),
-        evaluation_env=eval_env,
-        evaluation_interval=cfg.episodes,
-        evaluation_seed=eval_seed,
-    )
+    # the greedy evaluation after the last episode only
+    state = start_trial(dataclasses.replace(cfg, evaluation_interval=cfg.episodes), seed)
+    with next_episodes(state) as arguments:
+        result = train(**arguments)
+    agent, eval_env, eval_seed = state.agent, state.evaluation_env, state.evaluation_seed
     learner = copy.deepcopy(agent)
     learner.exploration_interval = 10**9  # never perturbed
     learner.start_episode()
