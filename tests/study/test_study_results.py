@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from study_helpers import assert_same_records
@@ -110,6 +112,29 @@ def test_trial_files_without_greedy_returns_read_as_nan(tmp_path):
         back.result.greedy_returns.shape == rec.result.returns.shape
         and np.isnan(back.result.greedy_returns).all()
     )
+
+
+def test_a_learner_without_memories_or_phases_records_none(tmp_path):
+    """A baseline's result has no phase and no memory sizes: its file and its curves rows hold
+    none (no placeholder), and read back as such beside a trial that has both."""
+    rec = _record()
+    bare = TrialResult(
+        returns=rec.result.returns, steps=rec.result.steps, wall_time=rec.result.wall_time
+    )
+    assert bare.phase is None and bare.memory_sizes == {}
+    other = TrialRecord(dataclasses.replace(rec.identity, agent="b"), bare, 0.02)
+    path = tmp_path / "t.npz"
+    results.write_trial(path, other)
+    with np.load(path) as data:
+        assert "phase" not in data.files and not any(k.startswith("memory_") for k in data.files)
+    back = results.read_trial(path)
+    assert back.result.phase is None and back.result.memory_sizes == {}
+    np.testing.assert_array_equal(back.result.returns, rec.result.returns)
+    results.write_curves(tmp_path / "curves.csv", [rec, other])
+    curves = results.read_curves(tmp_path / "curves.csv")
+    np.testing.assert_array_equal(curves.matrix("a", "phase")[0], rec.result.phase)
+    assert np.all(curves.matrix("b", "phase") == -1)  # an empty cell: no phase
+    assert np.all(curves.matrix("b", "actor_size") == -1)
 
 
 def test_read_curves_rejects_other_csv(tmp_path):
