@@ -26,8 +26,7 @@ from flexhdp.held_out.log import HeldOutLog
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
-from flexhdp.results.trial_result import TrialResult
-from flexhdp.results.trials import HELD_OUT_CURVES
+from flexhdp.results.trial_result import HELD_OUT_CURVES, TrialResult
 from flexhdp.trial_state import check_mlac_config, next_episodes, start_trial
 
 __all__ = ["run_trial", "train"]

@@ -42,16 +42,12 @@ __all__ = [
     "write_trial",
 ]
 
-#: The final held-out flights' arrays as stored (:data:`~flexhdp.results.trial_result.
-#: HELD_OUT_FINAL`), with their dtypes on disk.
-_HELD_OUT_FINAL = {
-    "held_out_starts": np.float64,
-    "held_out_returns": np.float64,
-    "held_out_crashes": np.bool_,
-    # the figures' flights: float32 halves a study's trial files and draws the same
-    "held_out_flights": np.float32,
-}
-assert tuple(_HELD_OUT_FINAL) == HELD_OUT_FINAL
+#: The dtypes on disk of the final held-out flights' arrays (:data:`~flexhdp.results.
+#: trial_result.HELD_OUT_FINAL`: starts, returns, crashes, flights); the figures' flights as
+#: float32, which halves a study's trial files and draws the same.
+_HELD_OUT_FINAL = dict(
+    zip(HELD_OUT_FINAL, (np.float64, np.float64, np.bool_, np.float32), strict=True)
+)
 
 
 @dataclass(frozen=True, eq=False)
