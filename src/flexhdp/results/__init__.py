@@ -29,8 +29,10 @@ Every file is written to a temporary file in the same directory and moved into p
 the complete new one, never a partial file.
 
 The modules: :mod:`~flexhdp.results.layout` (the names above), :mod:`~flexhdp.results.files`
-(atomic writing, JSON, the errors of a damaged file), :mod:`~flexhdp.results.trials` (one file
-per trial) with :mod:`~flexhdp.results.identity` (the study trial a file was made for),
+(atomic writing, JSON, the errors of a damaged file), :mod:`~flexhdp.results.trial_result`
+(``TrialResult``, what every learner's trial returns), :mod:`~flexhdp.results.trials` (one file
+per trial: ``TrialRecord``, a result with its identity) with :mod:`~flexhdp.results.identity`
+(the study trial a file was made for; the files' versions are :mod:`flexhdp.formats`),
 :mod:`~flexhdp.results.lock` (one writer per directory), :mod:`~flexhdp.results.curves`,
 :mod:`~flexhdp.results.flights` (flight statistics and trajectories),
 :mod:`~flexhdp.results.held_out` (the flights from the held-out starts) and
