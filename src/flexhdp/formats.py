@@ -36,7 +36,7 @@ MANIFEST = 1
 HELD_OUT_FLIGHTS = 1
 
 #: ``start_references.json``, the cached reference returns from the held-out starts
-#: (:mod:`flexhdp.report.generalisation`); a cache without a version is version 1, one of
+#: (:mod:`flexhdp.results.study_files`); a cache without a version is version 1, one of
 #: another version is computed again.
 START_REFERENCES = 1
 

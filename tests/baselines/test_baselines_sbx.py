@@ -221,13 +221,13 @@ def test_a_trial_records_every_episode_and_repeats_exactly(name: str) -> None:
     cfg = tiny(name)
     a = run_baseline_trial(cfg, np.random.SeedSequence(5))
     b = run_baseline_trial(cfg, np.random.SeedSequence(5))
-    assert a.result.returns.shape == (3,) and np.all(a.result.steps == 30)
-    assert np.isfinite(a.result.greedy_returns[-1])
-    assert set(a.result.trajectories) == {1, 3}
+    assert a.returns.shape == (3,) and np.all(a.steps == 30)
+    assert np.isfinite(a.greedy_returns[-1])
+    assert set(a.trajectories) == {1, 3}
     for field in ("returns", "greedy_returns", "steps"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
     c = run_baseline_trial(cfg, np.random.SeedSequence(6))
-    assert not np.array_equal(a.result.returns, c.returns)  # the seed reaches the learner
+    assert not np.array_equal(a.returns, c.returns)  # the seed reaches the learner
 
 
 @pytest.mark.slow
@@ -268,8 +268,8 @@ def test_held_out_starts_are_flown() -> None:
         ],
     )
     r = run_baseline_trial(cfg, np.random.SeedSequence(1))
-    assert r.result.held_out_returns.shape == (3,)
-    assert np.all(np.isfinite(r.result.held_out_mean))
+    assert r.held_out_returns.shape == (3,)
+    assert np.all(np.isfinite(r.held_out_mean))
 
 
 #: SBX's defaults of the keys the TQC space searches and the preset leaves unset.

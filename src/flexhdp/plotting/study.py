@@ -42,7 +42,7 @@ from flexhdp.results import (
     read_curves,
     read_decisions,
     read_held_out,
-    read_json,
+    read_start_references,
     read_study_config,
     read_trajectories,
 )
@@ -130,7 +130,7 @@ def _held_out_figures(root: Path, out: Path, formats: Sequence[str]) -> list[Pat
 
     held = read_held_out(root / HELD_OUT)
     study = read_study_config(root / CONFIG)
-    cached = read_json(root / START_REFERENCES) if (root / START_REFERENCES).is_file() else {}
+    cached = read_start_references(root / START_REFERENCES)
     distributions, references, dts = {}, {}, {}
     for agent in held:
         cfg = config_from_dict(study["agents"][agent])

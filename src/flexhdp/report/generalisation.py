@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 
-from flexhdp import formats
 from flexhdp.config import config_from_dict
 from flexhdp.held_out import held_out_starts
 from flexhdp.reference import StartReferences, start_references
@@ -42,9 +41,9 @@ from flexhdp.results import (
     FIGURES_DIR,
     START_REFERENCES,
     read_curves,
-    read_json,
+    read_start_references,
     read_study_config,
-    write_json,
+    write_start_references,
 )
 
 __all__ = ["generalisation_section", "generalisation_summary", "start_references_cached"]
@@ -57,10 +56,6 @@ def _key(cfg: Mapping[str, Any]) -> str:
         {"id": env["id"], "kwargs": env.get("kwargs", {}), "evaluation": cfg["evaluation"]},
         sort_keys=True,
     )
-
-
-#: The cache's entry that holds its format's version (beside the entries keyed by task).
-_VERSION_KEY = "format_version"
 
 
 def start_references_cached(
@@ -76,11 +71,9 @@ def start_references_cached(
     root = Path(results_dir)
     study = read_study_config(root / CONFIG)
     path = root / START_REFERENCES
-    cached: dict[str, Any] = read_json(path) if path.is_file() else {}
-    # a cache without a version is version 1; one of another version is computed again
-    changed = cached.pop(_VERSION_KEY, formats.START_REFERENCES) != formats.START_REFERENCES
-    if changed:
-        cached = {}
+    # a cache of another format version reads as none, and is written again in this one
+    cached = read_start_references(path)
+    changed = False
     out: dict[str, StartReferences] = {}
     for agent, cfg in study["agents"].items():
         if "evaluation" not in cfg:
@@ -94,7 +87,7 @@ def start_references_cached(
             changed = True
         out[agent] = StartReferences.from_dict(cached[key])
     if changed:
-        write_json(path, {_VERSION_KEY: formats.START_REFERENCES, **cached})
+        write_start_references(path, cached)
     return out
 
 

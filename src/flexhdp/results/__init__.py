@@ -92,8 +92,10 @@ from flexhdp.results.lock import (
 )
 from flexhdp.results.study_files import (
     read_bounds,
+    read_start_references,
     read_study_config,
     write_bounds,
+    write_start_references,
     write_study_config,
 )
 from flexhdp.results.trial_result import TrialResult
@@ -152,6 +154,7 @@ __all__ = [
     "read_flight_stats",
     "read_held_out",
     "read_json",
+    "read_start_references",
     "read_study_config",
     "read_trajectories",
     "read_trial",
@@ -165,6 +168,7 @@ __all__ = [
     "write_flight_stats",
     "write_held_out",
     "write_json",
+    "write_start_references",
     "write_study_config",
     "write_trajectories",
     "write_trial",
