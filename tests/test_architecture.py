@@ -22,6 +22,7 @@ LAYERS: dict[str, int] = {
     "flexhdp._types": 0,
     "flexhdp._validation": 0,
     "flexhdp.errors": 0,
+    "flexhdp.formats": 0,
     "flexhdp.argtypes": 0,
     "flexhdp.paper": 0,
     "flexhdp.provenance": 0,
@@ -29,11 +30,13 @@ LAYERS: dict[str, int] = {
     "flexhdp.envs": 1,
     "flexhdp.llr": 1,
     "flexhdp.results": 1,
+    "flexhdp.seeds": 1,
     "flexhdp.mlac": 2,
     "flexhdp.reference": 2,
     "flexhdp.greedy": 2,
     "flexhdp.held_out": 2,
-    "flexhdp.training": 3,
+    "flexhdp.trial_state": 3,
+    "flexhdp.training": 4,
     "flexhdp.baselines": 4,
     "flexhdp.experiment": 5,
     "flexhdp.agents": 6,
@@ -115,38 +118,42 @@ def test_no_back_edges(graph: dict[str, set[str]]) -> None:
     assert sorted(bad) == []
 
 
-def test_no_circles(graph: dict[str, set[str]]) -> None:
-    # A module that imports its own package's __init__ closes a circle through the re-exports.
+def _components(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of the import graph (Tarjan's algorithm)."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
-    on_stack: set[str] = set()
-    circles: list[list[str]] = []
+    found: list[list[str]] = []
 
     def visit(v: str) -> None:
         index[v] = low[v] = len(index)
         stack.append(v)
-        on_stack.add(v)
         for w in graph[v]:
             if w not in index:
                 visit(w)
                 low[v] = min(low[v], low[w])
-            elif w in on_stack:
+            elif w in stack:
                 low[v] = min(low[v], index[w])
         if low[v] == index[v]:
-            component = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                component.append(w)
-                if w == v:
-                    break
-            if len(component) > 1:
-                circles.append(sorted(component))
+            found.append(_pop_component(stack, v))
 
     for v in graph:
         if v not in index:
             visit(v)
+    return found
+
+
+def _pop_component(stack: list[str], root: str) -> list[str]:
+    """The component ``root`` heads: the stack down to it, popped."""
+    at = len(stack) - 1 - stack[::-1].index(root)
+    component = sorted(stack[at:])
+    del stack[at:]
+    return component
+
+
+def test_no_circles(graph: dict[str, set[str]]) -> None:
+    # A module that imports its own package's __init__ closes a circle through the re-exports.
+    circles = [c for c in _components(graph) if len(c) > 1]
     assert circles == []
 
 

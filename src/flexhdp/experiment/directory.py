@@ -25,9 +25,10 @@ from typing import Any
 
 import tomli_w
 
+from flexhdp import formats
 from flexhdp import results as _results
 from flexhdp.config import ExperimentConfig, config_to_dict
-from flexhdp.experiment.seeds import SEED_SCHEME
+from flexhdp.seeds import SEED_SCHEME
 
 __all__ = [
     "LegacyTrialFileWarning",
@@ -83,7 +84,7 @@ def study_dict(
         agents[name] = d
     study = {
         "study": {
-            "format_version": 1,
+            "format_version": formats.STUDY_CONFIG,
             "agents": list(configs),
             "trials": max(per_agent.values()),
             "root_seed": root_seed,
@@ -175,8 +176,10 @@ def identity_differences(
 ) -> list[str]:
     """How a trial file's record differs from the identity the study expects (empty: none)."""
     found = record.identity.differences(expected)
-    if isinstance(record, _results.TrialRecord) and record.n_episodes != expected.episodes:
-        found.append(f"{record.n_episodes} episodes of results, {expected.episodes} in the study")
+    if isinstance(record, _results.TrialRecord) and record.result.n_episodes != expected.episodes:
+        found.append(
+            f"{record.result.n_episodes} episodes of results, {expected.episodes} in the study"
+        )
     return list(dict.fromkeys(found))
 
 

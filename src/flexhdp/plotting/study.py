@@ -42,7 +42,7 @@ from flexhdp.results import (
     read_curves,
     read_decisions,
     read_held_out,
-    read_json,
+    read_start_references,
     read_study_config,
     read_trajectories,
 )
@@ -125,16 +125,16 @@ def _held_out_figures(root: Path, out: Path, formats: Sequence[str]) -> list[Pat
     if not (root / HELD_OUT).is_file():
         return []
     from flexhdp.config import config_from_dict
-    from flexhdp.envs import make
+    from flexhdp.envs import make_from_config
     from flexhdp.held_out import start_distribution
 
     held = read_held_out(root / HELD_OUT)
     study = read_study_config(root / CONFIG)
-    cached = read_json(root / START_REFERENCES) if (root / START_REFERENCES).is_file() else {}
+    cached = read_start_references(root / START_REFERENCES)
     distributions, references, dts = {}, {}, {}
     for agent in held:
         cfg = config_from_dict(study["agents"][agent])
-        env = make(cfg.env.id, param="env.id", **cfg.env.kwargs)
+        env = make_from_config(cfg.env)
         try:
             assert cfg.evaluation is not None  # the agent flew held-out starts
             dist = start_distribution(env, cfg.evaluation)

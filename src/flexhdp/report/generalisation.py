@@ -41,9 +41,9 @@ from flexhdp.results import (
     FIGURES_DIR,
     START_REFERENCES,
     read_curves,
-    read_json,
+    read_start_references,
     read_study_config,
-    write_json,
+    write_start_references,
 )
 
 __all__ = ["generalisation_section", "generalisation_summary", "start_references_cached"]
@@ -85,9 +85,10 @@ def start_references_cached(
     root = Path(results_dir)
     study = read_study_config(root / CONFIG)
     path = root / START_REFERENCES
-    cached: dict[str, Any] = read_json(path) if path.is_file() else {}
-    out: dict[str, StartReferences] = {}
+    # a cache of another format version reads as none, and is written again in this one
+    cached = read_start_references(path)
     changed = False
+    out: dict[str, StartReferences] = {}
     for agent, cfg in study["agents"].items():
         if "evaluation" not in cfg:
             continue
@@ -100,7 +101,7 @@ def start_references_cached(
             changed = True
         out[agent] = StartReferences.from_dict(cached[key])
     if changed:
-        write_json(path, cached)
+        write_start_references(path, cached)
     return out
 
 

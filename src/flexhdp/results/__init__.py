@@ -29,8 +29,10 @@ Every file is written to a temporary file in the same directory and moved into p
 the complete new one, never a partial file.
 
 The modules: :mod:`~flexhdp.results.layout` (the names above), :mod:`~flexhdp.results.files`
-(atomic writing, JSON, the errors of a damaged file), :mod:`~flexhdp.results.trials` (one file
-per trial) with :mod:`~flexhdp.results.identity` (the study trial a file was made for),
+(atomic writing, JSON, the errors of a damaged file), :mod:`~flexhdp.results.trial_result`
+(``TrialResult``, what every learner's trial returns), :mod:`~flexhdp.results.trials` (one file
+per trial: ``TrialRecord``, a result with its identity) with :mod:`~flexhdp.results.identity`
+(the study trial a file was made for; the files' versions are :mod:`flexhdp.formats`),
 :mod:`~flexhdp.results.lock` (one writer per directory), :mod:`~flexhdp.results.curves`,
 :mod:`~flexhdp.results.flights` (flight statistics and trajectories),
 :mod:`~flexhdp.results.held_out` (the flights from the held-out starts) and
@@ -90,10 +92,13 @@ from flexhdp.results.lock import (
 )
 from flexhdp.results.study_files import (
     read_bounds,
+    read_start_references,
     read_study_config,
     write_bounds,
+    write_start_references,
     write_study_config,
 )
+from flexhdp.results.trial_result import TrialResult
 from flexhdp.results.trials import (
     FailureRecord,
     TrialRecord,
@@ -133,6 +138,7 @@ __all__ = [
     "StaleLockWarning",
     "TrialIdentity",
     "TrialRecord",
+    "TrialResult",
     "active_at",
     "active_label",
     "active_names",
@@ -148,6 +154,7 @@ __all__ = [
     "read_flight_stats",
     "read_held_out",
     "read_json",
+    "read_start_references",
     "read_study_config",
     "read_trajectories",
     "read_trial",
@@ -161,6 +168,7 @@ __all__ = [
     "write_flight_stats",
     "write_held_out",
     "write_json",
+    "write_start_references",
     "write_study_config",
     "write_trajectories",
     "write_trial",
