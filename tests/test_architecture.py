@@ -15,7 +15,9 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: Each top-level part of the package and its layer. A module may import from a lower layer and
-#: from its own part, never from a higher layer or a part beside it on the same layer.
+#: from its own part, never from a higher layer or a part beside it on the same layer. results/
+#: sits above mlac/: it stores what the agent's part decides (``mlac.decision.Decision``), and the
+#: agent's part never imports it.
 LAYERS: dict[str, int] = {
     "flexhdp._version": 0,
     "flexhdp._lazy": 0,
@@ -28,23 +30,23 @@ LAYERS: dict[str, int] = {
     "flexhdp.config": 1,
     "flexhdp.envs": 1,
     "flexhdp.llr": 1,
-    "flexhdp.results": 1,
     "flexhdp.mlac": 2,
     "flexhdp.reference": 2,
     "flexhdp.greedy": 2,
     "flexhdp.held_out": 2,
-    "flexhdp.training": 3,
-    "flexhdp.baselines": 4,
-    "flexhdp.experiment": 5,
-    "flexhdp.agents": 6,
-    "flexhdp.plotting": 6,
-    "flexhdp.comparison": 6,
-    "flexhdp.report": 7,
-    "flexhdp.tuning": 8,
-    "flexhdp.flying": 8,
-    "flexhdp.cli": 9,
-    "flexhdp.__main__": 10,
-    "flexhdp": 11,
+    "flexhdp.results": 3,
+    "flexhdp.training": 4,
+    "flexhdp.baselines": 5,
+    "flexhdp.experiment": 6,
+    "flexhdp.agents": 7,
+    "flexhdp.plotting": 7,
+    "flexhdp.comparison": 7,
+    "flexhdp.report": 8,
+    "flexhdp.tuning": 9,
+    "flexhdp.flying": 9,
+    "flexhdp.cli": 10,
+    "flexhdp.__main__": 11,
+    "flexhdp": 12,
 }
 
 #: Source files allowed past MAX_LINES, each one concept that reads better whole.

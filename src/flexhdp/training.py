@@ -29,6 +29,9 @@ from flexhdp.held_out.starts import held_out_starts
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.auto_curriculum import AutoCurriculum
 from flexhdp.mlac.curriculum import Curriculum
+from flexhdp.mlac.curriculum_protocol import CurriculumProtocol
+from flexhdp.mlac.decision import Decision
+from flexhdp.mlac.episode import Episode, run_episode
 from flexhdp.mlac.task import TaskSpec
 from flexhdp.results.trial_result import TrialResult
 from flexhdp.results.trials import HELD_OUT_CURVES
@@ -50,7 +53,7 @@ __all__ = [
 def train(
     agent: MLACAgent,
     env: gym.Env[Any, Any],
-    curriculum: Curriculum | AutoCurriculum,
+    curriculum: CurriculumProtocol,
     episodes: int,
     rng: np.random.Generator,
     *,
@@ -72,10 +75,10 @@ def train(
         The agent, built over the curriculum's initial variables.
     env : gymnasium.Env
         The environment (Box spaces); must be the one ``agent.task`` describes.
-    curriculum : Curriculum or AutoCurriculum
-        Phases of the variable set, or the automatic curriculum (which may go on with a copy
-        of ``agent``: the agent passed in is then not the one trained last), built for a task
-        with the variables of ``agent.task``.
+    curriculum : CurriculumProtocol
+        Phases of the variable set (:class:`~flexhdp.mlac.curriculum.Curriculum`), or the
+        automatic curriculum (which may go on with a copy of ``agent``: the agent passed in is
+        then not the one trained last), built for a task with the variables of ``agent.task``.
     episodes : int
         Number of episodes (>= 1).
     rng : numpy.random.Generator
@@ -108,116 +111,106 @@ def train(
     last = _check_train(agent, curriculum, episodes, first_episode, last_episode, evaluation_env)
     check_int(evaluation_interval, "evaluation_interval", "train", low=0)
     record = {int(e) for e in record_episodes}
-    evaluate = (
-        evaluation_episodes(episodes, evaluation_interval) if evaluation_env is not None else ()
+    measure = _Measurements(
+        evaluation_env, evaluation_interval, evaluation_seed, held_out, episodes
     )
-    terminal_step = agent.task.transition is not None
-    n = last - first_episode + 1
-    returns = np.zeros(n)
-    steps = np.zeros(n, dtype=np.int64)
-    sizes = {name: np.zeros(n, dtype=np.int64) for name in ("actor", "critic", "model")}
-    wall = np.zeros(n)
-    phase = np.zeros(n, dtype=np.int64)
-    greedy = np.full(n, np.nan)
+    curves = _Curves(last - first_episode + 1)
     trajectories: dict[int, dict[str, NDArray[np.float64]]] = {}
-
-    observe = curriculum.records_steps
     for episode in range(first_episode, last + 1):
         i = episode - first_episode
         started = time.perf_counter()
         # Algorithm 1 l.3-7: expand the function approximators at a phase boundary, then purge;
         # an automatic curriculum may also go on with another agent (a try, or a revert).
-        agent = curriculum.begin_episode(agent, episode, rng, episodes - episode + 1)
-        agent.set_hold(curriculum.holds(episode))
-        agent.exploration_interval = curriculum.exploration_interval(episode)
-        fraction = curriculum.exploration_fraction(episode)
-        agent.exploration_fraction = (
-            agent.config.exploration_fraction if fraction is None else fraction
-        )
-        # l.8-10: t = 0, z_0 = 0, choose s_0.
-        agent.start_episode()
-        s_t, _ = env.reset(seed=env_seed if episode == 1 else None)
-        s_t = np.asarray(s_t, dtype=np.float64)
-        keep = episode in record
-        visited, executed, policy = [s_t], [], []
-        seen, deltas = [], []  # the evidence an automatic curriculum reads
-        episode_return = 0.0
-        t = 0
-        while True:
-            a_t = agent.act(s_t)  # l.12: a_t = pi(s_t)
-            a_exec = agent.explore(a_t, t)  # l.27: perturb every j-th step
-            s_tp1, _, terminated, truncated, _ = env.step(a_exec)  # l.28: transition
-            s_tp1 = np.asarray(s_tp1, dtype=np.float64)
-            # l.13-26: TD error, critic, plant model and actor updates, ageing, trace decay
-            r_tp1 = agent.learn(s_t, a_t, a_exec, s_tp1)
-            episode_return += r_tp1
-            if observe:
-                seen.append(s_t)
-                deltas.append(agent.td_error)
-            t += 1
-            if keep:
-                visited.append(s_tp1)
-                executed.append(a_exec)
-                policy.append(a_t)
-            if truncated and not terminated:
-                break
-            if terminated:
-                # The original code learns from the out-of-bounds state too and counts its
-                # reward before it ends the episode (spec 4.13). That last step has no executed
-                # transition, so it needs the pure dynamics.
-                if terminal_step:
-                    a_t = agent.act(s_tp1)
-                    s_end = agent.task.transition(s_tp1, a_t)  # type: ignore[misc]
-                    episode_return += agent.learn(s_tp1, a_t, a_t, s_end)
-                    t += 1
-                    if keep:
-                        visited.append(s_end)
-                        executed.append(a_t)
-                        policy.append(a_t)
-                break
-            s_t = s_tp1
+        plan = curriculum.begin_episode(agent, episode, rng, episodes - episode + 1)
+        agent = plan.agent
+        # l.8-10: t = 0, z_0 = 0 (with the episode's hold and exploration), choose s_0.
+        agent.begin_episode(plan.settings)
+        s_0, _ = env.reset(seed=env_seed if episode == 1 else None)
+        run = run_episode(agent, env, s_0, episode in record, curriculum.records_steps)
         # end of episode: purge all memories (max age, then eq. 15)
         agent.purge(rng)
-        curriculum.end_episode(episode, episode_return, np.array(deltas), np.array(seen))
+        curriculum.end_episode(episode, run.episode_return, run.td_errors, run.states)
         # the policy the next episode starts with, measured without exploration or learning
-        if episode in evaluate:
-            greedy[i] = greedy_return(
-                evaluation_env,  # type: ignore[arg-type]
-                agent.greedy_action,
-                agent.reward,
-                agent.task.transition,
-                evaluation_seed,
-            )
-        if held_out is not None and held_out.due(episode):
-            held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
-        returns[i] = episode_return
-        steps[i] = t
-        for name, mem in agent.memories().items():
-            sizes[name][i] = len(mem)
-        phase[i] = curriculum.phase_number(episode)
-        if keep:
-            trajectories[episode] = {
-                "states": np.array(visited),
-                "actions": np.array(executed),
-                "policy_actions": np.array(policy),
-            }
-        wall[i] = time.perf_counter() - started
+        curves.greedy[i] = measure(episode, agent)
+        curves.store(i, run, agent, plan.phase)
+        if run.trajectory is not None:
+            trajectories[episode] = run.trajectory
+        curves.wall[i] = time.perf_counter() - started
         if after_episode is not None:
             after_episode(episode, agent)
+    return curves.result(agent, trajectories, curriculum.decisions, held_out, first_episode, last)
 
-    return TrialResult(
-        returns=returns,
-        steps=steps,
-        memory_sizes=sizes,
-        wall_time=wall,
-        phase=phase,
-        greedy_returns=greedy,
-        trajectories=trajectories,
-        state_names=tuple(agent.task.state_names),
-        action_names=tuple(agent.task.action_names),
-        decisions=curriculum.decisions,
-        **(_held_out_fields(held_out, first_episode, last) if held_out is not None else {}),
-    )
+
+class _Measurements:
+    """The greedy return and the held-out flights after the episodes they are due."""
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any] | None,
+        interval: int,
+        seed: int,
+        held_out: HeldOutLog | None,
+        episodes: int,
+    ) -> None:
+        self.env, self.seed, self.held_out = env, seed, held_out
+        self.due = evaluation_episodes(episodes, interval) if env is not None else frozenset()
+
+    def __call__(self, episode: int, agent: MLACAgent) -> float:
+        """Measure what is due after ``episode``; the greedy return (NaN where not due)."""
+        greedy = float("nan")
+        if episode in self.due:
+            assert self.env is not None
+            transition = agent.task.transition
+            greedy = greedy_return(
+                self.env, agent.greedy_action, agent.reward, transition, self.seed
+            )
+        if self.held_out is not None and self.held_out.due(episode):
+            self.held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
+        return greedy
+
+
+class _Curves:
+    """A trial's per-episode arrays, filled episode by episode."""
+
+    def __init__(self, n: int) -> None:
+        self.returns = np.zeros(n)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.sizes = {name: np.zeros(n, dtype=np.int64) for name in ("actor", "critic", "model")}
+        self.wall = np.zeros(n)
+        self.phase = np.zeros(n, dtype=np.int64)
+        self.greedy = np.full(n, np.nan)
+
+    def store(self, i: int, run: Episode, agent: MLACAgent, phase: int) -> None:
+        """Episode ``i`` (0-based in the arrays): its return, steps, memory sizes and phase."""
+        self.returns[i] = run.episode_return
+        self.steps[i] = run.steps
+        for name, mem in agent.memories().items():
+            self.sizes[name][i] = len(mem)
+        self.phase[i] = phase
+
+    def result(
+        self,
+        agent: MLACAgent,
+        trajectories: dict[int, dict[str, NDArray[np.float64]]],
+        decisions: tuple[Decision, ...],
+        held_out: HeldOutLog | None,
+        first: int,
+        last: int,
+    ) -> TrialResult:
+        """The trial's record of the episodes ``first .. last``."""
+        return TrialResult(
+            returns=self.returns,
+            steps=self.steps,
+            memory_sizes=self.sizes,
+            wall_time=self.wall,
+            phase=self.phase,
+            greedy_returns=self.greedy,
+            trajectories=trajectories,
+            state_names=tuple(agent.task.state_names),
+            action_names=tuple(agent.task.action_names),
+            decisions=decisions,
+            **(_held_out_fields(held_out, first, last) if held_out is not None else {}),
+        )
 
 
 def _held_out_fields(held_out: HeldOutLog, first: int, last: int) -> dict[str, Any]:
@@ -230,7 +223,7 @@ def _held_out_fields(held_out: HeldOutLog, first: int, last: int) -> dict[str, A
 
 def _check_train(
     agent: MLACAgent,
-    curriculum: Curriculum | AutoCurriculum,
+    curriculum: CurriculumProtocol,
     episodes: int,
     first: int,
     last: int | None,

@@ -58,6 +58,7 @@ __all__ = [
     "MemoryConfig",
     "PhaseConfig",
     "VariableChange",
+    "track_change",
 ]
 
 MEMORY_NAMES: tuple[str, ...] = ("actor", "critic", "model")
@@ -448,7 +449,7 @@ class CurriculumConfig:
                 )
             previous = ph.start_episode
             for j, ch in enumerate(ph.changes):
-                _track(active, ch, f"phases.{i}.changes.{j}.variable", owner, ph.name)
+                track_change(active, ch, f"phases.{i}.changes.{j}.variable", owner, ph.name)
                 if self.model_on_expansion == "clone":
                     _check_model_spread(ch, f"phases.{i}.changes.{j}.std", owner)
             for kind, names in active.items():
@@ -457,10 +458,12 @@ class CurriculumConfig:
                     fail(f"phases.{i}.changes", owner, f"changes that keep one {kind} active", done)
 
 
-def _track(
+def track_change(
     active: dict[str, list[str]], ch: VariableChange, param: str, owner: str, phase: str
 ) -> None:
-    """Add or remove ``ch.variable`` in ``active``, refusing a name added twice or not there."""
+    """Add or remove ``ch.variable`` in ``active`` (``{"state": [...], "action": [...]}``),
+    refusing a name added twice or not there: the one rule of how phases change the active
+    variables, which :class:`flexhdp.mlac.curriculum.Curriculum` follows too."""
     kind = "state" if ch.is_state else "action"
     names = active[kind]
     if ch.op.startswith("add"):

@@ -2,8 +2,10 @@
 
 One control step, in the order of the original code (spec mlac_llr.md section 4):
 
-1.  a_t = actor(s_t), random while the actor holds fewer than k samples; reset the ages of K_ac.
-2.  r_{t+1} = rho(s_t, a_t) and d rho / d a on the unperturbed policy action.
+1.  a_t = actor(s_t), random while the actor holds fewer than k samples; reset the ages of K_ac
+    (:meth:`MLACAgent.act`, which returns the step's :class:`~flexhdp.mlac.step.StepContext`).
+2.  (:meth:`MLACAgent.learn`, from the context) r_{t+1} = rho(s_t, a_t) and d rho / d a on the
+    unperturbed policy action.
 3.  The learning transition: s'_true = Plant(s_t, a_t) (counterfactual) or the executed one.
 4.  V_t = critic(s_t); replacing traces z(p) = 1 on K_cr (set in 9); reset their ages.
 5.  s_hat' = s_t + model(rates(s_t), a_t), G = d delta / d a (eq. 14); reset the ages of K_pm.
@@ -17,8 +19,10 @@ One control step, in the order of the original code (spec mlac_llr.md section 4)
 12. Every sample ages by dt; traces decay by gamma lambda.
 
 The configuration's switches (transition, td_target, update_order) are strategies chosen when
-the agent is built; which variables are active is data (:mod:`flexhdp.mlac.variables`), rebuilt
-only when the curriculum changes the variable set (Section IV.A).
+the agent is built (:mod:`flexhdp.mlac.transition`, :mod:`flexhdp.mlac.targets`); which
+variables are active is data (:mod:`flexhdp.mlac.variables`), rebuilt only when the curriculum
+changes the variable set (Section IV.A). What holds for an episode (hold, exploration) is one
+:class:`~flexhdp.mlac.settings.EpisodeSettings` given to :meth:`MLACAgent.begin_episode`.
 """
 
 from __future__ import annotations
@@ -29,12 +33,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexhdp._types import Array
-from flexhdp._validation import check_generator
+from flexhdp._validation import check_generator, check_instance, describe, fail
 from flexhdp.config import AgentConfig
 from flexhdp.llr import LLR, LLRQuery
-from flexhdp.mlac.equations import model_sample_needed, policy_gradient, td_error, with_index
+from flexhdp.mlac.equations import actor_increment, policy_gradient, td_error
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.global_model import PlantModel, plant_model
+from flexhdp.mlac.learning import Prediction, insert_model_sample, predict, update_critic
 from flexhdp.mlac.model_expansion import (
     expansion_way,
     gain_state,
@@ -42,6 +47,9 @@ from flexhdp.mlac.model_expansion import (
     lose_state,
     lose_variable,
 )
+from flexhdp.mlac.settings import EpisodeSettings, MemorySettings
+from flexhdp.mlac.step import StepContext, TerminalStep
+from flexhdp.mlac.targets import gradient_terms, td_target
 from flexhdp.mlac.task import TaskSpec, reward_functions
 from flexhdp.mlac.transition import learning_transition, uses_counterfactual
 from flexhdp.mlac.variables import (
@@ -84,7 +92,8 @@ class MLACAgent:
         all active states (``"states"``). An LLR memory (the paper), or recursive least squares
         on features with ``[agent.global_model]`` (:mod:`flexhdp.mlac.global_model`).
     exploration_interval, exploration_fraction : int, float
-        j: every j-th step is perturbed, by N(0, (fraction * limit)^2) (Section V.D).
+        j: every j-th step is perturbed, by N(0, (fraction * limit)^2) (Section V.D); read-only,
+        given for each episode by :meth:`begin_episode`.
     """
 
     def __init__(
@@ -103,8 +112,6 @@ class MLACAgent:
         self.alpha_actor = config.alpha_actor
         self.alpha_critic = config.alpha_critic
         self.eps_pm = config.model.tolerance
-        self.exploration_interval = 2
-        self.exploration_fraction = config.exploration_fraction
         self.td_error = float("nan")  # delta of the last step (NaN while the critic is held)
         # The switches of the step, chosen once: the reward's fastest evaluation through its
         # protocol, the learning transition (step 3), the TD target (step 7), where the policy
@@ -112,13 +119,10 @@ class MLACAgent:
         self._rho, self._drho_da = reward_functions(task.reward_function)
         self._counterfactual = uses_counterfactual(config.transition, task)
         self._learning_transition = learning_transition(self._counterfactual, task, self._rho)
-        self._v_next = self._v_at_measured if config.td_target == "real" else self._v_at_predicted
-        self._gradient_terms = (
-            self._terms_after_updates
-            if config.update_order == "paper"
-            else self._terms_before_updates
-        )
+        self._v_next = td_target(config.td_target)
+        self._gradient_terms = gradient_terms(config.update_order)
         self._hold_freezes_critic = config.hold_freezes == "actor_critic"
+        self._settings = EpisodeSettings.of(config)
         self._learn_actor = True
         self._learn_critic = True
         states, actions = list(states), list(actions)
@@ -273,29 +277,56 @@ class MLACAgent:
         for mem in (self.actor, self.critic, self.model):
             mem.purge(rng, max_age=self.config.max_age)
 
-    def start_episode(self) -> None:
-        """Clear the critic's eligibility traces (z_0 = 0, Algorithm 1 l.9)."""
+    def begin_episode(self, settings: EpisodeSettings) -> None:
+        """Start an episode with ``settings``, and clear the critic's eligibility traces (z_0 = 0,
+        Algorithm 1 l.9).
+
+        ``settings.hold`` holds the policy (after an expansion, Section IV.B) or releases it;
+        what a hold freezes is ``config.hold_freezes``: "actor_critic" (the original code: no
+        actor or critic queries that change anything, no inserts, increments, ageing or trace
+        changes; only the plant model learns) or "actor" (the critic keeps learning). The
+        exploration interval and fraction hold for :meth:`explore` until the next call.
+        """
+        check_instance(settings, "settings", "MLACAgent.begin_episode", EpisodeSettings)
+        self._settings = settings
+        self._learn_actor = not settings.hold
+        self._learn_critic = not (settings.hold and self._hold_freezes_critic)
         self.critic.clear_traces()
 
-    def set_hold(self, hold: bool) -> None:
-        """Hold the policy (after an expansion, Section IV.B) or release it.
+    @property
+    def exploration_interval(self) -> int:
+        """j of the episode in progress (before the first one: the configuration's)."""
+        return self._settings.exploration_interval
 
-        What a hold freezes is ``config.hold_freezes``: "actor_critic" (the original code: no
-        actor or critic queries that change anything, no inserts, increments, ageing or trace
-        changes; only the plant model learns) or "actor" (the critic keeps learning).
-        """
-        self._learn_actor = not hold
-        self._learn_critic = not (hold and self._hold_freezes_critic)
+    @property
+    def exploration_fraction(self) -> float:
+        """The exploration's fraction of the action limits in the episode in progress."""
+        return self._settings.exploration_fraction
+
+    def set_memories(self, settings: MemorySettings) -> None:
+        """Set the k, capacities and tolerances ``settings`` names, in that order (a phase's
+        step a); the plant model's tolerance is eps_pm of its insertion rule (step 8)."""
+        check_instance(settings, "settings", "MLACAgent.set_memories", MemorySettings)
+        memories = self.memories()
+        for name, k in settings.k.items():
+            memories[name].k = k
+        for name, cap in settings.capacity.items():
+            memories[name].capacity = cap
+        for name, tol in settings.tolerance.items():
+            if name == "model":
+                self.eps_pm = tol
+            else:
+                memories[name].tolerance = tol
 
     # ----------------------------------------------------------------------------------------
     # the step
 
-    def act(self, s_t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Policy action a_t = pi(s_t) over the full action vector (inactive actions 0).
+    def act(self, s_t: NDArray[np.float64]) -> StepContext:
+        """Step 1: the policy action a_t = pi(s_t), with what :meth:`learn` needs of the step.
 
-        Step 1 of the step: the actor's saturated prediction, or a random action
-        clip(N(center, (fraction * limit)^2)) while it holds fewer than k samples. Remembers the
-        neighbour set for :meth:`learn`, which must follow with the same ``s_t``.
+        The actor's saturated prediction, or a random action clip(N(center, (fraction *
+        limit)^2)) while it holds fewer than k samples; the ages of the actor's neighbours
+        reset unless the policy is held.
 
         Parameters
         ----------
@@ -304,8 +335,9 @@ class MLACAgent:
 
         Returns
         -------
-        ndarray, shape (n_a,)
-            Full action vector.
+        StepContext
+            ``.action`` is the full action vector (inactive actions 0) to execute or perturb;
+            the context goes to :meth:`learn` with the executed action and the next state.
         """
         v = self._vars
         s = s_t[v.s_idx]
@@ -315,10 +347,7 @@ class MLACAgent:
             a = random_action(v.a_center, v.sigma_init, v.a_low, v.a_high, self.rng)
         else:
             a = q_ac.value
-        self._s_act = s
-        self._q_ac = q_ac
-        self._a_act = a
-        return v.full_action(a)
+        return StepContext(s_t, v.full_action(a), s, a, q_ac, v)
 
     def explore(self, a_t: NDArray[np.float64], t: int) -> NDArray[np.float64]:
         """The action sent to the plant at step ``t``: a_t perturbed iff t > 0 and t mod j == 0.
@@ -326,11 +355,12 @@ class MLACAgent:
         Perturbs the active actions by N(0, (exploration_fraction * limit)^2) and clips them to
         the limits; returns ``a_t`` itself on the other steps.
         """
-        if not is_exploration_step(t, self.exploration_interval):
+        settings = self._settings
+        if not is_exploration_step(t, settings.exploration_interval):
             return a_t
         v = self._vars
         a_exec = a_t.copy()
-        sigma = self.exploration_fraction * v.a_half
+        sigma = settings.exploration_fraction * v.a_half
         a_exec[v.a_idx] = perturb(a_t[v.a_idx], sigma, v.a_low, v.a_high, self.rng)
         return a_exec
 
@@ -339,23 +369,17 @@ class MLACAgent:
         return self._rho(s_t, a_t)
 
     def learn(
-        self,
-        s_t: NDArray[np.float64],
-        a_t: NDArray[np.float64],
-        a_exec: NDArray[np.float64],
-        s_tp1: NDArray[np.float64],
+        self, step: StepContext, a_exec: NDArray[np.float64], s_tp1: NDArray[np.float64]
     ) -> float:
-        """Steps 2-10 and 12 of the step for the transition (s_t, a_t, a_exec, s_tp1).
+        """Steps 2-10 and 12 of the step that :meth:`act` began.
 
         Parameters
         ----------
-        s_t : ndarray, shape (n_s,)
-            The state given to the preceding :meth:`act`.
-        a_t : ndarray, shape (n_a,)
-            The policy action :meth:`act` returned.
+        step : StepContext
+            What :meth:`act` returned, since the variables last changed.
         a_exec : ndarray, shape (n_a,)
-            The action sent to the environment (``a_t`` or its exploration perturbation; an
-            ``a_exec`` equal to ``a_t`` is an unperturbed step).
+            The action sent to the environment (``step.action`` or its exploration
+            perturbation; an ``a_exec`` equal to it is an unperturbed step).
         s_tp1 : ndarray, shape (n_s,)
             The next state the environment returned for ``a_exec``.
 
@@ -366,102 +390,79 @@ class MLACAgent:
             sum over the visited steps).
         """
         v = self._vars
-        critic, model = self.critic, self.model
-        s, a, q_ac = self._s_act, self._a_act, self._q_ac
-        learn_actor, learn_critic = self._learn_actor, self._learn_critic
+        if step.variables is not v:
+            expected = "the context of this agent's act since its variables last changed"
+            fail("step", "MLACAgent.learn", expected, describe(step.active_state))
+        s_t, a_t = step.state, step.action
         # 2. the reward on the unperturbed, saturated policy action
         r_tp1 = self._rho(s_t, a_t)
         # 3. the learning transition (s_t, a_l, s'_true) and the reward r_l of a_l
         policy_action, s_next, r_l = self._learning_transition(s_t, a_t, a_exec, s_tp1, r_tp1)
         s_true = s_next[v.s_idx]
-        # 4. V_t = critic(s_t); the ages of K_cr reset (their replacing traces z(p) = 1 are set
-        #    with the new sample's in step 9: no trace is read in between)
-        if learn_critic:
-            q_cr = critic.query_unchecked(s, True)  # True: reset_age(q_cr.indices) in the query
-            v_t = q_cr.value[0]
-        # 5. s_hat' = s_t + model(s_t, a_t) and G = d delta / d a (eq. 14); the ages of K_pm
-        #    reset. The model's prediction for a_l is the same unless a_l = a_exec.
-        x_pm = v.model_input(s_t, a)
-        q_pm = model.query_unchecked(x_pm, True)  # and reset_age(q_pm.indices)
-        s_hat = v.next_state(s, q_pm.value)
-        if policy_action:
-            x_l, q_l, s_hat_l = x_pm, q_pm, s_hat
+        # 5. the plant model's prediction (step 4 is the critic's, in _learn_values: each step
+        #    reads and changes one memory, so the order across memories changes no number)
+        pm = predict(self.model, v, step, a_exec, policy_action)
+        if self._learn_critic:
+            self._learn_values(step, pm, s_true, r_l, policy_action)
         else:
-            x_l = v.model_input(s_t, a_exec[v.a_idx])
-            q_l = model.query_unchecked(x_l)
-            s_hat_l = v.next_state(s, q_l.value)
-        # 6. V' and dV/ds at s_hat' (no age reset)
-        if learn_actor or learn_critic:
-            q_next = critic.query_unchecked(s_hat)
-        # 7. the TD error (eq. 5)
-        if learn_critic:
-            v_next = self._v_next(q_next, s_hat_l, s_true, policy_action)
-            delta = td_error(r_l, self.gamma, v_next, v_t)
-        self.td_error = delta if learn_critic else float("nan")
-        # 8. plant-model insertion by prediction error (spec 3.2)
-        if model_sample_needed(v.wrap(s_hat_l - s_true), self.eps_pm, len(model), model.k):
-            model.insert_unchecked(x_l, v.wrap(s_true - s), q_l)
-        # 9. critic: add [s_t | V_t] (q_cr.value is [V_t]: every query returns new arrays),
-        #    set the traces of the samples visited at s_t, then the TD update (eq. 13)
-        if learn_critic:
-            if critic.add_unchecked(s, q_cr.value, q_cr):
-                visited = with_index(q_cr.indices, len(critic) - 1)
-            else:
-                visited = q_cr.indices
-            critic.set_traces(visited, 1.0)
-            if len(critic) >= critic.k:
-                critic.update_by_traces(self.alpha_critic * delta)
-        # 10. actor: the policy gradient through the learned model and reward (eq. 4, 12)
-        if learn_actor:
-            g_model, g_value = self._gradient_terms(s, x_pm, q_pm, q_next)
-            g_reward = self._drho_da(s_t, a_t)[v.a_idx]
-            g = policy_gradient(g_reward, self.gamma, g_value, g_model)
-            step = v.bounded_step(self.alpha_actor * g)  # bounded by agent.actor_step_limit
-            self.actor.update(q_ac.indices, step)
-            # the LLR clips stored outputs to the action limits: clip(a_t + alpha_ac g)
-            self.actor.add_unchecked(s, a + step, q_ac)
-        # 12. ageing and trace decay
-        dt = self.task.dt
-        if learn_actor:
-            self.actor.age(dt)
-        if learn_critic:
-            critic.age(dt)
-            critic.decay_traces(self.gamma * self.lambda_)
-        model.age(dt)
+            # a hold that freezes the actor and the critic: only the plant model learns
+            self.td_error = float("nan")
+            insert_model_sample(self.model, v, pm, step.active_state, s_true, self.eps_pm)
+        # 12. the plant model's ageing (the actor's and critic's in _learn_values)
+        self.model.age(self.task.dt)
         return r_tp1
 
-    # the TD target of step 7 (``config.td_target``)
+    def terminal_step(self, s_t: NDArray[np.float64]) -> TerminalStep:
+        """The step from the out-of-bounds state ``s_t`` that ends an episode.
 
-    def _v_at_predicted(
-        self, q_next: LLRQuery, s_hat_l: Array, s_true: Array, policy_action: bool
-    ) -> float:
-        """V at the model's prediction for the learning action (the original code)."""
-        if policy_action:
-            return q_next.value[0]  # step 6 queried s_hat' already
-        return self.critic.query_unchecked(s_hat_l).value[0]
+        The original code learns from the out-of-bounds state too and counts its reward before
+        it ends the episode (spec mlac_llr.md 4.13). That step has no executed transition: its
+        next state is the pure dynamics' ``task.transition(s_t, a_t)`` for the unperturbed
+        policy action, learned from as an ordinary step (:meth:`act`, then :meth:`learn`).
+        """
+        transition = self.task.transition
+        if transition is None:
+            expected = "an environment with a pure transition(s, a) function (the task has none)"
+            fail("s_t", "MLACAgent.terminal_step", expected, describe(s_t))
+        step = self.act(s_t)
+        s_end = transition(s_t, step.action)
+        return TerminalStep(self.learn(step, step.action, s_end), step.action, s_end)
 
-    def _v_at_measured(
-        self, q_next: LLRQuery, s_hat_l: Array, s_true: Array, policy_action: bool
-    ) -> float:
-        """V at the measured next state s'_true (paper eq. 5)."""
-        return self.critic.query_unchecked(s_true).value[0]
+    def _learn_values(
+        self, step: StepContext, pm: Prediction, s_true: Array, r_l: float, policy_action: bool
+    ) -> None:
+        """Steps 4 and 6-10, and the actor's and critic's part of 12, when the critic learns."""
+        critic, s, dt = self.critic, step.active_state, self.task.dt
+        # 4. V_t = critic(s_t); the ages of K_cr reset (their replacing traces z(p) = 1 are set
+        #    with the new sample's in step 9: no trace is read in between)
+        q_cr = critic.query_unchecked(s, True)  # True: reset_age(q_cr.indices) in the query
+        # 6. V' and dV/ds at s_hat' (no age reset); 7. the TD error (eq. 5)
+        q_next = critic.query_unchecked(pm.s_hat)
+        v_next = self._v_next(critic, q_next, pm.s_hat_l, s_true, policy_action)
+        delta = self.td_error = td_error(r_l, self.gamma, v_next, q_cr.value[0])
+        # 8. the plant model's sample; 9. the critic's sample, traces and TD update (eq. 13)
+        insert_model_sample(self.model, self._vars, pm, s, s_true, self.eps_pm)
+        update_critic(critic, s, q_cr, delta, self.alpha_critic)
+        # 10. the actor (eq. 4, 12), from the terms of config.update_order
+        if self._learn_actor:
+            self._update_actor(step, pm, q_next)
+            self.actor.age(dt)
+        critic.age(dt)
+        critic.decay_traces(self.gamma * self.lambda_)
 
-    # G and dV/ds' of step 10 (``config.update_order``)
-
-    def _terms_before_updates(
-        self, s: Array, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
-    ) -> tuple[Array, Array]:
-        """From the memories as they stood before steps 8-9 (the original code)."""
-        return q_pm.jacobian[:, self._vars.n_model_states :], q_next.jacobian[0]
-
-    def _terms_after_updates(
-        self, s: Array, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
-    ) -> tuple[Array, Array]:
-        """From the plant model and critic updated in steps 8-9 (Algorithm 1's order)."""
-        v = self._vars
-        q = self.model.query_unchecked(x_pm)
-        g_model = q.jacobian[:, v.n_model_states :]
-        return g_model, self.critic.query_unchecked(v.next_state(s, q.value)).jacobian[0]
+    def _update_actor(self, step: StepContext, pm: Prediction, q_next: LLRQuery) -> None:
+        """Step 10: the policy gradient through the learned model and reward (eq. 4), the
+        neighbours' update (eq. 12) and the new sample [s_t | clip(a_t + alpha_ac g)]."""
+        v, s = self._vars, step.active_state
+        g_model, g_value = self._gradient_terms(
+            self.model, self.critic, v, s, pm.x_pm, pm.q_pm, q_next
+        )
+        g_reward = self._drho_da(step.state, step.action)[v.a_idx]
+        g = policy_gradient(g_reward, self.gamma, g_value, g_model)
+        increment = actor_increment(self.alpha_actor, g, v.step_bound)
+        self.actor.update(step.actor_query.indices, increment)
+        # the LLR clips stored outputs to the action limits
+        self.actor.add_unchecked(s, step.active_action + increment, step.actor_query)
 
     # ----------------------------------------------------------------------------------------
     # read-only evaluations (no ages or traces change), for inspection, tests and the greedy
@@ -469,7 +470,7 @@ class MLACAgent:
 
     def greedy_action(self, s_t: NDArray[np.float64]) -> NDArray[np.float64]:
         """The unperturbed policy pi(s_t) (full action vector) as :meth:`act`, changing nothing:
-        no age reset, nothing remembered for :meth:`learn`, no random number (while the actor
+        no age reset, no random number (while the actor
         holds fewer than k samples, the centre of the action range: the mean of act's draw)."""
         v = self._vars
         if len(self.actor) < self.actor.k:

@@ -27,7 +27,8 @@ starting variables of ``[curriculum]``, with no phases. Between episodes it:
 
 An addition is applied as a phase (:func:`flexhdp.mlac.curriculum.apply_phase`), with the
 table's ``k``, ``capacity``, exploration interval and hold episodes. Every decision goes into
-:attr:`AutoCurriculum.decisions` (the trial's ``decisions.csv`` rows).
+:attr:`AutoCurriculum.decisions` as a :class:`~flexhdp.mlac.decision.Decision` (the trial's
+``decisions.csv`` rows).
 """
 
 from __future__ import annotations
@@ -36,7 +37,6 @@ import copy
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,20 +44,14 @@ from numpy.typing import NDArray
 from flexhdp.config import AutoCurriculumConfig, CurriculumConfig, PhaseConfig, VariableChange
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import apply_phase, check_names
+from flexhdp.mlac.curriculum_protocol import EpisodePlan
+from flexhdp.mlac.decision import Decision, active_label
 from flexhdp.mlac.relevance import candidate_relevance, td_relevance
+from flexhdp.mlac.settings import EpisodeSettings
 from flexhdp.mlac.stall import stall_test
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.results.decisions import DECISION_COLUMNS, active_label
 
-__all__ = ["DECISION_FIELDS", "AutoCurriculum"]
-
-DECISION_FIELDS: tuple[str, ...] = DECISION_COLUMNS[2:]
-"""The fields of a decision: the episode from which it holds, the event ("start", "stall",
-"try", "tried", "keep", "revert", "add", "none"), the candidate ("+a2+theta+thetadot" adds,
-"-x-xdot" removes, "control" the unchanged copy), its relevance, a try's score, the baseline
-(at a stall the mean of the last ``score_episodes`` returns, after a try the control's score),
-the stall test's tau and p-value, and the active variables from that episode on
-("z,zdot|a1")."""
+__all__ = ["AutoCurriculum"]
 
 
 @dataclass(frozen=True)
@@ -84,9 +78,9 @@ class _Lineage:
     on a revert."""
 
     agent: MLACAgent
+    exploration_interval: int
     returns: list[float] = field(default_factory=list)
     added: list[tuple[str, ...]] = field(default_factory=list)
-    exploration_interval: int = 2
     phase: int = 1
     since_change: int = 0
 
@@ -103,7 +97,8 @@ class _Lineage:
 
 
 class AutoCurriculum:
-    """A curriculum that changes the agent's variables itself (module docstring).
+    """A curriculum that changes the agent's variables itself (module docstring); a
+    :class:`~flexhdp.mlac.curriculum_protocol.CurriculumProtocol`.
 
     Parameters
     ----------
@@ -166,7 +161,7 @@ class AutoCurriculum:
         self._try_left = 0
         self._try_returns: list[float] = []
         self._hold_until = 0
-        self._decisions: list[dict[str, Any]] = []
+        self._decisions: list[Decision] = []
 
     # -- what the training loop reads ---------------------------------------------------------
     @property
@@ -180,8 +175,8 @@ class AutoCurriculum:
         return self.config.actions
 
     @property
-    def decisions(self) -> tuple[dict[str, Any], ...]:
-        """Every decision so far, as dicts of :data:`DECISION_FIELDS`."""
+    def decisions(self) -> tuple[Decision, ...]:
+        """Every decision so far."""
         return tuple(self._decisions)
 
     def phase_number(self, episode: int) -> int:
@@ -203,14 +198,14 @@ class AutoCurriculum:
     # -- the decisions ------------------------------------------------------------------------
     def begin_episode(
         self, agent: MLACAgent, episode: int, rng: np.random.Generator, remaining: int
-    ) -> MLACAgent:
-        """Act on the evidence so far before ``episode``; returns the agent to train with.
+    ) -> EpisodePlan:
+        """Act on the evidence so far before ``episode``; the plan names the agent to train.
 
         ``remaining`` is the number of episodes left, this one included: a try that could not
         finish is not started.
         """
         if self._lineage is None:
-            self._lineage = _Lineage(agent, exploration_interval=self._j0)
+            self._lineage = _Lineage(agent, self._j0)
             self._log(episode, "start")
         if self._trying is not None and self._try_left == 0:
             self._finish_try(episode)
@@ -222,7 +217,13 @@ class AutoCurriculum:
         elif self._stalled is not None:
             evidence, self._stalled = self._stalled, None
             self._on_stall(episode, rng, remaining, evidence)
-        return self._lineage.agent
+        agent = self._lineage.agent
+        settings = EpisodeSettings.of(
+            agent.config,
+            exploration_interval=self.exploration_interval(episode),
+            hold=self.holds(episode),
+        )
+        return EpisodePlan(agent, settings, self.phase_number(episode))
 
     def end_episode(
         self,
@@ -413,17 +414,17 @@ class AutoCurriculum:
         assert lineage is not None
         nan = float("nan")
         self._decisions.append(
-            {
-                "episode": int(episode),
-                "event": event,
-                "candidate": "" if candidate is None else candidate.label,
-                "relevance": nan if candidate is None else candidate.relevance,
-                "score": facts.get("score", nan),
-                "baseline": facts.get("baseline", nan),
-                "tau": facts.get("tau", nan),
-                "p_value": facts.get("p_value", nan),
-                "active": active_label(lineage.agent.states, lineage.agent.actions),
-            }
+            Decision(
+                episode=int(episode),
+                event=event,
+                candidate="" if candidate is None else candidate.label,
+                relevance=nan if candidate is None else candidate.relevance,
+                score=facts.get("score", nan),
+                baseline=facts.get("baseline", nan),
+                tau=facts.get("tau", nan),
+                p_value=facts.get("p_value", nan),
+                active=active_label(lineage.agent.states, lineage.agent.actions),
+            )
         )
 
 

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from flexhdp.config import AgentConfig
-from flexhdp.mlac.auto_curriculum import DECISION_FIELDS, AutoCurriculum, _Candidate, _Lineage
+from flexhdp.mlac.auto_curriculum import AutoCurriculum, _Candidate, _Lineage
+from flexhdp.mlac.decision import Decision
 from flexhdp.mlac.state import agent_state, restore_agent, split_arrays
 from flexhdp.mlac.task import TaskSpec
 
@@ -91,7 +92,7 @@ def auto_state(cur: AutoCurriculum) -> tuple[dict[str, Any], Arrays]:
         "trying": _candidate(cur._trying),
         "try_left": cur._try_left,
         "hold_until": cur._hold_until,
-        "decisions": [dict(d) for d in cur._decisions],
+        "decisions": [d.to_dict() for d in cur._decisions],
     }
     return meta, arrays
 
@@ -145,5 +146,4 @@ def restore_auto_state(
     cur._try_left = int(meta["try_left"])
     cur._try_returns = [float(r) for r in arrays["try_returns"]]
     cur._hold_until = int(meta["hold_until"])
-    # in the order of the fields, as the curriculum writes them (JSON sorted the keys)
-    cur._decisions = [{k: d[k] for k in DECISION_FIELDS} for d in meta["decisions"]]
+    cur._decisions = [Decision.from_dict(d) for d in meta["decisions"]]

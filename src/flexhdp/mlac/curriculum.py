@@ -23,17 +23,23 @@ configuration is built.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from flexhdp._validation import fail
 from flexhdp.config import CurriculumConfig, PhaseConfig, VariableChange
+from flexhdp.config.schema import track_change
 from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.curriculum_protocol import EpisodePlan
+from flexhdp.mlac.decision import Decision
+from flexhdp.mlac.settings import EpisodeSettings, MemorySettings
 from flexhdp.mlac.task import TaskSpec
 
 __all__ = ["Curriculum", "apply_change", "apply_phase", "check_names"]
 
 
 class Curriculum:
-    """Schedule of phases over the episodes of one trial, checked against its task.
+    """Schedule of phases over the episodes of one trial, checked against its task; a
+    :class:`~flexhdp.mlac.curriculum_protocol.CurriculumProtocol`.
 
     Parameters
     ----------
@@ -113,21 +119,36 @@ class Curriculum:
         """Apply the phase that begins with ``episode`` to ``agent`` (steps a-c of the module)."""
         apply_phase(agent, self._starts[episode], rng, self.config.model_on_expansion)
 
-    # The training loop's view of a curriculum, shared with the automatic one
-    # (:class:`flexhdp.mlac.auto_curriculum.AutoCurriculum`), which needs the evidence of every
-    # episode and may hand back another agent: a scripted one needs neither.
+    def settings(self, agent: MLACAgent, episode: int) -> EpisodeSettings:
+        """The hold and exploration of ``episode`` (the agent's own fraction where no phase
+        sets one)."""
+        return EpisodeSettings.of(
+            agent.config,
+            exploration_interval=self.exploration_interval(episode),
+            exploration_fraction=self.exploration_fraction(episode),
+            hold=self.holds(episode),
+        )
+
+    # CurriculumProtocol: the automatic curriculum needs the evidence of every episode and may
+    # hand back another agent; scripted phases need neither.
     records_steps = False
-    decisions: tuple[dict[str, object], ...] = ()
+    decisions: tuple[Decision, ...] = ()
 
     def begin_episode(
         self, agent: MLACAgent, episode: int, rng: np.random.Generator, remaining: int
-    ) -> MLACAgent:
+    ) -> EpisodePlan:
         """Apply the phase that begins with ``episode``, if any; the agent trains on."""
         if self.starts_phase(episode):
             self.apply_phase(agent, episode, rng)
-        return agent
+        return EpisodePlan(agent, self.settings(agent, episode), self.phase_number(episode))
 
-    def end_episode(self, episode: int, episode_return: float, *evidence: object) -> None:
+    def end_episode(
+        self,
+        episode: int,
+        episode_return: float,
+        td_errors: NDArray[np.float64],
+        states: NDArray[np.float64],
+    ) -> None:
         """Nothing: the phases do not depend on how learning goes."""
 
 
@@ -141,19 +162,9 @@ def apply_phase(
 
     ``model_on_expansion`` is the curriculum's way for the plant model's samples at every
     addition (None: each change's ``empty_model``; :mod:`flexhdp.mlac.model_expansion`)."""
-    memories = agent.memories()
-    for name, k in phase.k.items():
-        memories[name].k = k
-    for name, cap in phase.capacity.items():
-        memories[name].capacity = cap
-    for name, tol in phase.tolerance.items():
-        if name == "model":
-            agent.eps_pm = tol
-        else:
-            memories[name].tolerance = tol
+    agent.set_memories(MemorySettings(phase.k, phase.capacity, phase.tolerance))
     for change in phase.changes:
-        for name, cap in change.capacity.items():
-            memories[name].capacity = cap
+        agent.set_memories(MemorySettings(capacity=change.capacity))
         apply_change(agent, change, rng, model_on_expansion)
         if change.purge:
             agent.purge(rng)
@@ -205,30 +216,24 @@ def apply_change(
 def _validate(config: CurriculumConfig, task: TaskSpec, *, pairs: bool) -> None:
     """The rules that need the task: every variable exists, and with ``pairs`` (the plant model
     sees only rates) every position comes with its rate."""
-    states, actions = list(config.states), list(config.actions)
-    check_names("The initial phase (curriculum.states)", states, task.state_names, "state")
-    check_names("The initial phase (curriculum.actions)", actions, task.action_names, "action")
+    active = {"state": list(config.states), "action": list(config.actions)}
+    names = {"state": task.state_names, "action": task.action_names}
+    check_names("The initial phase (curriculum.states)", active["state"], names["state"], "state")
+    check_names(
+        "The initial phase (curriculum.actions)", active["action"], names["action"], "action"
+    )
     if pairs:
-        _check_rates("The initial phase (curriculum.states)", states, task)
+        _check_rates("The initial phase (curriculum.states)", active["state"], task)
     for i, ph in enumerate(config.phases):
         where = f"Phase '{ph.name}' (curriculum.phases[{i}])"
         for j, ch in enumerate(ph.changes):
-            cwhere = f"{where}, change {j} ('variable')"
-            if ch.op.endswith("_state"):
-                check_names(cwhere, [ch.variable], task.state_names, "state")
-                _apply_name(states, ch)
-            else:
-                check_names(cwhere, [ch.variable], task.action_names, "action")
-                _apply_name(actions, ch)
+            kind = "state" if ch.is_state else "action"
+            check_names(f"{where}, change {j} ('variable')", [ch.variable], names[kind], kind)
+            # the configuration's own rule (it refused a name added twice or not there)
+            param = f"phases.{i}.changes.{j}.variable"
+            track_change(active, ch, param, "Curriculum", ph.name)
         if pairs:
-            _check_rates(where, states, task)
-
-
-def _apply_name(active: list[str], ch: VariableChange) -> None:
-    if ch.op.startswith("add"):
-        active.append(ch.variable)
-    elif ch.variable in active:
-        active.remove(ch.variable)
+            _check_rates(where, active["state"], task)
 
 
 def check_names(where: str, names: list[str], known: tuple[str, ...], kind: str) -> None:

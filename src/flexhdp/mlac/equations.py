@@ -1,7 +1,8 @@
 """The equations of the MLAC step as pure functions, its reductions compiled.
 
 [P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134: the
-TD error (eq. 5), the policy gradient (eq. 4), the plant-model insertion rule (spec mlac_llr.md
+TD error (eq. 5), the policy gradient (eq. 4), the actor's and the critic's increments (eq. 12
+and 13), the plant-model insertion rule (spec mlac_llr.md
 3.2) and the critic samples whose traces a step sets (spec 4.9). ``MLACAgent.learn`` calls them in
 the order of its numbered steps; each can be checked alone.
 
@@ -22,7 +23,15 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["model_sample_needed", "policy_gradient", "squared_norm", "td_error", "with_index"]
+__all__ = [
+    "actor_increment",
+    "critic_increment",
+    "model_sample_needed",
+    "policy_gradient",
+    "squared_norm",
+    "td_error",
+    "with_index",
+]
 
 
 def td_error(r_tp1: float, gamma: float, v_next: float, v_t: float) -> float:
@@ -63,6 +72,28 @@ def policy_gradient(
             acc += value_gradient[i] * model_gradient[i, j]
         g[j] = reward_gradient[j] + gamma * acc
     return g
+
+
+def actor_increment(
+    alpha_actor: float, gradient: NDArray[np.float64], bound: NDArray[np.float64] | None
+) -> NDArray[np.float64]:
+    """The increment ``alpha_ac g`` of every neighbour's output in K_ac ([P] eq. 12).
+
+    ``bound`` (``agent.actor_step_limit`` times each action's half range, or None: unbounded,
+    the paper) clips each action's entry to +-bound: a trust region on the step, applied to the
+    neighbours' update and to the new sample alike.
+    """
+    step = alpha_actor * gradient
+    if bound is None:
+        return step
+    # np.minimum/np.maximum: np.clip costs several microseconds on tiny arrays
+    return np.maximum(np.minimum(step, bound), -bound)
+
+
+def critic_increment(alpha_critic: float, delta: float) -> float:
+    """``alpha_cr delta_t`` of [P] eq. 13: every critic sample p gains it times its trace z(p)
+    (the memory multiplies, over the samples with a trace)."""
+    return alpha_critic * delta
 
 
 @numba.njit(cache=True)

@@ -20,6 +20,7 @@ from flexhdp.llr.approximator import LLR
 from flexhdp.llr.state import llr_state, restore_llr
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.global_model import GlobalPlantModel
+from flexhdp.mlac.settings import EpisodeSettings, MemorySettings
 from flexhdp.mlac.task import TaskSpec
 
 __all__ = [
@@ -32,17 +33,9 @@ __all__ = [
 
 Arrays = dict[str, np.ndarray]
 
-#: The step's parameters that a curriculum or the training loop sets between episodes.
-_SCALARS = (
-    "gamma",
-    "lambda_",
-    "alpha_actor",
-    "alpha_critic",
-    "eps_pm",
-    "exploration_interval",
-    "exploration_fraction",
-    "td_error",
-)
+#: The step's parameters, restored as they were (a curriculum's eps_pm and the episode's
+#: settings are restored through the agent's own calls, below).
+_SCALARS = ("gamma", "lambda_", "alpha_actor", "alpha_critic", "td_error")
 
 
 def generator_state(rng: np.random.Generator) -> dict[str, Any]:
@@ -113,12 +106,14 @@ def agent_state(agent: MLACAgent) -> tuple[dict[str, Any], Arrays]:
         "states": list(agent.states),
         "actions": list(agent.actions),
         **{name: float(getattr(agent, name)) for name in _SCALARS},
+        "eps_pm": float(agent.eps_pm),
+        "exploration_interval": int(agent.exploration_interval),
+        "exploration_fraction": float(agent.exploration_fraction),
         "learn_actor": agent._learn_actor,
         "learn_critic": agent._learn_critic,
         "rng": generator_state(agent.rng),
         "memories": {},
     }
-    meta["exploration_interval"] = int(agent.exploration_interval)
     arrays: Arrays = {}
     for name, memory in agent.memories().items():
         if name == "model":
@@ -143,15 +138,22 @@ def restore_agent(
     """
     rng = generator_from_state(meta["rng"])
     agent = MLACAgent(task, config, meta["states"], meta["actions"], rng=rng)
+    # before the memories are restored: begin_episode clears the fresh critic's traces
+    hold = not bool(meta["learn_actor"])
+    settings = EpisodeSettings(
+        int(meta["exploration_interval"]), float(meta["exploration_fraction"]), hold
+    )
+    agent.begin_episode(settings)
     memories = meta["memories"]
     agent.actor = restore_llr(memories["actor"], split_arrays(arrays, "actor"))
     agent.critic = restore_llr(memories["critic"], split_arrays(arrays, "critic"))
     agent.model = _restore_model(memories["model"], split_arrays(arrays, "model"), config)
     for name in _SCALARS:
         setattr(agent, name, float(meta[name]))
-    agent.exploration_interval = int(meta["exploration_interval"])
-    agent._learn_actor = bool(meta["learn_actor"])
-    agent._learn_critic = bool(meta["learn_critic"])
+    agent.set_memories(MemorySettings(tolerance={"model": float(meta["eps_pm"])}))
+    if agent._learn_critic != bool(meta["learn_critic"]):
+        saved = (meta["learn_actor"], meta["learn_critic"])
+        raise ValueError(f"a hold {saved} that hold_freezes = {config.hold_freezes!r} cannot give")
     expected = (tuple(agent.states), tuple(agent.actions))
     for name, memory in (("actor", agent.actor), ("critic", agent.critic)):
         if memory.input_names != expected[0]:

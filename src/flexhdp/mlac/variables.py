@@ -153,10 +153,9 @@ class ActiveVariables:
     bounded: bool
     increment_low: NDArray[np.float64]
     increment_high: NDArray[np.float64]
-    #: Whether the actor step is bounded, and the bound per action (``actor_step_limit`` times
-    #: the half range).
-    step_bounded: bool
-    step_bound: NDArray[np.float64]
+    #: The bound of the actor step per action (``actor_step_limit`` times the half range), or
+    #: None where it is unbounded (eq. 12 as the paper writes it).
+    step_bound: NDArray[np.float64] | None
 
     @classmethod
     def of(
@@ -194,8 +193,7 @@ class ActiveVariables:
             bounded=any(n in bounds for n in states),
             increment_low=np.array([bounds.get(n, unbounded)[0] for n in states]),
             increment_high=np.array([bounds.get(n, unbounded)[1] for n in states]),
-            step_bounded=config.actor_step_limit < np.inf,
-            step_bound=config.actor_step_limit * half,
+            step_bound=config.actor_step_limit * half if config.actor_step_limit < np.inf else None,
         )
 
     def full_action(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -219,12 +217,6 @@ class ActiveVariables:
             i = self.p_idx
             d[i] = np.mod(d[i] - self.p_low, self.p_len) + self.p_low
         return d
-
-    def bounded_step(self, step: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The actor step clipped to +-``step_bound`` (unchanged when it is unbounded)."""
-        if self.step_bounded:
-            return np.maximum(np.minimum(step, self.step_bound), -self.step_bound)
-        return step
 
     def next_state(
         self, s: NDArray[np.float64], increment: NDArray[np.float64]

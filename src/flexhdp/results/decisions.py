@@ -1,8 +1,8 @@
 """``decisions.csv``: every decision of the automatic curriculum, one row per decision.
 
 Written by the study runner when an agent's curriculum is automatic
-(:mod:`flexhdp.mlac.auto_curriculum`); its columns are ``agent`` and ``trial`` followed by
-:data:`DECISION_COLUMNS`. Each row holds from its ``episode`` on, so the active variables of an
+(:mod:`flexhdp.mlac.auto_curriculum`); its columns are ``agent`` and ``trial`` followed by the
+fields of a :class:`~flexhdp.mlac.decision.Decision`, in order (:data:`DECISION_COLUMNS`). Each row holds from its ``episode`` on, so the active variables of an
 episode are the ``active`` field of the trial's last row at or before it
 (:func:`active_at`).
 """
@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from flexhdp.mlac.decision import DECISION_FIELDS, active_label, active_names
 from flexhdp.results.files import ResultsFileError, atomic_write, reader
 from flexhdp.results.trials import TrialRecord
 
@@ -28,30 +29,8 @@ __all__ = [
     "write_decisions",
 ]
 
-DECISION_COLUMNS: tuple[str, ...] = (
-    "agent",
-    "trial",
-    "episode",
-    "event",
-    "candidate",
-    "relevance",
-    "score",
-    "baseline",
-    "tau",
-    "p_value",
-    "active",
-)
+DECISION_COLUMNS: tuple[str, ...] = ("agent", "trial", *DECISION_FIELDS)
 _FLOATS = ("relevance", "score", "baseline", "tau", "p_value")
-
-
-def active_label(states: Sequence[str], actions: Sequence[str]) -> str:
-    """The active variables as one field: ``"z,zdot|a1"``."""
-    return f"{','.join(states)}|{','.join(actions)}"
-
-
-def active_names(label: str) -> list[str]:
-    """The variables of an :func:`active_label`, states first: ``["z", "zdot", "a1"]``."""
-    return [name for name in label.replace("|", ",").split(",") if name]
 
 
 def write_decisions(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -> bool:
@@ -64,10 +43,10 @@ def write_decisions(path: str | os.PathLike[str], records: Iterable[TrialRecord]
         writer.writerow(DECISION_COLUMNS)
         for rec, d in rows:
             cells: list[Any] = [rec.agent, rec.trial]
-            for name in DECISION_COLUMNS[2:]:
-                v = d.get(name, "")
+            for name in DECISION_FIELDS:
+                v = getattr(d, name)
                 if name in _FLOATS:
-                    v = "" if v == "" or not np.isfinite(float(v)) else repr(float(v))
+                    v = "" if not np.isfinite(float(v)) else repr(float(v))
                 cells.append(v)
             writer.writerow(cells)
     return True

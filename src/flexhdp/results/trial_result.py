@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from flexhdp.mlac.decision import Decision
 from flexhdp.results.trials import HELD_OUT_CURVES
 
 __all__ = ["TrialResult"]
@@ -47,9 +48,9 @@ class TrialResult:
     greedy_returns : ndarray, shape (episodes,)
         The greedy return measured after the episode (:mod:`flexhdp.greedy`), NaN after the
         episodes with no evaluation (all NaN when not given).
-    decisions : tuple of dict
-        The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
-        DECISION_FIELDS`); empty for a scripted one.
+    decisions : tuple of Decision
+        The automatic curriculum's decisions (:class:`flexhdp.mlac.decision.Decision`); empty
+        for a scripted one.
     held_out_mean, held_out_worst, held_out_out_of_bounds : ndarray, shape (episodes,)
         The held-out evaluation after the episode (:mod:`flexhdp.held_out`): the mean return
         over the held-out starts, the worst start's and the share of flights out of bounds;
@@ -71,7 +72,7 @@ class TrialResult:
     state_names: tuple[str, ...] = ()
     action_names: tuple[str, ...] = ()
     greedy_returns: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
-    decisions: tuple[dict[str, Any], ...] = ()
+    decisions: tuple[Decision, ...] = ()
     held_out_mean: NDArray[np.float64] = None  # type: ignore[assignment]  # see __post_init__
     held_out_worst: NDArray[np.float64] = None  # type: ignore[assignment]
     held_out_out_of_bounds: NDArray[np.float64] = None  # type: ignore[assignment]

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from flexhdp.mlac.decision import Decision
 from flexhdp.results.files import atomic_write, read_json, reader, write_json
 from flexhdp.results.identity import TRIAL_FORMAT_VERSION, TrialIdentity
 from flexhdp.results.layout import TRIALS_DIR
@@ -84,9 +85,9 @@ class TrialRecord:
     greedy_returns : ndarray, shape (n_episodes,)
         Greedy return measured after each episode (:mod:`flexhdp.greedy`), NaN where none
         was; all NaN when not given (and in the files of studies that measured none).
-    decisions : tuple of dict
-        The automatic curriculum's decisions (:data:`flexhdp.mlac.auto_curriculum.
-        DECISION_FIELDS`); empty for a scripted curriculum and in older files.
+    decisions : tuple of Decision
+        The automatic curriculum's decisions (:class:`flexhdp.mlac.decision.Decision`); empty
+        for a scripted curriculum and in older files.
     episodes : int, optional
         Episodes the study ran the trial for; None (the default): the length of ``returns``,
         and in the files of format 1.
@@ -124,7 +125,7 @@ class TrialRecord:
     action_names: tuple[str, ...] = ()
     dt: float = float("nan")
     greedy_returns: np.ndarray = None  # type: ignore[assignment]  # NaN, set in __post_init__
-    decisions: tuple[dict[str, Any], ...] = ()
+    decisions: tuple[Decision, ...] = ()
     held_out_mean: np.ndarray = None  # type: ignore[assignment]  # NaN, set in __post_init__
     held_out_worst: np.ndarray = None  # type: ignore[assignment]
     held_out_out_of_bounds: np.ndarray = None  # type: ignore[assignment]
@@ -218,7 +219,7 @@ def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
         "memories": sorted(record.memory_sizes),
         "episodes_recorded": sorted(int(e) for e in record.trajectories),
         # small, and read with the rest of the metadata (NaN is written as JSON's NaN)
-        "decisions": [dict(d) for d in record.decisions],
+        "decisions": [d.to_dict() for d in record.decisions],
     }
     arrays: dict[str, np.ndarray] = {
         "meta": np.array(json.dumps(meta, sort_keys=True)),
@@ -281,7 +282,7 @@ def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
             state_names=tuple(meta["state_names"]),
             action_names=tuple(meta["action_names"]),
             dt=float(meta["dt"]),
-            decisions=tuple(meta.get("decisions", ())),
+            decisions=tuple(Decision.from_dict(d) for d in meta.get("decisions", ())),
             **_recorded_identity(meta),
             # absent from the files of studies before the held-out evaluation
             **{k: data[k] for k in HELD_OUT_FIELDS if k in data.files},

@@ -1,0 +1,105 @@
+"""What an agent is told between steps, each as one frozen record.
+
+:class:`EpisodeSettings` is what holds for one episode: whether the policy is held (Section
+IV.B) and the exploration of Section V.D (every j-th step perturbed by a fraction of the
+action limits). A curriculum's episode plan carries it, and
+:meth:`MLACAgent.begin_episode <flexhdp.mlac.agent.MLACAgent.begin_episode>` takes it in one
+call. :class:`MemorySettings` is what a phase changes in the memories (k, capacities and
+insertion tolerances, the plant model's being eps_pm), given to
+:meth:`MLACAgent.set_memories <flexhdp.mlac.agent.MLACAgent.set_memories>`. Nothing outside
+the agent sets its attributes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
+
+from flexhdp._validation import check_bool, check_int, check_real, fail
+from flexhdp.config import MEMORY_NAMES, AgentConfig, CurriculumConfig
+
+__all__ = ["EpisodeSettings", "MemorySettings"]
+
+_OWNER = "EpisodeSettings"
+
+
+def _schema_interval() -> int:
+    """The first phase's exploration interval when a configuration leaves it out: the schema's
+    default, read from the schema so that it is written down once."""
+    default = {f.name: f.default for f in fields(CurriculumConfig)}["exploration_interval"]
+    assert isinstance(default, int)
+    return default
+
+
+@dataclass(frozen=True, slots=True)
+class EpisodeSettings:
+    """The settings of one episode.
+
+    Parameters
+    ----------
+    exploration_interval : int
+        j: the steps t > 0 with t mod j == 0 are perturbed (>= 1).
+    exploration_fraction : float
+        The perturbation's standard deviation as a fraction of each action's half range (>= 0).
+    hold : bool, default False
+        Hold the policy (after an expansion, Section IV.B): what it freezes is
+        ``agent.hold_freezes`` ("actor_critic": only the plant model learns; "actor": the critic
+        learns on).
+    """
+
+    exploration_interval: int
+    exploration_fraction: float
+    hold: bool = False
+
+    def __post_init__(self) -> None:
+        check_int(self.exploration_interval, "exploration_interval", _OWNER, low=1)
+        check_real(self.exploration_fraction, "exploration_fraction", _OWNER, low=0.0)
+        check_bool(self.hold, "hold", _OWNER)
+
+    @classmethod
+    def of(
+        cls,
+        config: AgentConfig,
+        *,
+        exploration_interval: int | None = None,
+        exploration_fraction: float | None = None,
+        hold: bool = False,
+    ) -> EpisodeSettings:
+        """Settings from ``config`` where an argument is None: its exploration fraction, and
+        the exploration interval of a curriculum that leaves it out."""
+        return cls(
+            exploration_interval=_schema_interval()
+            if exploration_interval is None
+            else exploration_interval,
+            exploration_fraction=config.exploration_fraction
+            if exploration_fraction is None
+            else exploration_fraction,
+            hold=hold,
+        )
+
+
+def _frozen(values: Mapping[str, object], param: str) -> Mapping[str, object]:
+    unknown = sorted(set(values) - set(MEMORY_NAMES))
+    if unknown:
+        fail(param, "MemorySettings", f"a mapping over {', '.join(MEMORY_NAMES)}", dict(values))
+    return MappingProxyType(dict(values))
+
+
+@dataclass(frozen=True)
+class MemorySettings:
+    """k, capacity and insertion tolerance per memory, each only for the memories named.
+
+    Keys are ``"actor"``, ``"critic"``, ``"model"``. The model's tolerance is eps_pm, the
+    squared prediction error above which the plant model takes a sample (spec mlac_llr.md 3.2);
+    the actor's and critic's are the LLR's own insertion tolerances. The agent applies k, then
+    the capacities, then the tolerances (a phase's order, spec 5.3 a).
+    """
+
+    k: Mapping[str, int] = field(default_factory=dict)
+    capacity: Mapping[str, int] = field(default_factory=dict)
+    tolerance: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("k", "capacity", "tolerance"):
+            object.__setattr__(self, name, _frozen(getattr(self, name), name))
