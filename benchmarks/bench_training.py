@@ -23,6 +23,7 @@ import numpy as np
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.settings import EpisodeSettings
 from flexhdp.mlac.task import TaskSpec
 
 SIZES = {"actor": 9500, "critic": 9500, "model": 6500}
@@ -91,29 +92,30 @@ def time_episodes(
     """Warm up, then run ``episodes`` episodes as ``flexhdp.training.train`` does; returns the
     time of every step and of every end-of-episode purge [s]."""
     rng = np.random.default_rng(seed + 1)
-    agent.exploration_interval = 3
+    settings = EpisodeSettings.of(agent.config, exploration_interval=3)
+    agent.begin_episode(settings)
     # warm-up: compile every kernel on the path once
     s_t, _ = env.reset(seed=seed)
     for t in range(5):
-        a_t = agent.act(s_t)
-        a_exec = agent.explore(a_t, t)
+        step = agent.act(s_t)
+        a_exec = agent.explore(step.action, t)
         s_tp1, *_ = env.step(a_exec)
-        agent.learn(s_t, a_t, a_exec, s_tp1)
+        agent.learn(step, a_exec, s_tp1)
         s_t = s_tp1
     agent.purge(rng)
     times: list[float] = []
     purges: list[float] = []
     clock = time.perf_counter
     for _ in range(episodes):
-        agent.start_episode()
+        agent.begin_episode(settings)
         s_t, _ = env.reset()
         t = 0
         while True:
             t0 = clock()
-            a_t = agent.act(s_t)
-            a_exec = agent.explore(a_t, t)
+            step = agent.act(s_t)
+            a_exec = agent.explore(step.action, t)
             s_tp1, _, terminated, truncated, _ = env.step(a_exec)
-            agent.learn(s_t, a_t, a_exec, s_tp1)
+            agent.learn(step, a_exec, s_tp1)
             times.append(clock() - t0)
             t += 1
             if terminated or truncated:

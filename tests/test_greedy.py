@@ -72,10 +72,11 @@ def test_greedy_action_changes_nothing_and_draws_nothing() -> None:
     # learn a few steps, then compare every array of every memory before and after
     s = s0
     for t in range(60):
-        a = agent.act(s)
+        ctx = agent.act(s)
+        a = ctx.action
         a_exec = agent.explore(a, t)
         s_next = env.step(a_exec)[0]
-        agent.learn(s, a, a_exec, s_next)
+        agent.learn(ctx, a_exec, s_next)
         s = s_next
     assert len(agent.actor) >= agent.actor.k
 

@@ -87,7 +87,7 @@ def test_a_saved_global_plant_model_continues_bit_for_bit(tmp_path) -> None:
 def test_a_saved_automatic_curriculum_continues_bit_for_bit(tmp_path) -> None:
     config = _automatic()
     whole = run_trial(config, SEED)
-    events = [(d["episode"], d["event"]) for d in whole.decisions]
+    events = [(d.episode, d.event) for d in whole.decisions]
     # a save in the middle of a round of tries: a try began before episode 40 and ends after
     tries = [e for e, kind in events if kind == "try"]
     stop = next(e + 2 for e in tries if e + 2 <= 50)

@@ -24,6 +24,7 @@ from _mlac_helpers import DT, double_integrator, make_config, make_task
 
 from flexhdp.config import MemoryConfig
 from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.settings import EpisodeSettings
 from flexhdp.mlac.task import TaskSpec
 
 S_T = np.array([0.3, -0.2, 0.7])
@@ -59,9 +60,10 @@ def filled_agent(task: TaskSpec | None = None, **kw: object) -> MLACAgent:
 
 
 def step(agent: MLACAgent, s_t: np.ndarray = S_T) -> tuple[np.ndarray, float]:
-    a_t = agent.act(s_t)
+    ctx = agent.act(s_t)
+    a_t = ctx.action
     s_tp1 = double_integrator(s_t, a_t)
-    return a_t, agent.learn(s_t, a_t, a_t, s_tp1)
+    return a_t, agent.learn(ctx, a_t, s_tp1)
 
 
 def test_policy_action_and_reward_by_hand() -> None:
@@ -100,7 +102,7 @@ def test_traces_replace_and_decay() -> None:
     # the value update was weighted by the traces before the decay: (1, 1, 0.45, 0, 1)
     inc = agent.critic.outputs[:, 0] - before
     np.testing.assert_allclose(inc / inc[0], [1.0, 1.0, gl, 0.0, 1.0], atol=1e-12)
-    agent.start_episode()
+    agent.begin_episode(EpisodeSettings.of(agent.config))
     assert not agent.critic.traces.any()
 
 
@@ -132,16 +134,18 @@ def test_model_insertion_by_prediction_error() -> None:
     assert len(agent.model) == 4
     # a plant the model does not know: inserted, with the increment as target
     agent = filled_agent()
-    a_t = agent.act(S_T)
+    ctx = agent.act(S_T)
+    a_t = ctx.action
     s_tp1 = double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0])
-    agent.learn(S_T, a_t, a_t, s_tp1)
+    agent.learn(ctx, a_t, s_tp1)
     assert len(agent.model) == 5
     np.testing.assert_allclose(agent.model.inputs[-1], [-0.2, 0.04])
     np.testing.assert_allclose(agent.model.outputs[-1], s_tp1[:2] - S_T[:2])
     # an error below sqrt(eps_pm) is not inserted
     agent = filled_agent(model=MemoryConfig(k=3, capacity=100, tolerance=1e-3))
-    a_t = agent.act(S_T)
-    agent.learn(S_T, a_t, a_t, double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0]))
+    ctx = agent.act(S_T)
+    a_t = ctx.action
+    agent.learn(ctx, a_t, double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0]))
     assert len(agent.model) == 4
 
 
@@ -149,14 +153,16 @@ def test_insertion_while_fewer_than_k() -> None:
     agent = MLACAgent(make_task(), make_config(), ["p", "v"], ["u"], np.random.default_rng(0))
     s = S_T.copy()
     for i in range(3):
-        a_t = agent.act(s)
+        ctx = agent.act(s)
+        a_t = ctx.action
         s_tp1 = double_integrator(s, a_t)
-        agent.learn(s, a_t, a_t, s_tp1)
+        agent.learn(ctx, a_t, s_tp1)
         assert len(agent.model) == len(agent.actor) == len(agent.critic) == i + 1
         s = s_tp1
     # duplicates of a stored actor/critic key are never added
-    a_t = agent.act(S_T)
-    agent.learn(S_T, a_t, a_t, double_integrator(S_T, a_t))
+    ctx = agent.act(S_T)
+    a_t = ctx.action
+    agent.learn(ctx, a_t, double_integrator(S_T, a_t))
     assert len(agent.actor) == len(agent.critic) == 3
 
 
@@ -204,10 +210,11 @@ def test_step_applies_gradient_of_the_right_memories(order: str) -> None:
     s_t = np.array([0.2, -0.1, 0.0])
     g_before = agent.policy_gradient(s_t, np.array([0.3]))[0]
     before = agent.actor.outputs[:, 0].copy()
-    a_t = agent.act(s_t)
+    ctx = agent.act(s_t)
+    a_t = ctx.action
     np.testing.assert_allclose(a_t[0], 0.3)
     # a measured next state off the model, so that the plant model and critic change
-    agent.learn(s_t, a_t, a_t, double_integrator(s_t, a_t) + np.array([0.0, 0.05, 0.0]))
+    agent.learn(ctx, a_t, double_integrator(s_t, a_t) + np.array([0.0, 0.05, 0.0]))
     inc = agent.actor.outputs[:3, 0] - before
     if order == "code":
         # gradient from the memories as they stood before this step's updates
@@ -228,15 +235,19 @@ def test_random_initial_action_spread() -> None:
             ["u"],
             np.random.default_rng(1),
         )
-        draws = np.array([agent.act(S_T)[0] for _ in range(4000)])
+        draws = np.array([agent.act(S_T).action[0] for _ in range(4000)])
         assert np.std(draws) == pytest.approx(expected, rel=0.06)
         assert np.all(np.abs(draws) <= 1.0)
 
 
 def test_exploration_every_jth_step_clipped() -> None:
     agent = filled_agent()
-    agent.exploration_interval = 3
-    a_t = agent.act(S_T)
+    agent.begin_episode(EpisodeSettings.of(agent.config, exploration_interval=3))
+    assert agent.exploration_interval == 3
+    with pytest.raises(AttributeError):
+        agent.exploration_interval = 2  # type: ignore[misc]  # given per episode only
+    ctx = agent.act(S_T)
+    a_t = ctx.action
     assert agent.explore(a_t, 0) is a_t  # never at t = 0
     assert agent.explore(a_t, 1) is a_t
     assert agent.explore(a_t, 2) is a_t
@@ -254,10 +265,11 @@ def test_learning_transition(mode: str) -> None:
 
     task = dataclasses.replace(make_task(), transition=plant)
     agent = filled_agent(task, transition=mode)
-    a_t = agent.act(S_T)
+    ctx = agent.act(S_T)
+    a_t = ctx.action
     a_exec = np.array([0.5, 0.0])
     s_tp1 = plant(S_T, a_exec)
-    agent.learn(S_T, a_t, a_exec, s_tp1)
+    agent.learn(ctx, a_exec, s_tp1)
     assert len(agent.model) == 5
     if mode == "counterfactual":
         # learns (s_t, a_t, Plant(s_t, a_t)): the plant called again with the policy action
@@ -272,9 +284,10 @@ def test_an_executed_action_equal_to_the_policy_action_is_unperturbed() -> None:
     # the measured next state is learned from, as when explore() returns a_t itself; the task's
     # transition (the exact double integrator) would insert nothing
     agent = filled_agent(transition="counterfactual")
-    a_t = agent.act(S_T)
+    ctx = agent.act(S_T)
+    a_t = ctx.action
     s_tp1 = double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0])
-    agent.learn(S_T, a_t, a_t.copy(), s_tp1)
+    agent.learn(ctx, a_t.copy(), s_tp1)
     assert len(agent.model) == 5
     np.testing.assert_allclose(agent.model.outputs[-1], s_tp1[:2] - S_T[:2])
 
@@ -297,9 +310,10 @@ def test_counterfactual_needs_transition() -> None:
 def test_td_target_real_uses_measured_next_state() -> None:
     agent = filled_agent(td_target="real")
     before = agent.critic.outputs[0, 0]
-    a_t = agent.act(S_T)
+    ctx = agent.act(S_T)
+    a_t = ctx.action
     s_tp1 = double_integrator(S_T, a_t) + np.array([0.0, 0.05, 0.0])
-    agent.learn(S_T, a_t, a_t, s_tp1)
+    agent.learn(ctx, a_t, s_tp1)
     v_next = 1 + 2 * s_tp1[0] - 3 * s_tp1[1]
     delta = -0.0454 + 0.9 * v_next - 2.2
     assert agent.critic.outputs[0, 0] - before == pytest.approx(0.2 * delta, abs=1e-12)
@@ -308,11 +322,12 @@ def test_td_target_real_uses_measured_next_state() -> None:
 @pytest.mark.parametrize("freezes", ["actor_critic", "actor"])
 def test_hold_freezes(freezes: str) -> None:
     agent = filled_agent(hold_freezes=freezes)
-    agent.set_hold(True)
+    agent.begin_episode(EpisodeSettings.of(agent.config, hold=True))
     snap = {n: (m.outputs.copy(), m.ages.copy()) for n, m in agent.memories().items()}
     traces = agent.critic.traces.copy()
-    a_t = agent.act(S_T)
-    agent.learn(S_T, a_t, a_t, double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0]))
+    ctx = agent.act(S_T)
+    a_t = ctx.action
+    agent.learn(ctx, a_t, double_integrator(S_T, a_t) + np.array([0.01, 0.0, 0.0]))
     np.testing.assert_array_equal(agent.actor.outputs, snap["actor"][0])
     np.testing.assert_array_equal(agent.actor.ages, snap["actor"][1])
     assert len(agent.model) == 5  # the plant model keeps learning
@@ -322,7 +337,7 @@ def test_hold_freezes(freezes: str) -> None:
         np.testing.assert_array_equal(agent.critic.traces, traces)
     else:
         assert len(agent.critic) == 5
-    agent.set_hold(False)
+    agent.begin_episode(EpisodeSettings.of(agent.config))
     step(agent, np.array([0.4, -0.1, 0.0]))
     assert len(agent.actor) == 5
 
@@ -344,9 +359,10 @@ def test_periodic_state_increments_are_wrapped() -> None:
         np.random.default_rng(0),
     )
     s_t = np.array([0.95, 0.8, 0.0])
-    a_t = agent.act(s_t)
+    ctx = agent.act(s_t)
+    a_t = ctx.action
     s_tp1 = np.array([-0.97, 0.8, 0.0])
-    agent.learn(s_t, a_t, a_t, s_tp1)
+    agent.learn(ctx, a_t, s_tp1)
     np.testing.assert_allclose(agent.model.outputs[0], [0.08, 0.0], atol=1e-12)
     # and the prediction s + delta is wrapped back into [-1, 1)
     for x in ([0.8, 0.0], [0.9, 0.0], [0.8, 0.1]):
@@ -377,8 +393,9 @@ def test_model_bounds_saturate_the_predicted_increment_only() -> None:
     # the saturated prediction errs by 0.02 against the exact plant, so the sample is inserted
     # (the exact, unsaturated model inserts nothing), with the raw increment as its target
     for agent, n in ((plain, 4), (bounded, 5)):
-        a_t = agent.act(s_up)
-        agent.learn(s_up, a_t, a_t, double_integrator(s_up, a_t))
+        ctx = agent.act(s_up)
+        a_t = ctx.action
+        agent.learn(ctx, a_t, double_integrator(s_up, a_t))
         assert len(agent.model) == n
     np.testing.assert_allclose(bounded.model.outputs[-1], [DT * 0.2, DT * a_t[0]], atol=1e-12)
     # bounds on v saturate dv = 0.004 to 0.001, but the gradient keeps d delta / d u = 0.1

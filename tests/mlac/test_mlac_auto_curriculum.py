@@ -23,11 +23,19 @@ from flexhdp.config import (
     load_config,
 )
 from flexhdp.mlac.agent import MLACAgent
-from flexhdp.mlac.auto_curriculum import DECISION_FIELDS, AutoCurriculum
+from flexhdp.mlac.auto_curriculum import AutoCurriculum
+from flexhdp.mlac.decision import DECISION_FIELDS, Decision
 from flexhdp.mlac.relevance import td_relevance
+from flexhdp.mlac.settings import EpisodeSettings
 from flexhdp.mlac.stall import stall_test
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.results import TrialRecord, active_at, read_decisions, write_decisions
+from flexhdp.results import (
+    DECISION_COLUMNS,
+    TrialRecord,
+    active_at,
+    read_decisions,
+    write_decisions,
+)
 from flexhdp.training import check_config, run_trial
 
 # -- the stall test ---------------------------------------------------------------------------
@@ -112,13 +120,14 @@ def _toy(**auto: object) -> tuple[TaskSpec, AutoCurriculum, MLACAgent]:
 
 def _experience(agent: MLACAgent, rng: np.random.Generator, steps: int) -> None:
     """Train ``agent`` on the double integrator from random states."""
-    agent.start_episode()
+    agent.begin_episode(EpisodeSettings.of(agent.config))
     s = rng.normal(0.0, 1.0, 3)
     for t in range(steps):
-        a = agent.act(s)
+        ctx = agent.act(s)
+        a = ctx.action
         a_exec = agent.explore(a, t)
         s_next = double_integrator(s, a_exec)
-        agent.learn(s, a, a_exec, s_next)
+        agent.learn(ctx, a_exec, s_next)
         s = s_next
 
 
@@ -136,7 +145,7 @@ def _run(
     total = start - 1 + len(returns) if total is None else total
     used = []
     for episode, ret in enumerate(returns, start=start):
-        agent = cur.begin_episode(agent, episode, rng, total - episode + 1)
+        agent = cur.begin_episode(agent, episode, rng, total - episode + 1).agent
         used.append(agent)
         _experience(agent, rng, 5)
         n = 5
@@ -184,7 +193,7 @@ def test_a_reverted_round_leaves_the_agent_before_untouched_and_goes_on_with_the
     # control (episodes 4-5) scores -100; each candidate scores -1000: all rejected
     used = [agent, agent, agent, *_run(cur, agent, returns[3:], rng, start=4)]
     assert _state(agent) == before, "the agent at the stall was changed by the tries"
-    events = [(d["episode"], d["event"], d["candidate"]) for d in cur.decisions]
+    events = [(d.episode, d.event, d.candidate) for d in cur.decisions]
     assert events[:3] == [(1, "start", ""), (4, "stall", ""), (4, "try", "control")]
     tried = [c for _, e, c in events if e == "try"]
     assert tried == ["control", "+b+w", "+w", "+b"]  # larger first, then pool order (no evidence)
@@ -205,13 +214,13 @@ def test_the_first_candidate_that_beats_the_control_goes_on() -> None:
         _flat_then([-100.0, -100.0, -96.0, -96.0, -50.0, -50.0, -50.0]),
         np.random.default_rng(5),
     )
-    keep = [d for d in cur.decisions if d["event"] == "keep"]
-    assert [(d["episode"], d["candidate"], d["score"], d["baseline"]) for d in keep] == [
+    keep = [d for d in cur.decisions if d.event == "keep"]
+    assert [(d.episode, d.candidate, d.score, d.baseline) for d in keep] == [
         (10, "+w", -50.0, -100.0)
     ]
     assert used[-1] is used[7]  # the copy that tried "+w" goes on
-    assert used[-1].states == ("p", "v", "w") and keep[0]["active"] == "p,v,w|u"
-    assert "+b" not in {d["candidate"] for d in cur.decisions}  # forward selection stops
+    assert used[-1].states == ("p", "v", "w") and keep[0].active == "p,v,w|u"
+    assert "+b" not in {d.candidate for d in cur.decisions}  # forward selection stops
 
 
 def test_forgetting_removes_what_costs_nothing() -> None:
@@ -221,7 +230,7 @@ def test_forgetting_removes_what_costs_nothing() -> None:
     returns += [-50.0, -50.0, -50.0]  # warmup and window of the new set: a stall at 11
     returns += [-50.0, -50.0, -51.0, -51.0, -50.0]  # control -50, removal -51 (within 5 %)
     used = _run(cur, agent, returns, np.random.default_rng(6))
-    kept = [d["candidate"] for d in cur.decisions if d["event"] == "keep"]
+    kept = [d.candidate for d in cur.decisions if d.event == "keep"]
     assert kept == ["+b+w", "-b-w"]
     assert used[-1].states == ("p", "v") and used[-1].actions == ("u",)
 
@@ -229,21 +238,21 @@ def test_forgetting_removes_what_costs_nothing() -> None:
 def test_no_round_starts_without_the_episodes_to_finish_it() -> None:
     _, cur, agent = _toy()
     _run(cur, agent, _flat_then([-100.0]), np.random.default_rng(5))  # 1 episode left at the stall
-    assert [d["event"] for d in cur.decisions] == ["start", "stall", "none"]
+    assert [d.event for d in cur.decisions] == ["start", "stall", "none"]
 
 
 def test_td_correlation_adds_the_most_relevant_candidate_without_a_try() -> None:
     _, cur, agent = _toy(assessment="td_correlation", min_relevance=0.1)
     rng = np.random.default_rng(7)
     for episode in range(1, 4):
-        agent = cur.begin_episode(agent, episode, rng, 10)
+        agent = cur.begin_episode(agent, episode, rng, 10).agent
         w = rng.normal(0, 1, 200)
         delta = 2.0 * np.abs(w) + rng.normal(0, 0.1, 200)
         states = np.column_stack([np.zeros(200), np.zeros(200), w])
         cur.end_episode(episode, -100.0, delta, states)
-    agent = cur.begin_episode(agent, 4, rng, 10)
-    add = [d for d in cur.decisions if d["event"] == "add"]
-    assert len(add) == 1 and add[0]["candidate"] == "+b+w" and add[0]["relevance"] > 0.9
+    agent = cur.begin_episode(agent, 4, rng, 10).agent
+    add = [d for d in cur.decisions if d.event == "add"]
+    assert len(add) == 1 and add[0].candidate == "+b+w" and add[0].relevance > 0.9
     assert agent.states == ("p", "v", "w") and agent.actions == ("u", "b")
 
 
@@ -255,7 +264,8 @@ def test_the_decisions_file_round_trips_and_gives_the_active_set_of_every_episod
         _flat_then([-100.0, -100.0, -96.0, -96.0, -50.0, -50.0, -50.0]),
         np.random.default_rng(5),
     )
-    assert all(tuple(d) == DECISION_FIELDS for d in cur.decisions)
+    assert all(isinstance(d, Decision) for d in cur.decisions)
+    assert DECISION_FIELDS == tuple(c for c in DECISION_COLUMNS if c not in ('agent', 'trial'))
     record = TrialRecord(
         agent="auto", trial=3, seed_entropy=1, spawn_key=(3,), returns=np.zeros(10),
         steps=np.zeros(10, dtype=np.int64), phase=np.ones(10, dtype=np.int64),
@@ -265,7 +275,7 @@ def test_the_decisions_file_round_trips_and_gives_the_active_set_of_every_episod
     assert write_decisions(path, [record])
     rows = read_decisions(path)
     assert [(r["episode"], r["event"], r["candidate"]) for r in rows] == [
-        (d["episode"], d["event"], d["candidate"]) for d in cur.decisions
+        (d.episode, d.event, d.candidate) for d in cur.decisions
     ]
     assert rows[0]["trial"] == 3 and np.isnan(rows[0]["score"])
     active = active_at(rows, 10)
@@ -288,13 +298,13 @@ def test_an_automatic_trial_runs_and_its_log_follows_the_rules() -> None:
     cfg = apply_overrides(_auto_ffa(warmup=10, try_episodes=6, score_episodes=3), ["episodes=60"])
     result = run_trial(cfg, np.random.SeedSequence(11), record_episodes=())
     log = result.decisions
-    assert log[0]["event"] == "start" and log[0]["active"] == "z,zdot|a1"
+    assert log[0].event == "start" and log[0].active == "z,zdot|a1"
     for i, d in enumerate(log):
-        if d["event"] == "try":  # every try ends try_episodes later with its score
-            end = next(e for e in log[i + 1 :] if e["event"] == "tried")
-            assert end["candidate"] == d["candidate"] and end["episode"] == d["episode"] + 6
-        if d["event"] == "stall":
-            assert d["p_value"] >= 0.05 and d["episode"] > 10
+        if d.event == "try":  # every try ends try_episodes later with its score
+            end = next(e for e in log[i + 1 :] if e.event == "tried")
+            assert end.candidate == d.candidate and end.episode == d.episode + 6
+        if d.event == "stall":
+            assert d.p_value >= 0.05 and d.episode > 10
     # the same seed gives the same trial, decisions included
     again = run_trial(cfg, np.random.SeedSequence(11), record_episodes=())
     assert [repr(d) for d in again.decisions] == [repr(d) for d in log]  # NaN where no number
@@ -358,8 +368,8 @@ def test_the_pendulum_can_grow_its_angle_automatically() -> None:
         "hold_episodes": 1, "alpha": 0.5,
     }  # fmt: skip
     result = run_trial(config_from_dict(d), np.random.SeedSequence(2), record_episodes=())
-    assert result.decisions[0]["active"] == "thetadot|u"
-    tried = [x["candidate"] for x in result.decisions if x["event"] == "try"]
+    assert result.decisions[0].active == "thetadot|u"
+    tried = [x.candidate for x in result.decisions if x.event == "try"]
     assert tried[:2] == ["control", "+theta"]
-    kept = [x for x in result.decisions if x["event"] in ("keep", "revert")]
-    assert kept and kept[0]["active"] in ("thetadot,theta|u", "thetadot|u")
+    kept = [x for x in result.decisions if x.event in ("keep", "revert")]
+    assert kept and kept[0].active in ("thetadot,theta|u", "thetadot|u")

@@ -156,9 +156,10 @@ def test_ffa_expansion_of_all_three_memories(quad_task: TaskSpec) -> None:
     assert not agent.critic.traces.any()
     # and the expanded agent steps
     s_t = np.array([0.0, -9.0, 0.0, 0.0, 0.01, 0.0])
-    a_t = agent.act(s_t)
+    ctx = agent.act(s_t)
+    a_t = ctx.action
     assert a_t.shape == (2,) and abs(a_t[1]) <= 0.3
-    agent.learn(s_t, a_t, a_t, quad_task.transition(s_t, a_t))  # type: ignore[misc]
+    agent.learn(ctx, a_t, quad_task.transition(s_t, a_t))  # type: ignore[misc]
     assert len(agent.model) == 1
 
 
@@ -198,7 +199,8 @@ def test_remove_and_re_add_action(quad_task: TaskSpec) -> None:
     agent.remove_action("a2")
     assert agent.actions == ("a1",)
     assert agent.model.input_names == ("zdot", "thetadot", "a1")
-    a_t = agent.act(np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0]))
+    ctx = agent.act(np.array([0.0, -9.0, 0.0, 0.0, 0.0, 0.0]))
+    a_t = ctx.action
     assert a_t[1] == 0.0  # inactive actions are sent as 0
     with pytest.raises(ValueError, match=r"must be an inactive action \(active: a1\)"):
         agent.add_action("a1", rng=rng)

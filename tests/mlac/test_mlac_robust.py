@@ -43,12 +43,13 @@ def test_the_actor_step_is_bounded_relative_to_the_action_range() -> None:
     s = env.reset(seed=0)[0]
     largest = np.zeros(2)
     for t in range(300):
-        a = agent.act(s)
-        idx = agent._q_ac.indices.copy()
+        ctx = agent.act(s)
+        a = ctx.action
+        idx = ctx.actor_query.indices.copy()
         before = agent.actor.outputs[idx].copy()
         a_exec = agent.explore(a, t)
         s_next, _, terminated, truncated, _ = env.step(a_exec)
-        agent.learn(s, a, a_exec, s_next)
+        agent.learn(ctx, a_exec, s_next)
         if len(idx):
             # a_p += step on the neighbours (then saturated to the limits, which only shrinks it)
             change = np.abs(agent.actor.outputs[idx] - before).max(axis=0)

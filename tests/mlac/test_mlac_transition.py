@@ -128,10 +128,11 @@ def test_a_task_without_the_fast_path_learns_the_same() -> None:
     for agent in agents:
         s = S_T.copy()
         for t in range(8):
-            a_t = agent.act(s)
+            ctx = agent.act(s)
+            a_t = ctx.action
             a_exec = agent.explore(a_t, t)
             s_tp1 = double_integrator(s, a_exec)
-            agent.learn(s, a_t, a_exec, s_tp1)
+            agent.learn(ctx, a_exec, s_tp1)
             s = s_tp1
     for name in ("actor", "critic", "model"):
         a, b = (ag.memories()[name] for ag in agents)

@@ -47,7 +47,7 @@ def test_the_decisions_of_every_trial_are_in_the_study(study) -> None:
             record = results.read_trial(results.trial_path(out, agent, trial))
             mine = [r for r in rows if (r["agent"], r["trial"]) == (agent, trial)]
             assert [(r["episode"], r["event"], r["candidate"]) for r in mine] == [
-                (d["episode"], d["event"], d["candidate"]) for d in record.decisions
+                (d.episode, d.event, d.candidate) for d in record.decisions
             ]
             assert mine[0]["event"] == "start" and mine[0]["active"] == "z,zdot|a1"
             # every episode has an active set, and the curves' phases follow its changes
