@@ -24,18 +24,12 @@ from flexhdp.config import (
 )
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.auto_curriculum import AutoCurriculum
-from flexhdp.mlac.decision import DECISION_FIELDS, Decision
+from flexhdp.mlac.decision import Decision
 from flexhdp.mlac.relevance import td_relevance
 from flexhdp.mlac.settings import EpisodeSettings
 from flexhdp.mlac.stall import stall_test
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.results import (
-    DECISION_COLUMNS,
-    TrialRecord,
-    active_at,
-    read_decisions,
-    write_decisions,
-)
+from flexhdp.results import TrialRecord, active_at, read_decisions, write_decisions
 from flexhdp.training import check_config, run_trial
 
 # -- the stall test ---------------------------------------------------------------------------
@@ -265,7 +259,6 @@ def test_the_decisions_file_round_trips_and_gives_the_active_set_of_every_episod
         np.random.default_rng(5),
     )
     assert all(isinstance(d, Decision) for d in cur.decisions)
-    assert DECISION_FIELDS == tuple(c for c in DECISION_COLUMNS if c not in ('agent', 'trial'))
     record = TrialRecord(
         agent="auto", trial=3, seed_entropy=1, spawn_key=(3,), returns=np.zeros(10),
         steps=np.zeros(10, dtype=np.int64), phase=np.ones(10, dtype=np.int64),

@@ -2,9 +2,9 @@
 
 Written by the study runner when an agent's curriculum is automatic
 (:mod:`flexhdp.mlac.auto_curriculum`); its columns are ``agent`` and ``trial`` followed by the
-fields of a :class:`~flexhdp.mlac.decision.Decision`, in order (:data:`DECISION_COLUMNS`). Each row holds from its ``episode`` on, so the active variables of an
-episode are the ``active`` field of the trial's last row at or before it
-(:func:`active_at`).
+fields of a :class:`~flexhdp.mlac.decision.Decision`, in order (:data:`DECISION_COLUMNS`). Each
+row holds from its ``episode`` on, so the active variables of an episode are the ``active``
+field of the trial's last row at or before it (:func:`active_at`).
 """
 
 from __future__ import annotations

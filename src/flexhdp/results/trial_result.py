@@ -8,7 +8,6 @@ runner, the trial files, the report and ``compare``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
