@@ -19,6 +19,7 @@ import zlib
 import numpy as np
 
 from flexhdp.config import load_config
+from flexhdp.mlac import EpisodeSettings
 from flexhdp.training import _build, _child, make_env, train  # run_trial's own seed scheme
 
 cfg = load_config(sys.argv[1] if len(sys.argv) > 1 else "paper-ffa")
@@ -41,17 +42,16 @@ for t in range(n_trials):
         evaluation_seed=eval_seed,
     )
     learner = copy.deepcopy(agent)
-    learner.exploration_interval = 10**9  # never perturbed
-    learner.start_episode()
+    # never perturbed
+    learner.begin_episode(EpisodeSettings(10**9, learner.exploration_fraction))
     s, _ = eval_env.reset(seed=eval_seed)
     total = 0.0
     while True:
-        a = learner.act(s)
-        s_next, _, terminated, truncated, _ = eval_env.step(a)
-        total += learner.learn(s, a, a, s_next)
+        ctx = learner.act(s)
+        s_next, _, terminated, truncated, _ = eval_env.step(ctx.action)
+        total += learner.learn(ctx, ctx.action, s_next)
         if terminated:  # the out-of-bounds step counts, as in training
-            a = learner.act(s_next)
-            total += learner.learn(s_next, a, a, learner.task.transition(s_next, a))
+            total += learner.terminal_step(s_next).reward
             break
         if truncated:
             break
