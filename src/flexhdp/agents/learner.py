@@ -171,12 +171,8 @@ class MLAC:
         if episode_start is not None:
             starts = np.broadcast_to(np.asarray(episode_start, dtype=bool), (n,))
             self._steps[starts] = 0
-        own, agent.rng = agent.rng, self._predict_rng  # agent.explore draws from agent.rng
-        try:
-            for i in range(n):  # explore perturbs every j-th step, returns the rest as they are
-                actions[i] = agent.explore(actions[i], int(self._steps[i]))
-        finally:
-            agent.rng = own
+        for i in range(n):  # explore perturbs every j-th step, returns the rest as they are
+            actions[i] = agent.explore(actions[i], int(self._steps[i]), self._predict_rng)
         self._steps += 1
 
     # -- keeping it ----------------------------------------------------------------------------

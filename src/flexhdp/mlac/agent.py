@@ -40,6 +40,7 @@ from flexhdp.mlac.equations import actor_increment, policy_gradient, td_error
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.global_model import PlantModel, plant_model
 from flexhdp.mlac.learning import Prediction, insert_model_sample, predict, update_critic
+from flexhdp.mlac.memories import actor_memory, critic_memory
 from flexhdp.mlac.model_expansion import (
     expansion_way,
     gain_state,
@@ -58,7 +59,6 @@ from flexhdp.mlac.variables import (
     check_active,
     check_inactive,
     check_variables,
-    fit_options,
     model_states,
     scales,
 )
@@ -129,31 +129,8 @@ class MLACAgent:
         check_variables(task, config, states, actions)
         self._states = states
         self._actions = actions
-        self.actor = LLR(
-            len(states),
-            len(actions),
-            k=config.actor.k,
-            capacity=config.actor.capacity,
-            scales=scales(config, states),
-            tolerance=config.actor.tolerance,
-            output_bounds=action_bounds(task, actions),
-            **fit_options(config),
-            input_names=tuple(states),
-            output_names=tuple(actions),
-        )
-        self.critic = LLR(
-            len(states),
-            1,
-            k=config.critic.k,
-            capacity=config.critic.capacity,
-            scales=scales(config, states),
-            tolerance=config.critic.tolerance,
-            output_bounds=np.array([config.critic_bounds], dtype=np.float64),
-            **fit_options(config),
-            input_names=tuple(states),
-            output_names=("V",),
-            traces=True,
-        )
+        self.actor = actor_memory(task, config, states, actions)
+        self.critic = critic_memory(config, states)
         model_in = [*model_states(states, task, config.model_inputs), *actions]
         # the LLR memory of the paper, or the global model of [agent.global_model]
         self.model = plant_model(config, model_in, states)
@@ -349,11 +326,14 @@ class MLACAgent:
             a = q_ac.value
         return StepContext(s_t, v.full_action(a), s, a, q_ac, v)
 
-    def explore(self, a_t: NDArray[np.float64], t: int) -> NDArray[np.float64]:
+    def explore(
+        self, a_t: NDArray[np.float64], t: int, rng: np.random.Generator | None = None
+    ) -> NDArray[np.float64]:
         """The action sent to the plant at step ``t``: a_t perturbed iff t > 0 and t mod j == 0.
 
-        Perturbs the active actions by N(0, (exploration_fraction * limit)^2) and clips them to
-        the limits; returns ``a_t`` itself on the other steps.
+        Perturbs the active actions by N(0, (exploration_fraction * limit)^2), drawn from ``rng``
+        (default: the agent's own), and clips them to the limits; returns ``a_t`` itself on the
+        other steps.
         """
         settings = self._settings
         if not is_exploration_step(t, settings.exploration_interval):
@@ -361,7 +341,8 @@ class MLACAgent:
         v = self._vars
         a_exec = a_t.copy()
         sigma = settings.exploration_fraction * v.a_half
-        a_exec[v.a_idx] = perturb(a_t[v.a_idx], sigma, v.a_low, v.a_high, self.rng)
+        draw = self.rng if rng is None else rng
+        a_exec[v.a_idx] = perturb(a_t[v.a_idx], sigma, v.a_low, v.a_high, draw)
         return a_exec
 
     def reward(self, s_t: NDArray[np.float64], a_t: NDArray[np.float64]) -> float:

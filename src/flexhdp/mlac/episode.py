@@ -38,9 +38,13 @@ class _Trajectory:
     """The visited states, executed and policy actions of a recorded episode."""
 
     def __init__(self, s_0: NDArray[np.float64]) -> None:
-        self.visited, self.executed, self.policy = [s_0], [], []
+        self.visited: list[NDArray[np.float64]] = [s_0]
+        self.executed: list[NDArray[np.float64]] = []
+        self.policy: list[NDArray[np.float64]] = []
 
-    def add(self, s_next: NDArray[np.float64], a_exec: Any, a_t: Any) -> None:
+    def add(
+        self, s_next: NDArray[np.float64], a_exec: NDArray[np.float64], a_t: NDArray[np.float64]
+    ) -> None:
         self.visited.append(s_next)
         self.executed.append(a_exec)
         self.policy.append(a_t)
