@@ -187,10 +187,6 @@ class AutoCurriculum:
         """Exploration interval j of the variable set in use."""
         return self._j0 if self._lineage is None else self._lineage.exploration_interval
 
-    def exploration_fraction(self, episode: int) -> float | None:
-        """None: the automatic curriculum keeps the agent's own exploration fraction."""
-        return None
-
     def holds(self, episode: int) -> bool:
         """Whether the policy is held: the first ``hold_episodes`` of an addition."""
         return episode < self._hold_until
@@ -218,6 +214,7 @@ class AutoCurriculum:
             evidence, self._stalled = self._stalled, None
             self._on_stall(episode, rng, remaining, evidence)
         agent = self._lineage.agent
+        # the exploration fraction stays the agent's own
         settings = EpisodeSettings.of(
             agent.config,
             exploration_interval=self.exploration_interval(episode),
