@@ -418,26 +418,27 @@ class MLACAgent:
         #    with the new sample's in step 9: no trace is read in between)
         q_cr = critic.query_unchecked(s, True)  # True: reset_age(q_cr.indices) in the query
         # 6. V' and dV/ds at s_hat' (no age reset); 7. the TD error (eq. 5)
-        q_next = critic.query_unchecked(pm.s_hat)
-        v_next = self._v_next(critic, q_next, pm.s_hat_l, s_true, policy_action)
+        x_pm, q_pm, s_hat, _, _, s_hat_l = pm
+        q_next = critic.query_unchecked(s_hat)
+        v_next = self._v_next(critic, q_next, s_hat_l, s_true, policy_action)
         delta = self.td_error = td_error(r_l, self.gamma, v_next, q_cr.value[0])
         # 8. the plant model's sample; 9. the critic's sample, traces and TD update (eq. 13)
         insert_model_sample(self.model, self._vars, pm, s, s_true, self.eps_pm)
         update_critic(critic, s, q_cr, delta, self.alpha_critic)
         # 10. the actor (eq. 4, 12), from the terms of config.update_order
         if self._learn_actor:
-            self._update_actor(step, pm, q_next)
+            self._update_actor(step, x_pm, q_pm, q_next)
             self.actor.age(dt)
         critic.age(dt)
         critic.decay_traces(self.gamma * self.lambda_)
 
-    def _update_actor(self, step: StepContext, pm: Prediction, q_next: LLRQuery) -> None:
+    def _update_actor(
+        self, step: StepContext, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
+    ) -> None:
         """Step 10: the policy gradient through the learned model and reward (eq. 4), the
         neighbours' update (eq. 12) and the new sample [s_t | clip(a_t + alpha_ac g)]."""
         v, s = self._vars, step.active_state
-        g_model, g_value = self._gradient_terms(
-            self.model, self.critic, v, s, pm.x_pm, pm.q_pm, q_next
-        )
+        g_model, g_value = self._gradient_terms(self.model, self.critic, v, s, x_pm, q_pm, q_next)
         g_reward = self._drho_da(step.state, step.action)[v.a_idx]
         g = policy_gradient(g_reward, self.gamma, g_value, g_model)
         increment = actor_increment(self.alpha_actor, g, v.step_bound)

@@ -8,8 +8,6 @@ parameters they use (eps_pm, alpha_cr) are passed in.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 from flexhdp._types import Array
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import critic_increment, model_sample_needed, with_index
@@ -20,16 +18,11 @@ from flexhdp.mlac.variables import ActiveVariables
 __all__ = ["Prediction", "insert_model_sample", "predict", "update_critic"]
 
 
-class Prediction(NamedTuple):
-    """The plant model's part of step 5: its input, query and s_hat' for the policy action, and
-    the same for the learning action (the same objects unless that is a_exec)."""
-
-    x_pm: Array
-    q_pm: LLRQuery
-    s_hat: Array
-    x_l: Array
-    q_l: LLRQuery
-    s_hat_l: Array
+Prediction = tuple[Array, LLRQuery, Array, Array, LLRQuery, Array]
+"""The plant model's part of step 5: ``(x_pm, q_pm, s_hat, x_l, q_l, s_hat_l)``, its input,
+query and s_hat' for the policy action, then the same for the learning action (the same objects
+unless that is a_exec). A plain tuple: it is built on every step, and a named one costs a
+microsecond more."""
 
 
 def predict(
@@ -42,10 +35,10 @@ def predict(
     q_pm = model.query_unchecked(x_pm, True)  # True: reset_age(q_pm.indices) in the query
     s_hat = v.next_state(s, q_pm.value)
     if policy_action:
-        return Prediction(x_pm, q_pm, s_hat, x_pm, q_pm, s_hat)
+        return x_pm, q_pm, s_hat, x_pm, q_pm, s_hat
     x_l = v.model_input(step.state, a_exec[v.a_idx])
     q_l = model.query_unchecked(x_l)
-    return Prediction(x_pm, q_pm, s_hat, x_l, q_l, v.next_state(s, q_l.value))
+    return x_pm, q_pm, s_hat, x_l, q_l, v.next_state(s, q_l.value)
 
 
 def insert_model_sample(
@@ -56,9 +49,11 @@ def insert_model_sample(
     s_true: Array,
     eps_pm: float,
 ) -> None:
-    """Step 8: the plant-model insertion by prediction error (spec 3.2)."""
-    if model_sample_needed(v.wrap(pm.s_hat_l - s_true), eps_pm, len(model), model.k):
-        model.insert_unchecked(pm.x_l, v.wrap(s_true - s), pm.q_l)
+    """Step 8: the plant-model insertion by prediction error (spec 3.2), for the learning
+    action's prediction."""
+    _, _, _, x_l, q_l, s_hat_l = pm
+    if model_sample_needed(v.wrap(s_hat_l - s_true), eps_pm, len(model), model.k):
+        model.insert_unchecked(x_l, v.wrap(s_true - s), q_l)
 
 
 def update_critic(critic: LLR, s: Array, q_cr: LLRQuery, delta: float, alpha_critic: float) -> None:
