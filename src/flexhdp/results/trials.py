@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from flexhdp.mlac.decision import Decision
 from flexhdp.results.files import atomic_write, read_json, reader, write_json
 from flexhdp.results.identity import TRIAL_FORMAT_VERSION, TrialIdentity
 from flexhdp.results.layout import TRIALS_DIR
@@ -144,7 +145,7 @@ def write_trial(path: str | os.PathLike[str], record: TrialRecord) -> None:
         "memories": sorted(result.memory_sizes),
         "episodes_recorded": sorted(int(e) for e in result.trajectories),
         # small, and read with the rest of the metadata (NaN is written as JSON's NaN)
-        "decisions": [dict(d) for d in result.decisions],
+        "decisions": [d.to_dict() for d in result.decisions],
     }
     arrays: dict[str, np.ndarray] = {
         "meta": np.array(json.dumps(meta, sort_keys=True)),
@@ -204,7 +205,7 @@ def read_trial(path: str | os.PathLike[str]) -> TrialRecord:
             trajectories=dict(sorted(trajectories.items())),
             state_names=tuple(meta["state_names"]),
             action_names=tuple(meta["action_names"]),
-            decisions=tuple(meta.get("decisions", ())),
+            decisions=tuple(Decision.from_dict(d) for d in meta.get("decisions", ())),
             # absent from the files of studies before the held-out evaluation
             **{k: data[k] for k in HELD_OUT_FIELDS if k in data.files},
         )

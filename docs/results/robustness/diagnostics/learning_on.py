@@ -20,6 +20,7 @@ import zlib
 import numpy as np
 
 from flexhdp.config import load_config
+from flexhdp.mlac import EpisodeSettings
 from flexhdp.training import train
 from flexhdp.trial_state import next_episodes, start_trial  # run_trial's own seed scheme
 
@@ -34,17 +35,16 @@ for t in range(n_trials):
         result = train(**arguments)
     agent, eval_env, eval_seed = state.agent, state.evaluation_env, state.evaluation_seed
     learner = copy.deepcopy(agent)
-    learner.exploration_interval = 10**9  # never perturbed
-    learner.start_episode()
+    # never perturbed
+    learner.begin_episode(EpisodeSettings(10**9, learner.exploration_fraction))
     s, _ = eval_env.reset(seed=eval_seed)
     total = 0.0
     while True:
-        a = learner.act(s)
-        s_next, _, terminated, truncated, _ = eval_env.step(a)
-        total += learner.learn(s, a, a, s_next)
+        ctx = learner.act(s)
+        s_next, _, terminated, truncated, _ = eval_env.step(ctx.action)
+        total += learner.learn(ctx, ctx.action, s_next)
         if terminated:  # the out-of-bounds step counts, as in training
-            a = learner.act(s_next)
-            total += learner.learn(s_next, a, a, learner.task.transition(s_next, a))
+            total += learner.terminal_step(s_next).reward
             break
         if truncated:
             break
