@@ -32,7 +32,7 @@ from collections.abc import Callable  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
-from flexhdp.llr import LLR  # noqa: E402
+from flexhdp.llr import LLR, Rule  # noqa: E402
 
 
 class ReferenceLLR:
@@ -92,7 +92,7 @@ def bench_row(n: int, n_in: int, k: int, rng: np.random.Generator) -> dict[str, 
     y = x @ a.T + 0.1 * np.sin(x).sum(axis=1, keepdims=True)
     ours = LLR(n_in, n_out, k=k, capacity=n, scales=scales)
     for xi, yi in zip(x, y, strict=True):
-        ours.insert(xi, yi)
+        ours.add(xi, yi, rule=Rule.NEW_KEY)
     ref = ReferenceLLR(x, y, scales, k)
 
     n_q = 2000
@@ -116,18 +116,18 @@ def bench_row(n: int, n_in: int, k: int, rng: np.random.Generator) -> dict[str, 
     y_ours, y_ref = x_ours @ a.T, x_ref @ a.T
 
     def cycle_ours(i: int) -> None:
-        ours.insert(x_ours[i], y_ours[i])
+        ours.add(x_ours[i], y_ours[i], rule=Rule.NEW_KEY)
         ours.query(xq[i])
 
     def cycle_ref(i: int) -> None:
-        ref.insert(x_ref[i], y_ref[i])
+        ref.add(x_ref[i], y_ref[i], rule=Rule.NEW_KEY)
         ref.query(xq[i])
 
     t_ours_c, t_ref_c = _interleaved(cycle_ours, cycle_ref, size_ours, size_ref, rounds)
     # the same insertions in our LLR give the reference's predictions
     check = LLR(n_in, n_out, k=k, capacity=n, scales=scales)
     for xi, yi in zip(ref.x, ref.y, strict=True):
-        assert check.insert(xi, yi)
+        assert check.add(xi, yi, rule=Rule.NEW_KEY)
     for i in range(20):
         q = check.query(xq[-1 - i])
         v, _, _ = ref.query(xq[-1 - i])
@@ -142,7 +142,7 @@ def bench_step_calls(rng: np.random.Generator, n: int = 9500, n_in: int = 4, k: 
     x = rng.normal(size=(n, n_in)) * scales
     llr = LLR(n_in, 1, k=k, capacity=n, scales=scales, traces=True)
     for xi in x:
-        llr.insert(xi, [0.0])
+        llr.add(xi, [0.0], rule=Rule.NEW_KEY)
     xq = rng.normal(size=n_in) * scales
     q = llr.query(xq)
     idx = q.indices
@@ -178,7 +178,9 @@ def bench_step_calls(rng: np.random.Generator, n: int = 9500, n_in: int = 4, k: 
     for name, ours, bare in calls:
         t_ours, t_bare = _interleaved(ours, bare, 2000, 2000, 5)
         print(f"{name:<22}{t_ours * 1e6:>8.2f}us{t_bare * 1e6:>8.2f}us")
-    t_add, _ = _interleaved(lambda _i: llr.add(xq, delta, query=q), lambda _i: None, 2000, 1, 5)
+    t_add, _ = _interleaved(
+        lambda _i: llr.add(xq, delta, query=q, rule=Rule.TOLERANCE), lambda _i: None, 2000, 1, 5
+    )
     print(f"{'add(x, y, query)':<22}{t_add * 1e6:>8.2f}us{'-':>10}")
 
 
@@ -195,7 +197,7 @@ def bench_crossover(rng: np.random.Generator, k: int = 27) -> None:
             llrs = [LLR(d, 2, k=k, capacity=n, scales=scales, index=m) for m in ("brute", "kdtree")]
             for llr in llrs:
                 for xi in x:
-                    llr.insert(xi, xi[:2])
+                    llr.add(xi, xi[:2], rule=Rule.NEW_KEY)
             llrs[1]._mem.refresh_index()  # a tree over all N, no buffer
             xq = rng.normal(size=(1000, d)) * scales
             t_b, t_t = _interleaved(

@@ -22,6 +22,7 @@ import numpy as np
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import apply_overrides, load_config
+from flexhdp.llr import Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
 
@@ -69,15 +70,17 @@ def filled_agent(seed: int) -> tuple[MLACAgent, gym.Env, TaskSpec]:
     s_idx, a_idx = agent.state_indices, agent.action_indices
     while len(agent.actor) < SIZES["actor"]:
         s = _hover_state(rng)[s_idx]
-        agent.actor.add(s, [rng.uniform(-0.3, 0.3), rng.normal(0.0, 0.03)])
+        agent.actor.add(s, [rng.uniform(-0.3, 0.3), rng.normal(0.0, 0.03)], rule=Rule.TOLERANCE)
     while len(agent.critic) < SIZES["critic"]:
         s = _hover_state(rng)[s_idx]
-        agent.critic.add(s, [-5.0 * (s[0] + 10.0) ** 2 - rng.uniform(0.0, 50.0)])
+        agent.critic.add(
+            s, [-5.0 * (s[0] + 10.0) ** 2 - rng.uniform(0.0, 50.0)], rule=Rule.TOLERANCE
+        )
     while len(agent.model) < SIZES["model"]:
         s = _hover_state(rng)
         a = np.array([rng.uniform(-1.0, 1.0), rng.uniform(-0.3, 0.3)])
         ds = task.transition(s, a) - s
-        agent.model.insert(np.array([s[3], s[5], a[0], a[1]]), ds[s_idx])
+        agent.model.add(np.array([s[3], s[5], a[0], a[1]]), ds[s_idx], rule=Rule.NEW_KEY)
     for mem in agent.memories().values():
         # spread ages so that the purge has something to weigh and nothing exceeds 45 s
         mem.age(1.0)

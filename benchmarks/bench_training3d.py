@@ -26,6 +26,7 @@ import flexhdp.envs  # noqa: F401 - registers the env ids
 from bench_training import SIZES, time_episodes
 from bench_training import run as run_2d
 from flexhdp.config import apply_overrides, load_config
+from flexhdp.llr import Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
 from flexhdp.mlac.variables import model_states
@@ -73,15 +74,17 @@ def filled_agent(seed: int) -> tuple[MLACAgent, gym.Env]:
     m_idx = [task.state_names.index(n) for n in model_states(STATES, task, "rates")]
     low, high = task.action_low, task.action_high
     while len(agent.actor) < SIZES["actor"]:
-        agent.actor.add(_hover_state(rng)[s_idx], rng.uniform(low, high) * 0.3)
+        agent.actor.add(_hover_state(rng)[s_idx], rng.uniform(low, high) * 0.3, rule=Rule.TOLERANCE)
     while len(agent.critic) < SIZES["critic"]:
         s = _hover_state(rng)
-        agent.critic.add(s[s_idx], [-5.0 * (s[2] + 10.0) ** 2 - rng.uniform(0.0, 50.0)])
+        agent.critic.add(
+            s[s_idx], [-5.0 * (s[2] + 10.0) ** 2 - rng.uniform(0.0, 50.0)], rule=Rule.TOLERANCE
+        )
     while len(agent.model) < SIZES["model"]:
         s = _hover_state(rng)
         a = rng.uniform(low, high)
         ds = task.transition(s, a) - s
-        agent.model.insert(np.concatenate([s[m_idx], a]), ds[s_idx])
+        agent.model.add(np.concatenate([s[m_idx], a]), ds[s_idx], rule=Rule.NEW_KEY)
     for mem in agent.memories().values():
         mem.age(1.0)  # spread ages, so that the purge has something to weigh
     return agent, env

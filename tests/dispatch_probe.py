@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "mlac"))
 from regen_golden import GOLDEN_OVERRIDES, GOLDEN_PRESET, GOLDEN_SEED
 
 from flexhdp.config import apply_overrides, load_config
-from flexhdp.llr import LLR
+from flexhdp.llr import LLR, Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
 from flexhdp.training import make_env, run_trial
@@ -83,7 +83,7 @@ def _filled_agent(states: tuple[str, ...], actions: tuple[str, ...]) -> MLACAgen
         lo, hi = (-1.0, 1.0) if bounds is None else (np.maximum(bounds[:, 0], -1e3), bounds[:, 1])
         for _ in range(3 * mem.k):
             x = rng.normal(0.0, 1.0, mem.n_inputs) * mem.scales
-            mem.add(x, rng.uniform(lo, np.minimum(hi, 1e3), mem.n_outputs))
+            mem.add(x, rng.uniform(lo, np.minimum(hi, 1e3), mem.n_outputs), rule=Rule.TOLERANCE)
     return agent
 
 
@@ -113,7 +113,7 @@ def llr() -> str:
                 d, 2, k=3 * d + 2, capacity=4000, scales=np.linspace(0.5, 2.0, d), ridge=ridge
             )
             for _ in range(1500):
-                mem.add(rng.normal(size=d), rng.normal(size=2))
+                mem.add(rng.normal(size=d), rng.normal(size=2), rule=Rule.TOLERANCE)
             for _ in range(100):
                 q = mem.query(rng.normal(size=d))
                 arrays += [q.value, q.jacobian, q.indices, q.distances]

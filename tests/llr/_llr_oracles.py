@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from flexhdp.llr import LLR
+from flexhdp.llr import LLR, Rule
 
 
 def pinv_fit(x_nb: np.ndarray, y_nb: np.ndarray, ridge: float = 0.0) -> np.ndarray:
@@ -86,5 +86,5 @@ def filled(
         **kwargs,  # type: ignore[arg-type]
     )
     for _ in range(n):
-        assert llr.insert(rng.normal(size=n_in), rng.normal(size=n_out))
+        assert llr.add(rng.normal(size=n_in), rng.normal(size=n_out), rule=Rule.NEW_KEY)
     return llr

@@ -10,7 +10,7 @@ from _llr_oracles import assert_same, filled, snapshot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flexhdp.llr import LLR
+from flexhdp.llr import LLR, Rule
 
 SETTINGS = settings(max_examples=20, deadline=None)
 
@@ -56,7 +56,7 @@ def test_nine_fold_expansion_of_the_paper() -> None:
     rng = np.random.default_rng(1)
     llr = LLR(2, 1, k=5, capacity=1000, scales=[2.7257602, 5.0], input_names=("z", "zdot"))
     for _ in range(100):
-        llr.insert(rng.normal(size=2), [rng.normal()])
+        llr.add(rng.normal(size=2), [rng.normal()], rule=Rule.NEW_KEY)
     y = llr.outputs.copy()
     llr.add_input("theta", scale=2.301822, method="clone", std=0.106011, n_clones=3, rng=rng)
     llr.add_input("thetadot", scale=6.357142, method="clone", std=0.761986, n_clones=3, rng=rng)
@@ -96,7 +96,7 @@ def test_affine_predictions_unchanged_by_clone_expansion(seed: int, n_in: int, n
     llr = LLR(n_in, n_out, k=3 * (n_in + 1) + 1, capacity=500, scales=np.ones(n_in))
     for _ in range(60):
         x = rng.uniform(-1, 1, n_in)
-        llr.insert(x, a @ x)
+        llr.add(x, a @ x, rule=Rule.NEW_KEY)
     llr.add_input("new", scale=1.0, method="clone", std=0.1, n_clones=3, rng=rng)
     for _ in range(5):
         xq = rng.uniform(-1, 1, n_in)
@@ -111,7 +111,7 @@ def test_smooth_predictions_on_old_subspace_barely_change() -> None:
     llr = LLR(2, 1, k=12, capacity=5000, scales=[1.0, 1.0])
     for _ in range(800):
         x = rng.uniform(-2, 2, 2)
-        llr.insert(x, [np.sin(x[0]) * np.cos(x[1])])
+        llr.add(x, [np.sin(x[0]) * np.cos(x[1])], rule=Rule.NEW_KEY)
     xq = rng.uniform(-1.5, 1.5, (200, 2))
     before = np.array([llr.query(x).value[0] for x in xq])
     llr.add_input("theta", scale=1.0, method="clone", std=0.05, n_clones=3, rng=rng)
@@ -143,7 +143,7 @@ def test_lose_input_merges_duplicates() -> None:
     rows = [([0.0, 1.0], [1.0, 0.0]), ([0.0, 2.0], [3.0, 1.0]), ([1.0, 0.0], [5.0, 5.0])]
     rows.append(([0.0, 3.0], [5.0, 2.0]))
     for x, y in rows:
-        llr.insert(x, y)
+        llr.add(x, y, rule=Rule.NEW_KEY)
     llr.age(2.0)
     llr.reset_age([1])
     llr.age(1.0)  # ages 3, 1, 3, 3
@@ -196,7 +196,7 @@ def test_order_change_product_and_square() -> None:
 
     for _ in range(80):
         x = rng.uniform(-1, 1, 2)
-        llr.insert(x, [f(x)])
+        llr.add(x, [f(x)], rule=Rule.NEW_KEY)
     before = snapshot(llr)
     llr.add_derived_input("u2", of=("u",), scale=1.0)
     llr.add_derived_input("uv", of=("u", "v"), scale=2.0)
@@ -210,7 +210,7 @@ def test_order_change_product_and_square() -> None:
     grad = [3.0 * xq[0] - 2.0 * xq[1], -2.0 * xq[0] + 0.5]
     np.testing.assert_allclose(q.value, [f(xq)], atol=1e-9)
     np.testing.assert_allclose(q.jacobian, [grad], atol=1e-8)
-    assert llr.add([0.123, 0.456], [0.0])
+    assert llr.add([0.123, 0.456], [0.0], rule=Rule.TOLERANCE)
     np.testing.assert_array_equal(llr.features[-1, 2:], [0.123**2, 0.123 * 0.456])
     llr.remove_derived_input("uv")
     llr.remove_derived_input("u2")
@@ -223,7 +223,7 @@ def test_order_change_product_and_square() -> None:
 def test_derived_cube_and_input_added_before_derived() -> None:
     llr = LLR(1, 1, k=3, capacity=20, scales=[1.0], input_names=("a",))
     for x in (-1.0, -0.5, 0.5, 1.0, 2.0):
-        llr.insert([x], [x**3])
+        llr.add([x], [x**3], rule=Rule.NEW_KEY)
     llr.add_derived_input("a3", of=("a",), power=3, scale=8.0)
     np.testing.assert_array_equal(llr.features[:, 1], llr.inputs[:, 0] ** 3)
     llr.add_input("b", scale=1.0, method="zero")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexhdp.llr import LLR, LLRQuery
+from flexhdp.llr import LLR, LLRQuery, Rule
 
 
 def _twins(traces: bool = True, n: int = 400) -> tuple[LLR, LLR]:
@@ -32,7 +32,7 @@ def _twins(traces: bool = True, n: int = 400) -> tuple[LLR, LLR]:
     for _ in range(n):
         x, y = rng.normal(size=3), rng.normal(size=2)
         for llr in pair:
-            llr.add(x, y)
+            llr.add(x, y, rule=Rule.TOLERANCE)
     return pair[0], pair[1]
 
 
@@ -67,8 +67,8 @@ def test_query_with_reset_is_query_then_reset_age() -> None:
     np.testing.assert_array_equal(fast.ages, ages)
 
 
-@pytest.mark.parametrize("rule", ["add", "insert"])
-def test_unchecked_insertion_is_the_checked_one(rule: str) -> None:
+@pytest.mark.parametrize("rule", [Rule.TOLERANCE, Rule.NEW_KEY])
+def test_unchecked_insertion_is_the_checked_one(rule: Rule) -> None:
     fast, checked = _twins(n=60)
     rng = np.random.default_rng(5)
     for i in range(300):
@@ -76,8 +76,8 @@ def test_unchecked_insertion_is_the_checked_one(rule: str) -> None:
         x = fast.inputs[i % len(fast)].copy() if i % 3 == 0 else rng.normal(size=3) * 0.3
         y = rng.normal(size=2) * 2.0
         qf, qc = fast.query_unchecked(x), checked.query(x)
-        got = getattr(fast, f"{rule}_unchecked")(x, y, qf)
-        want = getattr(checked, rule)(x, y, query=qc)
+        got = fast.add(x, y, qf, rule=rule, validate=False)
+        want = checked.add(x, y, query=qc, rule=rule)
         assert got == want
         _same_state(fast, checked)
 
@@ -87,13 +87,17 @@ def test_unchecked_insertion_still_rejects_bad_input() -> None:
     x = np.array([0.1, 0.2, 0.3])
     q = llr.query(x)
     with pytest.raises(ValueError, match=r"'query' parameter of LLR\.add"):
-        llr.add_unchecked(x + 1.0, np.zeros(2), q)  # the query of another input
-    with pytest.raises(ValueError, match=r"'y' parameter of LLR\.insert"):
-        llr.insert_unchecked(x, np.array([np.nan, 0.0]), q)
-    with pytest.raises(ValueError, match=r"'x' parameter of LLR\.add"):
-        llr.add_unchecked(np.array([0.1, 0.2]), np.zeros(2), q)  # a wrong shape: checked path
+        llr.add(
+            x + 1.0, np.zeros(2), q, rule=Rule.TOLERANCE, validate=False
+        )  # the query of another input
     with pytest.raises(ValueError, match=r"'y' parameter of LLR\.add"):
-        llr.add_unchecked(x, np.zeros(3), q)
+        llr.add(x, np.array([np.nan, 0.0]), q, rule=Rule.NEW_KEY, validate=False)
+    with pytest.raises(ValueError, match=r"'x' parameter of LLR\.add"):
+        llr.add(
+            np.array([0.1, 0.2]), np.zeros(2), q, rule=Rule.TOLERANCE, validate=False
+        )  # a wrong shape: checked path
+    with pytest.raises(ValueError, match=r"'y' parameter of LLR\.add"):
+        llr.add(x, np.zeros(3), q, rule=Rule.TOLERANCE, validate=False)
     assert len(llr) == 30
 
 

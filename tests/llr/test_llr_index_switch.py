@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import flexhdp.llr.memory as memory
-from flexhdp.llr import LLR
+from flexhdp.llr import LLR, Rule
 
 MODES = ("brute", "kdtree", "auto")
 OPS = (
@@ -68,10 +68,10 @@ def _apply(op: str, llrs: list[LLR], seed: int, names: list[int]) -> None:
         if op in ("add", "add_reuse", "insert"):
             x, y = _x(rng, n_in), rng.normal(size=llr.n_outputs)
             q = llr.query(x) if op == "add_reuse" else None
-            (llr.insert if op == "insert" else llr.add)(x, y, q)
+            llr.add(x, y, q, rule=Rule.NEW_KEY if op == "insert" else Rule.TOLERANCE)
         elif op == "batch":
             for _ in range(int(rng.integers(20, 120))):
-                llr.insert(_x(rng, n_in), rng.normal(size=llr.n_outputs))
+                llr.add(_x(rng, n_in), rng.normal(size=llr.n_outputs), rule=Rule.NEW_KEY)
         elif op == "query":
             pass  # every step ends with a compared query
         elif op == "neighbours":
@@ -107,7 +107,7 @@ def _apply(op: str, llrs: list[LLR], seed: int, names: list[int]) -> None:
 
 
 def _derived_of(llr: LLR) -> list[tuple[str, ...]]:
-    return [d.of for d in llr._derived]
+    return [d.of for d in llr._variables.derived]
 
 
 @settings(max_examples=100, deadline=None)
@@ -135,7 +135,7 @@ def test_kdtree_and_auto_equal_brute_force(
         for _ in range(n0):
             x, y = _x(rng, n_in), rng.normal(size=2)
             for llr in llrs:
-                llr.insert(x, y)
+                llr.add(x, y, rule=Rule.NEW_KEY)
         names = [0]
         for op, op_seed in ops:
             _apply(op, llrs, op_seed, names)
@@ -162,7 +162,7 @@ def test_index_states() -> None:
     for i in range(cross + 600):
         x = rng.normal(size=2)
         for llr in llrs.values():
-            llr.insert(x, [0.0])
+            llr.add(x, [0.0], rule=Rule.NEW_KEY)
         mems = {m: llr._mem for m, llr in llrs.items()}
         assert mems["brute"].n_tree == 0
         assert (mems["auto"].n_tree > 0) == (i + 1 >= cross)

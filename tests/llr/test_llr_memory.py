@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from scipy import stats
 from scipy.spatial import cKDTree
 
-from flexhdp.llr import LLR, LLRQuery
+from flexhdp.llr import LLR, LLRQuery, Rule
 
 SETTINGS = settings(max_examples=20, deadline=None)
 
@@ -45,7 +45,7 @@ def test_add_follows_the_tolerance_rule(
         else:
             expect = True
         q = llr.query(x) if reuse else None
-        assert llr.add(x, [0.0], q) == expect
+        assert llr.add(x, [0.0], q, rule=Rule.TOLERANCE) == expect
         if expect:
             stored.append(x)
     assert len(llr) == len(stored)
@@ -61,23 +61,25 @@ def test_tolerance_follows_n_features() -> None:
 
 def test_settings_changes_apply_to_the_next_insertion() -> None:
     llr = LLR(1, 1, k=1, capacity=10, scales=[1.0])
-    assert llr.add([0.0], [0.0])
-    assert llr.add([0.5], [0.0])
+    assert llr.add([0.0], [0.0], rule=Rule.TOLERANCE)
+    assert llr.add([0.5], [0.0], rule=Rule.TOLERANCE)
     llr.tolerance = 1.0
-    assert not llr.add([1.2], [0.0])  # nearest distance 0.7 < 1
+    assert not llr.add([1.2], [0.0], rule=Rule.TOLERANCE)  # nearest distance 0.7 < 1
     llr.k = 5
-    assert llr.add([1.2], [0.0])  # N = 2 < k
+    assert llr.add([1.2], [0.0], rule=Rule.TOLERANCE)  # N = 2 < k
     assert llr.query([0.0]).indices.shape == (3,)
 
 
 def test_insert_rejects_only_exact_duplicates() -> None:
     llr = LLR(2, 1, k=3, capacity=10, scales=[1.0, 2.0], tolerance=10.0)
-    assert llr.insert([0.0, 0.0], [1.0])
-    assert llr.insert([1e-12, 0.0], [1.0])  # far inside the tolerance: still inserted
-    assert not llr.insert([0.0, 0.0], [5.0])
+    assert llr.add([0.0, 0.0], [1.0], rule=Rule.NEW_KEY)
+    assert llr.add(
+        [1e-12, 0.0], [1.0], rule=Rule.NEW_KEY
+    )  # far inside the tolerance: still inserted
+    assert not llr.add([0.0, 0.0], [5.0], rule=Rule.NEW_KEY)
     q = llr.query([1e-12, 0.0])
-    assert not llr.insert([1e-12, 0.0], [5.0], q)
-    assert llr.insert([0.5, 0.5], [2.0], llr.query([0.5, 0.5]))
+    assert not llr.add([1e-12, 0.0], [5.0], q, rule=Rule.NEW_KEY)
+    assert llr.add([0.5, 0.5], [2.0], llr.query([0.5, 0.5]), rule=Rule.NEW_KEY)
     assert len(llr) == 3
     np.testing.assert_array_equal(llr.outputs[:, 0], [1.0, 1.0, 2.0])
 
@@ -85,7 +87,7 @@ def test_insert_rejects_only_exact_duplicates() -> None:
 def test_insert_clips_outputs_and_sets_age_zero() -> None:
     llr = LLR(1, 2, k=1, capacity=4, scales=[1.0], output_bounds=[[-1, 1], [0, 2]])
     llr.age(3.0)
-    assert llr.insert([0.0], [5.0, -5.0])
+    assert llr.add([0.0], [5.0, -5.0], rule=Rule.NEW_KEY)
     np.testing.assert_array_equal(llr.outputs, [[1.0, 0.0]])
     np.testing.assert_array_equal(llr.ages, [0.0])
 
@@ -94,7 +96,7 @@ def test_memory_grows_past_capacity_and_purge_restores() -> None:
     rng = np.random.default_rng(0)
     llr = LLR(2, 1, k=4, capacity=100, scales=[1.0, 1.0])
     for _ in range(2000):
-        llr.insert(rng.normal(size=2), [0.0])
+        llr.add(rng.normal(size=2), [0.0], rule=Rule.NEW_KEY)
     assert len(llr) == 2000
     llr.age(1.0)
     assert llr.purge(rng) == 1900
@@ -127,7 +129,7 @@ def test_purge_removes_with_probability_proportional_to_age() -> None:
         # insert in order of decreasing age, ageing by the differences in between
         llr = LLR(1, 1, k=1, capacity=n - 1, scales=[1.0])
         for i in range(n):
-            llr.insert([float(i)], [float(i)])
+            llr.add([float(i)], [float(i)], rule=Rule.NEW_KEY)
             llr.age(target[i] - (target[i + 1] if i + 1 < n else 0.0))
         return llr
 
@@ -199,7 +201,7 @@ def test_purge_keeps_order_and_rows_consistent() -> None:
 def test_update_adds_and_clips() -> None:
     llr = LLR(1, 2, k=1, capacity=5, scales=[1.0], output_bounds=[[-1, 1], [-10, 10]])
     for i in range(3):
-        llr.insert([float(i)], [0.0, 0.0])
+        llr.add([float(i)], [0.0, 0.0], rule=Rule.NEW_KEY)
     llr.update([0, 2], [0.5, 1.0])
     llr.update(np.array([2, 2]), [[0.75, 1.0], [0.0, 1.0]])  # repeated index: both apply
     np.testing.assert_array_equal(llr.outputs, [[0.5, 1.0], [0.0, 0.0], [1.0, 3.0]])
@@ -232,7 +234,7 @@ def test_traces_survive_growth_and_purge() -> None:
     llr = filled(rng, 2, 1, 10, capacity=10)
     llr.set_traces([1, 3], 0.5)
     for _ in range(1200):  # forces reallocations
-        llr.insert(rng.normal(size=2), [0.0])
+        llr.add(rng.normal(size=2), [0.0], rule=Rule.NEW_KEY)
     llr.set_traces([1100])
     llr.age(1.0)
     llr.reset_age([1, 3, 1100])
@@ -269,7 +271,7 @@ def test_clear_keeps_structure() -> None:
     llr.clear()
     assert len(llr) == 0 and llr.input_names == ("a", "b", "c")
     assert llr.inputs.shape == (0, 3) and llr.outputs.shape == (0, 2)
-    assert llr.insert([1.0, 2.0, 3.0], [0.0, 1.0])
+    assert llr.add([1.0, 2.0, 3.0], [0.0, 1.0], rule=Rule.NEW_KEY)
 
 
 def test_views_are_read_only() -> None:
@@ -285,10 +287,10 @@ def test_mismatched_query_rejected_memory_unchanged() -> None:
     other = llr.query([0.3, 0.3])
     before = snapshot(llr)
     with pytest.raises(ValueError, match=r"'query' parameter of LLR\.add"):
-        llr.add([5.0, 5.0], [1.0], other)
+        llr.add([5.0, 5.0], [1.0], other, rule=Rule.TOLERANCE)
     truncated = LLRQuery(other.value, other.jacobian, other.indices[:2], other.distances[:2], True)
-    with pytest.raises(ValueError, match=r"'query' parameter of LLR\.insert"):
-        llr.insert([0.3, 0.3], [1.0], truncated)
+    with pytest.raises(ValueError, match=r"'query' parameter of LLR\.add"):
+        llr.add([0.3, 0.3], [1.0], truncated, rule=Rule.NEW_KEY)
     assert_same(before, snapshot(llr))
 
 
@@ -336,12 +338,12 @@ def test_duplicates_found_in_any_block() -> None:
     x = rng.normal(size=(1000, 3))
     x[:, 0] = np.round(x[:, 0], 1)  # many keys share the first coordinate
     for xi in x:
-        llr.insert(xi, [0.0])
+        llr.add(xi, [0.0], rule=Rule.NEW_KEY)
     n = len(llr)
     for i in (0, 255, 256, 700, n - 1):
-        assert not llr.insert(llr.inputs[i].copy(), [1.0])
-        assert not llr.add(llr.inputs[i].copy(), [1.0])
+        assert not llr.add(llr.inputs[i].copy(), [1.0], rule=Rule.NEW_KEY)
+        assert not llr.add(llr.inputs[i].copy(), [1.0], rule=Rule.TOLERANCE)
         near = llr.inputs[i].copy()
         near[2] = np.nextafter(near[2], np.inf)
-        assert llr.insert(near, [1.0])
+        assert llr.add(near, [1.0], rule=Rule.NEW_KEY)
     assert len(llr) == n + 5

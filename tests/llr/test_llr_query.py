@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
-from flexhdp.llr import LLR
+from flexhdp.llr import LLR, Rule
 from flexhdp.llr._linalg import affine_fit
 
 SETTINGS = settings(max_examples=25, deadline=None)
@@ -32,7 +32,7 @@ def test_affine_map_and_jacobian_recovered_exactly(
     llr = LLR(n_in, n_out, k=k, capacity=200, scales=rng.uniform(0.2, 5, n_in))
     for _ in range(k + 20):
         x = rng.uniform(-5, 5, n_in)
-        assert llr.insert(x, a @ x + b)
+        assert llr.add(x, a @ x + b, rule=Rule.NEW_KEY)
     for _ in range(5):
         xq = rng.uniform(-6, 6, n_in)
         q = llr.query(xq)
@@ -85,7 +85,7 @@ def test_rank_deficient_query_matches_numpy() -> None:
     x = np.column_stack([rng.normal(size=40), rng.normal(size=40), np.zeros(40)])
     y = rng.normal(size=(40, 2))
     for xi, yi in zip(x, y, strict=True):
-        llr.insert(xi, yi)
+        llr.add(xi, yi, rule=Rule.NEW_KEY)
     xq = np.array([0.1, -0.2, 0.0])
     q = llr.query(xq)
     beta = pinv_fit(x[q.indices], y[q.indices])
@@ -107,7 +107,7 @@ def test_neighbours_equal_kdtree(seed: int, n_in: int, n: int, k: int) -> None:
     llr = LLR(n_in, 1, k=k, capacity=max(k, n), scales=scales, fewer_than_k="fit")
     x = rng.normal(size=(n, n_in)) * scales
     for xi in x:
-        assert llr.insert(xi, [1.0])
+        assert llr.add(xi, [1.0], rule=Rule.NEW_KEY)
     xq = rng.normal(size=n_in) * scales
     q = llr.query(xq)
     kk = min(k, n)
@@ -141,8 +141,8 @@ def test_results_independent_of_insertion_order(seed: int, n: int) -> None:
     kw = {"k": 5, "capacity": n, "scales": [1.0, 0.5, 2.0]}
     one, two = LLR(3, 1, **kw), LLR(3, 1, **kw)  # type: ignore[arg-type]
     for i in range(n):
-        one.insert(x[i], y[i])
-        two.insert(x[perm[i]], y[perm[i]])
+        one.add(x[i], y[i], rule=Rule.NEW_KEY)
+        two.add(x[perm[i]], y[perm[i]], rule=Rule.NEW_KEY)
     for _ in range(5):
         xq = rng.normal(size=3)
         q1, q2 = one.query(xq), two.query(xq)
@@ -161,8 +161,8 @@ def test_fewer_than_k_zero_and_fit() -> None:
         np.testing.assert_array_equal(q.jacobian, [[0.0, 0.0]])
     pts = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]
     for p in pts:
-        zero.insert(p, [2 * p[0] - p[1] + 1])
-        fit.insert(p, [2 * p[0] - p[1] + 1])
+        zero.add(p, [2 * p[0] - p[1] + 1], rule=Rule.NEW_KEY)
+        fit.add(p, [2 * p[0] - p[1] + 1], rule=Rule.NEW_KEY)
     qz, qf = zero.query([0.5, 0.5]), fit.query([0.5, 0.5])
     assert not qz.fitted and not qf.fitted
     assert qz.indices.shape == (4,) and qf.indices.shape == (4,)
@@ -170,13 +170,13 @@ def test_fewer_than_k_zero_and_fit() -> None:
     np.testing.assert_array_equal(qz.jacobian, [[0.0, 0.0]])
     np.testing.assert_allclose(qf.value, [1.5])
     np.testing.assert_allclose(qf.jacobian, [[2.0, -1.0]], atol=1e-12)
-    zero.insert([2.0, 2.0], [3.0])
+    zero.add([2.0, 2.0], [3.0], rule=Rule.NEW_KEY)
     assert zero.query([0.5, 0.5]).fitted
 
 
 def test_single_sample_fit_is_constant() -> None:
     llr = LLR(2, 1, k=3, capacity=10, scales=[1.0, 1.0], fewer_than_k="fit")
-    llr.insert([1.0, 2.0], [4.0])
+    llr.add([1.0, 2.0], [4.0], rule=Rule.NEW_KEY)
     q = llr.query([3.0, -1.0])
     beta = pinv_fit(np.array([[1.0, 2.0]]), np.array([[4.0]]))
     np.testing.assert_allclose(q.value, beta @ [3.0, -1.0, 1.0])
@@ -186,7 +186,7 @@ def test_single_sample_fit_is_constant() -> None:
 def test_value_saturated_jacobian_not() -> None:
     llr = LLR(1, 2, k=3, capacity=10, scales=[1.0], output_bounds=[[-1.0, 1.0], [-np.inf, 0.5]])
     for x in (0.0, 0.25, 0.5, 1.0):  # stored outputs inside the bounds
-        llr.insert([x], [0.5 * x, 0.4 * x])
+        llr.add([x], [0.5 * x, 0.4 * x], rule=Rule.NEW_KEY)
     q = llr.query([10.0])
     np.testing.assert_allclose(q.value, [1.0, 0.5])
     np.testing.assert_allclose(q.jacobian, [[0.5], [0.4]], atol=1e-12)
@@ -225,7 +225,7 @@ def test_neighbours_method_equals_query() -> None:
 def test_ties_keep_lower_index_first() -> None:
     llr = LLR(1, 1, k=2, capacity=10, scales=[1.0])
     for x in (1.0, -1.0, 2.0):
-        llr.insert([x], [0.0])
+        llr.add([x], [0.0], rule=Rule.NEW_KEY)
     q = llr.query([0.0])
     np.testing.assert_array_equal(q.indices, [0, 1])
 
@@ -236,7 +236,7 @@ def test_ridge_fit_equals_formula() -> None:
     x = rng.normal(size=(30, 2))
     y = rng.normal(size=(30, 1))
     for xi, yi in zip(x, y, strict=True):
-        llr.insert(xi, yi)
+        llr.add(xi, yi, rule=Rule.NEW_KEY)
     xq = np.array([0.2, 0.1])
     q = llr.query(xq)
     beta = pinv_fit(x[q.indices], y[q.indices], ridge=1e-3)
@@ -263,7 +263,7 @@ def test_search_equals_lexicographic_oracle_bit_for_bit(
     keys = rng.integers(-2, 3, size=(n, n_in)).astype(float) if grid else rng.normal(size=(n, n_in))
     llr = LLR(n_in, 1, k=k, capacity=max(k, n), scales=scales, fewer_than_k="fit")
     for key in keys:
-        llr.insert(key * scales, [0.0])
+        llr.add(key * scales, [0.0], rule=Rule.NEW_KEY)
     stored = llr.keys
     xq = (stored[rng.integers(len(llr))] + (0.0 if grid else rng.normal(0.0, 0.1, n_in))) * scales
     q_key = xq / scales  # as the LLR computes it

@@ -10,19 +10,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flexhdp.llr import LLR
+from flexhdp.llr import LLR, Rule
 from flexhdp.llr._linalg import affine_fit, centred_fit
-from flexhdp.llr._local_model import TRICUBE, UNIFORM, neighbour_weights
-from flexhdp.llr.kernels import LINEAR, NEAREST
-from flexhdp.llr.structure import EXTRAPOLATIONS, WEIGHTINGS
+from flexhdp.llr._local_model import neighbour_weights
+from flexhdp.llr.records import LINEAR, NEAREST, TRICUBE, UNIFORM
+from flexhdp.llr.settings import EXTRAPOLATION_CODES, WEIGHTING_CODES
 
 SETTINGS = settings(max_examples=25, deadline=None)
 
 
 def test_the_codes_of_the_names() -> None:
-    assert WEIGHTINGS.index("uniform") == UNIFORM and WEIGHTINGS.index("tricube") == TRICUBE
-    assert EXTRAPOLATIONS.index("linear") == LINEAR
-    assert EXTRAPOLATIONS.index("nearest") == NEAREST
+    assert WEIGHTING_CODES == {"uniform": UNIFORM, "tricube": TRICUBE}
+    assert EXTRAPOLATION_CODES == {"linear": LINEAR, "nearest": NEAREST}
+    # every switch has codes of its own, so one given for the other is caught
+    assert not set(WEIGHTING_CODES.values()) & set(EXTRAPOLATION_CODES.values())
 
 
 def test_tricube_weights() -> None:
@@ -61,8 +62,8 @@ def test_unit_weights_leave_the_fit_of_eq_10_bit_for_bit() -> None:
     a = LLR(4, 2, k=30, capacity=100, scales=np.ones(4))
     b = LLR(4, 2, k=30, capacity=100, scales=np.ones(4), weighting="uniform")
     for xi, yi in zip(x, y, strict=True):
-        a.insert(xi, yi)
-        b.insert(xi, yi)
+        a.add(xi, yi, rule=Rule.NEW_KEY)
+        b.add(xi, yi, rule=Rule.NEW_KEY)
     q = rng.normal(size=4)
     np.testing.assert_array_equal(a.query(q).value, b.query(q).value)
     np.testing.assert_array_equal(a.query(q).jacobian, b.query(q).jacobian)
@@ -83,7 +84,7 @@ def test_an_affine_map_is_still_recovered(options: dict) -> None:
     llr = LLR(3, 2, k=12, capacity=200, scales=np.array([0.5, 2.0, 1.0]), **options)
     for _ in range(60):
         x = rng.uniform(-3, 3, 3)
-        llr.insert(x, a @ x + b)
+        llr.add(x, a @ x + b, rule=Rule.NEW_KEY)
     for _ in range(5):
         xq = rng.uniform(-2, 2, 3)
         q = llr.query(xq)
@@ -97,8 +98,8 @@ def test_nearest_outside_the_neighbours_box_and_linear_inside() -> None:
     robust = LLR(2, 1, k=5, capacity=10, scales=np.ones(2), extrapolation="nearest")
     plain = LLR(2, 1, k=5, capacity=10, scales=np.ones(2))
     for x, y in zip(xs, ys, strict=True):
-        robust.insert(x, [y])
-        plain.insert(x, [y])
+        robust.add(x, [y], rule=Rule.NEW_KEY)
+        plain.add(x, [y], rule=Rule.NEW_KEY)
     inside = np.array([0.3, 0.6])
     np.testing.assert_array_equal(robust.query(inside).value, plain.query(inside).value)
     np.testing.assert_array_equal(robust.query(inside).jacobian, plain.query(inside).jacobian)
@@ -118,7 +119,7 @@ def test_nearest_outside_the_neighbours_box_and_linear_inside() -> None:
         output_bounds=[[-10.0, 4.0]],
     )
     for x, y in zip(xs, ys, strict=True):
-        clipped.insert(x, [y])
+        clipped.add(x, [y], rule=Rule.NEW_KEY)
     assert clipped.query(outside).value[0] == 4.0
 
 
@@ -166,7 +167,7 @@ def test_the_switches_survive_a_structural_change() -> None:
     )
     for _ in range(20):
         x = rng.uniform(-1, 1, 1)
-        llr.insert(x, [2.0 * x[0]])
+        llr.add(x, [2.0 * x[0]], rule=Rule.NEW_KEY)
     llr.add_input("x1", scale=1.0, method="zero")
     assert (llr.weighting, llr.extrapolation, llr.max_condition) == ("tricube", "nearest", 1e5)
     q = llr.query(np.array([5.0, 0.0]))  # far outside: the nearest sample's value, no slope

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from _llr_oracles import assert_same, filled, snapshot
 
-from flexhdp.llr import LLR
+from flexhdp.llr import LLR, Rule
 
 GOOD: dict[str, Any] = {"k": 3, "capacity": 10, "scales": [1.0, 2.0]}
 
@@ -80,11 +80,31 @@ def _method_cases(llr: LLR) -> list[tuple[type[Exception], str, Any]]:
         ),
         (ValueError, "'x' parameter of LLR.query must be finite", lambda: llr.query([np.nan, 0])),
         (ValueError, "'x' parameter of LLR.query", lambda: llr.query([[0.0, 0.0]])),
-        (ValueError, "'x' parameter of LLR.add must be finite", lambda: llr.add([np.inf, 0], [0])),
-        (ValueError, "'y' parameter of LLR.add must be finite", lambda: llr.add([9, 9], [np.nan])),
-        (ValueError, "'y' parameter of LLR.insert", lambda: llr.insert([9, 9], [1.0, 2.0])),
-        (TypeError, "'query' parameter of LLR.add", lambda: llr.add([9, 9], [1.0], (1, 2))),
-        (ValueError, "'x' parameter of LLR.insert", lambda: llr.insert([9, 9, 9], [1.0])),
+        (
+            ValueError,
+            "'x' parameter of LLR.add must be finite",
+            lambda: llr.add([np.inf, 0], [0], rule=Rule.TOLERANCE),
+        ),
+        (
+            ValueError,
+            "'y' parameter of LLR.add must be finite",
+            lambda: llr.add([9, 9], [np.nan], rule=Rule.TOLERANCE),
+        ),
+        (
+            ValueError,
+            "'y' parameter of LLR.add",
+            lambda: llr.add([9, 9], [1.0, 2.0], rule=Rule.NEW_KEY),
+        ),
+        (
+            TypeError,
+            "'query' parameter of LLR.add",
+            lambda: llr.add([9, 9], [1.0], (1, 2), rule=Rule.TOLERANCE),
+        ),
+        (
+            ValueError,
+            "'x' parameter of LLR.add",
+            lambda: llr.add([9, 9, 9], [1.0], rule=Rule.NEW_KEY),
+        ),
         (ValueError, "'indices' parameter of LLR.update", lambda: llr.update([n], [1.0])),
         (ValueError, "'indices'", lambda: llr.update([0, -1], [1.0])),
         (TypeError, "'indices'", lambda: llr.update([0.5], [1.0])),
@@ -135,12 +155,12 @@ def _array_cases(llr: LLR) -> list[tuple[type[Exception], str, Any]]:
         (
             ValueError,
             "'y' parameter of LLR.add must be finite",
-            lambda: llr.add(np.array([9.0, 9.0]), np.array([np.inf])),
+            lambda: llr.add(np.array([9.0, 9.0]), np.array([np.inf]), rule=Rule.TOLERANCE),
         ),
         (
             ValueError,
             "'y' parameter of LLR.add must be an array",
-            lambda: llr.add(np.array([9.0, 9.0]), np.zeros(2)),
+            lambda: llr.add(np.array([9.0, 9.0]), np.zeros(2), rule=Rule.TOLERANCE),
         ),
         (
             ValueError,

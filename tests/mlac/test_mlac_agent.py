@@ -23,6 +23,7 @@ import pytest
 from _mlac_helpers import DT, double_integrator, make_config, make_task
 
 from flexhdp.config import MemoryConfig
+from flexhdp.llr import Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
 
@@ -49,10 +50,10 @@ def filled_agent(task: TaskSpec | None = None, **kw: object) -> MLACAgent:
         task or make_task(), make_config(**kw), ["p", "v"], ["u"], np.random.default_rng(0)
     )
     for x in [*NEAR, FAR]:
-        assert agent.actor.add(x, actor_f(x))
-        assert agent.critic.add(x, critic_f(x))
+        assert agent.actor.add(x, actor_f(x), rule=Rule.TOLERANCE)
+        assert agent.critic.add(x, critic_f(x), rule=Rule.TOLERANCE)
     for x in [*MODEL_NEAR, FAR]:
-        assert agent.model.insert(x, model_f(x))
+        assert agent.model.add(x, model_f(x), rule=Rule.NEW_KEY)
     for mem in agent.memories().values():
         mem.age(5.0)
     return agent
@@ -173,11 +174,13 @@ def random_agent(**kw: object) -> MLACAgent:
     agent = MLACAgent(make_task(), make_config(**kw), ["p", "v"], ["u"], rng)
     for _ in range(200):
         s = rng.uniform(-1, 1, 2)
-        agent.critic.add(s, [np.sin(2 * s[0]) + s[1] ** 2])
+        agent.critic.add(s, [np.sin(2 * s[0]) + s[1] ** 2], rule=Rule.TOLERANCE)
         x = rng.uniform(-1, 1, 2)
-        agent.model.insert(x, [0.1 * x[0] + 0.05 * x[1] ** 2, 0.1 * np.tanh(x[1]) * (1 + x[0])])
+        agent.model.add(
+            x, [0.1 * x[0] + 0.05 * x[1] ** 2, 0.1 * np.tanh(x[1]) * (1 + x[0])], rule=Rule.NEW_KEY
+        )
     for key in ([0.0, 0.0], [1.0, 0.0], [0.0, 1.0]):
-        agent.actor.add(np.array(key), [0.3])
+        agent.actor.add(np.array(key), [0.3], rule=Rule.TOLERANCE)
     return agent
 
 
@@ -350,7 +353,7 @@ def test_periodic_state_increments_are_wrapped() -> None:
     np.testing.assert_allclose(agent.model.outputs[0], [0.08, 0.0], atol=1e-12)
     # and the prediction s + delta is wrapped back into [-1, 1)
     for x in ([0.8, 0.0], [0.9, 0.0], [0.8, 0.1]):
-        agent.model.insert(np.array(x), [0.08, 0.0])
+        agent.model.add(np.array(x), [0.08, 0.0], rule=Rule.NEW_KEY)
     pred = agent.predict_next(s_t, a_t[:1])
     assert pred[0] == pytest.approx(-0.97, abs=1e-9)
     with pytest.raises(ValueError, match=r"agent\.periodic"):

@@ -16,6 +16,7 @@ from flexhdp.config import (
     config_to_dict,
     load_config,
 )
+from flexhdp.llr import Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum, apply_change
 from flexhdp.mlac.task import TaskSpec
@@ -98,10 +99,10 @@ def _phase1_agent(task: TaskSpec, n: int, rng: np.random.Generator) -> MLACAgent
     agent = MLACAgent(task, cfg.agent, ["z", "zdot"], ["a1"], rng)
     for _ in range(n):
         s = np.array([rng.uniform(-11, -8), rng.uniform(-3, 3)])
-        assert agent.actor.add(s, [rng.uniform(-1, 1)])
-        assert agent.critic.add(s, [rng.uniform(-100, 0)])
+        assert agent.actor.add(s, [rng.uniform(-1, 1)], rule=Rule.TOLERANCE)
+        assert agent.critic.add(s, [rng.uniform(-100, 0)], rule=Rule.TOLERANCE)
     for _ in range(200):
-        agent.model.insert(rng.uniform(-2, 2, 2), rng.normal(0, 0.05, 2))
+        agent.model.add(rng.uniform(-2, 2, 2), rng.normal(0, 0.05, 2), rule=Rule.NEW_KEY)
     for mem in agent.memories().values():
         mem.age(3.0)
     agent.critic.set_traces(np.arange(10), 1.0)

@@ -11,6 +11,7 @@ import pytest
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import GlobalModelConfig, apply_overrides, config_to_dict, load_config
+from flexhdp.llr import Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.global_model import GlobalPlantModel
 from flexhdp.mlac.task import TaskSpec
@@ -36,7 +37,7 @@ def _data(n: int, n_in: int = 3, n_out: int = 2, seed: int = 0):
 
 def _fit(model: GlobalPlantModel, x: np.ndarray, y: np.ndarray) -> None:
     for xi, yi in zip(x, y, strict=True):
-        model.insert_unchecked(xi, yi)
+        model.add(xi, yi, rule=Rule.NEW_KEY, validate=False)
 
 
 @pytest.mark.parametrize("basis", ["linear", "quadratic"])
@@ -176,7 +177,9 @@ def test_the_agent_keeps_its_global_model_through_an_expansion() -> None:
     agent = MLACAgent(task, cfg.agent, ["z", "zdot"], ["a1"], rng)
     assert isinstance(agent.model, GlobalPlantModel)
     for _ in range(30):
-        agent.model.insert_unchecked(rng.uniform(-2, 2, 3), rng.normal(0, 0.05, 2))
+        agent.model.add(
+            rng.uniform(-2, 2, 3), rng.normal(0, 0.05, 2), rule=Rule.NEW_KEY, validate=False
+        )
     s = np.zeros(6)
     s[1], s[3] = -9.5, 0.4
     before = agent.predict_next(s, np.array([0.1]))

@@ -17,6 +17,7 @@ from flexhdp.config import (
     config_to_dict,
     load_config,
 )
+from flexhdp.llr import Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum, apply_change
 from flexhdp.mlac.task import TaskSpec
@@ -38,10 +39,10 @@ def _phase1_agent(task: TaskSpec, seed: int) -> MLACAgent:
     agent = MLACAgent(task, cfg.agent, ["z", "zdot"], ["a1"], rng)
     for _ in range(40):
         s = np.array([rng.uniform(-11, -8), rng.uniform(-3, 3)])
-        agent.actor.add(s, [rng.uniform(-1, 1)])
-        agent.critic.add(s, [rng.uniform(-100, 0)])
+        agent.actor.add(s, [rng.uniform(-1, 1)], rule=Rule.TOLERANCE)
+        agent.critic.add(s, [rng.uniform(-100, 0)], rule=Rule.TOLERANCE)
     for _ in range(N_MODEL):
-        agent.model.insert(rng.uniform([-3, -1], [3, 1]), rng.normal(0, 0.05, 2))
+        agent.model.add(rng.uniform([-3, -1], [3, 1]), rng.normal(0, 0.05, 2), rule=Rule.NEW_KEY)
     for mem in agent.memories().values():
         mem.age(3.0)
     return agent
@@ -188,7 +189,7 @@ def test_a_position_that_is_a_model_input_on_the_pendulum() -> None:
         rng = np.random.default_rng(11)
         agent = MLACAgent(task, cfg.agent, ["thetadot"], ["u"], rng)
         for _ in range(20):
-            agent.model.insert(rng.uniform([-8, -2], [8, 2]), rng.normal(0, 0.1, 1))
+            agent.model.add(rng.uniform([-8, -2], [8, 2]), rng.normal(0, 0.1, 1), rule=Rule.NEW_KEY)
         x_old, y_old = agent.model.inputs.copy(), agent.model.outputs.copy()
         apply_change(agent, VariableChange(op="add_state", variable="theta", std=0.5), rng, how)
         m = agent.model

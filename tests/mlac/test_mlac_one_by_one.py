@@ -9,6 +9,7 @@ import pytest
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import apply_overrides, config_from_dict, config_to_dict, load_config
+from flexhdp.llr import Rule
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum import Curriculum
 from flexhdp.mlac.task import TaskSpec
@@ -68,7 +69,7 @@ def test_the_plant_models_inputs_follow_the_active_set(task: TaskSpec) -> None:
     rng = np.random.default_rng(1)
     agent = MLACAgent(task, cfg.agent, ["z", "zdot"], ["a1"], rng)
     for _ in range(50):
-        agent.model.insert(rng.uniform([-3, -1], [3, 1]), rng.normal(0, 0.05, 2))
+        agent.model.add(rng.uniform([-3, -1], [3, 1]), rng.normal(0, 0.05, 2), rule=Rule.NEW_KEY)
     agent.add_action("a2", empty_model=False, rng=rng)
     agent.add_state("theta", empty_model=False, rng=rng)
     assert agent.model.input_names == ("zdot", "theta", "a1", "a2")
@@ -95,9 +96,13 @@ def test_the_policy_gradient_of_an_unpaired_position_against_numpy(task: TaskSpe
     agent = MLACAgent(task, cfg.agent, ["z", "zdot", "theta"], ["a1", "a2"], rng)
     for _ in range(80):
         s = np.array([rng.uniform(-11, -8), rng.uniform(-2, 2), rng.uniform(-0.3, 0.3)])
-        agent.critic.add(s, [-((s[0] + 10) ** 2) - 3 * s[2] ** 2 - 0.1 * s[1] ** 2])
+        agent.critic.add(
+            s, [-((s[0] + 10) ** 2) - 3 * s[2] ** 2 - 0.1 * s[1] ** 2], rule=Rule.TOLERANCE
+        )
         x = np.array([s[1], s[2], rng.uniform(-1, 1), rng.uniform(-0.3, 0.3)])
-        agent.model.insert(x, np.array([0.02 * x[0], 0.3 * x[2] - 0.2 * x[1], 0.1 * x[3]]))
+        agent.model.add(
+            x, np.array([0.02 * x[0], 0.3 * x[2] - 0.2 * x[1], 0.1 * x[3]]), rule=Rule.NEW_KEY
+        )
     s_t = np.array([0.0, -9.3, 0.0, 0.4, 0.1, 0.0])
     a = np.array([0.2, 0.05])
     x = np.array([s_t[3], s_t[4], *a])

@@ -6,7 +6,7 @@ Given the k neighbours a search found (:mod:`flexhdp.llr.kernels`), :func:`local
 affine model on their physical inputs (eq. 10, :mod:`flexhdp.llr._linalg`) and evaluates it at
 the query: the prediction, saturated to the output bounds, and its Jacobian with respect to the
 base inputs, by the chain rule through the derived features. The switches of the fit
-(:func:`flexhdp.llr.kernels.fit_settings`), each off by default (the paper's fit), are applied
+(:func:`flexhdp.llr.records.fit_settings`), each off by default (the paper's fit), are applied
 here:
 
 - weighting ``TRICUBE``: the neighbours are weighted by the tricube kernel of their key
@@ -27,6 +27,15 @@ import numba
 import numpy as np
 
 from flexhdp.llr._linalg import affine_fit, centred_fit
+from flexhdp.llr.records import (
+    LINEAR,
+    MAP_DERIVED,
+    MAP_SCALES,
+    NEAREST,
+    TRICUBE,
+    UNIFORM,
+    FeatureMap,
+)
 
 __all__ = [
     "LINEAR",
@@ -37,18 +46,6 @@ __all__ = [
     "neighbour_weights",
     "outside_neighbours",
 ]
-
-FeatureMap = tuple[np.ndarray, np.ndarray]
-
-# Weighting and extrapolation of a fit (fit_settings).
-#: Every neighbour weighs 1 (eq. 10).
-UNIFORM = 0
-#: Tricube weights of the key distance.
-TRICUBE = 1
-#: The affine model everywhere (eq. 9).
-LINEAR = 0
-#: The nearest neighbour's output outside the neighbours' box.
-NEAREST = 1
 
 
 @numba.njit(cache=True)
@@ -102,7 +99,8 @@ def local_model(
     neighbours weigh ``sqrt_w**2``; a finite ``max_condition`` fits by
     :func:`flexhdp.llr._linalg.centred_fit`.
     """
-    scales, derived = fmap
+    scales = fmap[MAP_SCALES]
+    derived = fmap[MAP_DERIVED]
     m = y.shape[1]
     n_base = x_base.shape[0]
     n_feat = xq.shape[0]

@@ -16,6 +16,13 @@ The search is exact in key space (``key = x / scales``): a k-d tree with a scann
 samples inserted since its build, or brute force on small memories (the ``index`` switch). It
 replaces the KD-tree of Sec. III.E, which is rebuilt after each insertion; the neighbours are the
 same, bit for bit, whichever search runs.
+
+An :class:`LLR` is made of parts, each with its own responsibility: its
+:class:`~flexhdp.llr.variables.Variables` (the names and the outputs' bounds), its
+:class:`~flexhdp.llr.settings.Settings` (k, capacity, tolerance, the fit's switches) and its
+:class:`~flexhdp.llr.memory.SampleMemory` (the samples and the neighbour index they are searched
+by). From the parts it builds the kernels' records (:mod:`flexhdp.llr.records`) whenever one of
+them changes, so that a query or an insertion passes them as they are.
 """
 
 from __future__ import annotations
@@ -30,30 +37,16 @@ from flexhdp._validation import (
     check_array,
     check_bool,
     check_choice,
-    check_generator,
     check_int,
-    check_real,
     fail,
 )
+from flexhdp.llr import insertion, samples, structure
 from flexhdp.llr._arguments import (
     as_bounds,
-    as_delta,
-    as_indices,
     as_names,
-    as_step,
     as_vector,
 )
 from flexhdp.llr._index import search
-from flexhdp.llr._insertion import Insertion
-from flexhdp.llr._updates import (
-    BAD_DELTA,
-    BAD_INDEX,
-    add_rows_clip,
-    add_scalar,
-    decay_live,
-    reset_ages,
-    update_live,
-)
 from flexhdp.llr.kernels import (
     BAD_X,
     FITTED,
@@ -61,22 +54,22 @@ from flexhdp.llr.kernels import (
     knn_fit,
 )
 from flexhdp.llr.memory import INDEX_MODES, SampleMemory
-from flexhdp.llr.query import LLRQuery
-from flexhdp.llr.structure import EXTRAPOLATIONS, SLACK, WEIGHTINGS
+from flexhdp.llr.query import LLRQuery, llr_query
+from flexhdp.llr.records import feature_map, fit_settings, insert_settings
+from flexhdp.llr.settings import Settings
+from flexhdp.llr.variables import Variables
 
 __all__ = ["LLR"]
 
 _OWNER = "LLR"
-_FLOATS = (float, np.float64)
+#: Spare slots above the capacity: the samples added during one episode before the purge.
+SLACK = 512
 # module globals, not np.empty / np.int64 looked up per call (0.1-0.2 us per array of a query)
 _empty = np.empty
 _I64 = np.dtype(np.int64)
-# tuple.__new__ skips the generated keyword-argument __new__ of the NamedTuple (a few tenths of a
-# microsecond on every query)
-_new_tuple = tuple.__new__
 
 
-class LLR(Insertion):
+class LLR:
     """Flexible Local Linear Regression memory with kNN affine fits ([P] Sec. III.A).
 
     Parameters
@@ -94,8 +87,9 @@ class LLR(Insertion):
         Positive key divisors w, ``key = x / w`` ([P] Table 1). A larger scale makes a variable
         count less in the distance.
     tolerance : float, default 0.0
-        Per-dimension insertion tolerance eps of [P] Table 2; :meth:`add` compares the mean
-        neighbour distance with ``tolerance * sqrt(n_features)``.
+        Per-dimension insertion tolerance eps of [P] Table 2; :meth:`add` by
+        :attr:`Rule.TOLERANCE <flexhdp.llr.Rule.TOLERANCE>` compares the mean neighbour
+        distance with ``tolerance * sqrt(n_features)``.
     output_bounds : array_like, shape (n_outputs, 2), optional
         ``[low, high]`` per output (``+-inf`` allowed). Predictions are saturated and stored
         outputs clipped to them.
@@ -155,43 +149,54 @@ class LLR(Insertion):
     ) -> None:
         n_in = check_int(n_inputs, "n_inputs", _OWNER, low=1)
         n_out = check_int(n_outputs, "n_outputs", _OWNER, low=1)
-        k = check_int(k, "k", _OWNER, low=1)
-        capacity = check_int(capacity, "capacity", _OWNER, low=1)
-        if capacity < k:
-            fail("capacity", _OWNER, f"an int >= k = {k}", capacity)
+        settings = Settings(
+            k=k,
+            capacity=capacity,
+            tolerance=tolerance,
+            ridge=ridge,
+            weighting=weighting,
+            extrapolation=extrapolation,
+            max_condition=max_condition,
+            fewer_than_k=fewer_than_k,
+        )
         w = check_array(scales, "scales", _OWNER, (n_in,))
         if not (w > 0).all():
             fail("scales", _OWNER, f"a real array of shape ({n_in},) with entries > 0", w)
-        tol = check_real(tolerance, "tolerance", _OWNER, low=0.0)
-        bounds = as_bounds(output_bounds, n_out, _OWNER)
-        ridge = check_real(ridge, "ridge", _OWNER, low=0.0)
-        weighting = check_choice(weighting, "weighting", _OWNER, WEIGHTINGS)
-        extrapolation = check_choice(extrapolation, "extrapolation", _OWNER, EXTRAPOLATIONS)
-        max_condition = check_real(
-            max_condition, "max_condition", _OWNER, low=1.0, low_inclusive=False, allow_inf=True
+        variables = Variables(
+            inputs=as_names(input_names, "input_names", n_in, "x", _OWNER),
+            outputs=as_names(output_names, "output_names", n_out, "y", _OWNER),
+            derived=(),
+            bounds=as_bounds(output_bounds, n_out, _OWNER),
         )
-        mode = check_choice(fewer_than_k, "fewer_than_k", _OWNER, ("zero", "fit"))
-        names_in = as_names(input_names, "input_names", n_in, "x", _OWNER)
-        names_out = as_names(output_names, "output_names", n_out, "y", _OWNER)
         has_traces = check_bool(traces, "traces", _OWNER)
         index = check_choice(index, "index", _OWNER, INDEX_MODES)
-
-        self._k = k
-        self._capacity = capacity
-        self._tolerance = tol
-        self._ridge = ridge
-        self._weighting = weighting
-        self._extrapolation = extrapolation
-        self._max_condition = max_condition
-        self._fewer_than_k = mode
-        self._fit_fewer = mode == "fit"
-        self._bounds = bounds
-        self._input_names = names_in
-        self._output_names = names_out
-        self._derived = ()
-        self._mem = SampleMemory(n_in, n_out, w, has_traces, capacity + SLACK, index)
+        self._settings = settings
+        self._variables = variables
+        self._mem = SampleMemory(n_in, n_out, w, has_traces, settings.capacity + SLACK, index)
         self._step = np.empty(1)  # a scalar step of update_by_traces, as the kernel takes it
-        self._refresh_derived()
+        self._refresh_records()
+
+    def _refresh_records(self) -> None:
+        # The kernels' records, built from the parts whenever one of them changes, so that a
+        # query or an insertion does not look each field up. Each is made by its factory.
+        settings = self._settings
+        variables = self._variables
+        bounds = variables.bounds
+        n_features = variables.n_features
+        self._bounds = bounds
+        self._feature_map = feature_map(scales=self._mem.scales, derived=variables.derived_table())
+        self._fit_settings = fit_settings(
+            k=settings.k,
+            fit_fewer=settings.fewer_than_k == "fit",
+            ridge=settings.ridge,
+            bounds=bounds,
+            weighting=settings.weighting_code,
+            extrapolation=settings.extrapolation_code,
+            max_condition=settings.max_condition,
+        )
+        self._insert_settings = insert_settings(
+            k=settings.k, eps_eff=settings.effective_tolerance(n_features), bounds=bounds
+        )
 
     # ------------------------------------------------------------------ properties
     def __len__(self) -> int:
@@ -199,55 +204,113 @@ class LLR(Insertion):
 
     def __repr__(self) -> str:
         return (
-            f"LLR(inputs={self.feature_names}, outputs={self._output_names}, k={self._k}, "
-            f"capacity={self._capacity}, N={len(self)})"
+            f"LLR(inputs={self.feature_names}, outputs={self.output_names}, k={self.k}, "
+            f"capacity={self.capacity}, N={len(self)})"
         )
 
+    # ------------------------------------------------------------------ settings (its Settings)
     @property
-    def has_traces(self) -> bool:
-        """Whether samples carry eligibility traces."""
-        return self._mem.has_traces
+    def k(self) -> int:
+        """Number of neighbours of a fit; settable (an int in [1, capacity])."""
+        return self._settings.k
+
+    @k.setter
+    def k(self, value: int) -> None:
+        self._settings.set_k(value)
+        self._refresh_records()
 
     @property
-    def index(self) -> str:
-        """The neighbour search: ``"auto"``, ``"kdtree"`` or ``"brute"`` (speed only)."""
-        return self._mem.index_mode
+    def capacity(self) -> int:
+        """N_max kept by :meth:`purge`; settable (an int >= k)."""
+        return self._settings.capacity
 
-    @staticmethod
-    def _ro(a: np.ndarray) -> np.ndarray:
-        v = a.view()
-        v.flags.writeable = False
-        return v
+    @capacity.setter
+    def capacity(self, value: int) -> None:
+        self._settings.set_capacity(value)
 
     @property
-    def inputs(self) -> np.ndarray:
-        """Read-only view of the stored base inputs, shape (N, n_inputs), physical units."""
-        return self._ro(self._mem.x[: len(self), : self.n_inputs])
+    def tolerance(self) -> float:
+        """Per-dimension insertion tolerance eps; settable (a finite real >= 0)."""
+        return self._settings.tolerance
+
+    @tolerance.setter
+    def tolerance(self, value: float) -> None:
+        self._settings.set_tolerance(value)
+        self._refresh_records()
 
     @property
-    def features(self) -> np.ndarray:
-        """Read-only view of the stored features, shape (N, n_features), physical units."""
-        return self._ro(self._mem.x[: len(self)])
+    def effective_tolerance(self) -> float:
+        """``tolerance * sqrt(n_features)``, the threshold on the mean neighbour distance."""
+        return self._settings.effective_tolerance(self._variables.n_features)
 
     @property
-    def keys(self) -> np.ndarray:
-        """Read-only view of the keys ``features / feature_scales``, shape (N, n_features)."""
-        return self._ro(self._mem.keys_t[:, : len(self)].T)
+    def ridge(self) -> float:
+        """Ridge weight of the fit."""
+        return self._settings.ridge
 
     @property
-    def outputs(self) -> np.ndarray:
-        """Read-only view of the stored outputs, shape (N, n_outputs)."""
-        return self._ro(self._mem.y[: len(self)])
+    def weighting(self) -> str:
+        """Weights of the neighbours in the fit: ``"uniform"`` or ``"tricube"``."""
+        return self._settings.weighting
 
     @property
-    def ages(self) -> np.ndarray:
-        """Read-only view of the ages, shape (N,), seconds since last use as a neighbour."""
-        return self._ro(self._mem.ages[: len(self)])
+    def extrapolation(self) -> str:
+        """Outside the neighbours' box: ``"linear"`` or ``"nearest"``."""
+        return self._settings.extrapolation
 
     @property
-    def traces(self) -> np.ndarray:
-        """Read-only view of the eligibility traces, shape (N,) (zeros without traces)."""
-        return self._ro(self._mem.traces[: len(self)])
+    def max_condition(self) -> float:
+        """The conditioning guard of the fit (inf: none)."""
+        return self._settings.max_condition
+
+    @property
+    def fewer_than_k(self) -> str:
+        """Behaviour with fewer than k samples: ``"zero"`` or ``"fit"``."""
+        return self._settings.fewer_than_k
+
+    # ------------------------------------------------------------------ variables (its Variables)
+    @property
+    def n_inputs(self) -> int:
+        """Number of base inputs (the length of a query)."""
+        return len(self._variables.inputs)
+
+    @property
+    def n_features(self) -> int:
+        """Dimension of key space: base inputs plus derived inputs."""
+        return self._variables.n_features
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of outputs."""
+        return len(self._variables.outputs)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        """Names of the base inputs."""
+        return self._variables.inputs
+
+    @property
+    def derived_names(self) -> tuple[str, ...]:
+        """Names of the derived inputs, in feature order after the base inputs."""
+        return self._variables.derived_names
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        """Base then derived input names (the columns of :attr:`features`)."""
+        return self._variables.feature_names
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """Names of the outputs."""
+        return self._variables.outputs
+
+    @property
+    def output_bounds(self) -> np.ndarray | None:
+        """``[low, high]`` per output, shape (n_outputs, 2), or None when no output is bounded."""
+        bounds = self._variables.bounds
+        if np.isinf(bounds).all():
+            return None
+        return bounds.T.copy()
 
     # ------------------------------------------------------------------ query
     def query(self, x: Any) -> LLRQuery:
@@ -264,7 +327,7 @@ class LLR(Insertion):
             ``value`` (n_outputs,), ``jacobian`` (n_outputs, n_inputs), ``indices`` and
             ``distances`` (min(k, N),), ``fitted``.
         """
-        return self._query(as_vector(x, "x", len(self._input_names), "LLR.query"), False)
+        return self._query(as_vector(x, "x", len(self._variables.inputs), "LLR.query"), False)
 
     def query_unchecked(self, x: np.ndarray, reset_age: bool = False) -> LLRQuery:
         """:meth:`query` without the conversion and shape check, for hot loops.
@@ -279,7 +342,7 @@ class LLR(Insertion):
     def _query(self, xq: np.ndarray, reset_age: bool) -> LLRQuery:
         mem = self._mem
         count = mem.count
-        k = self._k
+        k = self._settings.k
         kk = k if k < count else count
         m = mem.y.shape[1]
         value = _empty(m)
@@ -303,7 +366,9 @@ class LLR(Insertion):
             if status == BAD_X:
                 fail("x", "LLR.query", "finite", xq)
             fail("x", "LLR.query", f"an array of shape ({self.n_inputs},)", f"shape {xq.shape}")
-        return _new_tuple(LLRQuery, (value, jac, idx, dist, status == FITTED))
+        return llr_query(
+            value=value, jacobian=jac, indices=idx, distances=dist, fitted=status == FITTED
+        )
 
     def neighbours(self, x: Any) -> tuple[np.ndarray, np.ndarray]:
         """The k nearest samples of ``x`` without a fit.
@@ -314,127 +379,53 @@ class LLR(Insertion):
         distances : ndarray, shape (min(k, N),)
             Key-space Euclidean distances, nearest first.
         """
-        xq = as_vector(x, "x", len(self._input_names), "LLR.neighbours")
+        xq = as_vector(x, "x", len(self._variables.inputs), "LLR.neighbours")
         mem = self._mem
         feat = np.empty(self.n_features)
         key = np.empty(self.n_features)
         if not features(xq, self._feature_map, feat, key):
             fail("x", "LLR.neighbours", "finite", xq)
-        kk = min(self._k, mem.count)
+        k = self._settings.k
+        kk = min(k, mem.count)
         idx = np.empty(kk, dtype=np.int64)
         dist = np.empty(kk)
-        search(mem.index, mem.keys_t, mem.count, key, self._k, mem.d2, idx, dist)
+        search(mem.index, mem.keys_t, mem.count, key, k, mem.d2, idx, dist)
         return idx, dist
 
-    # ------------------------------------------------------------------ output updates
-    def update(self, indices: Any, delta: Any) -> None:
-        """``outputs[indices] += delta``, then clip to the bounds ([P] eq. 12).
+    # ------------------------------------------------------------------ the other methods
+    # Each concept's methods live in the module of that concept; the class names them here.
+    add = insertion.add
+    # the samples: read-only views, output updates, traces, ages, purge (flexhdp.llr.samples)
+    scales = property(samples.scales)
+    feature_scales = property(samples.feature_scales)
+    has_traces = property(samples.has_traces)
+    index = property(samples.index)
+    inputs = property(samples.inputs)
+    features = property(samples.features)
+    keys = property(samples.keys)
+    outputs = property(samples.outputs)
+    ages = property(samples.ages)
+    traces = property(samples.traces)
+    update = samples.update
+    set_traces = samples.set_traces
+    decay_traces = samples.decay_traces
+    clear_traces = samples.clear_traces
+    update_by_traces = samples.update_by_traces
+    reset_age = samples.reset_age
+    age = samples.age
+    purge = samples.purge
+    clear = samples.clear
+    # the structural changes of [P] Sec. IV (flexhdp.llr.structure)
+    add_input = structure.add_input
+    remove_input = structure.remove_input
+    add_output = structure.add_output
+    remove_output = structure.remove_output
+    add_derived_input = structure.add_derived_input
+    remove_derived_input = structure.remove_derived_input
 
-        Parameters
-        ----------
-        indices : array_like of int, shape (n,)
-            Sample indices; a repeated index receives each of its increments.
-        delta : array_like, shape (n_outputs,) or (n, n_outputs)
-            Increment for every listed sample, or one row per index.
-        """
-        idx = as_indices(indices, "LLR.update")
-        m = len(self._output_names)
-        d = as_delta(delta, idx.shape[0], m, "LLR.update")
-        # the kernel checks that delta is finite, then the indices, before changing anything
-        status = add_rows_clip(self._mem.y, self._mem.count, idx, d, self._bounds)
-        if status == BAD_DELTA:
-            fail("delta", "LLR.update", "finite", d)
-        if status == BAD_INDEX:
-            self._bad_index(idx, "update")
-
-    def _bad_index(self, idx: np.ndarray, method: str) -> None:
-        fail("indices", f"LLR.{method}", f"indices in [0, {len(self)})", idx)
-
-    def _need_traces(self, method: str) -> None:
-        if not self._mem.has_traces:
-            raise RuntimeError(f"LLR.{method} needs traces; construct the LLR with traces=True.")
-
-    def set_traces(self, indices: Any, value: float = 1.0) -> None:
-        """``traces[indices] = value`` (replacing traces, [P] III.B)."""
-        mem = self._mem
-        if not mem.has_traces:
-            self._need_traces("set_traces")
-        v = check_real(value, "value", "LLR.set_traces")
-        idx = as_indices(indices, "LLR.set_traces")
-        if not mem.set_traces(idx, v):
-            self._bad_index(idx, "set_traces")
-
-    def decay_traces(self, factor: float) -> None:
-        """``traces *= factor`` (z <- gamma lambda z once per step)."""
-        mem = self._mem
-        if not mem.has_traces:
-            self._need_traces("decay_traces")
-        f = check_real(factor, "factor", "LLR.decay_traces", low=0.0)
-        decay_live(mem.traces, mem.live, mem.n_live, f)
-
-    def clear_traces(self) -> None:
-        """Set every trace to 0 (start of an episode)."""
-        self._need_traces("clear_traces")
-        self._mem.clear_traces()
-
-    def update_by_traces(self, step: Any) -> None:
-        """``outputs += step * traces``, then clip ([P] eq. 13 with ``step = alpha_cr delta_t``).
-
-        Parameters
-        ----------
-        step : float or array_like, shape (n_outputs,)
-        """
-        mem = self._mem
-        if not mem.has_traces:
-            self._need_traces("update_by_traces")
-        m = len(self._output_names)
-        if type(step) in _FLOATS:
-            # a scalar step goes to the kernel as a 1-element array, one step for every output
-            s = self._step
-            s[0] = step
-        else:
-            s = as_step(step, m, "LLR.update_by_traces")
-        if not update_live(mem.y, mem.traces, mem.live, mem.n_live, s, self._bounds):
-            fail("step", "LLR.update_by_traces", f"a finite scalar or shape ({m},)", step)
-
-    # ------------------------------------------------------------------ ages and purge
-    def reset_age(self, indices: Any) -> None:
-        """Set the age of the samples ``indices`` to 0 (they were used as neighbours)."""
-        idx = as_indices(indices, "LLR.reset_age")
-        if not reset_ages(self._mem.ages, self._mem.count, idx):
-            self._bad_index(idx, "reset_age")
-
-    def age(self, dt: float) -> None:
-        """Every sample ages by ``dt`` seconds."""
-        d = check_real(dt, "dt", "LLR.age", low=0.0)
-        mem = self._mem
-        add_scalar(mem.ages, mem.count, d)
-
-    def purge(self, rng: np.random.Generator, max_age: float = math.inf) -> int:
-        """End-of-episode purge ([P] Sec. III.D, eq. 15).
-
-        First every sample with ``age >= max_age`` is deleted. Then, while ``N > capacity``,
-        ``N - capacity`` samples are deleted, drawn without replacement with
-        ``P(p) = age(p) / sum(age)`` at each draw. Samples of age 0 are never drawn while an older
-        one remains; if the draws exhaust the older samples, the rest are drawn uniformly among
-        those of age 0 (so an all-zero memory is purged uniformly).
-
-        Parameters
-        ----------
-        rng : numpy.random.Generator
-        max_age : float, default inf
-            Maximum age [s] ([P] Table 1: 45 s).
-
-        Returns
-        -------
-        int
-            Number of samples deleted. The surviving samples keep their order; indices from
-            earlier queries are invalid afterwards.
-        """
-        rng = check_generator(rng, "rng", "LLR.purge")
-        max_age = check_real(max_age, "max_age", "LLR.purge", low=0.0, allow_inf=True)
-        return self._mem.purge(self._capacity, max_age, rng)
-
-    def clear(self) -> None:
-        """Delete every sample; names, scales, bounds and settings stay."""
-        self._mem.keep(np.zeros(0, dtype=np.int64))
+    def _restructure(self, change: structure.Change) -> None:
+        # a structural change's new variables and samples; the records follow them
+        slots = max(self._settings.capacity, change.x.shape[0]) + SLACK
+        self._mem.load(change.x, change.y, change.ages, change.traces, change.scales, slots)
+        self._variables = change.variables
+        self._refresh_records()

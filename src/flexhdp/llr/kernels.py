@@ -10,20 +10,14 @@ the local affine model on the physical inputs of the neighbours (eq. 9-11, fitte
 and the fit meet only in the neighbour indices, so another exact search gives the same model.
 
 The fit's robustness switches (weights, Grondman's nearest-neighbour mode outside the
-neighbours' box, the conditioning guard; :func:`fit_settings`) are applied by
-:mod:`flexhdp.llr._local_model`, each off by default. One insertion is one call of
+neighbours' box, the conditioning guard; :func:`flexhdp.llr.records.fit_settings`) are applied
+by :mod:`flexhdp.llr._local_model`, each off by default. One insertion is one call of
 :func:`try_insert`, which applies the insertion rule of Sec. III.D and writes the sample.
 
-The kernels take their arguments as a few records, each a plain tuple built by one function of this
-module (the index's by :mod:`flexhdp.llr._index`), whose parameters name the fields in order; a
-kernel unpacks a record in that order. Plain tuples rather than namedtuples because numba types a
-plain tuple argument in C and a namedtuple by a Python-level lookup, about 2 us more on every call
-of a kernel that takes ~20 us.
-
-- :func:`sample_arrays`: the memory's arrays (keys, inputs, outputs, ages, search scratch).
-- :func:`flexhdp.llr._index.neighbour_index`: the memory's neighbour index (a tree, or none).
-- :func:`feature_map`: the map from base inputs to features and keys (scales, derived terms).
-- :func:`fit_settings` and :func:`insert_settings`: the settings of a query and of an insertion.
+The kernels take their arguments as the records of :mod:`flexhdp.llr.records` (the memory's
+arrays, the feature map, the settings of a query and of an insertion), each built by one
+keyword-only factory and read by the named slot constants of that module, and the neighbour
+index's record of :func:`flexhdp.llr._index.neighbour_index` (a tree, or none).
 
 The count of stored samples changes on every insertion, so it is passed on its own. Status codes
 are the named module constants below (numba freezes them into the compiled code).
@@ -35,16 +29,32 @@ import numba
 import numpy as np
 
 from flexhdp.llr._index import NeighbourIndex, search
-from flexhdp.llr._local_model import (
-    LINEAR,
-    NEAREST,
-    TRICUBE,
-    UNIFORM,
-    local_model,
-    neighbour_weights,
-    outside_neighbours,
-)
+from flexhdp.llr._local_model import local_model, neighbour_weights, outside_neighbours
 from flexhdp.llr._search import find_duplicate
+from flexhdp.llr.records import (
+    ARR_AGES,
+    ARR_D2,
+    ARR_KEYS_T,
+    ARR_X,
+    ARR_Y,
+    FIT_BOUNDS,
+    FIT_EXTRAPOLATION,
+    FIT_FEWER,
+    FIT_K,
+    FIT_MAX_CONDITION,
+    FIT_RIDGE,
+    FIT_WEIGHTING,
+    INS_BOUNDS,
+    INS_EPS_EFF,
+    INS_K,
+    MAP_DERIVED,
+    MAP_SCALES,
+    NEAREST,
+    FeatureMap,
+    FitSettings,
+    InsertSettings,
+    SampleArrays,
+)
 
 __all__ = [
     "ADDED",
@@ -54,21 +64,9 @@ __all__ = [
     "BAD_Y",
     "FEWER_THAN_K",
     "FITTED",
-    "LINEAR",
-    "NEAREST",
     "REJECTED",
-    "TRICUBE",
-    "UNIFORM",
-    "FeatureMap",
-    "FitSettings",
-    "InsertSettings",
-    "SampleArrays",
-    "feature_map",
     "features",
-    "fit_settings",
-    "insert_settings",
     "knn_fit",
-    "sample_arrays",
     "try_insert",
 ]
 
@@ -92,93 +90,6 @@ BAD_Y = -2
 #: The reused query does not belong to this input on this memory.
 BAD_QUERY = -3
 
-SampleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-FeatureMap = tuple[np.ndarray, np.ndarray]
-FitSettings = tuple[int, bool, float, np.ndarray, int, int, float]
-InsertSettings = tuple[int, float, np.ndarray]
-
-
-def sample_arrays(
-    keys_t: np.ndarray, x: np.ndarray, y: np.ndarray, ages: np.ndarray, d2: np.ndarray
-) -> SampleArrays:
-    """The memory's record.
-
-    Parameters
-    ----------
-    keys_t : ndarray, shape (n_features, slots)
-        Stored keys, a column per sample.
-    x : ndarray, shape (slots, n_features)
-        Stored physical inputs (base inputs, then derived features).
-    y : ndarray, shape (slots, n_outputs)
-        Stored outputs.
-    ages : ndarray, shape (slots,)
-        Ages of the samples.
-    d2 : ndarray, shape (KNN_BLOCK,)
-        Scratch space of the neighbour search.
-    """
-    return (keys_t, x, y, ages, d2)
-
-
-def feature_map(scales: np.ndarray, derived: np.ndarray) -> FeatureMap:
-    """The feature map's record.
-
-    Parameters
-    ----------
-    scales : ndarray, shape (n_features,)
-        Key divisors, ``key = feature / scale``.
-    derived : ndarray, shape (3, n_derived), int64
-        Derived feature ``d`` is ``x[i] * x[j]`` when ``j >= 0``, else ``x[i] ** power``, with
-        ``(i, j, power) = derived[:, d]`` ([P] Sec. IV, item 5).
-    """
-    return (scales, derived)
-
-
-def fit_settings(
-    k: int,
-    fit_fewer: bool,
-    ridge: float,
-    bounds: np.ndarray,
-    weighting: int = UNIFORM,
-    extrapolation: int = LINEAR,
-    max_condition: float = np.inf,
-) -> FitSettings:
-    """The query's settings record.
-
-    Parameters
-    ----------
-    k : int
-        Number of neighbours.
-    fit_fewer : bool
-        With fewer than ``k`` samples: fit on those (True) or return zeros (False).
-    ridge : float
-        Ridge weight (0: pseudo-inverse).
-    bounds : ndarray, shape (2, n_outputs)
-        Output bounds, low then high (+-inf for none).
-    weighting : int
-        ``UNIFORM`` or ``TRICUBE``.
-    extrapolation : int
-        ``LINEAR`` or ``NEAREST``.
-    max_condition : float
-        Largest condition number of the centred key design whose directions all get a slope
-        (inf: the fit of eq. 10).
-    """
-    return (k, fit_fewer, ridge, bounds, weighting, extrapolation, max_condition)
-
-
-def insert_settings(k: int, eps_eff: float, bounds: np.ndarray) -> InsertSettings:
-    """The insertion's settings record.
-
-    Parameters
-    ----------
-    k : int
-        Number of neighbours of the tolerance rule.
-    eps_eff : float
-        Threshold of the tolerance rule on the mean neighbour distance.
-    bounds : ndarray, shape (2, n_outputs)
-        Output bounds, low then high; a new sample's outputs are clipped to them.
-    """
-    return (k, eps_eff, bounds)
-
 
 @numba.njit(cache=True)
 def features(
@@ -186,9 +97,10 @@ def features(
 ) -> bool:
     """Full feature vector (base inputs, then derived terms) and its key; False if not finite.
 
-    ``fmap`` is a :func:`feature_map` record.
+    ``fmap`` is a :func:`~flexhdp.llr.records.feature_map` record.
     """
-    scales, derived = fmap
+    scales = fmap[MAP_SCALES]
+    derived = fmap[MAP_DERIVED]
     n_base = x_base.shape[0]
     n_feat = scales.shape[0]
     for j in range(n_base):
@@ -235,15 +147,15 @@ def try_insert(
     Parameters
     ----------
     samples : SampleArrays
-        The memory (:func:`sample_arrays`); the new sample is written into it.
+        The memory (:func:`~flexhdp.llr.records.sample_arrays`); the new sample is written into it.
     index : NeighbourIndex
         The memory's neighbour index (:func:`flexhdp.llr._index.neighbour_index`).
     count : int
         Number of stored samples N.
     fmap : FeatureMap
-        :func:`feature_map` record.
+        :func:`~flexhdp.llr.records.feature_map` record.
     settings : InsertSettings
-        :func:`insert_settings` record.
+        :func:`~flexhdp.llr.records.insert_settings` record.
     x_base : ndarray, shape (n_inputs,)
         The sample's base inputs, physical units.
     y_new : ndarray, shape (n_outputs,)
@@ -258,8 +170,14 @@ def try_insert(
     int
         ``ADDED``, ``REJECTED``, ``BAD_X``, ``BAD_Y`` or ``BAD_QUERY``.
     """
-    keys_t, x_phys, y, ages, d2 = samples
-    k, eps_eff, bounds = settings
+    keys_t = samples[ARR_KEYS_T]
+    x_phys = samples[ARR_X]
+    y = samples[ARR_Y]
+    ages = samples[ARR_AGES]
+    d2 = samples[ARR_D2]
+    k = settings[INS_K]
+    eps_eff = settings[INS_EPS_EFF]
+    bounds = settings[INS_BOUNDS]
     n_feat = keys_t.shape[0]
     m = y.shape[1]
     feat = np.empty(n_feat)
@@ -340,15 +258,15 @@ def knn_fit(
     Parameters
     ----------
     samples : SampleArrays
-        The memory (:func:`sample_arrays`).
+        The memory (:func:`~flexhdp.llr.records.sample_arrays`).
     index : NeighbourIndex
         The memory's neighbour index (:func:`flexhdp.llr._index.neighbour_index`).
     count : int
         Number of stored samples N.
     fmap : FeatureMap
-        :func:`feature_map` record.
+        :func:`~flexhdp.llr.records.feature_map` record.
     settings : FitSettings
-        :func:`fit_settings` record.
+        :func:`~flexhdp.llr.records.fit_settings` record.
     x_base : ndarray, shape (n_inputs,)
         Query in physical units (base inputs only).
     value : ndarray, shape (n_outputs,)
@@ -369,9 +287,20 @@ def knn_fit(
         ``FITTED``, ``FEWER_THAN_K`` (the ``fit_fewer`` rule applied), ``BAD_X`` or
         ``BAD_SHAPE`` (the outputs are undefined for the last two).
     """
-    keys_t, x_phys, y, ages, d2 = samples
-    k, fit_fewer, ridge, bounds, weighting, extrapolation, max_condition = settings
-    scales, derived = fmap
+    keys_t = samples[ARR_KEYS_T]
+    x_phys = samples[ARR_X]
+    y = samples[ARR_Y]
+    ages = samples[ARR_AGES]
+    d2 = samples[ARR_D2]
+    k = settings[FIT_K]
+    fit_fewer = settings[FIT_FEWER]
+    ridge = settings[FIT_RIDGE]
+    bounds = settings[FIT_BOUNDS]
+    weighting = settings[FIT_WEIGHTING]
+    extrapolation = settings[FIT_EXTRAPOLATION]
+    max_condition = settings[FIT_MAX_CONDITION]
+    scales = fmap[MAP_SCALES]
+    derived = fmap[MAP_DERIVED]
     m = y.shape[1]
     n_base = x_base.shape[0]
     n_feat = scales.shape[0]

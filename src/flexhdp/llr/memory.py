@@ -36,7 +36,7 @@ from flexhdp.llr._index import (
 )
 from flexhdp.llr._search import KNN_BLOCK
 from flexhdp.llr._updates import set_live
-from flexhdp.llr.kernels import SampleArrays, sample_arrays
+from flexhdp.llr.records import SampleArrays, sample_arrays
 
 __all__ = ["INDEX_MODES", "SampleMemory", "buffer_limit", "crossover"]
 
@@ -171,7 +171,9 @@ class SampleMemory:
         self.live = np.zeros(slots, dtype=np.int64)
         self.is_live = np.zeros(slots, dtype=bool)
         self.d2 = np.empty(KNN_BLOCK)
-        self.arrays: SampleArrays = sample_arrays(self.keys_t, self.x, self.y, self.ages, self.d2)
+        self.arrays: SampleArrays = sample_arrays(
+            keys_t=self.keys_t, x=self.x, y=self.y, ages=self.ages, d2=self.d2
+        )
 
     @property
     def slots(self) -> int:

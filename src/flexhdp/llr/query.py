@@ -6,6 +6,8 @@ A query returns more than the prediction: the actor and the critic of MLAC need 
 the local model (the policy gradient of eq. 4 goes through the plant model's), and they update the
 outputs, reset the ages and set the traces of the neighbours the fit used. An insertion right after
 a query of the same input reuses its neighbours instead of searching again.
+
+Every query's result is made by :func:`llr_query`, keyword-only, and read by its field names.
 """
 
 from __future__ import annotations
@@ -14,7 +16,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LLRQuery"]
+__all__ = ["LLRQuery", "llr_query"]
+
+# tuple.__new__ skips the generated __new__ of the NamedTuple and its argument binding
+_new_tuple = tuple.__new__
 
 
 class LLRQuery(NamedTuple):
@@ -41,3 +46,15 @@ class LLRQuery(NamedTuple):
     indices: np.ndarray
     distances: np.ndarray
     fitted: bool
+
+
+def llr_query(
+    *,
+    value: np.ndarray,
+    jacobian: np.ndarray,
+    indices: np.ndarray,
+    distances: np.ndarray,
+    fitted: bool,
+) -> LLRQuery:
+    """The :class:`LLRQuery` of a query (fields as there)."""
+    return _new_tuple(LLRQuery, (value, jacobian, indices, distances, fitted))

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from flexhdp.llr.approximator import LLR
-from flexhdp.llr.structure import _Derived
+from flexhdp.llr.structure import Change
+from flexhdp.llr.variables import Derived
 
 __all__ = ["llr_state", "restore_llr"]
 
@@ -40,13 +41,13 @@ def llr_state(llr: LLR) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         "fewer_than_k": llr.fewer_than_k,
         "input_names": list(llr.input_names),
         "output_names": list(llr.output_names),
-        "derived": [[d.name, list(d.of), d.power, d.scale] for d in llr._derived],
+        "derived": [[d.name, list(d.of), d.power, d.scale] for d in llr._variables.derived],
         "traces": llr.has_traces,
         "index": llr.index,
     }
     arrays = {
         "scales": llr.feature_scales,
-        "bounds": llr._bounds.copy(),
+        "bounds": llr._variables.bounds.copy(),
         "x": np.array(llr.features),
         "keys": np.array(llr.keys),
         "y": np.array(llr.outputs),
@@ -85,21 +86,25 @@ def restore_llr(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> LLR:
         traces=bool(meta["traces"]),
         index=meta["index"],
     )
-    llr._derived = tuple(
-        _Derived(str(name), tuple(of), int(power), float(scale))
+    derived = tuple(
+        Derived(str(name), tuple(of), int(power), float(scale))
         for name, of, power, scale in meta["derived"]
     )
+    variables = llr._variables.replace(derived=derived, bounds=bounds.copy())
     x, keys = np.asarray(arrays["x"], np.float64), np.asarray(arrays["keys"], np.float64)
     n = x.shape[0]
-    if scales.shape != (llr.n_features,) or x.shape[1:] != scales.shape or keys.shape != x.shape:
+    if (
+        scales.shape != (variables.n_features,)
+        or x.shape[1:] != scales.shape
+        or keys.shape != x.shape
+    ):
         raise ValueError(
-            f"an LLR of {llr.n_features} features with {scales.shape[0]} scales, inputs of shape "
-            f"{x.shape} and keys of shape {keys.shape}"
+            f"an LLR of {variables.n_features} features with {scales.shape[0]} scales, inputs of "
+            f"shape {x.shape} and keys of shape {keys.shape}"
         )
-    llr._load(x, arrays["y"], arrays["ages"], arrays["traces"], scales)
+    y, ages, traces = arrays["y"], arrays["ages"], arrays["traces"]
+    llr._restructure(Change(variables, x, y, ages, traces, scales))
     mem = llr._mem
     mem.keys_t[:, :n] = keys.T  # the saved keys themselves, not x / scales again
     mem.refresh_index()
-    llr._bounds = bounds.copy()
-    llr._refresh_derived()
     return llr

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from flexhdp._validation import check_generator
 from flexhdp.config import AgentConfig
-from flexhdp.llr import LLR, LLRQuery
+from flexhdp.llr import LLR, LLRQuery, Rule
 from flexhdp.mlac.equations import model_sample_needed, policy_gradient, td_error, with_index
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.global_model import PlantModel, plant_model
@@ -401,11 +401,11 @@ class MLACAgent:
         self.td_error = delta if learn_critic else float("nan")
         # 8. plant-model insertion by prediction error (spec 3.2)
         if model_sample_needed(v.wrap(s_hat_l - s_true), self.eps_pm, len(model), model.k):
-            model.insert_unchecked(x_l, v.wrap(s_true - s), q_l)
+            model.add(x_l, v.wrap(s_true - s), q_l, rule=Rule.NEW_KEY, validate=False)
         # 9. critic: add [s_t | V_t] (q_cr.value is [V_t]: every query returns new arrays),
         #    set the traces of the samples visited at s_t, then the TD update (eq. 13)
         if learn_critic:
-            if critic.add_unchecked(s, q_cr.value, q_cr):
+            if critic.add(s, q_cr.value, q_cr, rule=Rule.TOLERANCE, validate=False):
                 visited = with_index(q_cr.indices, len(critic) - 1)
             else:
                 visited = q_cr.indices
@@ -420,7 +420,7 @@ class MLACAgent:
             step = v.bounded_step(self.alpha_actor * g)  # bounded by agent.actor_step_limit
             self.actor.update(q_ac.indices, step)
             # the LLR clips stored outputs to the action limits: clip(a_t + alpha_ac g)
-            self.actor.add_unchecked(s, a + step, q_ac)
+            self.actor.add(s, a + step, q_ac, rule=Rule.TOLERANCE, validate=False)
         # 12. ageing and trace decay
         dt = self.task.dt
         if learn_actor:

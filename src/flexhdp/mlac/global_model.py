@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from flexhdp._validation import check_choice, fail
 from flexhdp.config import GLOBAL_BASES, AgentConfig, GlobalModelConfig
-from flexhdp.llr import LLR, LLRQuery
+from flexhdp.llr import LLR, LLRQuery, Rule
 from flexhdp.mlac.variables import fit_options, scales
 
 __all__ = ["GlobalPlantModel", "PlantModel", "plant_model"]
@@ -184,8 +184,21 @@ class GlobalPlantModel:
             fail("x", "GlobalPlantModel.query", f"{self.n_inputs} finite inputs", x)
         return self.query_unchecked(x)
 
-    def insert_unchecked(self, x: Array, y: Array, query: LLRQuery | None = None) -> None:
-        """One RLS update of every output towards the measured increments ``y`` at ``x``."""
+    def add(
+        self,
+        x: Array,
+        y: Array,
+        query: LLRQuery | None = None,
+        *,
+        rule: Rule = Rule.NEW_KEY,
+        validate: bool = True,
+    ) -> bool:
+        """One RLS update of every output towards the measured increments ``y`` at ``x``.
+
+        The call of :meth:`LLR.add <flexhdp.llr.LLR.add>`; ``query``, ``rule`` and
+        ``validate`` are taken for that and unused: every sample updates the weights, and none
+        is stored. Returns True.
+        """
         phi, _ = self._phi(x)
         lam = self.forgetting
         p_phi = self.covariance @ phi  # (n_out, n_f)
@@ -196,6 +209,7 @@ class GlobalPlantModel:
         if lam != 1.0:
             self.covariance /= lam
         self._n += 1
+        return True
 
     def age(self, dt: float) -> None:
         """Nothing: the model forgets by its factor lambda, not by age."""

@@ -1,0 +1,191 @@
+"""The records the LLR's kernels take, each built by one keyword-only factory.
+
+[P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134.
+
+A kernel of :mod:`flexhdp.llr.kernels` takes its arguments as a few records: the memory's arrays
+(:func:`sample_arrays`), the map from base inputs to features and keys (:func:`feature_map`), the
+settings of a query (:func:`fit_settings`) and of an insertion (:func:`insert_settings`). Each is
+a plain tuple rather than a namedtuple, because numba types a plain tuple argument in C and a
+namedtuple by a Python-level lookup, about 2 us more on every call of a kernel that takes
+~20 us. So that no field can land in the wrong slot:
+
+- the slot of every field is a named constant below (``FIT_K``, ``FIT_RIDGE``, ...), the one
+  place that says it: a factory writes each field to its constant's slot, and a kernel reads it
+  as ``settings[FIT_K]`` (numba freezes the constant, so that is the tuple's static item);
+- every factory takes its fields by keyword only, and converts each to the one type the compiled
+  kernels were specialised for;
+- each switch has codes of its own (weightings 10, 11; extrapolations 20, 21), which
+  :func:`fit_settings` checks, so a weighting given as the extrapolation is an error, not a
+  silent change of the fit.
+
+The factories run when a record's fields change (construction, a structural change, a new
+setting), never per query or insertion.
+"""
+
+from __future__ import annotations
+
+from typing import Any, cast
+
+import numpy as np
+
+from flexhdp._validation import fail
+
+__all__ = [
+    "LINEAR",
+    "NEAREST",
+    "TRICUBE",
+    "UNIFORM",
+    "FeatureMap",
+    "FitSettings",
+    "InsertSettings",
+    "SampleArrays",
+    "feature_map",
+    "fit_settings",
+    "insert_settings",
+    "sample_arrays",
+]
+
+# The fit's switches, codes distinct across switches.
+#: Weighting: every neighbour weighs 1 (eq. 10).
+UNIFORM = 10
+#: Weighting: tricube weights of the key distance.
+TRICUBE = 11
+#: Extrapolation: the affine model everywhere (eq. 9).
+LINEAR = 20
+#: Extrapolation: the nearest neighbour's output outside the neighbours' box.
+NEAREST = 21
+
+# Slots of SampleArrays.
+ARR_KEYS_T = 0
+ARR_X = 1
+ARR_Y = 2
+ARR_AGES = 3
+ARR_D2 = 4
+# Slots of FeatureMap.
+MAP_SCALES = 0
+MAP_DERIVED = 1
+# Slots of FitSettings.
+FIT_K = 0
+FIT_FEWER = 1
+FIT_RIDGE = 2
+FIT_BOUNDS = 3
+FIT_WEIGHTING = 4
+FIT_EXTRAPOLATION = 5
+FIT_MAX_CONDITION = 6
+# Slots of InsertSettings.
+INS_K = 0
+INS_EPS_EFF = 1
+INS_BOUNDS = 2
+
+SampleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+FeatureMap = tuple[np.ndarray, np.ndarray]
+FitSettings = tuple[int, bool, float, np.ndarray, int, int, float]
+InsertSettings = tuple[int, float, np.ndarray]
+
+
+def _pack(fields: dict[int, Any]) -> tuple[Any, ...]:
+    # a tuple with each field at its slot; a missing or doubled slot is a KeyError here
+    return tuple(fields[slot] for slot in range(len(fields)))
+
+
+def sample_arrays(
+    *, keys_t: np.ndarray, x: np.ndarray, y: np.ndarray, ages: np.ndarray, d2: np.ndarray
+) -> SampleArrays:
+    """The memory's record.
+
+    Parameters
+    ----------
+    keys_t : ndarray, shape (n_features, slots)
+        Stored keys, a column per sample.
+    x : ndarray, shape (slots, n_features)
+        Stored physical inputs (base inputs, then derived features).
+    y : ndarray, shape (slots, n_outputs)
+        Stored outputs.
+    ages : ndarray, shape (slots,)
+        Ages of the samples.
+    d2 : ndarray, shape (KNN_BLOCK,)
+        Scratch space of the neighbour search.
+    """
+    fields = {ARR_KEYS_T: keys_t, ARR_X: x, ARR_Y: y, ARR_AGES: ages, ARR_D2: d2}
+    return cast(SampleArrays, _pack(fields))
+
+
+def feature_map(*, scales: np.ndarray, derived: np.ndarray) -> FeatureMap:
+    """The feature map's record.
+
+    Parameters
+    ----------
+    scales : ndarray, shape (n_features,)
+        Key divisors, ``key = feature / scale``.
+    derived : ndarray, shape (3, n_derived), int64
+        Derived feature ``d`` is ``x[i] * x[j]`` when ``j >= 0``, else ``x[i] ** power``, with
+        ``(i, j, power) = derived[:, d]`` ([P] Sec. IV, item 5).
+    """
+    return cast(FeatureMap, _pack({MAP_SCALES: scales, MAP_DERIVED: derived}))
+
+
+def fit_settings(
+    *,
+    k: int,
+    fit_fewer: bool,
+    ridge: float,
+    bounds: np.ndarray,
+    weighting: int,
+    extrapolation: int,
+    max_condition: float,
+) -> FitSettings:
+    """The query's settings record.
+
+    Parameters
+    ----------
+    k : int
+        Number of neighbours.
+    fit_fewer : bool
+        With fewer than ``k`` samples: fit on those (True) or return zeros (False).
+    ridge : float
+        Ridge weight (0: pseudo-inverse).
+    bounds : ndarray, shape (2, n_outputs)
+        Output bounds, low then high (+-inf for none).
+    weighting : int
+        ``UNIFORM`` or ``TRICUBE``.
+    extrapolation : int
+        ``LINEAR`` or ``NEAREST``.
+    max_condition : float
+        Largest condition number of the centred key design whose directions all get a slope
+        (inf: the fit of eq. 10).
+    """
+    if weighting not in (UNIFORM, TRICUBE):
+        fail("weighting", "fit_settings", f"UNIFORM ({UNIFORM}) or TRICUBE ({TRICUBE})", weighting)
+    if extrapolation not in (LINEAR, NEAREST):
+        fail(
+            "extrapolation",
+            "fit_settings",
+            f"LINEAR ({LINEAR}) or NEAREST ({NEAREST})",
+            extrapolation,
+        )
+    fields = {
+        FIT_K: int(k),
+        FIT_FEWER: bool(fit_fewer),
+        FIT_RIDGE: float(ridge),
+        FIT_BOUNDS: bounds,
+        FIT_WEIGHTING: int(weighting),
+        FIT_EXTRAPOLATION: int(extrapolation),
+        FIT_MAX_CONDITION: float(max_condition),
+    }
+    return cast(FitSettings, _pack(fields))
+
+
+def insert_settings(*, k: int, eps_eff: float, bounds: np.ndarray) -> InsertSettings:
+    """The insertion's settings record.
+
+    Parameters
+    ----------
+    k : int
+        Number of neighbours of the tolerance rule.
+    eps_eff : float
+        Threshold of the tolerance rule on the mean neighbour distance.
+    bounds : ndarray, shape (2, n_outputs)
+        Output bounds, low then high; a new sample's outputs are clipped to them.
+    """
+    fields = {INS_K: int(k), INS_EPS_EFF: float(eps_eff), INS_BOUNDS: bounds}
+    return cast(InsertSettings, _pack(fields))
