@@ -54,6 +54,7 @@ from flexhdp.llr.kernels import (
     knn_fit,
 )
 from flexhdp.llr.memory import INDEX_MODES, SampleMemory
+from flexhdp.llr.parts import Change
 from flexhdp.llr.query import LLRQuery, llr_query
 from flexhdp.llr.records import feature_map, fit_settings, insert_settings
 from flexhdp.llr.settings import Settings
@@ -423,7 +424,7 @@ class LLR:
     add_derived_input = structure.add_derived_input
     remove_derived_input = structure.remove_derived_input
 
-    def _restructure(self, change: structure.Change) -> None:
+    def _restructure(self, change: Change) -> None:
         # a structural change's new variables and samples; the records follow them
         slots = max(self._settings.capacity, change.x.shape[0]) + SLACK
         self._mem.load(change.x, change.y, change.ages, change.traces, change.scales, slots)

@@ -12,17 +12,15 @@ it), written here with the rules it applies.
 from __future__ import annotations
 
 import enum
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from flexhdp._validation import fail
 from flexhdp.llr._arguments import as_float64, as_int64, as_vector
 from flexhdp.llr.kernels import ADDED, BAD_X, BAD_Y, REJECTED, try_insert
+from flexhdp.llr.parts import LLRParts
 from flexhdp.llr.query import LLRQuery
-
-if TYPE_CHECKING:
-    from flexhdp.llr.approximator import LLR
 
 __all__ = ["Rule", "add"]
 
@@ -47,7 +45,7 @@ _NO_DISTANCES = np.empty(0)
 
 
 def add(
-    self: LLR,
+    self: LLRParts,
     x: Any,
     y: Any,
     query: LLRQuery | None = None,
@@ -106,7 +104,9 @@ def add(
     return _insert(self, x, y, tolerance_rule, True, query.indices, query.distances, query)
 
 
-def _add_validated(self: LLR, x: Any, y: Any, query: LLRQuery | None, tolerance_rule: bool) -> bool:
+def _add_validated(
+    self: LLRParts, x: Any, y: Any, query: LLRQuery | None, tolerance_rule: bool
+) -> bool:
     xq = as_vector(x, "x", len(self._variables.inputs), "LLR.add")
     yq = as_vector(y, "y", len(self._variables.outputs), "LLR.add")
     mem = self._mem
@@ -122,7 +122,7 @@ def _add_validated(self: LLR, x: Any, y: Any, query: LLRQuery | None, tolerance_
 
 
 def _insert(
-    self: LLR,
+    self: LLRParts,
     x: np.ndarray,
     y: np.ndarray,
     tolerance_rule: bool,

@@ -24,7 +24,7 @@ setting), never per query or insertion.
 
 from __future__ import annotations
 
-from typing import Any, cast
+from typing import Any, Final, cast
 
 import numpy as np
 
@@ -56,26 +56,26 @@ LINEAR = 20
 NEAREST = 21
 
 # Slots of SampleArrays.
-ARR_KEYS_T = 0
-ARR_X = 1
-ARR_Y = 2
-ARR_AGES = 3
-ARR_D2 = 4
+ARR_KEYS_T: Final = 0
+ARR_X: Final = 1
+ARR_Y: Final = 2
+ARR_AGES: Final = 3
+ARR_D2: Final = 4
 # Slots of FeatureMap.
-MAP_SCALES = 0
-MAP_DERIVED = 1
+MAP_SCALES: Final = 0
+MAP_DERIVED: Final = 1
 # Slots of FitSettings.
-FIT_K = 0
-FIT_FEWER = 1
-FIT_RIDGE = 2
-FIT_BOUNDS = 3
-FIT_WEIGHTING = 4
-FIT_EXTRAPOLATION = 5
-FIT_MAX_CONDITION = 6
+FIT_K: Final = 0
+FIT_FEWER: Final = 1
+FIT_RIDGE: Final = 2
+FIT_BOUNDS: Final = 3
+FIT_WEIGHTING: Final = 4
+FIT_EXTRAPOLATION: Final = 5
+FIT_MAX_CONDITION: Final = 6
 # Slots of InsertSettings.
-INS_K = 0
-INS_EPS_EFF = 1
-INS_BOUNDS = 2
+INS_K: Final = 0
+INS_EPS_EFF: Final = 1
+INS_BOUNDS: Final = 2
 
 SampleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 FeatureMap = tuple[np.ndarray, np.ndarray]

@@ -13,7 +13,7 @@ memory's to keep.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -28,9 +28,7 @@ from flexhdp.llr._updates import (
     reset_ages,
     update_live,
 )
-
-if TYPE_CHECKING:
-    from flexhdp.llr.approximator import LLR
+from flexhdp.llr.parts import LLRParts
 
 __all__ = [
     "age",
@@ -57,22 +55,22 @@ __all__ = [
 _FLOATS = (float, np.float64)
 
 
-def scales(self: LLR) -> np.ndarray:
+def scales(self: LLRParts) -> np.ndarray:
     """Key divisors of the base inputs, shape (n_inputs,) (a copy)."""
     return self._mem.scales[: self.n_inputs].copy()
 
 
-def feature_scales(self: LLR) -> np.ndarray:
+def feature_scales(self: LLRParts) -> np.ndarray:
     """Key divisors of every feature, shape (n_features,) (a copy)."""
     return self._mem.scales.copy()
 
 
-def has_traces(self: LLR) -> bool:
+def has_traces(self: LLRParts) -> bool:
     """Whether samples carry eligibility traces."""
     return self._mem.has_traces
 
 
-def index(self: LLR) -> str:
+def index(self: LLRParts) -> str:
     """The neighbour search: ``"auto"``, ``"kdtree"`` or ``"brute"`` (speed only)."""
     return self._mem.index_mode
 
@@ -83,37 +81,37 @@ def _ro(a: np.ndarray) -> np.ndarray:
     return v
 
 
-def inputs(self: LLR) -> np.ndarray:
+def inputs(self: LLRParts) -> np.ndarray:
     """Read-only view of the stored base inputs, shape (N, n_inputs), physical units."""
     return _ro(self._mem.x[: len(self), : self.n_inputs])
 
 
-def features(self: LLR) -> np.ndarray:
+def features(self: LLRParts) -> np.ndarray:
     """Read-only view of the stored features, shape (N, n_features), physical units."""
     return _ro(self._mem.x[: len(self)])
 
 
-def keys(self: LLR) -> np.ndarray:
+def keys(self: LLRParts) -> np.ndarray:
     """Read-only view of the keys ``features / feature_scales``, shape (N, n_features)."""
     return _ro(self._mem.keys_t[:, : len(self)].T)
 
 
-def outputs(self: LLR) -> np.ndarray:
+def outputs(self: LLRParts) -> np.ndarray:
     """Read-only view of the stored outputs, shape (N, n_outputs)."""
     return _ro(self._mem.y[: len(self)])
 
 
-def ages(self: LLR) -> np.ndarray:
+def ages(self: LLRParts) -> np.ndarray:
     """Read-only view of the ages, shape (N,), seconds since last use as a neighbour."""
     return _ro(self._mem.ages[: len(self)])
 
 
-def traces(self: LLR) -> np.ndarray:
+def traces(self: LLRParts) -> np.ndarray:
     """Read-only view of the eligibility traces, shape (N,) (zeros without traces)."""
     return _ro(self._mem.traces[: len(self)])
 
 
-def update(self: LLR, indices: Any, delta: Any) -> None:
+def update(self: LLRParts, indices: Any, delta: Any) -> None:
     """``outputs[indices] += delta``, then clip to the bounds ([P] eq. 12).
 
     Parameters
@@ -134,16 +132,16 @@ def update(self: LLR, indices: Any, delta: Any) -> None:
         _bad_index(self, idx, "update")
 
 
-def _bad_index(self: LLR, idx: np.ndarray, method: str) -> None:
+def _bad_index(self: LLRParts, idx: np.ndarray, method: str) -> None:
     fail("indices", f"LLR.{method}", f"indices in [0, {len(self)})", idx)
 
 
-def _need_traces(self: LLR, method: str) -> None:
+def _need_traces(self: LLRParts, method: str) -> None:
     if not self._mem.has_traces:
         raise RuntimeError(f"LLR.{method} needs traces; construct the LLR with traces=True.")
 
 
-def set_traces(self: LLR, indices: Any, value: float = 1.0) -> None:
+def set_traces(self: LLRParts, indices: Any, value: float = 1.0) -> None:
     """``traces[indices] = value`` (replacing traces, [P] III.B)."""
     mem = self._mem
     if not mem.has_traces:
@@ -154,7 +152,7 @@ def set_traces(self: LLR, indices: Any, value: float = 1.0) -> None:
         _bad_index(self, idx, "set_traces")
 
 
-def decay_traces(self: LLR, factor: float) -> None:
+def decay_traces(self: LLRParts, factor: float) -> None:
     """``traces *= factor`` (z <- gamma lambda z once per step)."""
     mem = self._mem
     if not mem.has_traces:
@@ -163,13 +161,13 @@ def decay_traces(self: LLR, factor: float) -> None:
     decay_live(mem.traces, mem.live, mem.n_live, f)
 
 
-def clear_traces(self: LLR) -> None:
+def clear_traces(self: LLRParts) -> None:
     """Set every trace to 0 (start of an episode)."""
     _need_traces(self, "clear_traces")
     self._mem.clear_traces()
 
 
-def update_by_traces(self: LLR, step: Any) -> None:
+def update_by_traces(self: LLRParts, step: Any) -> None:
     """``outputs += step * traces``, then clip ([P] eq. 13 with ``step = alpha_cr delta_t``).
 
     Parameters
@@ -190,21 +188,21 @@ def update_by_traces(self: LLR, step: Any) -> None:
         fail("step", "LLR.update_by_traces", f"a finite scalar or shape ({m},)", step)
 
 
-def reset_age(self: LLR, indices: Any) -> None:
+def reset_age(self: LLRParts, indices: Any) -> None:
     """Set the age of the samples ``indices`` to 0 (they were used as neighbours)."""
     idx = as_indices(indices, "LLR.reset_age")
     if not reset_ages(self._mem.ages, self._mem.count, idx):
         _bad_index(self, idx, "reset_age")
 
 
-def age(self: LLR, dt: float) -> None:
+def age(self: LLRParts, dt: float) -> None:
     """Every sample ages by ``dt`` seconds."""
     d = check_real(dt, "dt", "LLR.age", low=0.0)
     mem = self._mem
     add_scalar(mem.ages, mem.count, d)
 
 
-def purge(self: LLR, rng: np.random.Generator, max_age: float = math.inf) -> int:
+def purge(self: LLRParts, rng: np.random.Generator, max_age: float = math.inf) -> int:
     """End-of-episode purge ([P] Sec. III.D, eq. 15).
 
     First every sample with ``age >= max_age`` is deleted. Then, while ``N > capacity``,
@@ -230,6 +228,6 @@ def purge(self: LLR, rng: np.random.Generator, max_age: float = math.inf) -> int
     return self._mem.purge(self._settings.capacity, max_age, rng)
 
 
-def clear(self: LLR) -> None:
+def clear(self: LLRParts) -> None:
     """Delete every sample; names, scales, bounds and settings stay."""
     self._mem.keep(np.zeros(0, dtype=np.int64))

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from flexhdp.llr.approximator import LLR
-from flexhdp.llr.structure import Change
+from flexhdp.llr.parts import Change
 from flexhdp.llr.variables import Derived
 
 __all__ = ["llr_state", "restore_llr"]

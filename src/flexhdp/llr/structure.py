@@ -14,7 +14,7 @@ to them, which the LLR loads into its memory before it rebuilds its kernel recor
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -34,13 +34,10 @@ from flexhdp.llr.expansion import (
     lose_column,
     merge_duplicate_keys,
 )
+from flexhdp.llr.parts import Change, LLRParts
 from flexhdp.llr.variables import Derived, Variables
 
-if TYPE_CHECKING:
-    from flexhdp.llr.approximator import LLR
-
 __all__ = [
-    "Change",
     "add_derived_input",
     "add_input",
     "add_output",
@@ -48,17 +45,6 @@ __all__ = [
     "remove_input",
     "remove_output",
 ]
-
-
-class Change(NamedTuple):
-    """A structural change: the new variables and the samples mapped to them."""
-
-    variables: Variables
-    x: np.ndarray
-    y: np.ndarray
-    ages: np.ndarray
-    traces: np.ndarray
-    scales: np.ndarray
 
 
 def _position(index: int | None, n: int, method: str) -> int:
@@ -79,7 +65,7 @@ def _new_name(variables: Variables, name: Any, method: str) -> str:
 
 
 def add_input(
-    self: LLR,
+    self: LLRParts,
     name: str,
     *,
     scale: float,
@@ -144,7 +130,7 @@ def add_input(
     self._restructure(Change(variables.replace(inputs=inputs), x2, y2, a2, t2, scales))
 
 
-def remove_input(self: LLR, name: str) -> None:
+def remove_input(self: LLRParts, name: str) -> None:
     """Lose an input ([P] Sec. IV item 3): project the samples onto the other inputs.
 
     Samples whose keys become identical are merged into one at the position of the first:
@@ -175,7 +161,7 @@ def remove_input(self: LLR, name: str) -> None:
 
 
 def add_output(
-    self: LLR,
+    self: LLRParts,
     name: str,
     *,
     method: str = "zero",
@@ -225,7 +211,7 @@ def add_output(
     self._restructure(Change(changed, x, y2, ages, tr, memory.scales))
 
 
-def remove_output(self: LLR, name: str) -> None:
+def remove_output(self: LLRParts, name: str) -> None:
     """Lose an output ([P] Sec. IV item 4); the other outputs and all samples stay."""
     variables, memory = self._variables, self._mem
     owner = "LLR.remove_output"
@@ -243,7 +229,7 @@ def remove_output(self: LLR, name: str) -> None:
 
 
 def add_derived_input(
-    self: LLR,
+    self: LLRParts,
     name: str,
     *,
     of: Sequence[str],
@@ -292,7 +278,7 @@ def add_derived_input(
     )
 
 
-def remove_derived_input(self: LLR, name: str) -> None:
+def remove_derived_input(self: LLRParts, name: str) -> None:
     """Change the order back: drop a derived input. No samples merge (the term was a function
     of the remaining inputs)."""
     variables, memory = self._variables, self._mem
