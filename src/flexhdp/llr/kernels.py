@@ -179,60 +179,96 @@ def try_insert(
     eps_eff = settings[INS_EPS_EFF]
     bounds = settings[INS_BOUNDS]
     n_feat = keys_t.shape[0]
-    m = y.shape[1]
     feat = np.empty(n_feat)
     key = np.empty(n_feat)
     if not features(x_base, fmap, feat, key):
         return BAD_X
-    for j in range(m):
-        if not np.isfinite(y_new[j]):
-            return BAD_Y
+    if not _all_finite(y_new):
+        return BAD_Y
     kk = min(k, count)
     if have_query:
-        if q_idx.shape[0] != kk or q_dist.shape[0] != kk:
+        if not _query_matches(keys_t, count, key, q_idx, q_dist, kk):
             return BAD_QUERY
-        for r in range(kk):
-            s = q_idx[r]
-            if s < 0 or s >= count:
-                return BAD_QUERY
-            acc = 0.0
-            for j in range(n_feat):
-                t = keys_t[j, s] - key[j]
-                acc += t * t
-            dd = np.sqrt(acc)
-            if abs(dd - q_dist[r]) > 1e-9 * (1.0 + dd):
-                return BAD_QUERY
-        idx = q_idx
         dist = q_dist
     elif tolerance_rule:
         idx = np.empty(kk, np.int64)
         dist = np.empty(kk)
         search(index, keys_t, count, key, k, d2, idx, dist)
+    elif kk > 0 and find_duplicate(keys_t, count, key) >= 0:
+        return REJECTED
     else:
-        idx = np.empty(0, np.int64)
         dist = np.empty(0)
-    if kk > 0:
-        if have_query or tolerance_rule:
-            dmin = dist[0]
-            dsum = 0.0
-            for r in range(kk):
-                dsum += dist[r]
-                if dist[r] < dmin:
-                    dmin = dist[r]
-            # an exact duplicate has distance 0, so it is always among the k nearest
-            if dmin <= 0.0:
-                return REJECTED
-            if tolerance_rule and not (dsum / kk >= eps_eff or count < k):
-                return REJECTED
-        elif find_duplicate(keys_t, count, key) >= 0:
-            return REJECTED
+    if not _rule_passes(dist, kk, have_query or tolerance_rule, tolerance_rule, eps_eff, count, k):
+        return REJECTED
     for j in range(n_feat):
         keys_t[j, count] = key[j]
         x_phys[count, j] = feat[j]
-    for j in range(m):
+    for j in range(y.shape[1]):
         y[count, j] = min(max(y_new[j], bounds[0, j]), bounds[1, j])
     ages[count] = 0.0
     return ADDED
+
+
+@numba.njit(cache=True)
+def _all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of ``a`` is finite (a loop: no temporary array)."""
+    for j in range(a.shape[0]):  # noqa: SIM110 - numba compiles no generator
+        if not np.isfinite(a[j]):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _query_matches(
+    keys_t: np.ndarray,
+    count: int,
+    key: np.ndarray,
+    q_idx: np.ndarray,
+    q_dist: np.ndarray,
+    kk: int,
+) -> bool:
+    """Whether a reused query's neighbours belong to ``key`` on these samples: ``kk`` of them,
+    indices in range, each distance recomputed."""
+    if q_idx.shape[0] != kk or q_dist.shape[0] != kk:
+        return False
+    for r in range(kk):
+        s = q_idx[r]
+        if s < 0 or s >= count:
+            return False
+        acc = 0.0
+        for j in range(key.shape[0]):
+            t = keys_t[j, s] - key[j]
+            acc += t * t
+        dd = np.sqrt(acc)
+        if abs(dd - q_dist[r]) > 1e-9 * (1.0 + dd):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _rule_passes(
+    dist: np.ndarray,
+    kk: int,
+    have_neighbours: bool,
+    tolerance_rule: bool,
+    eps_eff: float,
+    count: int,
+    k: int,
+) -> bool:
+    """The insertion rule on the ``kk`` neighbour distances (when there are neighbours): no
+    exact duplicate, and with ``tolerance_rule`` a mean distance ``>= eps_eff`` or ``N < k``."""
+    if not have_neighbours or kk == 0:
+        return True
+    dmin = dist[0]
+    dsum = 0.0
+    for r in range(kk):
+        dsum += dist[r]
+        if dist[r] < dmin:
+            dmin = dist[r]
+    # an exact duplicate has distance 0, so it is always among the k nearest
+    if dmin <= 0.0:
+        return False
+    return not tolerance_rule or dsum / kk >= eps_eff or count < k
 
 
 @numba.njit(cache=True)
