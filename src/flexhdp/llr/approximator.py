@@ -116,10 +116,12 @@ class LLR:
     traces : bool, default False
         Keep an eligibility trace per sample ([P] eq. 13).
     index : {"auto", "kdtree", "brute"}, default "auto"
-        The neighbour search: ``"kdtree"`` always searches an exact k-d tree (rebuilt after a
-        purge, a clear or a structural change, and when the samples inserted since its build
-        pass max(512, N / 16)); ``"brute"`` always scans every key; ``"auto"`` uses the tree
-        from ``100 * 1.5**n_features`` samples on, where it is faster. All three give the same
+        The neighbour search: ``"kdtree"`` always searches an exact k-d tree (built again
+        after a clear or a structural change, compacted by a purge, and rebuilt when the
+        samples inserted since its build pass max(1024, N / 8),
+        :func:`flexhdp.llr.memory.buffer_limit`); ``"brute"`` always scans every key;
+        ``"auto"`` uses the tree from ``100 * 1.5**n_features`` samples on
+        (:func:`flexhdp.llr.memory.crossover`), where it is faster. All three give the same
         neighbours, distances and fits, bit for bit: the choice changes only the speed.
 
     Notes
