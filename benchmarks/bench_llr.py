@@ -15,7 +15,7 @@ Usage::
 ``--crossover`` times ``LLR.query`` with ``index="brute"`` against ``index="kdtree"`` on the
 same samples (a fresh tree, an empty buffer), alternately, for growing N: the smallest N from
 which the tree is faster is the crossover that ``index="auto"`` uses
-(``flexhdp.llr.memory.crossover``).
+(``flexhdp.llr.search_index.crossover``).
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ from _llr_oracles import assert_same, snapshot
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import flexhdp.llr.memory as memory
+import flexhdp.llr.search_index as search_index
 from flexhdp.llr import LLR, Rule
 
 MODES = ("brute", "kdtree", "auto")
@@ -122,8 +122,8 @@ def test_kdtree_and_auto_equal_brute_force(
     seed: int, n_in: int, k: int, n0: int, ops: list[tuple[str, int]]
 ) -> None:
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(memory, "BUFFER_MIN", 8)
-        mp.setattr(memory, "CROSSOVER_BASE", 10.0)
+        mp.setattr(search_index, "BUFFER_MIN", 8)
+        mp.setattr(search_index, "CROSSOVER_BASE", 10.0)
         rng = np.random.default_rng(seed)
         scales = rng.uniform(0.5, 2.0, n_in)
         tol = float(rng.uniform(0.0, 0.3))
@@ -143,7 +143,7 @@ def test_kdtree_and_auto_equal_brute_force(
                 assert_same(snapshot(llrs[0]), snapshot(llr))
             _same_query(llrs, _x(np.random.default_rng(op_seed + 1), llrs[0].n_inputs))
         n_tree = llrs[1]._mem.n_tree
-        assert 0 <= len(llrs[1]) - n_tree <= memory.buffer_limit(n_tree)
+        assert 0 <= len(llrs[1]) - n_tree <= search_index.buffer_limit(n_tree)
 
 
 def test_index_choice_is_checked_and_reported() -> None:
@@ -158,7 +158,7 @@ def test_index_states() -> None:
     """Where the memory keeps a tree: above the crossover (auto), always (kdtree), never."""
     rng = np.random.default_rng(0)
     llrs = {m: LLR(2, 1, k=5, capacity=5000, scales=[1.0, 1.0], index=m) for m in MODES}
-    cross = memory.crossover(2)
+    cross = search_index.crossover(2)
     for i in range(cross + 600):
         x = rng.normal(size=2)
         for llr in llrs.values():
@@ -167,7 +167,7 @@ def test_index_states() -> None:
         assert mems["brute"].n_tree == 0
         assert (mems["auto"].n_tree > 0) == (i + 1 >= cross)
         buffered = mems["kdtree"].count - mems["kdtree"].n_tree
-        assert 0 <= buffered <= memory.buffer_limit(mems["kdtree"].n_tree)
+        assert 0 <= buffered <= search_index.buffer_limit(mems["kdtree"].n_tree)
     llrs["auto"].purge(rng)  # nothing to purge: the tree stays
     assert llrs["auto"]._mem.n_tree > 0
     llrs["auto"].capacity = cross - 1

@@ -19,10 +19,12 @@ same, bit for bit, whichever search runs.
 
 An :class:`LLR` is made of parts, each with its own responsibility: its
 :class:`~flexhdp.llr.variables.Variables` (the names and the outputs' bounds), its
-:class:`~flexhdp.llr.settings.Settings` (k, capacity, tolerance, the fit's switches) and its
-:class:`~flexhdp.llr.memory.SampleMemory` (the samples and the neighbour index they are searched
-by). From the parts it builds the kernels' records (:mod:`flexhdp.llr.records`) whenever one of
-them changes, so that a query or an insertion passes them as they are.
+:class:`~flexhdp.llr.settings.Settings` (k, capacity, tolerance, the fit's switches), its
+:class:`~flexhdp.llr.memory.SampleMemory` (the samples) and its
+:class:`~flexhdp.llr.search_index.SearchIndex` (the neighbour index the samples are searched by,
+which the memory keeps current as it moves the keys). From the parts it builds the kernels'
+records (:mod:`flexhdp.llr.records`) whenever one of them changes, so that a query or an
+insertion passes them as they are.
 """
 
 from __future__ import annotations
@@ -53,10 +55,11 @@ from flexhdp.llr.kernels import (
     features,
     knn_fit,
 )
-from flexhdp.llr.memory import INDEX_MODES, SampleMemory
+from flexhdp.llr.memory import SampleMemory
 from flexhdp.llr.parts import Change
 from flexhdp.llr.query import LLRQuery, llr_query
 from flexhdp.llr.records import feature_map, fit_settings, insert_settings
+from flexhdp.llr.search_index import INDEX_MODES, SearchIndex
 from flexhdp.llr.settings import Settings
 from flexhdp.llr.variables import Variables
 
@@ -119,9 +122,9 @@ class LLR:
         The neighbour search: ``"kdtree"`` always searches an exact k-d tree (built again
         after a clear or a structural change, compacted by a purge, and rebuilt when the
         samples inserted since its build pass max(1024, N / 8),
-        :func:`flexhdp.llr.memory.buffer_limit`); ``"brute"`` always scans every key;
+        :func:`flexhdp.llr.search_index.buffer_limit`); ``"brute"`` always scans every key;
         ``"auto"`` uses the tree from ``100 * 1.5**n_features`` samples on
-        (:func:`flexhdp.llr.memory.crossover`), where it is faster. All three give the same
+        (:func:`flexhdp.llr.search_index.crossover`), where it is faster. All three give the same
         neighbours, distances and fits, bit for bit: the choice changes only the speed.
 
     Notes
@@ -175,7 +178,8 @@ class LLR:
         index = check_choice(index, "index", _OWNER, INDEX_MODES)
         self._settings = settings
         self._variables = variables
-        self._mem = SampleMemory(n_in, n_out, w, has_traces, settings.capacity + SLACK, index)
+        self._index = SearchIndex(index)
+        self._mem = SampleMemory(n_in, n_out, w, has_traces, settings.capacity + SLACK, self._index)
         self._step = np.empty(1)  # a scalar step of update_by_traces, as the kernel takes it
         self._refresh_records()
 
@@ -354,7 +358,7 @@ class LLR:
         dist = _empty(kk)
         status = knn_fit(
             mem.arrays,
-            mem.index,
+            self._index.record,
             count,
             self._feature_map,
             self._fit_settings,
@@ -392,7 +396,7 @@ class LLR:
         kk = min(k, mem.count)
         idx = np.empty(kk, dtype=np.int64)
         dist = np.empty(kk)
-        search(mem.index, mem.keys_t, mem.count, key, k, mem.d2, idx, dist)
+        search(self._index.record, mem.keys_t, mem.count, key, k, mem.d2, idx, dist)
         return idx, dist
 
     # ------------------------------------------------------------------ the other methods

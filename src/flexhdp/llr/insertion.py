@@ -135,7 +135,7 @@ def _insert(
     mem = self._mem
     status = try_insert(
         mem.arrays,
-        mem.index,
+        self._index.record,
         mem.count,
         self._feature_map,
         self._insert_settings,

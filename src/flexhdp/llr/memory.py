@@ -12,68 +12,24 @@ Insertion is O(1) into spare slots; when the slots run out every array doubles (
 so the store may hold more than the nominal capacity between purges. Removal compacts the arrays;
 the end-of-episode purge (eq. 15) draws the samples it removes by age.
 
-The memory also owns the neighbour index (:mod:`flexhdp.llr._index`): a k-d tree over the samples
-present at its build and a scanned buffer of those inserted since. An insertion only appends to
-the buffer; the tree is rebuilt when the buffer passes :func:`buffer_limit` (a rebuild costs
-O(N log N), a buffered sample about 1.5 ns per query), and after anything that moves or
-recomputes the keys (:meth:`SampleMemory.keep`, :meth:`SampleMemory.load`). Below
-:func:`crossover` samples the brute-force scan is faster than the tree, and the memory keeps
-none. The index changes the speed of a search, never its result.
+The memory keeps its neighbour index current (:class:`~flexhdp.llr.search_index.SearchIndex`,
+a part of the LLR given to the memory at construction): it tells the index after every change of
+the keys (an insertion, a compaction, a reload), and the index decides whether to buffer,
+compact, rebuild or drop its tree.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from flexhdp.llr._index import (
-    LEAF_SIZE,
-    NO_INDEX,
-    KDTree,
-    NeighbourIndex,
-    build_tree,
-    compact_tree,
-    neighbour_index,
-)
 from flexhdp.llr._search import KNN_BLOCK
 from flexhdp.llr._updates import set_live
 from flexhdp.llr.records import SampleArrays, sample_arrays
+from flexhdp.llr.search_index import INDEX_MODES, SearchIndex, buffer_limit, crossover
 
 __all__ = ["INDEX_MODES", "SampleMemory", "buffer_limit", "crossover"]
 
 _MIN_SLOTS = 16
-
-#: The neighbour index choices: a tree above the crossover, always a tree, never a tree.
-INDEX_MODES = ("auto", "kdtree", "brute")
-#: A memory with no tree rebuilds at this count, which it never reaches.
-_NEVER = 1 << 62
-#: Parameters of :func:`crossover`.
-CROSSOVER_BASE = 100.0
-CROSSOVER_GROWTH = 1.5
-#: Smallest buffer limit of :func:`buffer_limit`, and the fraction of the tree's size above it.
-BUFFER_MIN = 1024
-BUFFER_FRACTION = 8
-
-
-def crossover(n_features: int) -> int:
-    """The sample count from which the tree answers an ``LLR.query`` faster than brute force.
-
-    Measured through ``LLR.query`` (``benchmarks/bench_llr.py --crossover``, k = 27): about 200
-    samples with 2 features, 500 with 4, 700 with 6 and 2,000 or more with 8. It grows
-    geometrically with the dimension, as the tree's pruning weakens, so ``100 * 1.5**d``.
-    """
-    return int(CROSSOVER_BASE * CROSSOVER_GROWTH**n_features)
-
-
-def buffer_limit(n_tree: int) -> int:
-    """The buffer size past which the tree over ``n_tree`` samples is rebuilt.
-
-    A rebuild over N samples costs about 2 ms at N = 10,000 (4 features); a buffered sample
-    about 1.5 ns per query. In ``benchmarks/bench_training.py`` (memories of 9,500 / 9,500 /
-    6,500, about one insertion per memory per step) max(1024, N / 8) gave a mean step of 241 us
-    and a purge of 4.6 ms, max(512, N / 16) 247 us and 6.4 ms, max(2048, N / 4) 238 us but a
-    slower query (a longer buffer) and a 1 ms rebuild step.
-    """
-    return max(BUFFER_MIN, n_tree // BUFFER_FRACTION)
 
 
 class SampleMemory:
@@ -91,8 +47,8 @@ class SampleMemory:
         Whether samples carry eligibility traces.
     slots : int
         Initial number of preallocated sample slots.
-    index : {"auto", "kdtree", "brute"}, default "auto"
-        The neighbour index: a tree from :func:`crossover` samples on, always, or never.
+    index : SearchIndex
+        The neighbour index the memory keeps current.
 
     Attributes
     ----------
@@ -114,11 +70,8 @@ class SampleMemory:
         Scratch space of the neighbour search.
     arrays : SampleArrays
         ``keys_t, x, y, ages, d2`` as the record the kernels take (rebuilt with the arrays).
-    index : NeighbourIndex
-        The neighbour index record the kernels take: the tree over samples ``0 : n_tree``, or
-        none.
-    n_tree : int
-        Number of samples in the tree (0 without one).
+    search : SearchIndex
+        The neighbour index (its ``record`` is what the kernels take).
     """
 
     def __init__(
@@ -128,39 +81,24 @@ class SampleMemory:
         scales: np.ndarray,
         traces: bool,
         slots: int,
-        index: str = "auto",
+        index: SearchIndex,
     ) -> None:
         self.scales = np.array(scales, dtype=np.float64)
         self.has_traces = bool(traces)
-        self.index_mode = index
+        self.search = index
         self.count = 0
         self.n_live = 0
         self._allocate(n_features, n_outputs, max(int(slots), _MIN_SLOTS))
         self.refresh_index()
 
     def refresh_index(self) -> None:
-        """Rebuild the tree over the stored samples, or drop it where brute force is faster.
+        """Rebuild the index over the stored samples (or drop its tree)."""
+        self.search.rebuild(self.keys_t, self.count)
 
-        Called whenever keys ``0 : count`` may have changed, and when the buffer is full.
-        """
-        n = self.count
-        self.index: NeighbourIndex = NO_INDEX
-        self.tree: KDTree | None = None
-        self.n_tree = 0
-        mode = self.index_mode
-        if mode == "brute":
-            self._rebuild_at = _NEVER
-        elif mode == "auto" and n < crossover(self.n_features):
-            self._rebuild_at = crossover(self.n_features)
-        else:
-            self._use_tree(build_tree(self.keys_t, n, LEAF_SIZE))
-            self._built = n
-
-    def _use_tree(self, tree: KDTree) -> None:
-        self.tree = tree
-        self.index = neighbour_index(tree)
-        self.n_tree = n = int(tree[1].shape[0])
-        self._rebuild_at = n + buffer_limit(n) + 1
+    @property
+    def n_tree(self) -> int:
+        """Number of samples in the index's tree (0 without one)."""
+        return self.search.n_tree
 
     def _allocate(self, n_features: int, n_outputs: int, slots: int) -> None:
         self.keys_t = np.zeros((n_features, slots))
@@ -253,26 +191,7 @@ class SampleMemory:
         self.traces[n:] = 0.0
         self.count = n
         self._rebuild_live()
-        self._compact_index(keep_idx)
-
-    def _compact_index(self, keep_idx: np.ndarray) -> None:
-        """The index after :meth:`keep`: the tree without the removed samples, while it keeps
-        at least 3/4 of the samples it was built over (a purge removes a few per cent) and the
-        buffer is under half its limit; otherwise a rebuild, or no tree below the crossover.
-
-        Folding a half-full buffer here, at the end-of-episode purge, rather than when it is
-        full, moves most rebuilds out of the training steps."""
-        n = self.count
-        tree = self.tree
-        if tree is None or (self.index_mode == "auto" and n < crossover(self.n_features)):
-            self.refresh_index()
-            return
-        compacted = compact_tree(tree, keep_idx)
-        n_tree = int(compacted[1].shape[0])
-        if 4 * n_tree < 3 * self._built or 2 * (n - n_tree) > buffer_limit(n_tree):
-            self.refresh_index()
-        else:
-            self._use_tree(compacted)
+        self.search.after_keep(self.keys_t, self.count, keep_idx)
 
     def purge(self, capacity: int, max_age: float, rng: np.random.Generator) -> int:
         """The end-of-episode purge of [P] Sec. III.D, eq. 15 (rules in :meth:`LLR.purge
@@ -328,8 +247,8 @@ class SampleMemory:
         """Account for the sample just written at slot ``count`` by a kernel (it joins the
         index's buffer, which is folded into the tree when full)."""
         self.count += 1
-        if self.count >= self._rebuild_at:
-            self.refresh_index()
+        if self.count >= self.search.rebuild_at:
+            self.search.rebuild(self.keys_t, self.count)
 
     def set_traces(self, idx: np.ndarray, value: float) -> bool:
         """``traces[idx] = value``; False (nothing changed) if an index is out of range."""

@@ -1,12 +1,13 @@
 """The LLR as the methods written outside its class body see it: its parts and its records.
 
-:class:`~flexhdp.llr.LLR` keeps its state in three parts, its
-:class:`~flexhdp.llr.variables.Variables`, :class:`~flexhdp.llr.settings.Settings` and
-:class:`~flexhdp.llr.memory.SampleMemory`, and in the kernel records it builds from them
-(:mod:`flexhdp.llr.records`). Its methods of one concept are written in that concept's module
-(:mod:`flexhdp.llr.insertion`, :mod:`flexhdp.llr.samples`, :mod:`flexhdp.llr.structure`) and
-named in its class body. :class:`LLRParts` is what those methods may read, as a Protocol, so
-that they do not import the LLR; :class:`Change` is what a structural change hands the LLR.
+:class:`~flexhdp.llr.LLR` keeps its state in four parts, its
+:class:`~flexhdp.llr.variables.Variables`, :class:`~flexhdp.llr.settings.Settings`,
+:class:`~flexhdp.llr.memory.SampleMemory` and :class:`~flexhdp.llr.search_index.SearchIndex`,
+and in the kernel records it builds from them (:mod:`flexhdp.llr.records`). Its methods of one
+concept are written in that concept's module (:mod:`flexhdp.llr.insertion`,
+:mod:`flexhdp.llr.samples`, :mod:`flexhdp.llr.structure`) and named in its class body.
+:class:`LLRParts` is what those methods may read, as a Protocol, so that they do not import the
+LLR; :class:`Change` is what a structural change hands the LLR.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from flexhdp.llr.memory import SampleMemory
 from flexhdp.llr.records import FeatureMap, InsertSettings
+from flexhdp.llr.search_index import SearchIndex
 from flexhdp.llr.settings import Settings
 from flexhdp.llr.variables import Variables
 
@@ -40,6 +42,7 @@ class LLRParts(Protocol):
     _variables: Variables
     _settings: Settings
     _mem: SampleMemory
+    _index: SearchIndex
     #: The outputs' bounds, (2, n_outputs), as the kernels take them.
     _bounds: np.ndarray
     _feature_map: FeatureMap

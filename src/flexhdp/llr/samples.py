@@ -72,7 +72,7 @@ def has_traces(self: LLRParts) -> bool:
 
 def index(self: LLRParts) -> str:
     """The neighbour search: ``"auto"``, ``"kdtree"`` or ``"brute"`` (speed only)."""
-    return self._mem.index_mode
+    return self._index.mode
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
