@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from flexhdp.llr import LLR, LLRQuery, Rule
-from flexhdp.llr._index import NO_INDEX
+from flexhdp.llr import LLR, LLRQuery, Rule, records
+from flexhdp.llr._index import NO_INDEX, build_tree, index_knn, neighbour_index, search
 from flexhdp.llr.kernels import ADDED, FEWER_THAN_K, REJECTED, knn_fit, try_insert
 from flexhdp.llr.query import llr_query
 from flexhdp.llr.records import (
@@ -236,3 +236,29 @@ def test_a_query_result_by_name() -> None:
     parts = {name: object() for name in LLRQuery._fields}
     q = llr_query(**parts)
     assert all(getattr(q, name) is part for name, part in parts.items())
+
+
+def test_the_tree_records_by_slot(llr: LLR) -> None:
+    # every field of kd_tree and index_record lands at the slot its constant names
+    fields = {name: np.empty(i + 1) for i, name in enumerate(("tkeys", "perm", "start", "stop"))}
+    fields |= {"lo": np.empty(5), "hi": np.empty(6)}
+    tree = records.kd_tree(**fields)
+    slots = {"tkeys": records.TREE_KEYS, "perm": records.TREE_PERM, "start": records.TREE_START}
+    slots |= {"stop": records.TREE_STOP, "lo": records.TREE_LO, "hi": records.TREE_HI}
+    assert all(tree[slots[name]] is a for name, a in fields.items())
+    ints, floats = np.empty(1, np.int64), np.empty(2)
+    index = records.index_record(ints=ints, floats=floats)
+    assert index[records.INDEX_INTS] is ints and index[records.INDEX_FLOATS] is floats
+
+
+def test_the_packed_tree_searches_as_the_tree(llr: LLR) -> None:
+    # the index record unpacked in the kernel is the tree it packed: the same neighbours
+    mem = llr._mem
+    tree = build_tree(mem.keys_t, N, 4)
+    key = mem.keys_t[:, 7] + 0.01
+    got = (np.empty(8, np.int64), np.empty(8))
+    want = (np.empty(8, np.int64), np.empty(8))
+    search(neighbour_index(tree), mem.keys_t, N, key, 8, mem.d2.copy(), *got)
+    index_knn(tree, mem.keys_t, N, key, 8, mem.d2.copy(), *want)
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[1], want[1])

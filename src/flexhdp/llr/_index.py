@@ -30,8 +30,9 @@ samples (tighter than the one the splits imply, which prunes more), and the tree
 in leaf order, so a leaf is a contiguous run of columns. The build is deterministic (no random
 pivots), so the same keys always give the same tree; it costs O(N log N).
 
-The tree is a plain tuple (:data:`KDTree`, as the kernels' records of :mod:`flexhdp.llr.kernels`)
-and never looks at ``keys_t`` after the build; the query reads the buffer from ``keys_t``.
+The tree is a plain tuple (:data:`KDTree`, as the kernels' records of :mod:`flexhdp.llr.records`),
+built by :func:`kd_tree` and read by its ``TREE_*`` slots; it never looks at ``keys_t`` after the
+build, and the query reads the buffer from ``keys_t``.
 
 The kernels take a :data:`NeighbourIndex` record, the tree packed into two flat arrays by
 :func:`neighbour_index` (fewer arrays to unbox on every call), and search through
@@ -46,12 +47,24 @@ import numba
 import numpy as np
 
 from flexhdp.llr._search import KNN_BLOCK, _block_d2, knn
+from flexhdp.llr.records import (
+    INDEX_FLOATS,
+    INDEX_INTS,
+    TREE_HI,
+    TREE_KEYS,
+    TREE_LO,
+    TREE_PERM,
+    TREE_START,
+    TREE_STOP,
+    KDTree,
+    NeighbourIndex,
+    index_record,
+    kd_tree,
+)
 
 __all__ = [
     "LEAF_SIZE",
     "NO_INDEX",
-    "KDTree",
-    "NeighbourIndex",
     "build_tree",
     "compact_tree",
     "index_knn",
@@ -62,14 +75,6 @@ __all__ = [
 
 #: Default maximum samples per leaf (chosen by benchmarks/bench_index.py).
 LEAF_SIZE = 64
-
-#: ``(tkeys, perm, start, stop, lo, hi)``: the tree's keys in leaf order, shape (n_features,
-#: n_tree); their sample indices, shape (n_tree,); each node's range ``start[i] : stop[i]`` of
-#: those; and each node's bounding box ``lo[i], hi[i]``, shape (n_nodes, n_features).
-KDTree = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-
-#: ``(ints, floats)``: a tree packed by :func:`neighbour_index`, or two empty arrays (no tree).
-NeighbourIndex = tuple[np.ndarray, np.ndarray]
 
 #: Room of the query's stack: a depth-first walk holds at most one entry per level, plus one;
 #: 64 levels are far more than any memory (2**63 samples).
@@ -186,7 +191,7 @@ def build_tree(keys_t: np.ndarray, n_tree: int, leaf_size: int) -> KDTree:
     for j in range(n_feat):
         for t in range(n_tree):
             tkeys[j, t] = keys_t[j, perm[t]]
-    return (tkeys, perm, start, stop, lo, hi)
+    return kd_tree(tkeys=tkeys, perm=perm, start=start, stop=stop, lo=lo, hi=hi)
 
 
 @numba.njit(cache=True)
@@ -228,7 +233,12 @@ def index_knn(
     int
         The number of neighbours found, ``min(k, count)``.
     """
-    tkeys, perm, start, stop, lo, hi = tree
+    tkeys = tree[TREE_KEYS]
+    perm = tree[TREE_PERM]
+    start = tree[TREE_START]
+    stop = tree[TREE_STOP]
+    lo = tree[TREE_LO]
+    hi = tree[TREE_HI]
     n_tree = perm.shape[0]
     n_nodes = start.shape[0]
     n_internal = (n_nodes - 1) // 2
@@ -359,7 +369,12 @@ def compact_tree(tree: KDTree, keep_idx: np.ndarray) -> KDTree:
     KDTree
         The tree over the kept samples among the old tree's.
     """
-    tkeys, perm, start, stop, lo, hi = tree
+    tkeys = tree[TREE_KEYS]
+    perm = tree[TREE_PERM]
+    start = tree[TREE_START]
+    stop = tree[TREE_STOP]
+    lo = tree[TREE_LO]
+    hi = tree[TREE_HI]
     n_feat = tkeys.shape[0]
     n_old = perm.shape[0]
     # new number of each old tree sample (-1: removed); the kept ones of the tree come first
@@ -390,7 +405,14 @@ def compact_tree(tree: KDTree, keep_idx: np.ndarray) -> KDTree:
     for node in range(start.shape[0]):
         new_start[node] = newpos[start[node]]
         new_stop[node] = newpos[stop[node]]
-    return (new_keys, new_perm, new_start, new_stop, lo.copy(), hi.copy())
+    return kd_tree(
+        tkeys=new_keys,
+        perm=new_perm,
+        start=new_start,
+        stop=new_stop,
+        lo=lo.copy(),
+        hi=hi.copy(),
+    )
 
 
 def neighbour_index(tree: KDTree | None) -> NeighbourIndex:
@@ -403,21 +425,27 @@ def neighbour_index(tree: KDTree | None) -> NeighbourIndex:
     """
     if tree is None:
         return NO_INDEX
-    tkeys, perm, start, stop, lo, hi = tree
+    tkeys = tree[TREE_KEYS]
+    perm = tree[TREE_PERM]
+    start = tree[TREE_START]
+    stop = tree[TREE_STOP]
+    lo = tree[TREE_LO]
+    hi = tree[TREE_HI]
     head = np.array([perm.shape[0], start.shape[0]], np.int64)
     ints = np.concatenate((head, perm, start, stop))
     floats = np.concatenate((tkeys.ravel(), lo.ravel(), hi.ravel()))
-    return (ints, floats)
+    return index_record(ints=ints, floats=floats)
 
 
 #: The record without a tree.
-NO_INDEX: NeighbourIndex = (np.empty(0, np.int64), np.empty(0))
+NO_INDEX: NeighbourIndex = index_record(ints=np.empty(0, np.int64), floats=np.empty(0))
 
 
 @numba.njit(cache=True)
 def _unpack(index: NeighbourIndex, n_feat: int) -> KDTree:
     """The tree of a :func:`neighbour_index` record, as views of its two arrays."""
-    ints, floats = index
+    ints = index[INDEX_INTS]
+    floats = index[INDEX_FLOATS]
     n_tree = ints[0]
     n_nodes = ints[1]
     perm = ints[2 : 2 + n_tree]
@@ -428,7 +456,7 @@ def _unpack(index: NeighbourIndex, n_feat: int) -> KDTree:
     tkeys = floats[:a].reshape((n_feat, n_tree))
     lo = floats[a:b].reshape((n_nodes, n_feat))
     hi = floats[b : b + n_nodes * n_feat].reshape((n_nodes, n_feat))
-    return (tkeys, perm, start, stop, lo, hi)
+    return kd_tree(tkeys=tkeys, perm=perm, start=start, stop=stop, lo=lo, hi=hi)
 
 
 @numba.njit(cache=True)
@@ -446,7 +474,7 @@ def search(
 
     Arguments and result as :func:`flexhdp.llr._search.knn`, which gives the same bits.
     """
-    if index[0].shape[0] > 0:
+    if index[INDEX_INTS].shape[0] > 0:
         tree = _unpack(index, keys_t.shape[0])
         return index_knn(tree, keys_t, count, q_key, k, d2, idx_out, dist_out)
     return knn(keys_t, count, q_key, k, d2, idx_out, dist_out)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from flexhdp.llr._index import NeighbourIndex, search
+from flexhdp.llr._index import search
 from flexhdp.llr._local_model import local_model, neighbour_weights, outside_neighbours
 from flexhdp.llr._search import find_duplicate
 from flexhdp.llr.records import (
@@ -53,6 +53,7 @@ from flexhdp.llr.records import (
     FeatureMap,
     FitSettings,
     InsertSettings,
+    NeighbourIndex,
     SampleArrays,
 )
 

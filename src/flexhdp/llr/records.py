@@ -4,7 +4,9 @@
 
 A kernel of :mod:`flexhdp.llr.kernels` takes its arguments as a few records: the memory's arrays
 (:func:`sample_arrays`), the map from base inputs to features and keys (:func:`feature_map`), the
-settings of a query (:func:`fit_settings`) and of an insertion (:func:`insert_settings`). Each is
+settings of a query (:func:`fit_settings`) and of an insertion (:func:`insert_settings`), and the
+neighbour index (:func:`index_record`, packing a k-d tree of :func:`kd_tree`;
+:mod:`flexhdp.llr._index`). Each is
 a plain tuple rather than a namedtuple, because numba types a plain tuple argument in C and a
 namedtuple by a Python-level lookup, about 2 us more on every call of a kernel that takes
 ~20 us. So that no field can land in the wrong slot:
@@ -13,7 +15,8 @@ namedtuple by a Python-level lookup, about 2 us more on every call of a kernel t
   place that says it: a factory writes each field to its constant's slot, and a kernel reads it
   as ``settings[FIT_K]`` (numba freezes the constant, so that is the tuple's static item);
 - every factory takes its fields by keyword only, and converts each to the one type the compiled
-  kernels were specialised for;
+  kernels were specialised for (except :func:`kd_tree`, which runs inside compiled code, where
+  numba takes no keyword-only parameters: its callers name the fields);
 - each switch has codes of its own (weightings 10, 11; extrapolations 20, 21), which
   :func:`fit_settings` checks, so a weighting given as the extrapolation is an error, not a
   silent change of the fit.
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 from typing import Any, Final, cast
 
+import numba
 import numpy as np
 
 from flexhdp._validation import fail
@@ -38,10 +42,14 @@ __all__ = [
     "FeatureMap",
     "FitSettings",
     "InsertSettings",
+    "KDTree",
+    "NeighbourIndex",
     "SampleArrays",
     "feature_map",
     "fit_settings",
+    "index_record",
     "insert_settings",
+    "kd_tree",
     "sample_arrays",
 ]
 
@@ -76,6 +84,24 @@ FIT_MAX_CONDITION: Final = 6
 INS_K: Final = 0
 INS_EPS_EFF: Final = 1
 INS_BOUNDS: Final = 2
+
+#: ``(tkeys, perm, start, stop, lo, hi)``: the tree's keys in leaf order, shape (n_features,
+#: n_tree); their sample indices, shape (n_tree,); each node's range ``start[i] : stop[i]`` of
+#: those; and each node's bounding box ``lo[i], hi[i]``, shape (n_nodes, n_features).
+KDTree = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: ``(ints, floats)``: a tree packed by :func:`neighbour_index`, or two empty arrays (no tree).
+NeighbourIndex = tuple[np.ndarray, np.ndarray]
+
+# Slots of KDTree and NeighbourIndex.
+TREE_KEYS: Final = 0
+TREE_PERM: Final = 1
+TREE_START: Final = 2
+TREE_STOP: Final = 3
+TREE_LO: Final = 4
+TREE_HI: Final = 5
+INDEX_INTS: Final = 0
+INDEX_FLOATS: Final = 1
 
 SampleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 FeatureMap = tuple[np.ndarray, np.ndarray]
@@ -189,3 +215,26 @@ def insert_settings(*, k: int, eps_eff: float, bounds: np.ndarray) -> InsertSett
     """
     fields = {INS_K: int(k), INS_EPS_EFF: float(eps_eff), INS_BOUNDS: bounds}
     return cast(InsertSettings, _pack(fields))
+
+
+@numba.njit(cache=True)
+def kd_tree(
+    tkeys: np.ndarray,
+    perm: np.ndarray,
+    start: np.ndarray,
+    stop: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> KDTree:
+    """The tree's record (fields as :data:`KDTree`), in the slots ``TREE_*``.
+
+    It is built inside compiled code, where numba takes no keyword-only parameters, so every
+    call names its fields by keyword instead.
+    """
+    return (tkeys, perm, start, stop, lo, hi)
+
+
+def index_record(*, ints: np.ndarray, floats: np.ndarray) -> NeighbourIndex:
+    """The index record (fields as :func:`neighbour_index` packs them), in the slots ``INDEX_*``."""
+    fields = {INDEX_INTS: ints, INDEX_FLOATS: floats}
+    return cast(NeighbourIndex, tuple(fields[slot] for slot in range(len(fields))))

@@ -19,6 +19,7 @@ import numpy as np
 from flexhdp.llr._index import (
     LEAF_SIZE,
     NO_INDEX,
+    TREE_PERM,
     KDTree,
     NeighbourIndex,
     build_tree,
@@ -111,7 +112,7 @@ class SearchIndex:
     def _use_tree(self, tree: KDTree) -> None:
         self.tree = tree
         self.record = neighbour_index(tree)
-        self.n_tree = n = int(tree[1].shape[0])
+        self.n_tree = n = int(tree[TREE_PERM].shape[0])
         self.rebuild_at = n + buffer_limit(n) + 1
 
     def after_keep(self, keys_t: np.ndarray, count: int, keep_idx: np.ndarray) -> None:
@@ -128,7 +129,7 @@ class SearchIndex:
             self.rebuild(keys_t, count)
             return
         compacted = compact_tree(tree, keep_idx)
-        n_tree = int(compacted[1].shape[0])
+        n_tree = int(compacted[TREE_PERM].shape[0])
         if 4 * n_tree < 3 * self._built or 2 * (count - n_tree) > buffer_limit(n_tree):
             self.rebuild(keys_t, count)
         else:

@@ -28,7 +28,7 @@ class Derived(NamedTuple):
     scale: float
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Variables:
     """The names of an LLR's inputs, derived inputs and outputs, and the outputs' bounds.
 
