@@ -262,3 +262,12 @@ def test_the_packed_tree_searches_as_the_tree(llr: LLR) -> None:
     index_knn(tree, mem.keys_t, N, key, 8, mem.d2.copy(), *want)
     np.testing.assert_array_equal(got[0], want[0])
     np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_add_names_its_rule() -> None:
+    llr = LLR(1, 1, k=2, capacity=10, scales=[1.0])
+    with pytest.raises(TypeError, match=r"'rule' parameter of LLR\.add"):
+        llr.add([0.0], [0.0], rule="tolerance")  # type: ignore[arg-type]
+    with pytest.raises(TypeError):
+        llr.add([0.0], [0.0])  # type: ignore[call-arg]
+    assert len(llr) == 0
