@@ -132,6 +132,33 @@ def _select(vals: np.ndarray, perm: np.ndarray, a: int, b: int, nth: int) -> Non
 
 
 @numba.njit(cache=True)
+def _box(
+    keys_t: np.ndarray, perm: np.ndarray, a: int, b: int, lo: np.ndarray, hi: np.ndarray
+) -> None:
+    """``lo``, ``hi`` <- the tight bounding box of the keys of samples ``perm[a:b]``."""
+    n_feat = keys_t.shape[0]
+    for j in range(n_feat):
+        lo[j] = np.inf
+        hi[j] = -np.inf
+    for t in range(a, b):
+        s = perm[t]
+        for j in range(n_feat):
+            v = keys_t[j, s]
+            lo[j] = min(lo[j], v)
+            hi[j] = max(hi[j], v)
+
+
+@numba.njit(cache=True)
+def _widest(lo: np.ndarray, hi: np.ndarray) -> int:
+    """The feature of the box's widest extent (the first of equal ones)."""
+    dim = 0
+    for j in range(1, lo.shape[0]):
+        if hi[j] - lo[j] > hi[dim] - lo[dim]:
+            dim = j
+    return dim
+
+
+@numba.njit(cache=True)
 def build_tree(keys_t: np.ndarray, n_tree: int, leaf_size: int) -> KDTree:
     """The k-d tree over the keys of samples ``0 : n_tree``.
 
@@ -164,21 +191,10 @@ def build_tree(keys_t: np.ndarray, n_tree: int, leaf_size: int) -> KDTree:
     for node in range(n_nodes):
         a = start[node]
         b = stop[node]
-        for j in range(n_feat):
-            lo[node, j] = np.inf
-            hi[node, j] = -np.inf
-        for t in range(a, b):
-            s = perm[t]
-            for j in range(n_feat):
-                v = keys_t[j, s]
-                lo[node, j] = min(lo[node, j], v)
-                hi[node, j] = max(hi[node, j], v)
+        _box(keys_t, perm, a, b, lo[node], hi[node])
         if node >= n_internal:
             continue
-        dim = 0
-        for j in range(1, n_feat):
-            if hi[node, j] - lo[node, j] > hi[node, dim] - lo[node, dim]:
-                dim = j
+        dim = _widest(lo[node], hi[node])
         for t in range(a, b):
             vals[t] = keys_t[dim, perm[t]]
         mid = (a + b) // 2
