@@ -16,16 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexhdp.llr._index import (
-    LEAF_SIZE,
-    NO_INDEX,
-    TREE_PERM,
-    KDTree,
-    NeighbourIndex,
-    build_tree,
-    compact_tree,
-    neighbour_index,
-)
+from flexhdp.llr._index import NO_INDEX, neighbour_index
+from flexhdp.llr._tree import LEAF_SIZE, build_tree, compact_tree
+from flexhdp.llr.records import TREE_PERM, KDTree, NeighbourIndex
 
 __all__ = ["INDEX_MODES", "SearchIndex", "buffer_limit", "crossover"]
 
