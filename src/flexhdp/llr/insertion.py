@@ -11,8 +11,7 @@ it), written here with the rules it applies.
 
 from __future__ import annotations
 
-import enum
-from typing import Any
+from typing import Any, ClassVar, final
 
 import numpy as np
 
@@ -25,17 +24,38 @@ from flexhdp.llr.query import LLRQuery
 __all__ = ["Rule", "add"]
 
 
-class Rule(enum.Enum):
-    """Which samples :meth:`LLR.add <flexhdp.llr.LLR.add>` keeps."""
+@final
+class Rule:
+    """Which samples :meth:`LLR.add <flexhdp.llr.LLR.add>` keeps: one of the two rules below.
+
+    Two named instances, compared by identity; not an :class:`enum.Enum`, whose member lookup
+    (``Rule.TOLERANCE``) costs about 0.2 us in Python 3.11, and an agent names a rule at every
+    insertion, three times a step.
+    """
+
+    __slots__ = ("name",)
 
     #: The actor's and critic's rule of [P] Sec. III.D: the sample is added iff its key is no
     #: exact duplicate (minimum neighbour distance > 0) and its mean key distance to the
     #: ``min(k, N)`` nearest samples is ``>= tolerance * sqrt(n_features)``, or ``N < k``.
-    TOLERANCE = "tolerance"
+    TOLERANCE: ClassVar[Rule]
     #: Every sample whose key is no exact duplicate of a stored key: the plant model's rule,
     #: after the caller's own prediction-error test.
-    NEW_KEY = "new key"
+    NEW_KEY: ClassVar[Rule]
 
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"Rule.{self.name}"
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, str]]:
+        # unpickled as the same instance, so that identity still tells the rules apart
+        return (getattr, (Rule, self.name))
+
+
+Rule.TOLERANCE = Rule("TOLERANCE")
+Rule.NEW_KEY = Rule("NEW_KEY")
 
 _TOLERANCE = Rule.TOLERANCE
 _NEW_KEY = Rule.NEW_KEY
