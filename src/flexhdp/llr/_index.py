@@ -28,10 +28,12 @@ internal node splits its range of the permutation at the middle, on the feature 
 and the leaves hold at most ``leaf_size`` samples. Every node keeps the tight bounding box of its
 samples (tighter than the one the splits imply, which prunes more), and the tree's keys are copied
 in leaf order, so a leaf is a contiguous run of columns. The build is deterministic (no random
-pivots), so the same keys always give the same tree; it costs O(N log N).
+pivots), so the same keys always give the same tree; it costs O(N log N). The build and the
+compaction are in :mod:`flexhdp.llr._tree` (re-exported here); this module searches.
 
-The tree is a plain tuple (:data:`KDTree`, as the kernels' records of :mod:`flexhdp.llr.kernels`)
-and never looks at ``keys_t`` after the build; the query reads the buffer from ``keys_t``.
+The tree is a plain tuple (:data:`KDTree`, as the kernels' records of :mod:`flexhdp.llr.records`),
+built by :func:`kd_tree` and read by its ``TREE_*`` slots; it never looks at ``keys_t`` after the
+build, and the query reads the buffer from ``keys_t``.
 
 The kernels take a :data:`NeighbourIndex` record, the tree packed into two flat arrays by
 :func:`neighbour_index` (fewer arrays to unbox on every call), and search through
@@ -46,12 +48,25 @@ import numba
 import numpy as np
 
 from flexhdp.llr._search import KNN_BLOCK, _block_d2, knn
+from flexhdp.llr._tree import LEAF_SIZE, build_tree, compact_tree, tree_size
+from flexhdp.llr.records import (
+    INDEX_FLOATS,
+    INDEX_INTS,
+    TREE_HI,
+    TREE_KEYS,
+    TREE_LO,
+    TREE_PERM,
+    TREE_START,
+    TREE_STOP,
+    KDTree,
+    NeighbourIndex,
+    index_record,
+    kd_tree,
+)
 
 __all__ = [
     "LEAF_SIZE",
     "NO_INDEX",
-    "KDTree",
-    "NeighbourIndex",
     "build_tree",
     "compact_tree",
     "index_knn",
@@ -60,133 +75,11 @@ __all__ = [
     "tree_size",
 ]
 
-#: Default maximum samples per leaf (chosen by benchmarks/bench_index.py).
-LEAF_SIZE = 64
-
-#: ``(tkeys, perm, start, stop, lo, hi)``: the tree's keys in leaf order, shape (n_features,
-#: n_tree); their sample indices, shape (n_tree,); each node's range ``start[i] : stop[i]`` of
-#: those; and each node's bounding box ``lo[i], hi[i]``, shape (n_nodes, n_features).
-KDTree = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-
-#: ``(ints, floats)``: a tree packed by :func:`neighbour_index`, or two empty arrays (no tree).
-NeighbourIndex = tuple[np.ndarray, np.ndarray]
-
 #: Room of the query's stack: a depth-first walk holds at most one entry per level, plus one;
 #: 64 levels are far more than any memory (2**63 samples).
 _MAX_DEPTH = 64
 #: The stack entry that stands for the buffer.
 _BUFFER = -1
-
-
-@numba.njit(cache=True)
-def tree_size(n_tree: int, leaf_size: int) -> int:
-    """Number of nodes of the tree over ``n_tree`` samples with leaves of ``leaf_size``."""
-    levels = 0
-    while (n_tree >> levels) > leaf_size:
-        levels += 1
-    return (1 << (levels + 1)) - 1
-
-
-@numba.njit(cache=True)
-def _select(vals: np.ndarray, perm: np.ndarray, a: int, b: int, nth: int) -> None:
-    """Reorder ``vals[a:b]`` (and ``perm`` with it) so that position ``nth`` holds its sorted
-    value, smaller-or-equal values before and greater-or-equal after.
-
-    A quickselect with a three-way partition, so that many equal values (keys on a grid) cost
-    no more than distinct ones; the pivot is a median of three (deterministic).
-    """
-    lo = a
-    hi = b
-    while hi - lo > 1:
-        x = vals[lo]
-        y = vals[(lo + hi) // 2]
-        z = vals[hi - 1]
-        pivot = max(min(x, y), min(max(x, y), z))
-        lt = lo
-        i = lo
-        gt = hi
-        while i < gt:
-            v = vals[i]
-            if v < pivot:
-                vals[i], vals[lt] = vals[lt], v
-                perm[i], perm[lt] = perm[lt], perm[i]
-                lt += 1
-                i += 1
-            elif v > pivot:
-                gt -= 1
-                vals[i], vals[gt] = vals[gt], v
-                perm[i], perm[gt] = perm[gt], perm[i]
-            else:
-                i += 1
-        if nth < lt:
-            hi = lt
-        elif nth >= gt:
-            lo = gt
-        else:
-            return
-
-
-@numba.njit(cache=True)
-def build_tree(keys_t: np.ndarray, n_tree: int, leaf_size: int) -> KDTree:
-    """The k-d tree over the keys of samples ``0 : n_tree``.
-
-    Parameters
-    ----------
-    keys_t : ndarray, shape (n_features, capacity)
-        Keys, one column per sample (as :func:`flexhdp.llr._search.knn` takes them).
-    n_tree : int
-        Number of samples indexed, ``0 <= n_tree <= capacity``.
-    leaf_size : int
-        Maximum samples per leaf (>= 1).
-
-    Returns
-    -------
-    KDTree
-        The tree; it holds a copy of the keys, so later writes to ``keys_t`` do not reach it.
-    """
-    n_feat = keys_t.shape[0]
-    n_nodes = tree_size(n_tree, leaf_size)
-    n_internal = (n_nodes - 1) // 2
-    perm = np.arange(n_tree)
-    start = np.empty(n_nodes, np.int64)
-    stop = np.empty(n_nodes, np.int64)
-    lo = np.empty((n_nodes, n_feat))
-    hi = np.empty((n_nodes, n_feat))
-    vals = np.empty(n_tree)
-    start[0] = 0
-    stop[0] = n_tree
-    # nodes in breadth-first order: a parent is split before its children are boxed
-    for node in range(n_nodes):
-        a = start[node]
-        b = stop[node]
-        for j in range(n_feat):
-            lo[node, j] = np.inf
-            hi[node, j] = -np.inf
-        for t in range(a, b):
-            s = perm[t]
-            for j in range(n_feat):
-                v = keys_t[j, s]
-                lo[node, j] = min(lo[node, j], v)
-                hi[node, j] = max(hi[node, j], v)
-        if node >= n_internal:
-            continue
-        dim = 0
-        for j in range(1, n_feat):
-            if hi[node, j] - lo[node, j] > hi[node, dim] - lo[node, dim]:
-                dim = j
-        for t in range(a, b):
-            vals[t] = keys_t[dim, perm[t]]
-        mid = (a + b) // 2
-        _select(vals, perm, a, b, mid)
-        start[2 * node + 1] = a
-        stop[2 * node + 1] = mid
-        start[2 * node + 2] = mid
-        stop[2 * node + 2] = b
-    tkeys = np.empty((n_feat, n_tree))
-    for j in range(n_feat):
-        for t in range(n_tree):
-            tkeys[j, t] = keys_t[j, perm[t]]
-    return (tkeys, perm, start, stop, lo, hi)
 
 
 @numba.njit(cache=True)
@@ -228,7 +121,12 @@ def index_knn(
     int
         The number of neighbours found, ``min(k, count)``.
     """
-    tkeys, perm, start, stop, lo, hi = tree
+    tkeys = tree[TREE_KEYS]
+    perm = tree[TREE_PERM]
+    start = tree[TREE_START]
+    stop = tree[TREE_STOP]
+    lo = tree[TREE_LO]
+    hi = tree[TREE_HI]
     n_tree = perm.shape[0]
     n_nodes = start.shape[0]
     n_internal = (n_nodes - 1) // 2
@@ -336,63 +234,6 @@ def index_knn(
     return m
 
 
-@numba.njit(cache=True)
-def compact_tree(tree: KDTree, keep_idx: np.ndarray) -> KDTree:
-    """The tree after the memory kept only the samples ``keep_idx`` (ascending), renumbered.
-
-    A purge removes a few per cent of the samples; rebuilding costs O(N log N), this O(N). The
-    tree drops the removed samples from its leaves, renumbers the rest as the compaction does
-    (``keep_idx[i]`` becomes ``i``) and keeps its nodes' boxes. A box then may be larger than
-    its samples, never smaller, and the pruning of :func:`index_knn` needs only that it holds
-    them, so the answers stay exact; a leaf may shrink or empty. Samples of the old buffer that
-    survive get the numbers after the tree's, so they stay the buffer.
-
-    Parameters
-    ----------
-    tree : KDTree
-        The tree before the compaction.
-    keep_idx : ndarray, shape (n,), int64
-        The samples kept, ascending, in the old numbering.
-
-    Returns
-    -------
-    KDTree
-        The tree over the kept samples among the old tree's.
-    """
-    tkeys, perm, start, stop, lo, hi = tree
-    n_feat = tkeys.shape[0]
-    n_old = perm.shape[0]
-    # new number of each old tree sample (-1: removed); the kept ones of the tree come first
-    renum = np.full(n_old, -1, np.int64)
-    n_tree = 0
-    for i in range(keep_idx.shape[0]):
-        s = keep_idx[i]
-        if s >= n_old:
-            break
-        renum[s] = i
-        n_tree += 1
-    # position of each old leaf-order slot in the new leaf order, by a prefix count
-    newpos = np.empty(n_old + 1, np.int64)
-    new_perm = np.empty(n_tree, np.int64)
-    new_keys = np.empty((n_feat, n_tree))
-    c = 0
-    for t in range(n_old):
-        newpos[t] = c
-        r = renum[perm[t]]
-        if r >= 0:
-            new_perm[c] = r
-            for j in range(n_feat):
-                new_keys[j, c] = tkeys[j, t]
-            c += 1
-    newpos[n_old] = c
-    new_start = np.empty_like(start)
-    new_stop = np.empty_like(stop)
-    for node in range(start.shape[0]):
-        new_start[node] = newpos[start[node]]
-        new_stop[node] = newpos[stop[node]]
-    return (new_keys, new_perm, new_start, new_stop, lo.copy(), hi.copy())
-
-
 def neighbour_index(tree: KDTree | None) -> NeighbourIndex:
     """The kernels' index record: ``tree`` packed into two flat arrays, or none (empty ones).
 
@@ -403,21 +244,27 @@ def neighbour_index(tree: KDTree | None) -> NeighbourIndex:
     """
     if tree is None:
         return NO_INDEX
-    tkeys, perm, start, stop, lo, hi = tree
+    tkeys = tree[TREE_KEYS]
+    perm = tree[TREE_PERM]
+    start = tree[TREE_START]
+    stop = tree[TREE_STOP]
+    lo = tree[TREE_LO]
+    hi = tree[TREE_HI]
     head = np.array([perm.shape[0], start.shape[0]], np.int64)
     ints = np.concatenate((head, perm, start, stop))
     floats = np.concatenate((tkeys.ravel(), lo.ravel(), hi.ravel()))
-    return (ints, floats)
+    return index_record(ints=ints, floats=floats)
 
 
 #: The record without a tree.
-NO_INDEX: NeighbourIndex = (np.empty(0, np.int64), np.empty(0))
+NO_INDEX: NeighbourIndex = index_record(ints=np.empty(0, np.int64), floats=np.empty(0))
 
 
 @numba.njit(cache=True)
 def _unpack(index: NeighbourIndex, n_feat: int) -> KDTree:
     """The tree of a :func:`neighbour_index` record, as views of its two arrays."""
-    ints, floats = index
+    ints = index[INDEX_INTS]
+    floats = index[INDEX_FLOATS]
     n_tree = ints[0]
     n_nodes = ints[1]
     perm = ints[2 : 2 + n_tree]
@@ -428,7 +275,7 @@ def _unpack(index: NeighbourIndex, n_feat: int) -> KDTree:
     tkeys = floats[:a].reshape((n_feat, n_tree))
     lo = floats[a:b].reshape((n_nodes, n_feat))
     hi = floats[b : b + n_nodes * n_feat].reshape((n_nodes, n_feat))
-    return (tkeys, perm, start, stop, lo, hi)
+    return kd_tree(tkeys=tkeys, perm=perm, start=start, stop=stop, lo=lo, hi=hi)
 
 
 @numba.njit(cache=True)
@@ -446,7 +293,7 @@ def search(
 
     Arguments and result as :func:`flexhdp.llr._search.knn`, which gives the same bits.
     """
-    if index[0].shape[0] > 0:
+    if index[INDEX_INTS].shape[0] > 0:
         tree = _unpack(index, keys_t.shape[0])
         return index_knn(tree, keys_t, count, q_key, k, d2, idx_out, dist_out)
     return knn(keys_t, count, q_key, k, d2, idx_out, dist_out)

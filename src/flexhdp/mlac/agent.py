@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from flexhdp._types import Array
 from flexhdp._validation import check_generator, check_instance, describe, fail
 from flexhdp.config import AgentConfig
-from flexhdp.llr import LLR, LLRQuery
+from flexhdp.llr import LLR, LLRQuery, Rule
 from flexhdp.mlac.equations import actor_increment, policy_gradient, td_error
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.global_model import PlantModel, plant_model
@@ -444,7 +444,13 @@ class MLACAgent:
         increment = actor_increment(self.alpha_actor, g, v.step_bound)
         self.actor.update(step.actor_query.indices, increment)
         # the LLR clips stored outputs to the action limits
-        self.actor.add_unchecked(s, step.active_action + increment, step.actor_query)
+        self.actor.add(
+            s,
+            step.active_action + increment,
+            step.actor_query,
+            rule=Rule.TOLERANCE,
+            validate=False,
+        )
 
     # ----------------------------------------------------------------------------------------
     # read-only evaluations (no ages or traces change), for inspection, tests and the greedy

@@ -9,7 +9,7 @@ parameters they use (eps_pm, alpha_cr) are passed in.
 from __future__ import annotations
 
 from flexhdp._types import Array
-from flexhdp.llr import LLR, LLRQuery
+from flexhdp.llr import LLR, LLRQuery, Rule
 from flexhdp.mlac.equations import critic_increment, model_sample_needed, with_index
 from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.step import StepContext
@@ -53,13 +53,13 @@ def insert_model_sample(
     action's prediction."""
     _, _, _, x_l, q_l, s_hat_l = pm
     if model_sample_needed(v.wrap(s_hat_l - s_true), eps_pm, len(model), model.k):
-        model.insert_unchecked(x_l, v.wrap(s_true - s), q_l)
+        model.add(x_l, v.wrap(s_true - s), q_l, rule=Rule.NEW_KEY, validate=False)
 
 
 def update_critic(critic: LLR, s: Array, q_cr: LLRQuery, delta: float, alpha_critic: float) -> None:
     """Step 9: add [s_t | V_t] (q_cr.value is [V_t]: every query returns new arrays), set the
     replacing traces of the samples visited at s_t, then the TD update (eq. 13)."""
-    if critic.add_unchecked(s, q_cr.value, q_cr):
+    if critic.add(s, q_cr.value, q_cr, rule=Rule.TOLERANCE, validate=False):
         visited = with_index(q_cr.indices, len(critic) - 1)
     else:
         visited = q_cr.indices
