@@ -39,6 +39,7 @@ from flexhdp.config.baseline import (
 from flexhdp.config.evaluation import DISTRIBUTIONS, EvaluationConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
+from flexhdp.config.imagination import IMAGINATION_LEARNERS, ImaginationConfig
 from flexhdp.config.overrides import apply_overrides, learner_table, lookup
 from flexhdp.config.presets import list_presets, load_config
 from flexhdp.config.schema import (
@@ -57,6 +58,7 @@ __all__ = [
     "ASSESSMENTS",
     "DISTRIBUTIONS",
     "GLOBAL_BASES",
+    "IMAGINATION_LEARNERS",
     "LIBRARIES",
     "MEMORY_NAMES",
     "NOISE_KINDS",
@@ -70,6 +72,7 @@ __all__ = [
     "EvaluationConfig",
     "ExperimentConfig",
     "GlobalModelConfig",
+    "ImaginationConfig",
     "MemoryConfig",
     "PhaseConfig",
     "VariableChange",

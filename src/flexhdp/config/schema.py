@@ -38,6 +38,7 @@ from flexhdp.config._ranges import (
 )
 from flexhdp.config.auto_curriculum import AutoCurriculumConfig
 from flexhdp.config.global_model import GlobalModelConfig
+from flexhdp.config.imagination import ImaginationConfig
 
 __all__ = [
     "ACTION_METHODS",
@@ -81,6 +82,8 @@ MODEL_EXPANSIONS = ("empty", "neutral", "clone")
 _NONNEGATIVE = Real(low=0.0)
 _POSITIVE = Real(low=0.0, low_inclusive=False)
 _FRACTION = Real(low=0.0, high=1.0)
+_DECAY = Real(low=0.0, high=1.0, low_inclusive=False, optional=True)
+_FINAL = Real(low=0.0, optional=True)
 
 
 @dataclass(frozen=True)
@@ -211,6 +214,9 @@ class AgentConfig:
         A parametric plant model (recursive least squares on a feature basis) in place of the
         LLR memory ``model``, whose ``k`` then only says how many samples it learns from before
         the insertion rule applies (:mod:`flexhdp.config.global_model`); None: the LLR.
+    imagination, exploration_decay, exploration_final_fraction : optional
+        Dyna-style imagined transitions (:mod:`flexhdp.config.imagination`); at most one
+        exploration schedule over the episodes (:func:`flexhdp.mlac.settings.scheduled_fraction`).
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
@@ -249,15 +255,23 @@ class AgentConfig:
         default_factory=dict, metadata=ranged(Table(Interval()))
     )
     # Last, and omitted from the dict form when None, so that every other configuration's
-    # dict and study fingerprints are what they were before it existed.
+    # dict and study fingerprints are what they were before they existed.
     global_model: GlobalModelConfig | None = field(
         default=None, metadata=ranged(Instance(GlobalModelConfig, optional=True))
     )
+    imagination: ImaginationConfig | None = field(
+        default=None, metadata=ranged(Instance(ImaginationConfig, optional=True))
+    )
+    exploration_decay: float | None = field(default=None, metadata=ranged(_DECAY))
+    exploration_final_fraction: float | None = field(default=None, metadata=ranged(_FINAL))
     _: KW_ONLY
     owner: InitVar[str] = "AgentConfig"
 
     def __post_init__(self, owner: str) -> None:
         check_fields(self, owner)
+        if self.exploration_decay is not None and self.exploration_final_fraction is not None:
+            expected = "left out when 'exploration_decay' is set (one exploration schedule)"
+            fail("exploration_final_fraction", owner, expected, self.exploration_final_fraction)
 
     def memory(self, name: str) -> MemoryConfig:
         """The :class:`MemoryConfig` of memory ``name`` ("actor", "critic" or "model")."""

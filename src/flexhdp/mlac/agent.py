@@ -39,6 +39,7 @@ from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import actor_increment, policy_gradient, td_error
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.global_model import PlantModel, plant_model
+from flexhdp.mlac.imagination import imagination_of
 from flexhdp.mlac.learning import Prediction, insert_model_sample, predict, update_critic
 from flexhdp.mlac.memories import actor_memory, critic_memory
 from flexhdp.mlac.model_expansion import (
@@ -134,6 +135,8 @@ class MLACAgent:
         model_in = [*model_states(states, task, config.model_inputs), *actions]
         # the LLR memory of the paper, or the global model of [agent.global_model]
         self.model = plant_model(config, model_in, states)
+        # [agent.imagination]: its own stream, spawned from rng only when the table is given
+        self._imagination = self._imagining = imagination_of(config, task, self.rng)
         self._reindex()
 
     # ----------------------------------------------------------------------------------------
@@ -268,6 +271,8 @@ class MLACAgent:
         self._settings = settings
         self._learn_actor = not settings.hold
         self._learn_critic = not (settings.hold and self._hold_freezes_critic)
+        imagine = settings.imagine and self._learn_critic
+        self._imagining = self._imagination if imagine else None
         self.critic.clear_traces()
 
     @property
@@ -391,6 +396,8 @@ class MLACAgent:
             insert_model_sample(self.model, v, pm, step.active_state, s_true, self.eps_pm)
         # 12. the plant model's ageing (the actor's and critic's in _learn_values)
         self.model.age(self.task.dt)
+        if self._imagining is not None:  # Dyna: transitions imagined around s_t
+            self._imagining.run(self, step)
         return r_tp1
 
     def terminal_step(self, s_t: NDArray[np.float64]) -> TerminalStep:

@@ -219,6 +219,8 @@ class AutoCurriculum:
             agent.config,
             exploration_interval=self.exploration_interval(episode),
             hold=self.holds(episode),
+            episode=episode,
+            episodes=episode + remaining - 1,
         )
         return EpisodePlan(agent, settings, self.phase_number(episode))
 

@@ -119,7 +119,9 @@ class Curriculum:
         """Apply the phase that begins with ``episode`` to ``agent`` (steps a-c of the module)."""
         apply_phase(agent, self._starts[episode], rng, self.config.model_on_expansion)
 
-    def settings(self, agent: MLACAgent, episode: int) -> EpisodeSettings:
+    def settings(
+        self, agent: MLACAgent, episode: int, episodes: int | None = None
+    ) -> EpisodeSettings:
         """The hold and exploration of ``episode`` (the agent's own fraction where no phase
         sets one)."""
         return EpisodeSettings.of(
@@ -127,6 +129,8 @@ class Curriculum:
             exploration_interval=self.exploration_interval(episode),
             exploration_fraction=self.exploration_fraction(episode),
             hold=self.holds(episode),
+            episode=episode,
+            episodes=episodes,
         )
 
     # CurriculumProtocol: the automatic curriculum needs the evidence of every episode and may
@@ -140,7 +144,8 @@ class Curriculum:
         """Apply the phase that begins with ``episode``, if any; the agent trains on."""
         if self.starts_phase(episode):
             self.apply_phase(agent, episode, rng)
-        return EpisodePlan(agent, self.settings(agent, episode), self.phase_number(episode))
+        settings = self.settings(agent, episode, episode + remaining - 1)
+        return EpisodePlan(agent, settings, self.phase_number(episode))
 
     def end_episode(
         self,

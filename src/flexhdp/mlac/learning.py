@@ -8,6 +8,9 @@ parameters they use (eps_pm, alpha_cr) are passed in.
 
 from __future__ import annotations
 
+import numpy as np
+from numpy.typing import NDArray
+
 from flexhdp._types import Array
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import critic_increment, model_sample_needed, with_index
@@ -15,7 +18,13 @@ from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.step import StepContext
 from flexhdp.mlac.variables import ActiveVariables
 
-__all__ = ["Prediction", "insert_model_sample", "predict", "update_critic"]
+__all__ = [
+    "Prediction",
+    "insert_model_sample",
+    "predict",
+    "update_critic",
+    "update_critic_without_traces",
+]
 
 
 Prediction = tuple[Array, LLRQuery, Array, Array, LLRQuery, Array]
@@ -26,13 +35,19 @@ microsecond more."""
 
 
 def predict(
-    model: PlantModel, v: ActiveVariables, step: StepContext, a_exec: Array, policy_action: bool
+    model: PlantModel,
+    v: ActiveVariables,
+    step: StepContext,
+    a_exec: Array,
+    policy_action: bool,
+    reset_age: bool = True,
 ) -> Prediction:
     """Step 5: s_hat' = s_t + model(s_t, a_t) and G = d delta / d a (eq. 14), the ages of K_pm
-    reset; and the prediction for the learning action, the same unless it is a_exec."""
+    reset (unless ``reset_age`` is False: an imagined step); and the prediction for the
+    learning action, the same unless it is a_exec."""
     s = step.active_state
     x_pm = v.model_input(step.state, step.active_action)
-    q_pm = model.query_unchecked(x_pm, True)  # True: reset_age(q_pm.indices) in the query
+    q_pm = model.query_unchecked(x_pm, reset_age)  # True: reset_age(q_pm.indices) in the query
     s_hat = v.next_state(s, q_pm.value)
     if policy_action:
         return x_pm, q_pm, s_hat, x_pm, q_pm, s_hat
@@ -59,10 +74,25 @@ def insert_model_sample(
 def update_critic(critic: LLR, s: Array, q_cr: LLRQuery, delta: float, alpha_critic: float) -> None:
     """Step 9: add [s_t | V_t] (q_cr.value is [V_t]: every query returns new arrays), set the
     replacing traces of the samples visited at s_t, then the TD update (eq. 13)."""
-    if critic.add_unchecked(s, q_cr.value, q_cr):
-        visited = with_index(q_cr.indices, len(critic) - 1)
-    else:
-        visited = q_cr.indices
-    critic.set_traces(visited, 1.0)
+    critic.set_traces(_add_visited(critic, s, q_cr), 1.0)
     if len(critic) >= critic.k:
         critic.update_by_traces(critic_increment(alpha_critic, delta))
+
+
+def update_critic_without_traces(
+    critic: LLR, s: Array, q_cr: LLRQuery, delta: float, alpha_critic: float
+) -> None:
+    """Step 9 with no eligibility traces (an imagined transition): add [s | V] as
+    :func:`update_critic` does and give every sample visited at s the increment
+    ``alpha_cr delta`` (eq. 13 with z = 1 on the visited samples and 0 elsewhere), leaving the
+    traces of the real trajectory as they are."""
+    visited = _add_visited(critic, s, q_cr)
+    if len(critic) >= critic.k:
+        critic.update(visited, np.array([critic_increment(alpha_critic, delta)]))
+
+
+def _add_visited(critic: LLR, s: Array, q_cr: LLRQuery) -> NDArray[np.int64]:
+    """Add [s | V] and return the samples visited at s: the neighbours and the new sample."""
+    if critic.add_unchecked(s, q_cr.value, q_cr):
+        return with_index(q_cr.indices, len(critic) - 1)
+    return q_cr.indices

@@ -4,8 +4,10 @@
 IV.B) and the exploration of Section V.D (every j-th step perturbed by a fraction of the
 action limits). A curriculum's episode plan carries it, and
 :meth:`MLACAgent.begin_episode <flexhdp.mlac.agent.MLACAgent.begin_episode>` takes it in one
-call. :class:`MemorySettings` is what a phase changes in the memories (k, capacities and
-insertion tolerances, the plant model's being eps_pm), given to
+call; :func:`scheduled_fraction` is the one place where an exploration schedule
+(``agent.exploration_decay`` or ``agent.exploration_final_fraction``) turns the episode's
+fraction into the one it runs with. :class:`MemorySettings` is what a phase changes in the
+memories (k, capacities and insertion tolerances, the plant model's being eps_pm), given to
 :meth:`MLACAgent.set_memories <flexhdp.mlac.agent.MLACAgent.set_memories>`. Nothing outside
 the agent sets its attributes.
 """
@@ -19,7 +21,7 @@ from types import MappingProxyType
 from flexhdp._validation import check_bool, check_int, check_real, fail
 from flexhdp.config import MEMORY_NAMES, AgentConfig, CurriculumConfig
 
-__all__ = ["EpisodeSettings", "MemorySettings"]
+__all__ = ["EpisodeSettings", "MemorySettings", "scheduled_fraction"]
 
 _OWNER = "EpisodeSettings"
 
@@ -46,16 +48,21 @@ class EpisodeSettings:
         Hold the policy (after an expansion, Section IV.B): what it freezes is
         ``agent.hold_freezes`` ("actor_critic": only the plant model learns; "actor": the critic
         learns on).
+    imagine : bool, default True
+        Whether the steps imagine transitions (with ``[agent.imagination]``: False before its
+        ``start_episode``); without the table nothing is imagined either way.
     """
 
     exploration_interval: int
     exploration_fraction: float
     hold: bool = False
+    imagine: bool = True
 
     def __post_init__(self) -> None:
         check_int(self.exploration_interval, "exploration_interval", _OWNER, low=1)
         check_real(self.exploration_fraction, "exploration_fraction", _OWNER, low=0.0)
         check_bool(self.hold, "hold", _OWNER)
+        check_bool(self.imagine, "imagine", _OWNER)
 
     @classmethod
     def of(
@@ -65,18 +72,50 @@ class EpisodeSettings:
         exploration_interval: int | None = None,
         exploration_fraction: float | None = None,
         hold: bool = False,
+        episode: int | None = None,
+        episodes: int | None = None,
     ) -> EpisodeSettings:
         """Settings from ``config`` where an argument is None: its exploration fraction, and
-        the exploration interval of a curriculum that leaves it out."""
+        the exploration interval of a curriculum that leaves it out.
+
+        With the 1-based ``episode`` of ``episodes`` (a curriculum's plan gives both), the
+        fraction follows the configuration's exploration schedule (:func:`scheduled_fraction`)
+        and the episode imagines from ``[agent.imagination] start_episode`` on.
+        """
+        fraction = exploration_fraction
+        if fraction is None:
+            fraction = config.exploration_fraction
+        imagine = True
+        if episode is not None:
+            fraction = scheduled_fraction(config, fraction, episode, episodes or episode)
+            imagine = config.imagination is None or episode >= config.imagination.start_episode
         return cls(
             exploration_interval=_schema_interval()
             if exploration_interval is None
             else exploration_interval,
-            exploration_fraction=config.exploration_fraction
-            if exploration_fraction is None
-            else exploration_fraction,
+            exploration_fraction=fraction,
             hold=hold,
+            imagine=imagine,
         )
+
+
+def scheduled_fraction(config: AgentConfig, fraction: float, episode: int, episodes: int) -> float:
+    """The exploration fraction of 1-based ``episode`` of ``episodes`` under the schedule of
+    ``config``, from the episode's own ``fraction`` (the agent's, or its phase's).
+
+    ``exploration_decay`` d: ``fraction * d ** (episode - 1)`` (exponential). Or
+    ``exploration_final_fraction`` f: linear from ``fraction`` at episode 1 to f at the last
+    (a one-episode run explores with f). Neither: ``fraction`` itself, unchanged.
+    """
+    check_int(episode, "episode", "scheduled_fraction", low=1)
+    check_int(episodes, "episodes", "scheduled_fraction", low=episode)
+    if config.exploration_decay is not None:
+        return fraction * config.exploration_decay ** (episode - 1)
+    final = config.exploration_final_fraction
+    if final is None:
+        return fraction
+    progress = 1.0 if episodes == 1 else (episode - 1) / (episodes - 1)
+    return fraction + (final - fraction) * progress
 
 
 def _frozen(values: Mapping[str, object], param: str) -> Mapping[str, object]:

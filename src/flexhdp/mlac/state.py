@@ -4,7 +4,8 @@
 into JSON values (its active variables in the memories' order, the step's parameters a
 curriculum may change, whether its policy is held, its generator's state) and float64 arrays
 (the three memories, :mod:`flexhdp.llr.state`, or the global plant model's weights and
-covariances). :func:`restore_agent` builds the agent back over the same task and configuration,
+covariances), and with ``[agent.imagination]`` its imagined states' generator.
+:func:`restore_agent` builds the agent back over the same task and configuration,
 so that it acts, learns and draws exactly as the saved one would have. Arrays are keyed
 ``"<memory>/<array>"``; a caller that keeps several agents in one file prefixes the keys.
 """
@@ -114,6 +115,11 @@ def agent_state(agent: MLACAgent) -> tuple[dict[str, Any], Arrays]:
         "rng": generator_state(agent.rng),
         "memories": {},
     }
+    # [agent.imagination] only (a file of an agent without it is what it was before them)
+    imagination = agent._imagination
+    if imagination is not None:
+        meta["imagination_rng"] = generator_state(imagination.rng)
+        meta["imagine"] = agent._settings.imagine
     arrays: Arrays = {}
     for name, memory in agent.memories().items():
         if name == "model":
@@ -140,10 +146,12 @@ def restore_agent(
     agent = MLACAgent(task, config, meta["states"], meta["actions"], rng=rng)
     # before the memories are restored: begin_episode clears the fresh critic's traces
     hold = not bool(meta["learn_actor"])
+    imagine = bool(meta.get("imagine", True))
     settings = EpisodeSettings(
-        int(meta["exploration_interval"]), float(meta["exploration_fraction"]), hold
+        int(meta["exploration_interval"]), float(meta["exploration_fraction"]), hold, imagine
     )
     agent.begin_episode(settings)
+    _restore_imagination(agent, meta)
     memories = meta["memories"]
     agent.actor = restore_llr(memories["actor"], split_arrays(arrays, "actor"))
     agent.critic = restore_llr(memories["critic"], split_arrays(arrays, "critic"))
@@ -162,3 +170,14 @@ def restore_agent(
         raise ValueError(f"the actor's outputs {agent.actor.output_names}, not {expected[1]}")
     agent._reindex()
     return agent
+
+
+def _restore_imagination(agent: MLACAgent, meta: dict[str, Any]) -> None:
+    """The imagined states' generator as saved (a file without one: the agent has none)."""
+    imagination = agent._imagination
+    saved = meta.get("imagination_rng")
+    if (imagination is None) != (saved is None):
+        has = "a" if saved is not None else "no"
+        raise ValueError(f"{has} saved imagination generator for an [agent] that does not match")
+    if imagination is not None and saved is not None:
+        imagination.rng = generator_from_state(saved)

@@ -1,0 +1,134 @@
+"""Dyna-style imagined transitions through the learned plant model (``[agent.imagination]``).
+
+After each real learning step the agent learns from ``per_step`` transitions it imagines around
+the visited state (Sutton's Dyna; the model-based agent's natural advantage). Each one:
+
+1. s~ = s_t + N(0, diag(spread w)^2) over the active states, w the keys' scales (the task has
+   no state bounds to clip to; the inactive states keep s_t's values);
+2. a~ = the actor's policy action at s~, with no exploration;
+3. s~' = s~ + model(s~, a~), the plant model's prediction (the same memory the real step uses);
+4. r~ = rho(s~, a~);
+5. the critic's TD update at s~ toward r~ + gamma V(s~') (eq. 5, 13) and the actor's update by the
+   policy gradient through the model (eq. 4, 12), by the functions of the real step
+   (:mod:`flexhdp.mlac.learning`, :mod:`flexhdp.mlac.equations`, :mod:`flexhdp.mlac.targets`) and
+   with its insertion rules into the actor's and critic's memories.
+
+What differs from a real step, and why:
+
+- no eligibility traces: the critic's update is trace-free (the samples visited at s~ gain
+  alpha_cr delta), so an imagined state neither enters nor decays the traces of the real
+  trajectory;
+- the plant model learns nothing: its samples are measured transitions, and an imagined one
+  would be the model's own prediction fed back to it;
+- no ages change: the queries reset no age and nothing ages, since an age counts the real time
+  since a sample was last used on the trajectory (what the purge of eq. 15 weighs); a new
+  imagined sample enters at age 0, as every new sample does;
+- nothing is imagined until the actor and the plant model each hold k samples (there is no
+  policy to follow, or no model to predict with, before that), nor while a hold freezes the
+  critic; a hold that freezes the actor only leaves the critic's imagined updates;
+- the imagined states are drawn from a generator of their own, spawned once from the agent's
+  when the table is given, so that the real steps' draws, and every number of an agent without
+  imagination, are what they were without it.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from flexhdp._types import Array
+from flexhdp._validation import fail
+from flexhdp.config import AgentConfig, ImaginationConfig
+from flexhdp.mlac.equations import td_error
+from flexhdp.mlac.learning import predict, update_critic_without_traces
+from flexhdp.mlac.step import StepContext
+from flexhdp.mlac.task import TaskSpec
+from flexhdp.mlac.variables import ActiveVariables, scales
+
+if TYPE_CHECKING:
+    from flexhdp.mlac.agent import MLACAgent
+
+__all__ = ["Imagination", "imagination_of"]
+
+
+def imagination_of(
+    config: AgentConfig, task: TaskSpec, rng: np.random.Generator
+) -> Imagination | None:
+    """The agent's imagination, or None without ``[agent.imagination]`` or with per_step 0
+    (then ``rng`` is not touched: no child stream is spawned)."""
+    table = config.imagination
+    if table is None or not table.active:
+        return None
+    for name in table.spread_by_state:
+        if name not in task.state_names:
+            expected = f"a table keyed by the environment's states ({', '.join(task.state_names)})"
+            fail("spread_by_state", "[agent.imagination]", expected, name)
+    return Imagination(table, config, rng.spawn(1)[0])
+
+
+class Imagination:
+    """The imagined transitions of one agent: its settings, its generator and the spreads.
+
+    Attributes
+    ----------
+    rng : numpy.random.Generator
+        The imagined states' own stream (saved and restored with the agent).
+    """
+
+    def __init__(
+        self, table: ImaginationConfig, config: AgentConfig, rng: np.random.Generator
+    ) -> None:
+        self.table = table
+        self.rng = rng
+        self._config = config
+        self._learn_critic = table.learn != "actor"
+        self._learn_actor = table.learn != "critic"
+        self._sigma = np.empty(0)
+        self._sigma_of: ActiveVariables | None = None
+
+    def sigma(self, v: ActiveVariables, states: tuple[str, ...]) -> Array:
+        """The standard deviation of s~ - s_t over the active ``states``: spread * w each."""
+        if self._sigma_of is not v:  # rebuilt only when the variables change
+            by_state = self.table.spread_by_state
+            spread = np.array([by_state.get(n, self.table.spread) for n in states])
+            self._sigma = spread * scales(self._config, states)
+            self._sigma_of = v
+        return self._sigma
+
+    def run(self, agent: MLACAgent, step: StepContext) -> None:
+        """``per_step`` imagined transitions around the visited state of ``step``."""
+        if len(agent.actor) < agent.actor.k or len(agent.model) < agent.model.k:
+            return
+        v = step.variables
+        sigma = self.sigma(v, agent.states)
+        learn_actor = self._learn_actor and agent._learn_actor
+        for _ in range(self.table.per_step):
+            s = step.active_state + sigma * self.rng.standard_normal(sigma.shape[0])
+            imagined_step(agent, step.state, s, self._learn_critic, learn_actor)
+
+
+def imagined_step(
+    agent: MLACAgent, s_t: Array, s: Array, learn_critic: bool, learn_actor: bool
+) -> None:
+    """One imagined transition from the active state ``s`` (the other states as in the full
+    ``s_t``): the module's steps 2-5."""
+    v = agent._vars
+    s_full = s_t.copy()
+    s_full[v.s_idx] = s
+    q_ac = agent.actor.query_unchecked(s)  # no age reset
+    a = q_ac.value
+    a_full = v.full_action(a)
+    ctx = StepContext(s_full, a_full, s, a, q_ac, v)
+    x_pm, q_pm, s_hat, _, _, _ = predict(agent.model, v, ctx, a_full, True, reset_age=False)
+    critic = agent.critic
+    q_next = critic.query_unchecked(s_hat)
+    if learn_critic:
+        r = agent._rho(s_full, a_full)
+        q_cr = critic.query_unchecked(s)
+        # the TD target as configured; an imagined transition's "measured" next state is s~'
+        v_next = agent._v_next(critic, q_next, s_hat, s_hat, True)
+        delta = td_error(r, agent.gamma, v_next, q_cr.value[0])
+        update_critic_without_traces(critic, s, q_cr, delta, agent.alpha_critic)
+    if learn_actor:
+        agent._update_actor(ctx, x_pm, q_pm, q_next)
