@@ -115,7 +115,8 @@ def scheduled_fraction(config: AgentConfig, fraction: float, episode: int, episo
     if final is None:
         return fraction
     progress = 1.0 if episodes == 1 else (episode - 1) / (episodes - 1)
-    return fraction + (final - fraction) * progress
+    # exact at both ends: the fraction itself at episode 1, the final one at the last
+    return (1.0 - progress) * fraction + progress * final
 
 
 def _frozen(values: Mapping[str, object], param: str) -> Mapping[str, object]:

@@ -1,0 +1,248 @@
+"""Dyna-style imagined transitions through the plant model (``[agent.imagination]``).
+
+The agent of the hand-worked step (test_mlac_agent: the double integrator, memories that fit
+affine functions exactly), learning one real step with and without imagination, so that what
+imagination changes and what it must leave alone are seen sample by sample.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+from _mlac_helpers import double_integrator, make_config, make_task
+from test_mlac_agent import FAR, MODEL_NEAR, NEAR, S_T, actor_f, critic_f, model_f
+
+from flexhdp.config import ImaginationConfig, apply_overrides, config_to_dict, load_config
+from flexhdp.mlac import imagination as imagination_module
+from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.settings import EpisodeSettings
+from flexhdp.mlac.state import agent_state, restore_agent
+from flexhdp.training import run_trial
+
+
+def _agent(table: ImaginationConfig | None, **kw: object) -> MLACAgent:
+    """The filled agent of test_mlac_agent, with ``table`` as its [agent.imagination]."""
+    agent = MLACAgent(
+        make_task(),
+        make_config(imagination=table, **kw),
+        ["p", "v"],
+        ["u"],
+        np.random.default_rng(0),
+    )
+    for x in [*NEAR, FAR]:
+        assert agent.actor.add(x, actor_f(x))
+        assert agent.critic.add(x, critic_f(x))
+    for x in [*MODEL_NEAR, FAR]:
+        assert agent.model.insert(x, model_f(x))
+    for mem in agent.memories().values():
+        mem.age(5.0)
+    return agent
+
+
+def _step(agent: MLACAgent, s_t: np.ndarray = S_T) -> np.ndarray:
+    ctx = agent.act(s_t)
+    agent.learn(ctx, ctx.action, double_integrator(s_t, ctx.action))
+    return ctx.action
+
+
+def _arrays(agent: MLACAgent) -> dict[str, np.ndarray]:
+    out = {}
+    for name, mem in agent.memories().items():
+        for field in ("inputs", "outputs", "ages"):
+            out[f"{name}.{field}"] = np.array(getattr(mem, field))
+    out["critic.traces"] = np.array(agent.critic.traces)
+    return out
+
+
+TABLE = ImaginationConfig(per_step=3, spread=0.2)
+
+
+def test_per_step_zero_is_no_table_bit_for_bit() -> None:
+    plain, zero = _agent(None), _agent(ImaginationConfig(per_step=0))
+    assert zero._imagination is None  # nothing spawned from the agent's generator either
+    for s in (S_T, S_T + 0.05, S_T - 0.1):
+        _step(plain, s)
+        _step(zero, s)
+    for key, value in _arrays(plain).items():
+        np.testing.assert_array_equal(_arrays(zero)[key], value, err_msg=key)
+    assert plain.rng.bit_generator.state == zero.rng.bit_generator.state
+
+
+def test_a_trial_with_per_step_zero_is_the_trial_without_the_table() -> None:
+    base = apply_overrides(
+        load_config("paper-ffa"), ["episodes=3", "curriculum.phases.0.start_episode=2"]
+    )
+    zero = apply_overrides(base, ["agent.imagination.per_step=0"])
+    assert "imagination" not in config_to_dict(base)["agent"]
+    a = run_trial(base, np.random.SeedSequence(3))
+    b = run_trial(zero, np.random.SeedSequence(3))
+    np.testing.assert_array_equal(a.returns, b.returns)
+    np.testing.assert_array_equal(a.steps, b.steps)
+    assert a.memory_sizes.keys() == b.memory_sizes.keys()
+    for name, sizes in a.memory_sizes.items():
+        np.testing.assert_array_equal(b.memory_sizes[name], sizes)
+
+
+def test_imagined_updates_leave_traces_model_and_old_ages_alone() -> None:
+    plain, dyna = _agent(None), _agent(TABLE)
+    assert np.array_equal(_step(plain), _step(dyna))  # the real step is the same
+    p, d = _arrays(plain), _arrays(dyna)
+    n_cr, n_ac = len(plain.critic), len(plain.actor)
+    # the plant model: not one bit changed by the imagined transitions
+    for field in ("inputs", "outputs", "ages"):
+        np.testing.assert_array_equal(d[f"model.{field}"], p[f"model.{field}"])
+    # the critic's traces of the real trajectory stand; imagined samples carry none
+    np.testing.assert_array_equal(d["critic.traces"][:n_cr], p["critic.traces"])
+    assert not d["critic.traces"][n_cr:].any()
+    # no age is reset or advanced; the imagined samples enter at age 0
+    np.testing.assert_array_equal(d["critic.ages"][:n_cr], p["critic.ages"])
+    np.testing.assert_array_equal(d["actor.ages"][:n_ac], p["actor.ages"])
+    assert not d["critic.ages"][n_cr:].any() and not d["actor.ages"][n_ac:].any()
+    # ... and the actor and critic learned from them: new samples, changed outputs
+    assert len(dyna.critic) == n_cr + 3 and len(dyna.actor) == n_ac + 3
+    assert not np.array_equal(d["critic.outputs"][:n_cr], p["critic.outputs"])
+    assert not np.array_equal(d["actor.outputs"][:n_ac], p["actor.outputs"])
+    # the real step's TD error is the one recorded, not an imagined one
+    assert dyna.td_error == plain.td_error
+
+
+def test_one_imagined_transition_is_the_trace_free_step_at_the_imagined_state() -> None:
+    """The numbers of eq. 4, 5, 12, 13 at s~, worked out from the plain agent's memories."""
+    table = ImaginationConfig(per_step=1, spread=0.3)
+    plain, dyna = _agent(None), _agent(table)
+    assert dyna._imagination is not None
+    draw = copy.deepcopy(dyna._imagination.rng)
+    _step(plain)
+    _step(dyna)
+    s = S_T[:2] + 0.3 * draw.standard_normal(2)  # scales w = 1
+    s_full = np.array([s[0], s[1], S_T[2]])
+    q_ac = plain.actor.query(s)
+    a = q_ac.value
+    s_next = plain.predict_next(s_full, a)
+    q_cr = plain.critic.query(s)
+    r = plain.reward(s_full, np.array([a[0], 0.0]))
+    delta = r + 0.9 * plain.critic.query(s_next).value[0] - q_cr.value[0]
+    g = plain.policy_gradient(s_full, a)  # "code" order: the memories before the updates
+    n = len(plain.critic)
+    expected_cr = plain.critic.outputs[:, 0].copy()
+    expected_cr[q_cr.indices] += 0.2 * delta
+    np.testing.assert_allclose(dyna.critic.outputs[:n, 0], expected_cr, rtol=0, atol=1e-12)
+    assert dyna.critic.outputs[n, 0] == pytest.approx(q_cr.value[0] + 0.2 * delta, abs=1e-12)
+    np.testing.assert_allclose(dyna.critic.inputs[n], s, rtol=0, atol=0)
+    expected_ac = plain.actor.outputs[:, 0].copy()
+    expected_ac[q_ac.indices] += 0.1 * g[0]
+    np.testing.assert_allclose(dyna.actor.outputs[:n, 0], expected_ac, rtol=0, atol=1e-12)
+    assert dyna.actor.outputs[n, 0] == pytest.approx(a[0] + 0.1 * g[0], abs=1e-12)
+
+
+@pytest.mark.parametrize("learn", ["critic", "actor"])
+def test_learn_picks_the_memories(learn: str) -> None:
+    plain, dyna = _agent(None), _agent(ImaginationConfig(per_step=2, learn=learn))
+    _step(plain)
+    _step(dyna)
+    grown = {
+        name: len(dyna.memories()[name]) - len(plain.memories()[name])
+        for name in ("actor", "critic")
+    }
+    assert grown == ({"actor": 0, "critic": 2} if learn == "critic" else {"actor": 2, "critic": 0})
+
+
+def test_the_imagined_states_spread_as_configured(monkeypatch: pytest.MonkeyPatch) -> None:
+    table = ImaginationConfig(per_step=4000, spread=0.5, spread_by_state={"v": 0.1})
+    scales = {"p": 2.0, "v": 3.0, "w": 1.0, "u": 1.0, "b": 1.0}
+    agent = _agent(table, scales=scales)
+    seen: list[np.ndarray] = []
+    monkeypatch.setattr(
+        imagination_module, "imagined_step", lambda agent, s_t, s, c, a: seen.append(s)
+    )
+    _step(agent)
+    draws = np.array(seen) - S_T[:2]
+    assert draws.shape == (4000, 2)
+    # sigma = spread * w: 0.5 * 2 for p, 0.1 * 3 for v (std error ~1.1 % at n = 4000)
+    np.testing.assert_allclose(draws.std(axis=0), [1.0, 0.3], rtol=0.05)
+    np.testing.assert_allclose(draws.mean(axis=0), [0.0, 0.0], atol=0.05)
+
+
+def test_nothing_is_imagined_before_the_model_holds_k_samples() -> None:
+    agent = MLACAgent(
+        make_task(), make_config(imagination=TABLE), ["p", "v"], ["u"], np.random.default_rng(1)
+    )
+    _step(agent)
+    assert len(agent.critic) == len(agent.actor) == 1  # the real step's samples only
+
+
+def test_holds_and_start_episode() -> None:
+    cfg = make_config(imagination=dataclasses.replace(TABLE, start_episode=3))
+    assert [EpisodeSettings.of(cfg, episode=e, episodes=5).imagine for e in (1, 2, 3, 5)] == [
+        False,
+        False,
+        True,
+        True,
+    ]
+    assert EpisodeSettings.of(make_config(), episode=1, episodes=5).imagine
+    settings_of = {
+        "off": EpisodeSettings(2, 0.3, imagine=False),
+        "frozen": EpisodeSettings(2, 0.3, hold=True),  # actor_critic: only the model learns
+    }
+    for settings in settings_of.values():
+        plain, dyna = _agent(None), _agent(TABLE)
+        for agent in (plain, dyna):
+            agent.begin_episode(settings)
+            _step(agent)
+        for key, value in _arrays(plain).items():
+            np.testing.assert_array_equal(_arrays(dyna)[key], value, err_msg=key)
+    plain, dyna = _agent(None, hold_freezes="actor"), _agent(TABLE, hold_freezes="actor")
+    for agent in (plain, dyna):
+        agent.begin_episode(EpisodeSettings(2, 0.3, hold=True))
+        _step(agent)
+    # a hold of the actor only: the critic imagines on, the actor does not
+    assert len(dyna.actor) == len(plain.actor) == 4
+    np.testing.assert_array_equal(dyna.actor.outputs, plain.actor.outputs)
+    assert len(dyna.critic) == len(plain.critic) + 3
+
+
+def test_a_saved_agent_with_imagination_round_trips() -> None:
+    agent = _agent(TABLE)
+    _step(agent)
+    meta, arrays = agent_state(agent)
+    assert "imagination_rng" in meta
+    back = restore_agent(meta, arrays, agent.task, agent.config)
+    for a in (agent, back):
+        for s in (S_T + 0.1, S_T - 0.2):
+            _step(a, s)
+    for key, value in _arrays(agent).items():
+        np.testing.assert_array_equal(_arrays(back)[key], value, err_msg=key)
+    # an agent without the table writes no such key (files as they were before it)
+    assert "imagination_rng" not in agent_state(_agent(None))[0]
+    with pytest.raises(ValueError, match="imagination generator"):
+        restore_agent(meta, arrays, agent.task, make_config())
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        ("agent.imagination.per_step=-1", r"'per_step' parameter of \[agent.imagination\].*>= 0"),
+        ("agent.imagination.spread=-0.1", r"'spread' parameter of \[agent.imagination\].*>= 0"),
+        (
+            "agent.imagination.spread_by_state.zdot=-1.0",
+            r"'spread_by_state.zdot' parameter of \[agent.imagination\].*>= 0",
+        ),
+        ("agent.imagination.per_step=1.5", r"per_step"),
+        ("agent.imagination.learn='both'", r"'learn' parameter of \[agent.imagination\]"),
+        ("agent.imagination.start_episode=0", r"'start_episode'.*>= 1"),
+    ],
+)
+def test_bad_tables_are_refused(override: str, match: str) -> None:
+    with pytest.raises((ValueError, TypeError), match=match):
+        apply_overrides(load_config("paper-ffa"), [override])
+
+
+def test_a_spread_of_an_unknown_state_is_refused_when_the_agent_is_built() -> None:
+    table = ImaginationConfig(spread_by_state={"q": 0.1})
+    with pytest.raises(ValueError, match=r"'spread_by_state'.*environment's states.*'q'"):
+        MLACAgent(
+            make_task(), make_config(imagination=table), ["p", "v"], ["u"], np.random.default_rng(0)
+        )
