@@ -156,7 +156,7 @@ def test_the_imagined_states_spread_as_configured(monkeypatch: pytest.MonkeyPatc
     agent = _agent(table, scales=scales)
     seen: list[np.ndarray] = []
     monkeypatch.setattr(
-        imagination_module, "imagined_step", lambda agent, s_t, s, c, a: seen.append(s)
+        imagination_module, "imagined_step", lambda agent, v, s_t, s, c, a: seen.append(s)
     )
     _step(agent)
     draws = np.array(seen) - S_T[:2]

@@ -33,23 +33,50 @@ What differs from a real step, and why:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from flexhdp._types import Array
 from flexhdp._validation import fail
 from flexhdp.config import AgentConfig, ImaginationConfig
+from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import td_error
+from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.learning import predict, update_critic_without_traces
 from flexhdp.mlac.step import StepContext
-from flexhdp.mlac.task import TaskSpec
+from flexhdp.mlac.targets import TdTarget
+from flexhdp.mlac.task import RewardFn, TaskSpec
 from flexhdp.mlac.variables import ActiveVariables, scales
 
-if TYPE_CHECKING:
-    from flexhdp.mlac.agent import MLACAgent
+__all__ = ["Imagination", "Learner", "imagination_of"]
 
-__all__ = ["Imagination", "imagination_of"]
+
+class Learner(Protocol):
+    """What an imagined transition uses of the agent (:class:`~flexhdp.mlac.agent.MLACAgent`):
+    its memories and parameters, and the functions its real step was built with."""
+
+    @property
+    def actor(self) -> LLR: ...
+    @property
+    def critic(self) -> LLR: ...
+    @property
+    def model(self) -> PlantModel: ...
+    @property
+    def gamma(self) -> float: ...
+    @property
+    def alpha_critic(self) -> float: ...
+    @property
+    def states(self) -> tuple[str, ...]: ...
+    @property
+    def _learn_actor(self) -> bool: ...
+    @property
+    def _rho(self) -> RewardFn: ...
+    @property
+    def _v_next(self) -> TdTarget: ...
+    def _update_actor(
+        self, step: StepContext, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
+    ) -> None: ...
 
 
 def imagination_of(
@@ -96,7 +123,7 @@ class Imagination:
             self._sigma_of = v
         return self._sigma
 
-    def run(self, agent: MLACAgent, step: StepContext) -> None:
+    def run(self, agent: Learner, step: StepContext) -> None:
         """``per_step`` imagined transitions around the visited state of ``step``."""
         if len(agent.actor) < agent.actor.k or len(agent.model) < agent.model.k:
             return
@@ -105,15 +132,19 @@ class Imagination:
         learn_actor = self._learn_actor and agent._learn_actor
         for _ in range(self.table.per_step):
             s = step.active_state + sigma * self.rng.standard_normal(sigma.shape[0])
-            imagined_step(agent, step.state, s, self._learn_critic, learn_actor)
+            imagined_step(agent, v, step.state, s, self._learn_critic, learn_actor)
 
 
 def imagined_step(
-    agent: MLACAgent, s_t: Array, s: Array, learn_critic: bool, learn_actor: bool
+    agent: Learner,
+    v: ActiveVariables,
+    s_t: Array,
+    s: Array,
+    learn_critic: bool,
+    learn_actor: bool,
 ) -> None:
     """One imagined transition from the active state ``s`` (the other states as in the full
-    ``s_t``): the module's steps 2-5."""
-    v = agent._vars
+    ``s_t``; ``v`` the agent's variables): the module's steps 2-5."""
     s_full = s_t.copy()
     s_full[v.s_idx] = s
     q_ac = agent.actor.query_unchecked(s)  # no age reset
