@@ -123,7 +123,8 @@ class Curriculum:
         self, agent: MLACAgent, episode: int, episodes: int | None = None
     ) -> EpisodeSettings:
         """The hold and exploration of ``episode`` (the agent's own fraction where no phase
-        sets one)."""
+        sets one), on the configuration's exploration schedule over ``episodes`` (None: the
+        episode is the last)."""
         return EpisodeSettings.of(
             agent.config,
             exploration_interval=self.exploration_interval(episode),
