@@ -9,18 +9,21 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
 from _mlac_helpers import double_integrator, make_config, make_task
 from test_mlac_agent import FAR, MODEL_NEAR, NEAR, S_T, actor_f, critic_f, model_f
 
+from flexhdp.agents import continue_trial, load_trial, save_trial
 from flexhdp.config import ImaginationConfig, apply_overrides, config_to_dict, load_config
 from flexhdp.mlac import imagination as imagination_module
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.settings import EpisodeSettings
 from flexhdp.mlac.state import agent_state, restore_agent
 from flexhdp.training import run_trial
+from flexhdp.trial_state import start_trial
 
 
 def _agent(table: ImaginationConfig | None, **kw: object) -> MLACAgent:
@@ -246,3 +249,37 @@ def test_a_spread_of_an_unknown_state_is_refused_when_the_agent_is_built() -> No
         MLACAgent(
             make_task(), make_config(imagination=table), ["p", "v"], ["u"], np.random.default_rng(0)
         )
+
+
+def test_a_trial_saved_and_continued_with_imagination_is_the_uninterrupted_one(
+    tmp_path: Path,
+) -> None:
+    """Through the saved-agent file: the imagined states' generator is stored and restored."""
+    config = apply_overrides(
+        load_config("flexhdp-ffa"),
+        [
+            "episodes=6",
+            "curriculum.phases.0.start_episode=4",
+            "agent.imagination.per_step=2",
+            "agent.imagination.start_episode=2",
+        ],
+    )
+    seed = np.random.SeedSequence(31, spawn_key=(5, 0))
+    whole = run_trial(config, seed)
+    state = start_trial(config, seed)
+    continue_trial(state, 3)
+    path = save_trial(tmp_path / "after-3.npz", state, seed)
+    state.close()
+    loaded, _ = load_trial(path)
+    try:
+        rest = continue_trial(loaded)
+    finally:
+        loaded.close()
+    # the continued record holds episodes 4-6
+    for name in ("returns", "steps"):
+        np.testing.assert_array_equal(getattr(rest, name), getattr(whole, name)[3:], err_msg=name)
+    for name, sizes in whole.memory_sizes.items():
+        np.testing.assert_array_equal(rest.memory_sizes[name], sizes[3:], err_msg=name)
+    # and imagination changed the trial (it is not a no-op)
+    plain = run_trial(apply_overrides(config, ["agent.imagination.per_step=0"]), seed)
+    assert not np.array_equal(plain.memory_sizes["critic"], whole.memory_sizes["critic"])
