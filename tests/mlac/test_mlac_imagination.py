@@ -259,7 +259,7 @@ def test_a_trial_saved_and_continued_with_imagination_is_the_uninterrupted_one(
         load_config("flexhdp-ffa"),
         [
             "episodes=6",
-            "curriculum.phases.0.start_episode=4",
+            "curriculum.phases.0.start_episode=5",  # held from 5 on: no imagination then
             "agent.imagination.per_step=2",
             "agent.imagination.start_episode=2",
         ],
@@ -267,19 +267,19 @@ def test_a_trial_saved_and_continued_with_imagination_is_the_uninterrupted_one(
     seed = np.random.SeedSequence(31, spawn_key=(5, 0))
     whole = run_trial(config, seed)
     state = start_trial(config, seed)
-    continue_trial(state, 3)
-    path = save_trial(tmp_path / "after-3.npz", state, seed)
+    continue_trial(state, 2)  # episode 2 imagines; 3 and 4 imagine after the restore
+    path = save_trial(tmp_path / "after-2.npz", state, seed)
     state.close()
     loaded, _ = load_trial(path)
     try:
         rest = continue_trial(loaded)
     finally:
         loaded.close()
-    # the continued record holds episodes 4-6
+    # the continued record holds episodes 3-6
     for name in ("returns", "steps"):
-        np.testing.assert_array_equal(getattr(rest, name), getattr(whole, name)[3:], err_msg=name)
+        np.testing.assert_array_equal(getattr(rest, name), getattr(whole, name)[2:], err_msg=name)
     for name, sizes in whole.memory_sizes.items():
-        np.testing.assert_array_equal(rest.memory_sizes[name], sizes[3:], err_msg=name)
+        np.testing.assert_array_equal(rest.memory_sizes[name], sizes[2:], err_msg=name)
     # and imagination changed the trial (it is not a no-op)
     plain = run_trial(apply_overrides(config, ["agent.imagination.per_step=0"]), seed)
     assert not np.array_equal(plain.memory_sizes["critic"], whole.memory_sizes["critic"])
