@@ -119,14 +119,19 @@ class Curriculum:
         """Apply the phase that begins with ``episode`` to ``agent`` (steps a-c of the module)."""
         apply_phase(agent, self._starts[episode], rng, self.config.model_on_expansion)
 
-    def settings(self, agent: MLACAgent, episode: int) -> EpisodeSettings:
+    def settings(
+        self, agent: MLACAgent, episode: int, episodes: int | None = None
+    ) -> EpisodeSettings:
         """The hold and exploration of ``episode`` (the agent's own fraction where no phase
-        sets one)."""
+        sets one), on the configuration's exploration schedule over ``episodes`` (None: the
+        episode is the last)."""
         return EpisodeSettings.of(
             agent.config,
             exploration_interval=self.exploration_interval(episode),
             exploration_fraction=self.exploration_fraction(episode),
             hold=self.holds(episode),
+            episode=episode,
+            episodes=episodes,
         )
 
     # CurriculumProtocol: the automatic curriculum needs the evidence of every episode and may
@@ -140,7 +145,8 @@ class Curriculum:
         """Apply the phase that begins with ``episode``, if any; the agent trains on."""
         if self.starts_phase(episode):
             self.apply_phase(agent, episode, rng)
-        return EpisodePlan(agent, self.settings(agent, episode), self.phase_number(episode))
+        settings = self.settings(agent, episode, episode + remaining - 1)
+        return EpisodePlan(agent, settings, self.phase_number(episode))
 
     def end_episode(
         self,
