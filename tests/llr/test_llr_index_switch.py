@@ -11,6 +11,8 @@ purge and after a structural change.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 from _llr_oracles import assert_same, snapshot
@@ -58,51 +60,95 @@ def _same_query(llrs: list[LLR], x: np.ndarray) -> None:
         np.testing.assert_array_equal(nbs[0][1], nb[1])
 
 
+def _add(op: str, llr: LLR, rng: np.random.Generator, n_in: int) -> None:
+    x, y = _x(rng, n_in), rng.normal(size=llr.n_outputs)
+    q = llr.query(x) if op == "add_reuse" else None
+    llr.add(x, y, q, rule=Rule.NEW_KEY if op == "insert" else Rule.TOLERANCE)
+
+
+def _batch(llr: LLR, rng: np.random.Generator, n_in: int) -> None:
+    for _ in range(int(rng.integers(20, 120))):
+        llr.add(_x(rng, n_in), rng.normal(size=llr.n_outputs), rule=Rule.NEW_KEY)
+
+
+def _reset_age(llr: LLR, rng: np.random.Generator, n_in: int) -> None:
+    llr.age(float(rng.uniform(0.0, 2.0)))
+    llr.reset_age(llr.query(_x(rng, n_in)).indices)
+
+
+def _clear(llr: LLR, rng: np.random.Generator) -> None:
+    if rng.random() < 0.3:
+        llr.clear()
+
+
+def _add_input(llr: LLR, rng: np.random.Generator, n_in: int, name: str) -> None:
+    if n_in < 4:
+        method = ("zero", "gauss", "clone")[int(rng.integers(3))]
+        llr.add_input(
+            f"in{name}", scale=float(rng.uniform(0.5, 2.0)), method=method,
+            std=0.3, n_clones=2, rng=rng,
+        )  # fmt: skip
+
+
+def _remove_input(llr: LLR, rng: np.random.Generator, n_in: int, base: list[str]) -> None:
+    if len(base) > 1 and n_in > 1:
+        llr.remove_input(base[int(rng.integers(len(base)))])
+
+
+def _add_output(llr: LLR, rng: np.random.Generator, name: str) -> None:
+    if llr.n_outputs < 3:
+        llr.add_output(f"out{name}", method="gauss", rng=rng)
+
+
+def _remove_output(llr: LLR, rng: np.random.Generator) -> None:
+    if llr.n_outputs > 1:
+        llr.remove_output(llr.output_names[int(rng.integers(llr.n_outputs))])
+
+
+def _add_derived(llr: LLR, rng: np.random.Generator, n_in: int, name: str) -> None:
+    if len(llr.derived_names) < 2:
+        of = tuple(llr.input_names[int(i)] for i in rng.integers(n_in, size=2))
+        llr.add_derived_input(f"d{name}", of=of, scale=float(rng.uniform(1.0, 3.0)))
+
+
+def _remove_derived(llr: LLR) -> None:
+    if llr.derived_names:
+        llr.remove_derived_input(llr.derived_names[0])
+
+
+#: Each operation on one LLR, given (op, llr, rng, n_in, base inputs, name suffix).
+_OPS: dict[str, Callable[[str, LLR, np.random.Generator, int, list[str], str], None]] = {
+    "add": lambda op, llr, rng, n_in, base, name: _add(op, llr, rng, n_in),
+    "add_reuse": lambda op, llr, rng, n_in, base, name: _add(op, llr, rng, n_in),
+    "insert": lambda op, llr, rng, n_in, base, name: _add(op, llr, rng, n_in),
+    "batch": lambda op, llr, rng, n_in, base, name: _batch(llr, rng, n_in),
+    # every step ends with a compared query
+    "query": lambda op, llr, rng, n_in, base, name: None,
+    "neighbours": lambda op, llr, rng, n_in, base, name: llr.neighbours(_x(rng, n_in)),
+    "reset_age": lambda op, llr, rng, n_in, base, name: _reset_age(llr, rng, n_in),
+    "purge": lambda op, llr, rng, n_in, base, name: llr.purge(
+        rng, max_age=float(rng.uniform(0.5, 5.0))
+    ),
+    "clear": lambda op, llr, rng, n_in, base, name: _clear(llr, rng),
+    "k": lambda op, llr, rng, n_in, base, name: setattr(
+        llr, "k", int(rng.integers(1, llr.capacity + 1))
+    ),
+    "add_input": lambda op, llr, rng, n_in, base, name: _add_input(llr, rng, n_in, name),
+    "remove_input": lambda op, llr, rng, n_in, base, name: _remove_input(llr, rng, n_in, base),
+    "add_output": lambda op, llr, rng, n_in, base, name: _add_output(llr, rng, name),
+    "remove_output": lambda op, llr, rng, n_in, base, name: _remove_output(llr, rng),
+    "add_derived": lambda op, llr, rng, n_in, base, name: _add_derived(llr, rng, n_in, name),
+    "remove_derived": lambda op, llr, rng, n_in, base, name: _remove_derived(llr),
+}
+
+
 def _apply(op: str, llrs: list[LLR], seed: int, names: list[int]) -> None:
     """One operation, the same on every LLR (each gets its own rng of the same seed)."""
     ref = llrs[0]
     n_in = ref.n_inputs
     base = [n for n in ref.input_names if not any(n in d for d in _derived_of(ref))]
     for llr in llrs:
-        rng = np.random.default_rng(seed)
-        if op in ("add", "add_reuse", "insert"):
-            x, y = _x(rng, n_in), rng.normal(size=llr.n_outputs)
-            q = llr.query(x) if op == "add_reuse" else None
-            llr.add(x, y, q, rule=Rule.NEW_KEY if op == "insert" else Rule.TOLERANCE)
-        elif op == "batch":
-            for _ in range(int(rng.integers(20, 120))):
-                llr.add(_x(rng, n_in), rng.normal(size=llr.n_outputs), rule=Rule.NEW_KEY)
-        elif op == "query":
-            pass  # every step ends with a compared query
-        elif op == "neighbours":
-            llr.neighbours(_x(rng, n_in))
-        elif op == "reset_age":
-            llr.age(float(rng.uniform(0.0, 2.0)))
-            llr.reset_age(llr.query(_x(rng, n_in)).indices)
-        elif op == "purge":
-            llr.purge(rng, max_age=float(rng.uniform(0.5, 5.0)))
-        elif op == "clear":
-            if rng.random() < 0.3:
-                llr.clear()
-        elif op == "k":
-            llr.k = int(rng.integers(1, llr.capacity + 1))
-        elif op == "add_input" and n_in < 4:
-            method = ("zero", "gauss", "clone")[int(rng.integers(3))]
-            llr.add_input(
-                f"in{names[0]}", scale=float(rng.uniform(0.5, 2.0)), method=method,
-                std=0.3, n_clones=2, rng=rng,
-            )  # fmt: skip
-        elif op == "remove_input" and len(base) > 1 and n_in > 1:
-            llr.remove_input(base[int(rng.integers(len(base)))])
-        elif op == "add_output" and llr.n_outputs < 3:
-            llr.add_output(f"out{names[0]}", method="gauss", rng=rng)
-        elif op == "remove_output" and llr.n_outputs > 1:
-            llr.remove_output(llr.output_names[int(rng.integers(llr.n_outputs))])
-        elif op == "add_derived" and len(llr.derived_names) < 2:
-            of = tuple(llr.input_names[int(i)] for i in rng.integers(n_in, size=2))
-            llr.add_derived_input(f"d{names[0]}", of=of, scale=float(rng.uniform(1.0, 3.0)))
-        elif op == "remove_derived" and llr.derived_names:
-            llr.remove_derived_input(llr.derived_names[0])
+        _OPS[op](op, llr, np.random.default_rng(seed), n_in, base, str(names[0]))
     names[0] += 1
 
 

@@ -49,42 +49,141 @@ _EPS = 2.220446049250313e-16
 _JACOBI_MAX_SWEEPS = 60
 
 
+@numba.njit(cache=True, inline="always")
+def _reflect(a: np.ndarray, j: int, rows: int, vnorm2: float, m: np.ndarray, col: int) -> None:
+    """``m[j:rows, col] <- H m[j:rows, col]``, H the reflection of ``v = a[j:rows, j]``."""
+    s = 0.0
+    for i in range(j, rows):
+        s += a[i, j] * m[i, col]
+    f = 2.0 * s / vnorm2
+    for i in range(j, rows):
+        m[i, col] -= f * a[i, j]
+
+
+@numba.njit(cache=True, inline="always")
+def _householder_step(a: np.ndarray, c: np.ndarray, j: int, rows: int, cols: int) -> None:
+    """One Householder reflection: zero ``a[j+1:rows, j]``, applied to the columns right of
+    ``j`` and to ``c``."""
+    norm2 = 0.0
+    for i in range(j, rows):
+        norm2 += a[i, j] * a[i, j]
+    norm = np.sqrt(norm2)
+    if norm == 0.0:
+        return
+    alpha = -norm if a[j, j] >= 0.0 else norm
+    # v = a[j:, j] - alpha e_1, stored in place of the column below the diagonal
+    v0 = a[j, j] - alpha
+    vnorm2 = norm2 - a[j, j] * a[j, j] + v0 * v0
+    if vnorm2 == 0.0:
+        a[j, j] = alpha
+        return
+    a[j, j] = v0
+    for jj in range(j + 1, cols):
+        _reflect(a, j, rows, vnorm2, a, jj)
+    for jj in range(c.shape[1]):
+        _reflect(a, j, rows, vnorm2, c, jj)
+    a[j, j] = alpha
+    for i in range(j + 1, rows):
+        a[i, j] = 0.0
+
+
 @numba.njit(cache=True)
 def _householder_qr(a: np.ndarray, c: np.ndarray, rows: int, cols: int) -> None:
     """In place: ``a[:rows, :cols] <- R`` (upper part) and ``c[:rows] <- Q^T c`` (rows >= cols)."""
-    n_rhs = c.shape[1]
     for j in range(cols):
-        norm2 = 0.0
-        for i in range(j, rows):
-            norm2 += a[i, j] * a[i, j]
-        norm = np.sqrt(norm2)
-        if norm == 0.0:
-            continue
-        alpha = -norm if a[j, j] >= 0.0 else norm
-        # v = a[j:, j] - alpha e_1, stored in place of the column below the diagonal
-        v0 = a[j, j] - alpha
-        vnorm2 = norm2 - a[j, j] * a[j, j] + v0 * v0
-        if vnorm2 == 0.0:
-            a[j, j] = alpha
-            continue
-        a[j, j] = v0
-        for jj in range(j + 1, cols):
-            s = 0.0
-            for i in range(j, rows):
-                s += a[i, j] * a[i, jj]
-            f = 2.0 * s / vnorm2
-            for i in range(j, rows):
-                a[i, jj] -= f * a[i, j]
-        for jj in range(n_rhs):
-            s = 0.0
-            for i in range(j, rows):
-                s += a[i, j] * c[i, jj]
-            f = 2.0 * s / vnorm2
-            for i in range(j, rows):
-                c[i, jj] -= f * a[i, j]
-        a[j, j] = alpha
-        for i in range(j + 1, rows):
-            a[i, j] = 0.0
+        _householder_step(a, c, j, rows, cols)
+
+
+@numba.njit(cache=True, inline="always")
+def _rotate_columns(m: np.ndarray, n: int, p: int, q: int, cs: float, sn: float) -> None:
+    """Columns ``p`` and ``q`` of ``m[:n]`` rotated by the Jacobi rotation ``(cs, sn)``."""
+    for i in range(n):
+        mp = m[i, p]
+        mq = m[i, q]
+        m[i, p] = cs * mp - sn * mq
+        m[i, q] = sn * mp + cs * mq
+
+
+@numba.njit(cache=True, inline="always")
+def _jacobi_pair(
+    a: np.ndarray, v: np.ndarray, rows: int, cols: int, p: int, q: int, tol: float
+) -> bool:
+    """Orthogonalise columns ``p`` and ``q`` of ``a`` (and rotate ``v`` alike); False when they
+    already count as orthogonal (the convergence test) and nothing is rotated."""
+    alpha = 0.0
+    beta = 0.0
+    gamma = 0.0
+    for i in range(rows):
+        ap = a[i, p]
+        aq = a[i, q]
+        alpha += ap * ap
+        beta += aq * aq
+        gamma += ap * aq
+    if gamma == 0.0 or abs(gamma) <= tol * np.sqrt(alpha * beta):
+        return False
+    zeta = (beta - alpha) / (2.0 * gamma)
+    t = 1.0 / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+    if zeta < 0.0:
+        t = -t
+    cs = 1.0 / np.sqrt(1.0 + t * t)
+    sn = cs * t
+    _rotate_columns(a, rows, p, q, cs, sn)
+    _rotate_columns(v, cols, p, q, cs, sn)
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _jacobi_sweep(a: np.ndarray, v: np.ndarray, rows: int, cols: int, tol: float) -> bool:
+    """One cyclic sweep over every pair of columns; whether any pair was rotated."""
+    rotated = False
+    for p in range(cols - 1):
+        for q in range(p + 1, cols):
+            if _jacobi_pair(a, v, rows, cols, p, q, tol):
+                rotated = True
+    return rotated
+
+
+@numba.njit(cache=True, inline="always")
+def _squared_norms(a: np.ndarray, rows: int, cols: int, sig2: np.ndarray) -> float:
+    """``sig2[p]``: the squared norm of column ``p`` of ``a[:rows]`` (sigma_p^2); their max."""
+    smax2 = 0.0
+    for p in range(cols):
+        s = 0.0
+        for i in range(rows):
+            s += a[i, p] * a[i, p]
+        sig2[p] = s
+        if s > smax2:
+            smax2 = s
+    return smax2
+
+
+@numba.njit(cache=True, inline="always")
+def _denominator(s2: float, cut: float, ridge: float, cut_with_ridge: bool) -> float:
+    """What ``(a_p . c) / denom`` divides by for a singular value ``s2 = sigma_p^2``, or 0.0 when
+    the direction is dropped (a kept one is never 0: ``s2 > 0``, or ``ridge > 0``)."""
+    if ridge > 0.0:
+        if cut_with_ridge and s2 <= cut:
+            return 0.0
+        return s2 + ridge
+    if s2 > cut and s2 > 0.0:
+        return s2
+    return 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _add_direction(
+    a: np.ndarray, c: np.ndarray, v: np.ndarray, rows: int, cols: int, p: int, denom: float,
+    out: np.ndarray,
+) -> None:  # fmt: skip
+    """``out += v_p (a_p . c) / denom``, the share of singular direction ``p``."""
+    # (a_p . c_j) / denom == (sigma_p / denom) * (u_p . c_j), with a_p = sigma_p u_p
+    for jj in range(c.shape[1]):
+        s = 0.0
+        for i in range(rows):
+            s += a[i, p] * c[i, jj]
+        coef = s / denom
+        for i in range(cols):
+            out[i, jj] += v[i, p] * coef
 
 
 @numba.njit(cache=True)
@@ -105,73 +204,21 @@ def _jacobi_min_norm(
     ``sigma / (sigma^2 + ridge)`` (ridge > 0; with ``cut_with_ridge`` those below the cut are
     dropped first).
     """
-    n_rhs = c.shape[1]
     tol = max(rows, 1) * _EPS
     v = np.zeros((cols, cols))
     for i in range(cols):
         v[i, i] = 1.0
     for _sweep in range(_JACOBI_MAX_SWEEPS):
-        rotated = False
-        for p in range(cols - 1):
-            for q in range(p + 1, cols):
-                alpha = 0.0
-                beta = 0.0
-                gamma = 0.0
-                for i in range(rows):
-                    ap = a[i, p]
-                    aq = a[i, q]
-                    alpha += ap * ap
-                    beta += aq * aq
-                    gamma += ap * aq
-                if gamma == 0.0 or abs(gamma) <= tol * np.sqrt(alpha * beta):
-                    continue
-                rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                t = 1.0 / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
-                if zeta < 0.0:
-                    t = -t
-                cs = 1.0 / np.sqrt(1.0 + t * t)
-                sn = cs * t
-                for i in range(rows):
-                    ap = a[i, p]
-                    aq = a[i, q]
-                    a[i, p] = cs * ap - sn * aq
-                    a[i, q] = sn * ap + cs * aq
-                for i in range(cols):
-                    vp = v[i, p]
-                    vq = v[i, q]
-                    v[i, p] = cs * vp - sn * vq
-                    v[i, q] = sn * vp + cs * vq
-        if not rotated:
+        if not _jacobi_sweep(a, v, rows, cols, tol):
             break
     sig2 = np.zeros(cols)
-    smax2 = 0.0
-    for p in range(cols):
-        s = 0.0
-        for i in range(rows):
-            s += a[i, p] * a[i, p]
-        sig2[p] = s
-        if s > smax2:
-            smax2 = s
+    smax2 = _squared_norms(a, rows, cols, sig2)
     out[:, :] = 0.0
     cut = rcond2 * smax2
     for p in range(cols):
-        if ridge > 0.0:
-            if cut_with_ridge and sig2[p] <= cut:
-                continue
-            denom = sig2[p] + ridge
-        elif sig2[p] > cut and sig2[p] > 0.0:
-            denom = sig2[p]
-        else:
-            continue
-        # (a_p . c_j) / denom == (sigma_p / denom) * (u_p . c_j), with a_p = sigma_p u_p
-        for jj in range(n_rhs):
-            s = 0.0
-            for i in range(rows):
-                s += a[i, p] * c[i, jj]
-            coef = s / denom
-            for i in range(cols):
-                out[i, jj] += v[i, p] * coef
+        denom = _denominator(sig2[p], cut, ridge, cut_with_ridge)
+        if denom != 0.0:
+            _add_direction(a, c, v, rows, cols, p, denom, out)
 
 
 @numba.njit(cache=True)
@@ -249,32 +296,15 @@ def centred_fit(
     """
     kk, n = x_nb.shape
     m = y_nb.shape[1]
-    w_sum = 0.0
     x_mean = np.zeros(n)
     y_mean = np.zeros(m)
-    for i in range(kk):
-        w = sqrt_w[i] * sqrt_w[i]
-        w_sum += w
-        for j in range(n):
-            x_mean[j] += w * x_nb[i, j]
-        for j in range(m):
-            y_mean[j] += w * y_nb[i, j]
     beta = np.zeros((m, n + 1))
-    if w_sum == 0.0:
+    if not _weighted_means(x_nb, y_nb, sqrt_w, x_mean, y_mean):
         return beta
-    for j in range(n):
-        x_mean[j] /= w_sum
-    for j in range(m):
-        y_mean[j] /= w_sum
     rows = max(kk, n)
     a = np.zeros((rows, n))
     c = np.zeros((rows, m))
-    for i in range(kk):
-        w = sqrt_w[i]
-        for j in range(n):
-            a[i, j] = w * (x_nb[i, j] - x_mean[j]) / scales[j]
-        for j in range(m):
-            c[i, j] = w * (y_nb[i, j] - y_mean[j])
+    _centred_design(x_nb, y_nb, sqrt_w, scales, x_mean, y_mean, a, c)
     sol = np.empty((n, m))
     rcond2 = 1.0 / (max_condition * max_condition)
     if kk >= n:
@@ -282,11 +312,58 @@ def centred_fit(
         _jacobi_min_norm(a, c, n, n, ridge, sol, rcond2, True)
     else:
         _jacobi_min_norm(a, c, kk, n, ridge, sol, rcond2, True)
-    for o in range(m):
+    _physical_coefficients(sol, scales, x_mean, y_mean, beta)
+    return beta
+
+
+@numba.njit(cache=True, inline="always")
+def _weighted_means(
+    x_nb: np.ndarray, y_nb: np.ndarray, sqrt_w: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray
+) -> bool:
+    """``x_mean``, ``y_mean`` <- the neighbours' weighted means; False (means left unscaled) when
+    the weights sum to 0."""
+    w_sum = 0.0
+    for i in range(x_nb.shape[0]):
+        w = sqrt_w[i] * sqrt_w[i]
+        w_sum += w
+        for j in range(x_nb.shape[1]):
+            x_mean[j] += w * x_nb[i, j]
+        for j in range(y_nb.shape[1]):
+            y_mean[j] += w * y_nb[i, j]
+    if w_sum == 0.0:
+        return False
+    for j in range(x_nb.shape[1]):
+        x_mean[j] /= w_sum
+    for j in range(y_nb.shape[1]):
+        y_mean[j] /= w_sum
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _centred_design(
+    x_nb: np.ndarray, y_nb: np.ndarray, sqrt_w: np.ndarray, scales: np.ndarray,
+    x_mean: np.ndarray, y_mean: np.ndarray, a: np.ndarray, c: np.ndarray,
+) -> None:  # fmt: skip
+    """Rows ``i < k`` of ``a`` and ``c``: the weighted centred keys and outputs."""
+    for i in range(x_nb.shape[0]):
+        w = sqrt_w[i]
+        for j in range(x_nb.shape[1]):
+            a[i, j] = w * (x_nb[i, j] - x_mean[j]) / scales[j]
+        for j in range(y_nb.shape[1]):
+            c[i, j] = w * (y_nb[i, j] - y_mean[j])
+
+
+@numba.njit(cache=True, inline="always")
+def _physical_coefficients(
+    sol: np.ndarray, scales: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray, beta: np.ndarray
+) -> None:
+    """``beta`` <- the slopes ``sol`` (per key) in physical units, and the intercept through the
+    means."""
+    n = sol.shape[0]
+    for o in range(sol.shape[1]):
         bias = y_mean[o]
         for j in range(n):
             slope = sol[j, o] / scales[j]
             beta[o, j] = slope
             bias -= slope * x_mean[j]
         beta[o, n] = bias
-    return beta

@@ -66,6 +66,27 @@ def _block_d2(keys_t: np.ndarray, start: int, nb: int, q_key: np.ndarray, d2: np
             d2[t] += u * u
 
 
+@numba.njit(cache=True, inline="always")
+def _count_below(d2: np.ndarray, nb: int, worst: float) -> int:
+    """How many of ``d2[:nb]`` are below ``worst`` (a vectorised count, no branch)."""
+    hits = 0
+    for t in range(nb):
+        hits += d2[t] < worst
+    return hits
+
+
+@numba.njit(cache=True, inline="always")
+def _insert_sorted(dist_out: np.ndarray, idx_out: np.ndarray, pos: int, d: float, s: int) -> None:
+    """Sample ``s`` at squared distance ``d`` into the sorted top-k, moving up from ``pos``."""
+    # strict '>' keeps earlier indices first on ties
+    while pos > 0 and dist_out[pos - 1] > d:
+        dist_out[pos] = dist_out[pos - 1]
+        idx_out[pos] = idx_out[pos - 1]
+        pos -= 1
+    dist_out[pos] = d
+    idx_out[pos] = s
+
+
 @numba.njit(cache=True)
 def knn(
     keys_t: np.ndarray,
@@ -112,9 +133,7 @@ def knn(
         # the block is at or beyond the worst (which only decreases) and is skipped
         hits = nb
         if m == k:
-            hits = 0
-            for t in range(nb):
-                hits += d2[t] < worst
+            hits = _count_below(d2, nb, worst)
             if hits == 0:
                 continue
         for t in range(nb):
@@ -126,13 +145,7 @@ def knn(
                 pos = k - 1
             else:
                 continue
-            # insertion into the sorted top-k; strict '>' keeps earlier indices first on ties
-            while pos > 0 and dist_out[pos - 1] > d:
-                dist_out[pos] = dist_out[pos - 1]
-                idx_out[pos] = idx_out[pos - 1]
-                pos -= 1
-            dist_out[pos] = d
-            idx_out[pos] = start + t
+            _insert_sorted(dist_out, idx_out, pos, d, start + t)
             if m == k:
                 worst = dist_out[k - 1]
             hits -= 1
