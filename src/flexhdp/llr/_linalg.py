@@ -94,98 +94,6 @@ def _householder_qr(a: np.ndarray, c: np.ndarray, rows: int, cols: int) -> None:
         _householder_step(a, c, j, rows, cols)
 
 
-@numba.njit(cache=True, inline="always")
-def _rotate_columns(m: np.ndarray, n: int, p: int, q: int, cs: float, sn: float) -> None:
-    """Columns ``p`` and ``q`` of ``m[:n]`` rotated by the Jacobi rotation ``(cs, sn)``."""
-    for i in range(n):
-        mp = m[i, p]
-        mq = m[i, q]
-        m[i, p] = cs * mp - sn * mq
-        m[i, q] = sn * mp + cs * mq
-
-
-@numba.njit(cache=True, inline="always")
-def _jacobi_pair(
-    a: np.ndarray, v: np.ndarray, rows: int, cols: int, p: int, q: int, tol: float
-) -> bool:
-    """Orthogonalise columns ``p`` and ``q`` of ``a`` (and rotate ``v`` alike); False when they
-    already count as orthogonal (the convergence test) and nothing is rotated."""
-    alpha = 0.0
-    beta = 0.0
-    gamma = 0.0
-    for i in range(rows):
-        ap = a[i, p]
-        aq = a[i, q]
-        alpha += ap * ap
-        beta += aq * aq
-        gamma += ap * aq
-    if gamma == 0.0 or abs(gamma) <= tol * np.sqrt(alpha * beta):
-        return False
-    zeta = (beta - alpha) / (2.0 * gamma)
-    t = 1.0 / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
-    if zeta < 0.0:
-        t = -t
-    cs = 1.0 / np.sqrt(1.0 + t * t)
-    sn = cs * t
-    _rotate_columns(a, rows, p, q, cs, sn)
-    _rotate_columns(v, cols, p, q, cs, sn)
-    return True
-
-
-@numba.njit(cache=True, inline="always")
-def _jacobi_sweep(a: np.ndarray, v: np.ndarray, rows: int, cols: int, tol: float) -> bool:
-    """One cyclic sweep over every pair of columns; whether any pair was rotated."""
-    rotated = False
-    for p in range(cols - 1):
-        for q in range(p + 1, cols):
-            if _jacobi_pair(a, v, rows, cols, p, q, tol):
-                rotated = True
-    return rotated
-
-
-@numba.njit(cache=True, inline="always")
-def _squared_norms(a: np.ndarray, rows: int, cols: int, sig2: np.ndarray) -> float:
-    """``sig2[p]``: the squared norm of column ``p`` of ``a[:rows]`` (sigma_p^2); their max."""
-    smax2 = 0.0
-    for p in range(cols):
-        s = 0.0
-        for i in range(rows):
-            s += a[i, p] * a[i, p]
-        sig2[p] = s
-        if s > smax2:
-            smax2 = s
-    return smax2
-
-
-@numba.njit(cache=True, inline="always")
-def _denominator(s2: float, cut: float, ridge: float, cut_with_ridge: bool) -> float:
-    """What ``(a_p . c) / denom`` divides by for a singular value ``s2 = sigma_p^2``, or 0.0 when
-    the direction is dropped (a kept one is never 0: ``s2 > 0``, or ``ridge > 0``)."""
-    if ridge > 0.0:
-        if cut_with_ridge and s2 <= cut:
-            return 0.0
-        return s2 + ridge
-    if s2 > cut and s2 > 0.0:
-        return s2
-    return 0.0
-
-
-@numba.njit(cache=True, inline="always")
-def _add_direction(
-    a: np.ndarray, c: np.ndarray, v: np.ndarray, rows: int, cols: int, p: int, denom: float,
-    out: np.ndarray,
-) -> None:  # fmt: skip
-    """``out += v_p (a_p . c) / denom``, the share of singular direction ``p``."""
-    # (a_p . c_j) / denom == (sigma_p / denom) * (u_p . c_j), with a_p = sigma_p u_p
-    for jj in range(c.shape[1]):
-        s = 0.0
-        for i in range(rows):
-            s += a[i, p] * c[i, jj]
-        coef = s / denom
-        for i in range(cols):
-            out[i, jj] += v[i, p] * coef
-
-
 @numba.njit(cache=True)
 def _jacobi_min_norm(
     a: np.ndarray,
@@ -204,21 +112,73 @@ def _jacobi_min_norm(
     ``sigma / (sigma^2 + ridge)`` (ridge > 0; with ``cut_with_ridge`` those below the cut are
     dropped first).
     """
+    n_rhs = c.shape[1]
     tol = max(rows, 1) * _EPS
     v = np.zeros((cols, cols))
     for i in range(cols):
         v[i, i] = 1.0
     for _sweep in range(_JACOBI_MAX_SWEEPS):
-        if not _jacobi_sweep(a, v, rows, cols, tol):
+        rotated = False
+        for p in range(cols - 1):
+            for q in range(p + 1, cols):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for i in range(rows):
+                    ap = a[i, p]
+                    aq = a[i, q]
+                    alpha += ap * ap
+                    beta += aq * aq
+                    gamma += ap * aq
+                if gamma == 0.0 or abs(gamma) <= tol * np.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = 1.0 / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                if zeta < 0.0:
+                    t = -t
+                cs = 1.0 / np.sqrt(1.0 + t * t)
+                sn = cs * t
+                for i in range(rows):
+                    ap = a[i, p]
+                    aq = a[i, q]
+                    a[i, p] = cs * ap - sn * aq
+                    a[i, q] = sn * ap + cs * aq
+                for i in range(cols):
+                    vp = v[i, p]
+                    vq = v[i, q]
+                    v[i, p] = cs * vp - sn * vq
+                    v[i, q] = sn * vp + cs * vq
+        if not rotated:
             break
     sig2 = np.zeros(cols)
-    smax2 = _squared_norms(a, rows, cols, sig2)
+    smax2 = 0.0
+    for p in range(cols):
+        s = 0.0
+        for i in range(rows):
+            s += a[i, p] * a[i, p]
+        sig2[p] = s
+        if s > smax2:
+            smax2 = s
     out[:, :] = 0.0
     cut = rcond2 * smax2
     for p in range(cols):
-        denom = _denominator(sig2[p], cut, ridge, cut_with_ridge)
-        if denom != 0.0:
-            _add_direction(a, c, v, rows, cols, p, denom, out)
+        if ridge > 0.0:
+            if cut_with_ridge and sig2[p] <= cut:
+                continue
+            denom = sig2[p] + ridge
+        elif sig2[p] > cut and sig2[p] > 0.0:
+            denom = sig2[p]
+        else:
+            continue
+        # (a_p . c_j) / denom == (sigma_p / denom) * (u_p . c_j), with a_p = sigma_p u_p
+        for jj in range(n_rhs):
+            s = 0.0
+            for i in range(rows):
+                s += a[i, p] * c[i, jj]
+            coef = s / denom
+            for i in range(cols):
+                out[i, jj] += v[i, p] * coef
 
 
 @numba.njit(cache=True)
