@@ -49,42 +49,49 @@ _EPS = 2.220446049250313e-16
 _JACOBI_MAX_SWEEPS = 60
 
 
+@numba.njit(cache=True, inline="always")
+def _reflect(a: np.ndarray, j: int, rows: int, vnorm2: float, m: np.ndarray, col: int) -> None:
+    """``m[j:rows, col] <- H m[j:rows, col]``, H the reflection of ``v = a[j:rows, j]``."""
+    s = 0.0
+    for i in range(j, rows):
+        s += a[i, j] * m[i, col]
+    f = 2.0 * s / vnorm2
+    for i in range(j, rows):
+        m[i, col] -= f * a[i, j]
+
+
+@numba.njit(cache=True, inline="always")
+def _householder_step(a: np.ndarray, c: np.ndarray, j: int, rows: int, cols: int) -> None:
+    """One Householder reflection: zero ``a[j+1:rows, j]``, applied to the columns right of
+    ``j`` and to ``c``."""
+    norm2 = 0.0
+    for i in range(j, rows):
+        norm2 += a[i, j] * a[i, j]
+    norm = np.sqrt(norm2)
+    if norm == 0.0:
+        return
+    alpha = -norm if a[j, j] >= 0.0 else norm
+    # v = a[j:, j] - alpha e_1, stored in place of the column below the diagonal
+    v0 = a[j, j] - alpha
+    vnorm2 = norm2 - a[j, j] * a[j, j] + v0 * v0
+    if vnorm2 == 0.0:
+        a[j, j] = alpha
+        return
+    a[j, j] = v0
+    for jj in range(j + 1, cols):
+        _reflect(a, j, rows, vnorm2, a, jj)
+    for jj in range(c.shape[1]):
+        _reflect(a, j, rows, vnorm2, c, jj)
+    a[j, j] = alpha
+    for i in range(j + 1, rows):
+        a[i, j] = 0.0
+
+
 @numba.njit(cache=True)
 def _householder_qr(a: np.ndarray, c: np.ndarray, rows: int, cols: int) -> None:
     """In place: ``a[:rows, :cols] <- R`` (upper part) and ``c[:rows] <- Q^T c`` (rows >= cols)."""
-    n_rhs = c.shape[1]
     for j in range(cols):
-        norm2 = 0.0
-        for i in range(j, rows):
-            norm2 += a[i, j] * a[i, j]
-        norm = np.sqrt(norm2)
-        if norm == 0.0:
-            continue
-        alpha = -norm if a[j, j] >= 0.0 else norm
-        # v = a[j:, j] - alpha e_1, stored in place of the column below the diagonal
-        v0 = a[j, j] - alpha
-        vnorm2 = norm2 - a[j, j] * a[j, j] + v0 * v0
-        if vnorm2 == 0.0:
-            a[j, j] = alpha
-            continue
-        a[j, j] = v0
-        for jj in range(j + 1, cols):
-            s = 0.0
-            for i in range(j, rows):
-                s += a[i, j] * a[i, jj]
-            f = 2.0 * s / vnorm2
-            for i in range(j, rows):
-                a[i, jj] -= f * a[i, j]
-        for jj in range(n_rhs):
-            s = 0.0
-            for i in range(j, rows):
-                s += a[i, j] * c[i, jj]
-            f = 2.0 * s / vnorm2
-            for i in range(j, rows):
-                c[i, jj] -= f * a[i, j]
-        a[j, j] = alpha
-        for i in range(j + 1, rows):
-            a[i, j] = 0.0
+        _householder_step(a, c, j, rows, cols)
 
 
 @numba.njit(cache=True)
@@ -249,32 +256,15 @@ def centred_fit(
     """
     kk, n = x_nb.shape
     m = y_nb.shape[1]
-    w_sum = 0.0
     x_mean = np.zeros(n)
     y_mean = np.zeros(m)
-    for i in range(kk):
-        w = sqrt_w[i] * sqrt_w[i]
-        w_sum += w
-        for j in range(n):
-            x_mean[j] += w * x_nb[i, j]
-        for j in range(m):
-            y_mean[j] += w * y_nb[i, j]
     beta = np.zeros((m, n + 1))
-    if w_sum == 0.0:
+    if not _weighted_means(x_nb, y_nb, sqrt_w, x_mean, y_mean):
         return beta
-    for j in range(n):
-        x_mean[j] /= w_sum
-    for j in range(m):
-        y_mean[j] /= w_sum
     rows = max(kk, n)
     a = np.zeros((rows, n))
     c = np.zeros((rows, m))
-    for i in range(kk):
-        w = sqrt_w[i]
-        for j in range(n):
-            a[i, j] = w * (x_nb[i, j] - x_mean[j]) / scales[j]
-        for j in range(m):
-            c[i, j] = w * (y_nb[i, j] - y_mean[j])
+    _centred_design(x_nb, y_nb, sqrt_w, scales, x_mean, y_mean, a, c)
     sol = np.empty((n, m))
     rcond2 = 1.0 / (max_condition * max_condition)
     if kk >= n:
@@ -282,11 +272,58 @@ def centred_fit(
         _jacobi_min_norm(a, c, n, n, ridge, sol, rcond2, True)
     else:
         _jacobi_min_norm(a, c, kk, n, ridge, sol, rcond2, True)
-    for o in range(m):
+    _physical_coefficients(sol, scales, x_mean, y_mean, beta)
+    return beta
+
+
+@numba.njit(cache=True, inline="always")
+def _weighted_means(
+    x_nb: np.ndarray, y_nb: np.ndarray, sqrt_w: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray
+) -> bool:
+    """``x_mean``, ``y_mean`` <- the neighbours' weighted means; False (means left unscaled) when
+    the weights sum to 0."""
+    w_sum = 0.0
+    for i in range(x_nb.shape[0]):
+        w = sqrt_w[i] * sqrt_w[i]
+        w_sum += w
+        for j in range(x_nb.shape[1]):
+            x_mean[j] += w * x_nb[i, j]
+        for j in range(y_nb.shape[1]):
+            y_mean[j] += w * y_nb[i, j]
+    if w_sum == 0.0:
+        return False
+    for j in range(x_nb.shape[1]):
+        x_mean[j] /= w_sum
+    for j in range(y_nb.shape[1]):
+        y_mean[j] /= w_sum
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _centred_design(
+    x_nb: np.ndarray, y_nb: np.ndarray, sqrt_w: np.ndarray, scales: np.ndarray,
+    x_mean: np.ndarray, y_mean: np.ndarray, a: np.ndarray, c: np.ndarray,
+) -> None:  # fmt: skip
+    """Rows ``i < k`` of ``a`` and ``c``: the weighted centred keys and outputs."""
+    for i in range(x_nb.shape[0]):
+        w = sqrt_w[i]
+        for j in range(x_nb.shape[1]):
+            a[i, j] = w * (x_nb[i, j] - x_mean[j]) / scales[j]
+        for j in range(y_nb.shape[1]):
+            c[i, j] = w * (y_nb[i, j] - y_mean[j])
+
+
+@numba.njit(cache=True, inline="always")
+def _physical_coefficients(
+    sol: np.ndarray, scales: np.ndarray, x_mean: np.ndarray, y_mean: np.ndarray, beta: np.ndarray
+) -> None:
+    """``beta`` <- the slopes ``sol`` (per key) in physical units, and the intercept through the
+    means."""
+    n = sol.shape[0]
+    for o in range(sol.shape[1]):
         bias = y_mean[o]
         for j in range(n):
             slope = sol[j, o] / scales[j]
             beta[o, j] = slope
             bias -= slope * x_mean[j]
         beta[o, n] = bias
-    return beta
