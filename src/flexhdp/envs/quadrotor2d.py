@@ -254,6 +254,12 @@ class Quadrotor2DEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.flo
         """Termination test: z outside [-25, 0] m, or |xdot| or |zdot| > 15 m/s."""
         return is_out_of_bounds(s)
 
+    @property
+    def transition_parameters(self) -> NDArray[np.float64]:
+        """The packed parameters of :func:`~flexhdp.envs.quadrotor2d_dynamics.transition_kernel`
+        (plant parameters, then the action Box low and high; read-only), for compiled callers."""
+        return self._tp
+
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -4,8 +4,10 @@
 and sums each flight exactly as it does (the task's rho on the policy action; one more step at
 the out-of-bounds state where the task has pure dynamics), so a held-out return from s0 is the
 greedy return. Everything that judges a policy on the held-out starts (a trial, the SB3
-baselines' callback, the references, ``flexhdp fly``) goes through this one function, so a
-faster rollout (a compiled greedy flight) replaces the Python loop behind it alone.
+baselines' callback, the references, ``flexhdp fly``) goes through this one function, and it
+alone decides how they are flown: the MLAC agent's greedy policy on flexhdp's 2D quadrotor by
+the compiled flight of :mod:`flexhdp.held_out.compiled` (the same numbers), every other policy
+and env by the Python loop here.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from flexhdp._types import Policy, Reward, Transition
 from flexhdp._validation import check_array, check_instance
+from flexhdp.held_out.compiled import compiled_flights
 
 __all__ = ["StartFlights", "fly_from_starts"]
 
@@ -137,6 +140,12 @@ def fly_from_starts(
     """
     check_instance(env, "env", _OWNER, gym.Env)
     arr = np.array(check_array(starts, "starts", _OWNER, (-1, -1)), dtype=np.float64)
+    compiled = compiled_flights(env, policy, arr, reward, transition, record_states)
+    if compiled is not None:
+        returns, steps, crashed, states = compiled
+        return StartFlights(
+            starts=arr, returns=returns, steps=steps, out_of_bounds=crashed, states=states
+        )
     m = arr.shape[0]
     returns = np.empty(m)
     steps = np.empty(m, dtype=np.int64)

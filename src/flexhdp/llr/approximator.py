@@ -215,6 +215,17 @@ class LLR:
             f"capacity={self.capacity}, N={len(self)})"
         )
 
+    def query_records(self) -> tuple[Any, Any, int, Any, Any]:
+        """The records one query's kernel reads: ``(samples, index, count, feature map, fit
+        settings)``, the arguments of :func:`~flexhdp.llr.kernels.knn_fit` before the query.
+
+        For compiled callers that query the memory read-only, as :meth:`query` does (a compiled
+        greedy flight): the same kernel on the same records gives the same numbers. The records
+        change with the memory; take them anew after any insertion or structural change.
+        """
+        mem = self._mem
+        return mem.arrays, self._index.record, mem.count, self._feature_map, self._fit_settings
+
     # ------------------------------------------------------------------ settings (its Settings)
     @property
     def k(self) -> int:

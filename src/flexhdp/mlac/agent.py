@@ -465,6 +465,12 @@ class MLACAgent:
             return v.full_action(v.a_center)
         return v.full_action(self.actor.query_unchecked(s_t[v.s_idx]).value)
 
+    @property
+    def greedy_action_template(self) -> NDArray[np.float64]:
+        """The full action vector :meth:`greedy_action` fills in: the actor's outputs at the
+        active actions, every other action at its value here (a copy)."""
+        return self._vars.zero_action.copy()
+
     def policy_gradient(
         self, s_t: NDArray[np.float64], a: NDArray[np.float64]
     ) -> NDArray[np.float64]:

@@ -1,0 +1,220 @@
+"""Compiled greedy flights: an LLR actor's greedy policy flown on a compiled plant in one call.
+
+:func:`flexhdp.held_out.fly_from_starts` flies a policy through the env's Python ``step``, one
+call into compiled code per query and per plant step. For the MLAC agent's greedy policy on
+flexhdp's 2D quadrotor every part of a step is a compiled kernel already, so here one numba
+call flies all the starts:
+
+- the actor's query on the active states, by :func:`flexhdp.llr.kernels.knn_fit` on the
+  actor's own records (:meth:`flexhdp.llr.approximator.LLR.query_records`), read-only as
+  :meth:`flexhdp.mlac.MLACAgent.greedy_action` (no age reset);
+- the action assembly: the actor's outputs at the active actions, the others at their value in
+  :attr:`flexhdp.mlac.MLACAgent.greedy_action_template`;
+- the plant step, by the env's own
+  :func:`~flexhdp.envs.quadrotor2d_dynamics.transition_kernel` (finiteness check, clipping to
+  the Box, the control step), on the env's packed parameters;
+- the reward, the task's rho by :func:`~flexhdp.envs.reward.quadratic_reward_kernel` on the
+  policy action, and the sum, in the order :func:`flexhdp.greedy.greedy_return` adds;
+- the termination test (the hover task's bounds) and the truncation at the episode length.
+
+The same kernels on the same records in the same order: the flights are bit for bit those of
+the Python loop (``tests/held_out/test_compiled_flights.py``). :func:`compiled_flights` decides
+which flights it can fly and returns None for every other case (another env or wrapper, another
+policy, the env's own reward, a render mode, an actor with fewer than k samples, a query or a
+step the kernels reject), and the Python loop flies those.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numba
+import numpy as np
+from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
+from numpy.typing import NDArray
+
+from flexhdp._types import Policy, Reward, Transition
+from flexhdp.envs.quadrotor2d import SPEED_MAX, Z_MAX, Z_MIN, Quadrotor2DEnv
+from flexhdp.envs.quadrotor2d_dynamics import transition_kernel
+from flexhdp.envs.reward import QuadraticReward, quadratic_reward_kernel
+from flexhdp.llr.kernels import knn_fit
+
+__all__ = ["compiled_flights"]
+
+#: The wrappers a flight may pass through unchanged (``gymnasium.make``'s; TimeLimit's length
+#: is taken into account).
+_PASSIVE_WRAPPERS = (OrderEnforcing, PassiveEnvChecker)
+
+#: Status of a compiled flight: every flight flown, or a query or step the kernels rejected (the
+#: Python loop then flies the starts and raises the error the user should see).
+_DONE, _REJECTED = 0, 1
+
+Flights = tuple[
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.bool_],
+    tuple[NDArray[np.float64], ...] | None,
+]
+
+
+@numba.njit(cache=True)
+def _out_of_bounds(s: NDArray[np.float64]) -> bool:
+    """The hover task's termination test, as :func:`flexhdp.envs.quadrotor2d.is_out_of_bounds`."""
+    z = s[1]
+    return z < Z_MIN or z > Z_MAX or abs(s[2]) > SPEED_MAX or abs(s[3]) > SPEED_MAX
+
+
+@numba.njit(cache=True)
+def _greedy_action(
+    actor: Any,
+    s: NDArray[np.float64],
+    s_idx: NDArray[np.int64],
+    a_idx: NDArray[np.int64],
+    template: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """pi(s) as :meth:`MLACAgent.greedy_action`; an empty array where the query is rejected."""
+    samples, index, count, fmap, settings, k = actor
+    xq = np.empty(s_idx.shape[0])
+    for i in range(s_idx.shape[0]):
+        xq[i] = s[s_idx[i]]
+    kk = k if k < count else count
+    value = np.empty(a_idx.shape[0])
+    jac = np.empty((a_idx.shape[0], xq.shape[0]))
+    idx = np.empty(kk, np.int64)
+    dist = np.empty(kk)
+    if knn_fit(samples, index, count, fmap, settings, xq, value, jac, idx, dist, False) < 0:
+        return np.empty(0)
+    a = template.copy()
+    for j in range(a_idx.shape[0]):
+        a[a_idx[j]] = value[j]
+    return a
+
+
+@numba.njit(cache=True)
+def _fly_one(
+    actor: Any,
+    policy: Any,
+    plant: Any,
+    s0: NDArray[np.float64],
+    states: NDArray[np.float64],
+) -> tuple[float, int, bool, int]:
+    """One flight from ``s0``: (return, steps, out of bounds, status); states into ``states``."""
+    s_idx, a_idx, template, s_desired, ws, wa, extra_step = policy
+    tp, horizon = plant
+    s = s0.copy()
+    states[0] = s
+    total, t = 0.0, 0
+    while True:
+        a = _greedy_action(actor, s, s_idx, a_idx, template)
+        s_next = transition_kernel(s, a, tp) if a.shape[0] > 0 else a
+        if s_next.shape[0] == 0:
+            return total, t, False, _REJECTED
+        total += quadratic_reward_kernel(s, a, s_desired, ws, wa)
+        t += 1
+        states[t] = s_next
+        if _out_of_bounds(s_next):
+            if extra_step:
+                a_end = _greedy_action(actor, s_next, s_idx, a_idx, template)
+                if a_end.shape[0] == 0:
+                    return total, t, True, _REJECTED
+                total += quadratic_reward_kernel(s_next, a_end, s_desired, ws, wa)
+            return total, t, True, _DONE
+        if t >= horizon:
+            return total, t, False, _DONE
+        s = s_next
+
+
+@numba.njit(cache=True)
+def _fly_all(
+    actor: Any,
+    policy: Any,
+    plant: Any,
+    starts: NDArray[np.float64],
+    returns: NDArray[np.float64],
+    steps: NDArray[np.int64],
+    crashed: NDArray[np.bool_],
+    states: NDArray[np.float64],
+) -> int:
+    """Every start's flight into the output arrays; the first rejection stops them."""
+    for i in range(starts.shape[0]):
+        returns[i], steps[i], crashed[i], status = _fly_one(
+            actor, policy, plant, starts[i], states[i]
+        )
+        if status != _DONE:
+            return status
+    return _DONE
+
+
+def _horizon(env: gym.Env[Any, Any]) -> int | None:
+    """The steps after which a flight on ``env`` is truncated; None for an env or a wrapper
+    the compiled flight does not reproduce."""
+    horizon = None
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, TimeLimit):
+            horizon = env._max_episode_steps
+        elif not isinstance(env, _PASSIVE_WRAPPERS):
+            return None
+        env = env.env
+    if type(env) is not Quadrotor2DEnv or env.render_mode is not None:
+        return None
+    own = int(env.max_episode_steps)
+    return own if horizon is None else min(own, int(horizon))
+
+
+def _greedy_owner(policy: Policy, reward: Reward | None) -> Any:
+    """The MLAC agent whose ``greedy_action`` ``policy`` is, summed with its own rho through
+    ``reward`` over a quadratic task reward; None otherwise."""
+    owner = getattr(policy, "__self__", None)
+    if owner is None or reward is None:
+        return None
+    needed = ("greedy_action", "greedy_action_template", "actor", "reward", "task")
+    if not all(hasattr(owner, name) for name in needed):
+        return None
+    if policy != owner.greedy_action or reward != owner.reward:
+        return None
+    if not isinstance(getattr(owner.task, "reward_function", None), QuadraticReward):
+        return None
+    if len(owner.actor) < owner.actor.k:
+        return None  # the constant policy of an actor short of k samples: the Python loop
+    return owner
+
+
+def compiled_flights(
+    env: gym.Env[Any, Any],
+    policy: Policy,
+    starts: NDArray[np.float64],
+    reward: Reward | None,
+    transition: Transition | None,
+    record_states: bool,
+) -> Flights | None:
+    """The greedy flights of :func:`~flexhdp.held_out.fly_from_starts`, compiled, where they
+    can be: ``(returns, steps, out_of_bounds, states or None)``; None where the Python loop
+    must fly them (the arguments are those of ``fly_from_starts``, ``starts`` an (M, n_s)
+    float64 array)."""
+    horizon = _horizon(env)
+    owner = _greedy_owner(policy, reward)
+    if horizon is None or owner is None or starts.shape[1] != 6:
+        return None
+    rho: QuadraticReward = owner.task.reward_function
+    actor = (*owner.actor.query_records(), owner.actor.k)
+    flags = (owner.state_indices, owner.action_indices, owner.greedy_action_template)
+    weights = (rho.s_desired, rho.Ws, rho.Wa, transition is not None)
+    plant = (env.unwrapped.transition_parameters, horizon)  # type: ignore[attr-defined]
+    m = starts.shape[0]
+    returns, steps, crashed = np.empty(m), np.empty(m, dtype=np.int64), np.zeros(m, dtype=bool)
+    states = np.empty((m, horizon + 1, 6))
+    status = _fly_all(
+        actor,
+        (*flags, *weights),
+        plant,
+        np.ascontiguousarray(starts),
+        returns,
+        steps,
+        crashed,
+        states,
+    )
+    if status != _DONE:
+        return None
+    kept = tuple(states[i, : steps[i] + 1].copy() for i in range(m)) if record_states else None
+    return returns, steps, crashed, kept
