@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 
 from flexhdp._validation import check_instance, check_int, fail
 from flexhdp.config import ExperimentConfig
-from flexhdp.greedy import evaluation_episodes, greedy_return
+from flexhdp.greedy import evaluation_episodes
+from flexhdp.held_out.flights import fly_from_starts
 from flexhdp.held_out.log import HeldOutLog
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum_protocol import CurriculumProtocol
@@ -124,6 +125,17 @@ def train(
     return curves.result(agent, trajectories, curriculum.decisions, held_out, first_episode, last)
 
 
+def _greedy_from_s0(env: gym.Env[Any, Any], agent: MLACAgent, seed: int) -> float:
+    """:func:`flexhdp.greedy.greedy_return` of the agent's greedy policy, flown from the s0 of
+    ``env.reset(seed=seed)`` by :func:`~flexhdp.held_out.fly_from_starts` (summed as
+    ``greedy_return`` sums it, and compiled where it can be)."""
+    s0, _ = env.reset(seed=seed)
+    flight = fly_from_starts(
+        env, agent.greedy_action, [s0], reward=agent.reward, transition=agent.task.transition
+    )
+    return float(flight.returns[0])
+
+
 class _Measurements:
     """The greedy return and the held-out flights after the episodes they are due."""
 
@@ -143,10 +155,7 @@ class _Measurements:
         greedy = float("nan")
         if episode in self.due:
             assert self.env is not None
-            transition = agent.task.transition
-            greedy = greedy_return(
-                self.env, agent.greedy_action, agent.reward, transition, self.seed
-            )
+            greedy = _greedy_from_s0(self.env, agent, self.seed)
         if self.held_out is not None and self.held_out.due(episode):
             self.held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
         return greedy

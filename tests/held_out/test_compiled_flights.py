@@ -10,10 +10,11 @@ import pytest
 
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import EvaluationConfig, config_from_dict, config_to_dict, load_config
+from flexhdp.greedy import greedy_return
 from flexhdp.held_out import StartFlights, fly_from_starts, held_out_starts
 from flexhdp.held_out.compiled import compiled_flights
 from flexhdp.mlac import MLACAgent
-from flexhdp.training import train
+from flexhdp.training import _greedy_from_s0, train
 from flexhdp.trial_state import next_episodes, start_trial
 
 #: Episodes of the short trial: phase 1 (z, zdot, a1) for three, phase 2 (all) after.
@@ -21,9 +22,13 @@ PHASE_2 = 4
 EPISODES = 6
 
 
-def _short_trial() -> dict[int, tuple[int, StartFlights, StartFlights]]:
+Flown = dict[int, tuple[int, StartFlights, StartFlights]]
+
+
+def _short_trial() -> tuple[Flown, MLACAgent, list[tuple[float, float]]]:
     """A short flexhdp-ffa-random-start trial; after each episode, the compiled and the Python
-    flights of its greedy policy from 32 starts (a wide spread: many of them crash)."""
+    flights of its greedy policy from 32 starts (a wide spread: many of them crash), and its
+    greedy return from s0 both ways."""
     d = config_to_dict(load_config("flexhdp-ffa-random-start"))
     d["episodes"], d["evaluation_interval"], d["record_episodes"] = EPISODES, 0, []
     d["curriculum"]["phases"][0]["start_episode"] = PHASE_2
@@ -31,7 +36,8 @@ def _short_trial() -> dict[int, tuple[int, StartFlights, StartFlights]]:
     spread = (2.0, 4.0, 2.0, 3.0, 0.8, 3.0)
     starts = held_out_starts(config, EvaluationConfig(starts=32, spread=spread, seed=3))
     env = gym.make(config.env.id, disable_env_checker=True, **config.env.kwargs)
-    flown: dict[int, tuple[int, StartFlights, StartFlights]] = {}
+    flown: Flown = {}
+    greedy: list[tuple[float, float]] = []
 
     def fly_both(episode: int, agent: MLACAgent) -> None:
         task = agent.task.transition
@@ -55,6 +61,9 @@ def _short_trial() -> dict[int, tuple[int, StartFlights, StartFlights]]:
             record_states=True,
         )
         flown[episode] = (len(agent.states), fast, slow)
+        # the trial's greedy return from s0 (compiled) is greedy_return's (the Python loop)
+        python = greedy_return(env, lambda s: agent.greedy_action(s), agent.reward, task, 11)
+        greedy.append((_greedy_from_s0(env, agent, 11), python))
 
     state = start_trial(config, np.random.SeedSequence(5))
     try:
@@ -63,16 +72,16 @@ def _short_trial() -> dict[int, tuple[int, StartFlights, StartFlights]]:
     finally:
         state.close()
         env.close()
-    return flown, state.agent
+    return flown, state.agent, greedy
 
 
 @pytest.fixture(scope="module")
-def trial() -> tuple[dict[int, tuple[int, StartFlights, StartFlights]], MLACAgent]:
+def trial() -> tuple[Flown, MLACAgent, list[tuple[float, float]]]:
     return _short_trial()
 
 
 def test_the_compiled_flights_are_the_python_flights_bit_for_bit(trial: Any) -> None:
-    flown, _ = trial
+    flown, _, _ = trial
     phases = set()
     for episode, (n_states, fast, slow) in flown.items():
         phases.add(n_states)
@@ -87,8 +96,15 @@ def test_the_compiled_flights_are_the_python_flights_bit_for_bit(trial: Any) -> 
     assert any(c.any() for c in crashes) and any((~c).any() for c in crashes)
 
 
+def test_the_greedy_return_from_s0_is_the_python_loops(trial: Any) -> None:
+    greedy = trial[2]
+    assert len(greedy) == EPISODES
+    for fast_return, python_return in greedy:
+        assert fast_return == python_return
+
+
 def test_the_compiled_path_is_taken_for_the_agent_and_left_for_other_policies(trial: Any) -> None:
-    flown, agent = trial
+    flown, agent, _ = trial
     fast = flown[EPISODES][1]
     env = gym.make("flexhdp/Quadrotor2D-v0", disable_env_checker=True, pitch="folded")
     starts = fast.starts
@@ -111,7 +127,7 @@ def test_the_compiled_path_is_taken_for_the_agent_and_left_for_other_policies(tr
 
 
 def test_a_rejected_query_falls_back_to_the_python_loop_and_its_error(trial: Any) -> None:
-    flown, agent = trial
+    flown, agent, _ = trial
     fast = flown[EPISODES][1]
     env = gym.make("flexhdp/Quadrotor2D-v0", disable_env_checker=True)
     bad = np.array(fast.starts[:2])
