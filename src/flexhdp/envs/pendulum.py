@@ -391,6 +391,13 @@ class MotorPendulumEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.f
         """Always False: the swing-up never terminates early."""
         return False
 
+    @property
+    def transition_parameters(self) -> NDArray[np.float64]:
+        """The packed parameters of
+        :func:`~flexhdp.envs.pendulum.pendulum_transition_kernel`
+        (read-only), for compiled callers."""
+        return self._tp
+
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -339,6 +339,13 @@ class Quadrotor3DEnv(StateRendering, gym.Env[NDArray[np.float64], NDArray[np.flo
         """Termination test: z outside [-25, 0] m, or a velocity component beyond 15 m/s."""
         return is_out_of_bounds(s)
 
+    @property
+    def transition_parameters(self) -> NDArray[np.float64]:
+        """The packed parameters of
+        :func:`~flexhdp.envs.quadrotor3d_dynamics.transition_kernel`
+        (read-only), for compiled callers."""
+        return self._tp
+
     # -- Gymnasium API --------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

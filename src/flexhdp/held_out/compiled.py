@@ -2,20 +2,23 @@
 
 :func:`flexhdp.held_out.fly_from_starts` flies a policy through the env's Python ``step``, one
 call into compiled code per query and per plant step. For the MLAC agent's greedy policy on
-flexhdp's 2D quadrotor every part of a step is a compiled kernel already, so here one numba
-call flies all the starts:
+flexhdp's own plants (the 2D and the 3D quadrotor, the motor pendulum) every part of a step is
+a compiled kernel already, so here one numba call flies all the starts (from the states the
+env's ``reset`` starts from):
 
 - the actor's query on the active states, by :func:`flexhdp.llr.kernels.knn_fit` on the
   actor's own records (:meth:`flexhdp.llr.approximator.LLR.query_records`), read-only as
   :meth:`flexhdp.mlac.MLACAgent.greedy_action` (no age reset);
 - the action assembly: the actor's outputs at the active actions, the others at their value in
   :attr:`flexhdp.mlac.MLACAgent.greedy_action_template`;
-- the plant step, by the env's own
-  :func:`~flexhdp.envs.quadrotor2d_dynamics.transition_kernel` (finiteness check, clipping to
-  the Box, the control step), on the env's packed parameters;
+- the plant step, by the env's own transition kernel (finiteness check, clipping to the Box,
+  the control step: :func:`~flexhdp.envs.quadrotor2d_dynamics.transition_kernel`, its 3D
+  counterpart, :func:`~flexhdp.envs.pendulum.pendulum_transition_kernel`) on the env's packed
+  parameters;
 - the reward, the task's rho by :func:`~flexhdp.envs.reward.quadratic_reward_kernel` on the
   policy action, and the sum, in the order :func:`flexhdp.greedy.greedy_return` adds;
-- the termination test (the hover task's bounds) and the truncation at the episode length.
+- the termination test (the hover bounds; the pendulum has none) and the truncation at the
+  episode length.
 
 The same kernels on the same records in the same order: the flights are bit for bit those of
 the Python loop (``tests/held_out/test_compiled_flights.py``). :func:`compiled_flights` decides
@@ -35,8 +38,11 @@ from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
 from numpy.typing import NDArray
 
 from flexhdp._types import Policy, Reward, Transition
+from flexhdp.envs.pendulum import MotorPendulumEnv, pendulum_transition_kernel
 from flexhdp.envs.quadrotor2d import SPEED_MAX, Z_MAX, Z_MIN, Quadrotor2DEnv
 from flexhdp.envs.quadrotor2d_dynamics import transition_kernel
+from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
+from flexhdp.envs.quadrotor3d_dynamics import transition_kernel as transition_kernel_3d
 from flexhdp.envs.reward import QuadraticReward, quadratic_reward_kernel
 from flexhdp.llr.kernels import knn_fit
 
@@ -50,6 +56,14 @@ _PASSIVE_WRAPPERS = (OrderEnforcing, PassiveEnvChecker)
 #: Python loop then flies the starts and raises the error the user should see).
 _DONE, _REJECTED = 0, 1
 
+#: The plants flown compiled, by the code of their kernels in :func:`_plant_step`.
+_QUADROTOR_2D, _QUADROTOR_3D, _PENDULUM = 0, 1, 2
+_PLANTS: dict[type, int] = {
+    Quadrotor2DEnv: _QUADROTOR_2D,
+    Quadrotor3DEnv: _QUADROTOR_3D,
+    MotorPendulumEnv: _PENDULUM,
+}
+
 Flights = tuple[
     NDArray[np.float64],
     NDArray[np.int64],
@@ -59,10 +73,31 @@ Flights = tuple[
 
 
 @numba.njit(cache=True)
-def _out_of_bounds(s: NDArray[np.float64]) -> bool:
-    """The hover task's termination test, as :func:`flexhdp.envs.quadrotor2d.is_out_of_bounds`."""
-    z = s[1]
-    return z < Z_MIN or z > Z_MAX or abs(s[2]) > SPEED_MAX or abs(s[3]) > SPEED_MAX
+def _out_of_bounds(kind: int, s: NDArray[np.float64]) -> bool:
+    """The env's termination test, as its ``is_out_of_bounds`` (the 2D and the 3D quadrotor's
+    hover bounds; the pendulum never terminates)."""
+    if kind == _QUADROTOR_2D:
+        z = s[1]
+        return z < Z_MIN or z > Z_MAX or abs(s[2]) > SPEED_MAX or abs(s[3]) > SPEED_MAX
+    if kind == _QUADROTOR_3D:
+        z, fast = s[2], abs(s[3]) > SPEED_MAX or abs(s[4]) > SPEED_MAX or abs(s[5]) > SPEED_MAX
+        return z < Z_MIN or z > Z_MAX or fast
+    return False
+
+
+@numba.njit(cache=True)
+def _plant_step(
+    kind: int, s: NDArray[np.float64], a: NDArray[np.float64], tp: NDArray[np.float64], euler: bool
+) -> NDArray[np.float64]:
+    """The env's own transition kernel (checks, clipping, one control step); an empty array
+    where it rejects the state or the action."""
+    if kind == _QUADROTOR_2D:
+        return transition_kernel(s, a, tp)
+    if kind == _QUADROTOR_3D:
+        s_next, status = transition_kernel_3d(s, a, tp, euler)
+        return s_next if status == 0 else np.empty(0)
+    s_next, _, status = pendulum_transition_kernel(s, a, tp)
+    return s_next if status == 0 else np.empty(0)
 
 
 @numba.njit(cache=True)
@@ -101,19 +136,19 @@ def _fly_one(
 ) -> tuple[float, int, bool, int]:
     """One flight from ``s0``: (return, steps, out of bounds, status); states into ``states``."""
     s_idx, a_idx, template, s_desired, ws, wa, extra_step = policy
-    tp, horizon = plant
+    kind, tp, euler, horizon = plant
     s = s0.copy()
     states[0] = s
     total, t = 0.0, 0
     while True:
         a = _greedy_action(actor, s, s_idx, a_idx, template)
-        s_next = transition_kernel(s, a, tp) if a.shape[0] > 0 else a
+        s_next = _plant_step(kind, s, a, tp, euler) if a.shape[0] > 0 else a
         if s_next.shape[0] == 0:
             return total, t, False, _REJECTED
         total += quadratic_reward_kernel(s, a, s_desired, ws, wa)
         t += 1
         states[t] = s_next
-        if _out_of_bounds(s_next):
+        if _out_of_bounds(kind, s_next):
             if extra_step:
                 a_end = _greedy_action(actor, s_next, s_idx, a_idx, template)
                 if a_end.shape[0] == 0:
@@ -146,9 +181,9 @@ def _fly_all(
     return _DONE
 
 
-def _horizon(env: gym.Env[Any, Any]) -> int | None:
-    """The steps after which a flight on ``env`` is truncated; None for an env or a wrapper
-    the compiled flight does not reproduce."""
+def _plant(env: gym.Env[Any, Any]) -> tuple[int, NDArray[np.float64], bool, int] | None:
+    """``(kind, packed parameters, Euler attitude, truncation step)`` of a flight on ``env``;
+    None for an env or a wrapper the compiled flight does not reproduce."""
     horizon = None
     while isinstance(env, gym.Wrapper):
         if isinstance(env, TimeLimit):
@@ -156,10 +191,19 @@ def _horizon(env: gym.Env[Any, Any]) -> int | None:
         elif not isinstance(env, _PASSIVE_WRAPPERS):
             return None
         env = env.env
-    if type(env) is not Quadrotor2DEnv or env.render_mode is not None:
+    kind = _PLANTS.get(type(env))
+    if kind is None or env.render_mode is not None:
         return None
-    own = int(env.max_episode_steps)
-    return own if horizon is None else min(own, int(horizon))
+    own = int(env.max_episode_steps)  # type: ignore[attr-defined]
+    euler = getattr(env, "attitude", None) == "euler"
+    tp = env.transition_parameters  # type: ignore[attr-defined]
+    return kind, tp, euler, own if horizon is None else min(own, int(horizon))
+
+
+def _reset_starts(env: gym.Env[Any, Any], starts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The states the env starts from at ``starts`` (its ``reset`` may normalise them: the
+    pendulum wraps the angle, the 3D quadrotor normalises a quaternion)."""
+    return np.array([env.reset(options={"state": s})[0] for s in starts], dtype=np.float64)
 
 
 def _greedy_owner(policy: Policy, reward: Reward | None) -> Any:
@@ -192,28 +236,19 @@ def compiled_flights(
     can be: ``(returns, steps, out_of_bounds, states or None)``; None where the Python loop
     must fly them (the arguments are those of ``fly_from_starts``, ``starts`` an (M, n_s)
     float64 array)."""
-    horizon = _horizon(env)
+    plant = _plant(env)
     owner = _greedy_owner(policy, reward)
-    if horizon is None or owner is None or starts.shape[1] != 6:
+    if plant is None or owner is None or starts.shape[0] == 0:
         return None
     rho: QuadraticReward = owner.task.reward_function
     actor = (*owner.actor.query_records(), owner.actor.k)
     flags = (owner.state_indices, owner.action_indices, owner.greedy_action_template)
     weights = (rho.s_desired, rho.Ws, rho.Wa, transition is not None)
-    plant = (env.unwrapped.transition_parameters, horizon)  # type: ignore[attr-defined]
-    m = starts.shape[0]
+    s0 = _reset_starts(env, starts)
+    m, horizon = s0.shape[0], plant[3]
     returns, steps, crashed = np.empty(m), np.empty(m, dtype=np.int64), np.zeros(m, dtype=bool)
-    states = np.empty((m, horizon + 1, 6))
-    status = _fly_all(
-        actor,
-        (*flags, *weights),
-        plant,
-        np.ascontiguousarray(starts),
-        returns,
-        steps,
-        crashed,
-        states,
-    )
+    states = np.empty((m, horizon + 1, s0.shape[1]))
+    status = _fly_all(actor, (*flags, *weights), plant, s0, returns, steps, crashed, states)
     if status != _DONE:
         return None
     kept = tuple(states[i, : steps[i] + 1].copy() for i in range(m)) if record_states else None
