@@ -11,7 +11,8 @@ second, and the cost of one held-out evaluation (32 flights) as a share of the t
 training episode (the issue's goal: at most 25 %). Without ``--quick`` it then runs the whole
 preset trial (150 episodes, 32 starts every 10th) once with each path (the Python one by
 switching the compiled one off) and prints the share of the trial's wall time the held-out
-flights took, as the reports state it.
+flights took, as the reports state it. A last table gives the flights per second on the other
+plants (the 3D quadrotor, the motor pendulum) after a short trial of their first phase.
 """
 
 from __future__ import annotations
@@ -33,15 +34,42 @@ from flexhdp.training import run_trial, train
 from flexhdp.trial_state import next_episodes, start_trial
 
 PRESET = "flexhdp-ffa-random-start"
+#: The other plants' presets, flown after a short trial of their first phase.
+OTHER_PRESETS = ("ffa-3d-random-start", "flexhdp-pendulum-any-angle")
 
 
-def _config(episodes: int) -> Any:
+def _config(episodes: int, preset: str = PRESET) -> Any:
     """The preset, shorter, with no evaluation of its own (its episodes are timed alone)."""
-    d = config_to_dict(load_config(PRESET))
+    d = config_to_dict(load_config(preset))
     d["episodes"], d["evaluation_interval"], d["record_episodes"] = episodes, 0, []
     d.pop("evaluation")
-    d["curriculum"]["phases"][0]["start_episode"] = episodes // 2 + 1
+    if preset == PRESET:
+        d["curriculum"]["phases"][0]["start_episode"] = episodes // 2 + 1
     return config_from_dict(d)
+
+
+def _other_plants(episodes: int, reps: int) -> None:
+    """Flights per second on the other plants, after a short trial of their first phase."""
+    print()
+    print("| preset | actor N | steps flown | Python flights/s | compiled flights/s | speed-up |")
+    print("|---|---|---|---|---|---|")
+    for preset in OTHER_PRESETS:
+        config, table = _config(episodes, preset), load_config(preset).evaluation
+        assert table is not None
+        env = gym.make(config.env.id, disable_env_checker=True, **config.env.kwargs)
+        state = start_trial(config, np.random.SeedSequence(2018))
+        with next_episodes(state) as kwargs:
+            train(**kwargs)
+        r = _row(preset, state.agent, env, held_out_starts(config, table), reps)
+        state.close()
+        env.close()
+        m = table.starts
+        print(
+            f"| {preset} | {r['actor']} | {r['steps']} | {m / r['python']:,.0f} "
+            f"| {m / r['compiled']:,.0f} | {r['python'] / r['compiled']:.0f}x |"
+        )
+        if not r["same"]:
+            raise SystemExit(f"{preset}: the compiled flights differ from the Python flights")
 
 
 def _best(fly: Callable[[], StartFlights], repeats: int) -> tuple[float, StartFlights]:
@@ -145,6 +173,7 @@ def main() -> int:
             f"| {1e3 * r['python']:.1f} ms | {1e3 * r['compiled']:.2f} ms "
             f"| {100 * r['compiled'] / episode_s:.1f} % |"
         )
+    _other_plants(episodes // 2, reps)
     if not args.quick:
         _print_trials()
     if not all(r["same"] for r in rows):
