@@ -217,8 +217,8 @@ def _greedy_owner(policy: Policy, reward: Reward | None) -> Any:
         return None
     if policy != owner.greedy_action or reward != owner.reward:
         return None
-    if not isinstance(getattr(owner.task, "reward_function", None), QuadraticReward):
-        return None
+    if type(getattr(owner.task, "reward_function", None)) is not QuadraticReward:
+        return None  # a subclass may sum otherwise than the kernel
     if len(owner.actor) < owner.actor.k:
         return None  # the constant policy of an actor short of k samples: the Python loop
     return owner
