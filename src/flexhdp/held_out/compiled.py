@@ -242,13 +242,13 @@ def compiled_flights(
         return None
     rho: QuadraticReward = owner.task.reward_function
     actor = (*owner.actor.query_records(), owner.actor.k)
-    flags = (owner.state_indices, owner.action_indices, owner.greedy_action_template)
+    active = (owner.state_indices, owner.action_indices, owner.greedy_action_template)
     weights = (rho.s_desired, rho.Ws, rho.Wa, transition is not None)
     s0 = _reset_starts(env, starts)
     m, horizon = s0.shape[0], plant[3]
     returns, steps, crashed = np.empty(m), np.empty(m, dtype=np.int64), np.zeros(m, dtype=bool)
     states = np.empty((m, horizon + 1, s0.shape[1]))
-    status = _fly_all(actor, (*flags, *weights), plant, s0, returns, steps, crashed, states)
+    status = _fly_all(actor, (*active, *weights), plant, s0, returns, steps, crashed, states)
     if status != _DONE:
         return None
     kept = tuple(states[i, : steps[i] + 1].copy() for i in range(m)) if record_states else None
