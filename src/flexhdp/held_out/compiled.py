@@ -1,0 +1,255 @@
+"""Compiled greedy flights: an LLR actor's greedy policy flown on a compiled plant in one call.
+
+:func:`flexhdp.held_out.fly_from_starts` flies a policy through the env's Python ``step``, one
+call into compiled code per query and per plant step. For the MLAC agent's greedy policy on
+flexhdp's own plants (the 2D and the 3D quadrotor, the motor pendulum) every part of a step is
+a compiled kernel already, so here one numba call flies all the starts (from the states the
+env's ``reset`` starts from):
+
+- the actor's query on the active states, by :func:`flexhdp.llr.kernels.knn_fit` on the
+  actor's own records (:meth:`flexhdp.llr.approximator.LLR.query_records`), read-only as
+  :meth:`flexhdp.mlac.MLACAgent.greedy_action` (no age reset);
+- the action assembly: the actor's outputs at the active actions, the others at their value in
+  :attr:`flexhdp.mlac.MLACAgent.greedy_action_template`;
+- the plant step, by the env's own transition kernel (finiteness check, clipping to the Box,
+  the control step: :func:`~flexhdp.envs.quadrotor2d_dynamics.transition_kernel`, its 3D
+  counterpart, :func:`~flexhdp.envs.pendulum.pendulum_transition_kernel`) on the env's packed
+  parameters;
+- the reward, the task's rho by :func:`~flexhdp.envs.reward.quadratic_reward_kernel` on the
+  policy action, and the sum, in the order :func:`flexhdp.greedy.greedy_return` adds;
+- the termination test (the hover bounds; the pendulum has none) and the truncation at the
+  episode length.
+
+The same kernels on the same records in the same order: the flights are bit for bit those of
+the Python loop (``tests/held_out/test_compiled_flights.py``). :func:`compiled_flights` decides
+which flights it can fly and returns None for every other case (another env or wrapper, another
+policy, the env's own reward, a render mode, an actor with fewer than k samples, a query or a
+step the kernels reject), and the Python loop flies those.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numba
+import numpy as np
+from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
+from numpy.typing import NDArray
+
+from flexhdp._types import Policy, Reward, Transition
+from flexhdp.envs.pendulum import MotorPendulumEnv, pendulum_transition_kernel
+from flexhdp.envs.quadrotor2d import SPEED_MAX, Z_MAX, Z_MIN, Quadrotor2DEnv
+from flexhdp.envs.quadrotor2d_dynamics import transition_kernel
+from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
+from flexhdp.envs.quadrotor3d_dynamics import transition_kernel as transition_kernel_3d
+from flexhdp.envs.reward import QuadraticReward, quadratic_reward_kernel
+from flexhdp.llr.kernels import knn_fit
+
+__all__ = ["compiled_flights"]
+
+#: The wrappers a flight may pass through unchanged (``gymnasium.make``'s; TimeLimit's length
+#: is taken into account).
+_PASSIVE_WRAPPERS = (OrderEnforcing, PassiveEnvChecker)
+
+#: Status of a compiled flight: every flight flown, or a query or step the kernels rejected (the
+#: Python loop then flies the starts and raises the error the user should see).
+_DONE, _REJECTED = 0, 1
+
+#: The plants flown compiled, by the code of their kernels in :func:`_plant_step`.
+_QUADROTOR_2D, _QUADROTOR_3D, _PENDULUM = 0, 1, 2
+_PLANTS: dict[type, int] = {
+    Quadrotor2DEnv: _QUADROTOR_2D,
+    Quadrotor3DEnv: _QUADROTOR_3D,
+    MotorPendulumEnv: _PENDULUM,
+}
+
+Flights = tuple[
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.bool_],
+    tuple[NDArray[np.float64], ...] | None,
+]
+
+
+@numba.njit(cache=True)
+def _out_of_bounds(kind: int, s: NDArray[np.float64]) -> bool:
+    """The env's termination test, as its ``is_out_of_bounds`` (the 2D and the 3D quadrotor's
+    hover bounds; the pendulum never terminates)."""
+    if kind == _QUADROTOR_2D:
+        z = s[1]
+        return z < Z_MIN or z > Z_MAX or abs(s[2]) > SPEED_MAX or abs(s[3]) > SPEED_MAX
+    if kind == _QUADROTOR_3D:
+        z, fast = s[2], abs(s[3]) > SPEED_MAX or abs(s[4]) > SPEED_MAX or abs(s[5]) > SPEED_MAX
+        return z < Z_MIN or z > Z_MAX or fast
+    return False
+
+
+@numba.njit(cache=True)
+def _plant_step(
+    kind: int, s: NDArray[np.float64], a: NDArray[np.float64], tp: NDArray[np.float64], euler: bool
+) -> NDArray[np.float64]:
+    """The env's own transition kernel (checks, clipping, one control step); an empty array
+    where it rejects the state or the action."""
+    if kind == _QUADROTOR_2D:
+        return transition_kernel(s, a, tp)
+    if kind == _QUADROTOR_3D:
+        s_next, status = transition_kernel_3d(s, a, tp, euler)
+        return s_next if status == 0 else np.empty(0)
+    s_next, _, status = pendulum_transition_kernel(s, a, tp)
+    return s_next if status == 0 else np.empty(0)
+
+
+@numba.njit(cache=True)
+def _greedy_action(
+    actor: Any,
+    s: NDArray[np.float64],
+    s_idx: NDArray[np.int64],
+    a_idx: NDArray[np.int64],
+    template: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """pi(s) as :meth:`MLACAgent.greedy_action`; an empty array where the query is rejected."""
+    samples, index, count, fmap, settings, k = actor
+    xq = np.empty(s_idx.shape[0])
+    for i in range(s_idx.shape[0]):
+        xq[i] = s[s_idx[i]]
+    kk = k if k < count else count
+    value = np.empty(a_idx.shape[0])
+    jac = np.empty((a_idx.shape[0], xq.shape[0]))
+    idx = np.empty(kk, np.int64)
+    dist = np.empty(kk)
+    if knn_fit(samples, index, count, fmap, settings, xq, value, jac, idx, dist, False) < 0:
+        return np.empty(0)
+    a = template.copy()
+    for j in range(a_idx.shape[0]):
+        a[a_idx[j]] = value[j]
+    return a
+
+
+@numba.njit(cache=True)
+def _fly_one(
+    actor: Any,
+    policy: Any,
+    plant: Any,
+    s0: NDArray[np.float64],
+    states: NDArray[np.float64],
+) -> tuple[float, int, bool, int]:
+    """One flight from ``s0``: (return, steps, out of bounds, status); states into ``states``."""
+    s_idx, a_idx, template, s_desired, ws, wa, extra_step = policy
+    kind, tp, euler, horizon = plant
+    s = s0.copy()
+    states[0] = s
+    total, t = 0.0, 0
+    while True:
+        a = _greedy_action(actor, s, s_idx, a_idx, template)
+        s_next = _plant_step(kind, s, a, tp, euler) if a.shape[0] > 0 else a
+        if s_next.shape[0] == 0:
+            return total, t, False, _REJECTED
+        total += quadratic_reward_kernel(s, a, s_desired, ws, wa)
+        t += 1
+        states[t] = s_next
+        if _out_of_bounds(kind, s_next):
+            if extra_step:
+                a_end = _greedy_action(actor, s_next, s_idx, a_idx, template)
+                if a_end.shape[0] == 0:
+                    return total, t, True, _REJECTED
+                total += quadratic_reward_kernel(s_next, a_end, s_desired, ws, wa)
+            return total, t, True, _DONE
+        if t >= horizon:
+            return total, t, False, _DONE
+        s = s_next
+
+
+@numba.njit(cache=True)
+def _fly_all(
+    actor: Any,
+    policy: Any,
+    plant: Any,
+    starts: NDArray[np.float64],
+    returns: NDArray[np.float64],
+    steps: NDArray[np.int64],
+    crashed: NDArray[np.bool_],
+    states: NDArray[np.float64],
+) -> int:
+    """Every start's flight into the output arrays; the first rejection stops them."""
+    for i in range(starts.shape[0]):
+        returns[i], steps[i], crashed[i], status = _fly_one(
+            actor, policy, plant, starts[i], states[i]
+        )
+        if status != _DONE:
+            return status
+    return _DONE
+
+
+def _plant(env: gym.Env[Any, Any]) -> tuple[int, NDArray[np.float64], bool, int] | None:
+    """``(kind, packed parameters, Euler attitude, truncation step)`` of a flight on ``env``;
+    None for an env or a wrapper the compiled flight does not reproduce."""
+    horizon = None
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, TimeLimit):
+            horizon = env._max_episode_steps
+        elif not isinstance(env, _PASSIVE_WRAPPERS):
+            return None
+        env = env.env
+    kind = _PLANTS.get(type(env))
+    if kind is None or env.render_mode is not None:
+        return None
+    own = int(env.max_episode_steps)  # type: ignore[attr-defined]
+    euler = getattr(env, "attitude", None) == "euler"
+    tp = env.transition_parameters  # type: ignore[attr-defined]
+    return kind, tp, euler, own if horizon is None else min(own, int(horizon))
+
+
+def _reset_starts(env: gym.Env[Any, Any], starts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The states the env starts from at ``starts`` (its ``reset`` may normalise them: the
+    pendulum wraps the angle, the 3D quadrotor normalises a quaternion)."""
+    return np.array([env.reset(options={"state": s})[0] for s in starts], dtype=np.float64)
+
+
+def _greedy_owner(policy: Policy, reward: Reward | None) -> Any:
+    """The MLAC agent whose ``greedy_action`` ``policy`` is, summed with its own rho through
+    ``reward`` over a quadratic task reward; None otherwise."""
+    owner = getattr(policy, "__self__", None)
+    if owner is None or reward is None:
+        return None
+    needed = ("greedy_action", "greedy_action_template", "actor", "reward", "task")
+    if not all(hasattr(owner, name) for name in needed):
+        return None
+    if policy != owner.greedy_action or reward != owner.reward:
+        return None
+    if type(getattr(owner.task, "reward_function", None)) is not QuadraticReward:
+        return None  # a subclass may sum otherwise than the kernel
+    if len(owner.actor) < owner.actor.k:
+        return None  # the constant policy of an actor short of k samples: the Python loop
+    return owner
+
+
+def compiled_flights(
+    env: gym.Env[Any, Any],
+    policy: Policy,
+    starts: NDArray[np.float64],
+    reward: Reward | None,
+    transition: Transition | None,
+    record_states: bool,
+) -> Flights | None:
+    """The greedy flights of :func:`~flexhdp.held_out.fly_from_starts`, compiled, where they
+    can be: ``(returns, steps, out_of_bounds, states or None)``; None where the Python loop
+    must fly them (the arguments are those of ``fly_from_starts``, ``starts`` an (M, n_s)
+    float64 array)."""
+    plant = _plant(env)
+    owner = _greedy_owner(policy, reward)
+    if plant is None or owner is None or starts.shape[0] == 0:
+        return None
+    rho: QuadraticReward = owner.task.reward_function
+    actor = (*owner.actor.query_records(), owner.actor.k)
+    active = (owner.state_indices, owner.action_indices, owner.greedy_action_template)
+    weights = (rho.s_desired, rho.Ws, rho.Wa, transition is not None)
+    s0 = _reset_starts(env, starts)
+    m, horizon = s0.shape[0], plant[3]
+    returns, steps, crashed = np.empty(m), np.empty(m, dtype=np.int64), np.zeros(m, dtype=bool)
+    states = np.empty((m, horizon + 1, s0.shape[1]))
+    status = _fly_all(actor, (*active, *weights), plant, s0, returns, steps, crashed, states)
+    if status != _DONE:
+        return None
+    kept = tuple(states[i, : steps[i] + 1].copy() for i in range(m)) if record_states else None
+    return returns, steps, crashed, kept
