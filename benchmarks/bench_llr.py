@@ -120,7 +120,7 @@ def bench_row(n: int, n_in: int, k: int, rng: np.random.Generator) -> dict[str, 
         ours.query(xq[i])
 
     def cycle_ref(i: int) -> None:
-        ref.add(x_ref[i], y_ref[i], rule=Rule.NEW_KEY)
+        ref.insert(x_ref[i], y_ref[i])
         ref.query(xq[i])
 
     t_ours_c, t_ref_c = _interleaved(cycle_ours, cycle_ref, size_ours, size_ref, rounds)

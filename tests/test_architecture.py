@@ -53,7 +53,13 @@ LAYERS: dict[str, int] = {
 }
 
 #: Source files allowed past MAX_LINES, each one concept that reads better whole.
-LONG_FILES: dict[str, str] = {}
+LONG_FILES: dict[str, str] = {
+    "flexhdp/mlac/agent.py": (
+        "MLACAgent alone: its step's parts already live in step, settings, learning, targets,"
+        " equations, episode, memories and imagination; what is left is the class that ties"
+        " them together, and a part of it moved elsewhere would be read back through it"
+    ),
+}
 
 MAX_LINES = 500
 

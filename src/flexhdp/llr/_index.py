@@ -82,8 +82,11 @@ _MAX_DEPTH = 64
 _BUFFER = -1
 
 
+# Complexity 20, over the project's 10 on purpose: every split of the descent and the leaf scan
+# into functions of their own measured 3-19 % slower per query (numba keeps more reference
+# counting across the calls, inlined or not), and this is the step's hottest kernel.
 @numba.njit(cache=True)
-def index_knn(
+def index_knn(  # noqa: C901
     tree: KDTree,
     keys_t: np.ndarray,
     count: int,

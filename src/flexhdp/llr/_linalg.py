@@ -94,8 +94,10 @@ def _householder_qr(a: np.ndarray, c: np.ndarray, rows: int, cols: int) -> None:
         _householder_step(a, c, j, rows, cols)
 
 
+# Complexity 21, over the project's 10 on purpose: split into a rotation, the orthogonality
+# test, the sweep and the cut, the fit measured 1.4-5 % slower, on every step's three fits.
 @numba.njit(cache=True)
-def _jacobi_min_norm(
+def _jacobi_min_norm(  # noqa: C901
     a: np.ndarray,
     c: np.ndarray,
     rows: int,
