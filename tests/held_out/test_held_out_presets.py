@@ -76,3 +76,20 @@ def test_the_presets_of_one_task_fly_the_same_held_out_starts() -> None:
     angles = by_task["pendulum-any-angle"][0][:, 0]
     # any angle: the draws cover the circle, both sides of upright and of hanging down
     assert angles.min() < -3.0 * math.pi / 2 and angles.max() > -math.pi / 2
+
+
+def test_the_any_start_preset_is_the_random_start_one_with_the_measured_exploration() -> None:
+    # flexhdp-ffa-any-start keeps the lever studies' best exploration (docs/generalisation.md):
+    # sigma = limit / 2 at every step, all else flexhdp-ffa-random-start's, the same starts.
+    cfg, base = load_config("flexhdp-ffa-any-start"), load_config("flexhdp-ffa-random-start")
+    d, b = config_to_dict(cfg), config_to_dict(base)
+    assert d["agent"].pop("exploration_fraction") == 0.5
+    assert b["agent"].pop("exploration_fraction") == pytest.approx(1 / 3)
+    assert d["curriculum"].pop("exploration_interval") == 1
+    assert b["curriculum"].pop("exploration_interval") == 2
+    assert [p.pop("exploration_interval") for p in d["curriculum"]["phases"]] == [1]
+    assert [p.pop("exploration_interval") for p in b["curriculum"]["phases"]] == [3]
+    for key in ("name", "description"):
+        d.pop(key), b.pop(key)
+    assert d == b
+    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
