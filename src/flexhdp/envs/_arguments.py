@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "as_finite",
+    "as_packed",
     "check_render_mode",
     "check_reset_options",
     "raise_nonfinite",
@@ -48,6 +49,20 @@ def as_finite(x: ArrayLike, name: str, size: int) -> NDArray[np.float64]:
             f"The '{name}' parameter must contain only finite values. Got {arr.tolist()} instead."
         )
     return arr
+
+
+def as_packed(params: Any, cls: type[Any], size: int) -> NDArray[np.float64]:
+    """The packed parameter array of a pure dynamics function: ``params.as_array()`` of a
+    ``cls``, or an array of shape ``(size,)`` as it is (the compiled kernels' layout)."""
+    if isinstance(params, cls):
+        return np.asarray(params.as_array(), dtype=np.float64)
+    p = np.asarray(params, dtype=np.float64)
+    if p.shape != (size,):
+        raise ValueError(
+            f"The 'params' parameter must be a {cls.__name__} or its as_array() of shape "
+            f"({size},). Got shape {p.shape} instead."
+        )
+    return p
 
 
 def resolve_params(

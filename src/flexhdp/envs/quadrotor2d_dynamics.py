@@ -26,7 +26,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexhdp.envs._arguments import as_finite
+from flexhdp.envs._arguments import as_finite, as_packed
 from flexhdp.envs.integration import euler_into, rk4_into
 from flexhdp.envs.quadrotor2d_params import (
     N_PACKED,
@@ -84,18 +84,6 @@ CL_TABLE = np.array(
 CL_TABLE.setflags(write=False)
 CL_TABLE_STEP = math.radians(2.0)
 CL_SCALE = 0.1
-
-
-def _params_array(params: Quadrotor2DParams | NDArray[np.float64]) -> NDArray[np.float64]:
-    if isinstance(params, Quadrotor2DParams):
-        return params.as_array()
-    p = np.asarray(params, dtype=np.float64)
-    if p.shape != (N_PACKED,):
-        raise ValueError(
-            "The 'params' parameter must be a Quadrotor2DParams or its as_array() of shape "
-            f"({N_PACKED},). Got shape {p.shape} instead."
-        )
-    return p
 
 
 # ------------------------------------------------------------------------------------------------
@@ -345,7 +333,7 @@ def rotor_speeds(
     ndarray, shape (4,)
         omega_1..4 (front, right, rear, left) [RPM].
     """
-    return rotor_speeds_kernel(as_finite(a, "a", 2), _params_array(params))
+    return rotor_speeds_kernel(as_finite(a, "a", 2), as_packed(params, Quadrotor2DParams, N_PACKED))
 
 
 def derivative(
@@ -367,7 +355,9 @@ def derivative(
     ndarray, shape (6,)
         [xdot, zdot, xddot, zddot, thetadot, thetaddot] in m/s, m/s^2, rad/s, rad/s^2.
     """
-    return derivative_kernel(as_finite(s, "s", 6), as_finite(a, "a", 2), _params_array(params))
+    return derivative_kernel(
+        as_finite(s, "s", 6), as_finite(a, "a", 2), as_packed(params, Quadrotor2DParams, N_PACKED)
+    )
 
 
 def step(
@@ -392,4 +382,6 @@ def step(
     ndarray, shape (6,)
         s_{t+1}.
     """
-    return step_kernel(as_finite(s, "s", 6), as_finite(a, "a", 2), _params_array(params))
+    return step_kernel(
+        as_finite(s, "s", 6), as_finite(a, "a", 2), as_packed(params, Quadrotor2DParams, N_PACKED)
+    )

@@ -62,7 +62,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from flexhdp.envs._arguments import as_finite
+from flexhdp.envs._arguments import as_finite, as_packed
 from flexhdp.envs.attitude import (
     euler_to_quaternion_into,
     normalize_quaternion_at,
@@ -126,18 +126,6 @@ __all__ = [
 
 #: Index of q0 in the 13-state; the quaternion is s[Q0:Q0 + 4].
 Q0 = 6
-
-
-def _params_array(params: Quadrotor3DParams | NDArray[np.float64]) -> NDArray[np.float64]:
-    if isinstance(params, Quadrotor3DParams):
-        return params.as_array()
-    p = np.asarray(params, dtype=np.float64)
-    if p.shape != (N3_PACKED,):
-        raise ValueError(
-            "The 'params' parameter must be a Quadrotor3DParams or its as_array() of shape "
-            f"({N3_PACKED},). Got shape {p.shape} instead."
-        )
-    return p
 
 
 # ------------------------------------------------------------------------------------------------
@@ -419,7 +407,9 @@ def rotor_speeds(
 
     The action is not clipped to the environment's Box here; only the rotors saturate.
     """
-    return rotor_speeds_kernel(as_finite(a, "a", 4), _params_array(params))
+    return rotor_speeds_kernel(
+        as_finite(a, "a", 4), as_packed(params, Quadrotor3DParams, N3_PACKED)
+    )
 
 
 def derivative(
@@ -429,7 +419,9 @@ def derivative(
 
     The quaternion is used as given (the original normalises it only around a step).
     """
-    return derivative_kernel(_state(s), as_finite(a, "a", 4), _params_array(params))
+    return derivative_kernel(
+        _state(s), as_finite(a, "a", 4), as_packed(params, Quadrotor3DParams, N3_PACKED)
+    )
 
 
 def step(
@@ -440,7 +432,9 @@ def step(
     The action (4,) is held over the step and not clipped (rotor speeds saturate); the
     quaternion is normalised before and after the step, as in the original.
     """
-    return step_kernel(_state(s), as_finite(a, "a", 4), _params_array(params))
+    return step_kernel(
+        _state(s), as_finite(a, "a", 4), as_packed(params, Quadrotor3DParams, N3_PACKED)
+    )
 
 
 def state_from_2d(s2d: ArrayLike) -> NDArray[np.float64]:
