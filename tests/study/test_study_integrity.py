@@ -12,12 +12,14 @@ and exit codes off the convention (7).
 from __future__ import annotations
 
 import errno
+import gzip
 import os
 import shutil
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from study_helpers import TINY, assert_same_records
 
@@ -366,3 +368,27 @@ def test_7_docs_say_how_many_metrics_compare_tests_and_name_each():
     words = ("zero", "one", "two", "three", "four", "five", "six", "seven")
     assert f"up to {words[len(METRICS)]} numbers per trial" in " ".join(section.split())
     assert all(f"`{metric}`" in section for metric in METRICS)
+
+
+def test_a_study_whose_curves_are_compressed_reads_as_it_did(studies, tmp_path, capsys):
+    # A committed study keeps curves.csv.gz (and no trial files): the report, the cross-checks
+    # and compare read it as they read curves.csv, and a damaged one is a damaged file (exit 3).
+    packed = _copy(studies, tmp_path)
+    shutil.rmtree(packed / results.TRIALS_DIR)
+    plain = packed / results.CURVES
+    with plain.open("rb") as src, gzip.open(packed / "curves.csv.gz", "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    plain.unlink()
+    assert results.curves_file(plain) == packed / "curves.csv.gz"
+    np.testing.assert_array_equal(
+        results.read_curves(plain).matrix(AGENT),
+        results.read_curves(studies / "ref" / results.CURVES).matrix(AGENT),
+    )
+    assert main(["compare", "--bits", str(studies / "ref"), str(packed)]) == 0
+    assert main(["report", "--no-bounds", str(packed)]) == 0
+    assert (packed / "report.md").is_file()
+    capsys.readouterr()
+    data = (packed / "curves.csv.gz").read_bytes()
+    (packed / "curves.csv.gz").write_bytes(data[: len(data) // 2])
+    assert main(["compare", str(studies / "ref"), str(packed)]) == 3
+    assert "curves.csv.gz" in capsys.readouterr().err

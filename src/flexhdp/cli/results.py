@@ -29,7 +29,8 @@ def require_results(path: Path, names: tuple[str, ...] | None = None) -> None:
     """Refuse a directory that lacks one of the study files ``names`` (an :class:`InputError`;
     default: ``config.toml`` and ``curves.csv``)."""
     for name in names or (_results.CONFIG, _results.CURVES):
-        if not (path / name).is_file():
+        file = _results.curves_file(path / name) if name == _results.CURVES else path / name
+        if not file.is_file():
             hint = ""
             if name == _results.CURVES and (path / _results.TRIALS_DIR).is_dir():
                 hint = (

@@ -38,6 +38,7 @@ from flexhdp.results import (
     HELD_OUT,
     START_REFERENCES,
     TRAJECTORIES,
+    curves_file,
     read_bounds,
     read_curves,
     read_decisions,
@@ -90,7 +91,7 @@ def plot_study(
     check_ylim(ylim, "plot_study")
     check_bool(animations, "animations", "plot_study")
     root = Path(results_dir)
-    curves_path = root / CURVES
+    curves_path = curves_file(root / CURVES)
     if not curves_path.is_file():
         raise FileNotFoundError(f"No {CURVES} in '{root}': is it a results directory?")
     curves = read_curves(curves_path)

@@ -38,7 +38,7 @@ from flexhdp.comparison.statistics import (
 )
 from flexhdp.report.reliable import reliable_section
 from flexhdp.report.summary import AgentSummary, format_return
-from flexhdp.results import CURVES, Curves, read_curves
+from flexhdp.results import CURVES, Curves, curves_file, read_curves
 
 __all__ = ["baseline_section", "first_greedy_episodes"]
 
@@ -93,7 +93,7 @@ def baseline_section(
     by_name = {s.agent: s for s in summaries}
     done = [a for a in study["study"]["agents"] if a in by_name and by_name[a].trials >= 2]
     mlac, baselines = _roles(study, done)
-    if not mlac or not baselines or not (root / CURVES).is_file():
+    if not mlac or not baselines or not curves_file(root / CURVES).is_file():
         return []
     curves = read_curves(root / CURVES)
     final = {a: curves.matrix(a, "greedy_return")[:, -1] for a in [*mlac, *baselines]}

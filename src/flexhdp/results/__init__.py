@@ -8,7 +8,9 @@ flight of Figures 8-9 are computed from these files only, never by re-running tr
 ``trials/<agent>/``         one file per finished trial: ``trial-0007.npz`` (success) or
                             ``trial-0007.failed.json`` (the error); this is what makes a study
                             resumable
-``curves.csv``              tidy learning curves: one row per (agent, trial, episode)
+``curves.csv``              tidy learning curves: one row per (agent, trial, episode); a
+                            committed study may keep it gzip-compressed as ``curves.csv.gz``,
+                            which every reader reads the same (:func:`curves_file`)
 ``decisions.csv``           the automatic curriculum's decisions, one row each (only where an
                             agent's curriculum is automatic)
 ``trajectories.npz``        compressed state/action histories of the chosen flights
@@ -41,7 +43,7 @@ The software and machine recorded in ``manifest.json`` come from :mod:`flexhdp.p
 """
 
 from flexhdp.provenance import environment_info
-from flexhdp.results.curves import CURVE_COLUMNS, Curves, read_curves, write_curves
+from flexhdp.results.curves import CURVE_COLUMNS, Curves, curves_file, read_curves, write_curves
 from flexhdp.results.decisions import (
     DECISION_COLUMNS,
     active_at,
@@ -144,6 +146,7 @@ __all__ = [
     "active_names",
     "atomic_write",
     "atomic_write_text",
+    "curves_file",
     "directory_lock",
     "environment_info",
     "failure_path",

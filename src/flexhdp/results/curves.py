@@ -8,16 +8,25 @@ back gives the returns bit for bit.
 from __future__ import annotations
 
 import csv
+import gzip
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from flexhdp.results.files import ResultsFileError, atomic_write, reader
 from flexhdp.results.trials import TrialRecord
 
-__all__ = ["CURVE_COLUMNS", "HELD_OUT_COLUMNS", "Curves", "read_curves", "write_curves"]
+__all__ = [
+    "CURVE_COLUMNS",
+    "HELD_OUT_COLUMNS",
+    "Curves",
+    "curves_file",
+    "read_curves",
+    "write_curves",
+]
 
 
 #: Columns of ``curves.csv``, in order. ``episode`` is 1-based (the paper's "training episode
@@ -159,9 +168,20 @@ def _known_header(header: list[str]) -> bool:
 _INT_COLUMNS = ("trial", "episode", "steps", "phase", "actor_size", "critic_size", "model_size")
 
 
-@reader("a curves file")
+def curves_file(path: str | os.PathLike[str]) -> Path:
+    """``path`` (a ``curves.csv``), or ``path`` + ``.gz`` where only that exists.
+
+    A committed study keeps its curves gzip-compressed (``curves.csv.gz``, a third of the size);
+    every reader of curves comes here, so the report, the figures and ``compare`` read either.
+    A study that is run again writes ``curves.csv``, which then comes first.
+    """
+    plain = Path(path)
+    packed = plain.with_name(plain.name + ".gz")
+    return packed if not plain.is_file() and packed.is_file() else plain
+
+
 def read_curves(path: str | os.PathLike[str]) -> Curves:
-    """Read ``curves.csv`` into :class:`Curves`.
+    """Read ``curves.csv`` (or, where only it exists, ``curves.csv.gz``) into :class:`Curves`.
 
     Raises
     ------
@@ -170,7 +190,14 @@ def read_curves(path: str | os.PathLike[str]) -> Curves:
         columns, or without greedy returns too),
         or a row is short or not numeric.
     """
-    with open(path, encoding="utf-8", newline="") as fh:
+    return _read(curves_file(path))
+
+
+@reader("a curves file")
+def _read(path: Path) -> Curves:
+    # the file read, so that an error names it (curves.csv.gz where that is the one)
+    opener = gzip.open if path.suffix == ".gz" else open
+    with opener(path, "rt", encoding="utf-8", newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if header is None or not _known_header(header):

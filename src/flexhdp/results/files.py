@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import gzip
 import json
 import os
 import re
@@ -60,7 +61,15 @@ def reader(what: str) -> Callable[[_Reader], _Reader]:
                 return fn(path, *args, **kwargs)
             except ResultsFileError:
                 raise
-            except (ValueError, KeyError, IndexError, TypeError, EOFError, zipfile.BadZipFile) as e:
+            except (
+                ValueError,
+                KeyError,
+                IndexError,
+                TypeError,
+                EOFError,
+                zipfile.BadZipFile,
+                gzip.BadGzipFile,
+            ) as e:
                 raise ResultsFileError(
                     f"'{path}' cannot be read as {what}; it is truncated, damaged or not written "
                     f"by flexhdp ({type(e).__name__}: {e})."
