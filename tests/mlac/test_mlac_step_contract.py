@@ -127,8 +127,11 @@ def test_memory_settings_set_k_capacity_and_eps_pm() -> None:
 
 def test_the_actor_and_critic_increments_of_eq_12_and_13() -> None:
     g = np.array([2.0, -30.0])
-    np.testing.assert_array_equal(actor_increment(0.1, g, None), [0.2, -3.0])
+    unbounded = np.full(2, np.inf)  # eq. 12 as the paper writes it: alpha_ac g itself
+    np.testing.assert_array_equal(actor_increment(0.1, g, unbounded), 0.1 * g)
     np.testing.assert_array_equal(actor_increment(0.1, g, np.array([1.0, 1.0])), [0.2, -1.0])
+    # a NaN gradient stays NaN through the clip, so that the output update refuses it
+    assert np.isnan(actor_increment(0.1, np.array([np.nan, 1.0]), np.array([1.0, 1.0]))[0])
     assert critic_increment(0.2, -0.5) == -0.1
 
 

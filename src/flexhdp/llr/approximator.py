@@ -42,7 +42,7 @@ from flexhdp._validation import (
     check_int,
     fail,
 )
-from flexhdp.llr import insertion, samples, structure
+from flexhdp.llr import insertion, samples, structure, view
 from flexhdp.llr._arguments import (
     as_bounds,
     as_names,
@@ -413,6 +413,9 @@ class LLR:
     # ------------------------------------------------------------------ the other methods
     # Each concept's methods live in the module of that concept; the class names them here.
     add = insertion.add
+    # the memory as a compiled caller's kernel takes it (flexhdp.llr.view)
+    kernel_view = view.kernel_view
+    settle = view.settle
     # the samples: read-only views, output updates, traces, ages, purge (flexhdp.llr.samples)
     scales = property(samples.scales)
     feature_scales = property(samples.feature_scales)

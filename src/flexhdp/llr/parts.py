@@ -17,7 +17,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from flexhdp.llr.memory import SampleMemory
-from flexhdp.llr.records import FeatureMap, InsertSettings
+from flexhdp.llr.records import FeatureMap, FitSettings, InsertSettings
 from flexhdp.llr.search_index import SearchIndex
 from flexhdp.llr.settings import Settings
 from flexhdp.llr.variables import Variables
@@ -46,6 +46,7 @@ class LLRParts(Protocol):
     #: The outputs' bounds, (2, n_outputs), as the kernels take them.
     _bounds: np.ndarray
     _feature_map: FeatureMap
+    _fit_settings: FitSettings
     _insert_settings: InsertSettings
     #: A 1-element array for a scalar step of the trace update.
     _step: np.ndarray

@@ -43,6 +43,7 @@ __all__ = [
     "FitSettings",
     "InsertSettings",
     "KDTree",
+    "MemoryView",
     "NeighbourIndex",
     "SampleArrays",
     "feature_map",
@@ -50,6 +51,7 @@ __all__ = [
     "index_record",
     "insert_settings",
     "kd_tree",
+    "memory_view",
     "sample_arrays",
 ]
 
@@ -103,10 +105,37 @@ TREE_HI: Final = 5
 INDEX_INTS: Final = 0
 INDEX_FLOATS: Final = 1
 
+# Slots of MemoryView.
+VIEW_SAMPLES: Final = 0
+VIEW_INDEX: Final = 1
+VIEW_COUNT: Final = 2
+VIEW_MAP: Final = 3
+VIEW_FIT: Final = 4
+VIEW_INSERT: Final = 5
+VIEW_BOUNDS: Final = 6
+VIEW_TRACES: Final = 7
+VIEW_IS_LIVE: Final = 8
+VIEW_LIVE: Final = 9
+VIEW_N_LIVE: Final = 10
+
 SampleArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 FeatureMap = tuple[np.ndarray, np.ndarray]
 FitSettings = tuple[int, bool, float, np.ndarray, int, int, float]
 InsertSettings = tuple[int, float, np.ndarray]
+#: Everything a compiled caller's kernel takes of one memory (:func:`memory_view`).
+MemoryView = tuple[
+    SampleArrays,
+    NeighbourIndex,
+    int,
+    FeatureMap,
+    FitSettings,
+    InsertSettings,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    int,
+]
 
 
 def _pack(fields: dict[int, Any]) -> tuple[Any, ...]:
@@ -215,6 +244,44 @@ def insert_settings(*, k: int, eps_eff: float, bounds: np.ndarray) -> InsertSett
     """
     fields = {INS_K: int(k), INS_EPS_EFF: float(eps_eff), INS_BOUNDS: bounds}
     return cast(InsertSettings, _pack(fields))
+
+
+def memory_view(
+    *,
+    samples: SampleArrays,
+    index: NeighbourIndex,
+    count: int,
+    fmap: FeatureMap,
+    fit: FitSettings,
+    insert: InsertSettings,
+    bounds: np.ndarray,
+    traces: np.ndarray,
+    is_live: np.ndarray,
+    live: np.ndarray,
+    n_live: int,
+) -> MemoryView:
+    """One memory as a compiled caller's kernel takes it, in the slots ``VIEW_*``: its records,
+    its sample count, its output bounds and its eligibility traces with their live list.
+
+    Unlike the other records, this one is built for every call of such a kernel (the count
+    changes with every insertion), so the tuple is written out in slot order rather than packed
+    from a dict; a test checks every slot against its constant.
+
+    Parameters
+    ----------
+    samples, index, fmap, fit, insert
+        The records of :func:`sample_arrays`, :func:`index_record`, :func:`feature_map`,
+        :func:`fit_settings` and :func:`insert_settings`.
+    count : int
+        Number of stored samples N; the caller guarantees a free slot at ``count``.
+    bounds : ndarray, shape (2, n_outputs)
+        Output bounds, low then high, of the output updates.
+    traces, is_live, live : ndarray, shape (slots,)
+        Eligibility traces, whether each is on the live list, and the list.
+    n_live : int
+        Length of the live list.
+    """
+    return (samples, index, count, fmap, fit, insert, bounds, traces, is_live, live, n_live)
 
 
 @numba.njit(cache=True)

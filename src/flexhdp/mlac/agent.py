@@ -35,12 +35,18 @@ from numpy.typing import NDArray
 from flexhdp._types import Array
 from flexhdp._validation import check_generator, check_instance, describe, fail
 from flexhdp.config import AgentConfig
-from flexhdp.llr import LLR, LLRQuery, Rule
-from flexhdp.mlac.equations import actor_increment, policy_gradient, td_error
+from flexhdp.llr import LLR, LLRQuery
+from flexhdp.mlac.equations import policy_gradient
 from flexhdp.mlac.exploration import is_exploration_step, perturb, random_action
 from flexhdp.mlac.global_model import PlantModel, plant_model
 from flexhdp.mlac.imagination import imagination_of
-from flexhdp.mlac.learning import Prediction, insert_model_sample, predict, update_critic
+from flexhdp.mlac.learning import (
+    Prediction,
+    insert_model_sample,
+    learn_values,
+    predict,
+    update_actor,
+)
 from flexhdp.mlac.memories import actor_memory, critic_memory
 from flexhdp.mlac.model_expansion import (
     expansion_way,
@@ -420,43 +426,45 @@ class MLACAgent:
         self, step: StepContext, pm: Prediction, s_true: Array, r_l: float, policy_action: bool
     ) -> None:
         """Steps 4 and 6-10, and the actor's and critic's part of 12, when the critic learns."""
-        critic, s, dt = self.critic, step.active_state, self.task.dt
-        # 4. V_t = critic(s_t); the ages of K_cr reset (their replacing traces z(p) = 1 are set
-        #    with the new sample's in step 9: no trace is read in between)
-        q_cr = critic.query_unchecked(s, True)  # True: reset_age(q_cr.indices) in the query
-        # 6. V' and dV/ds at s_hat' (no age reset); 7. the TD error (eq. 5)
         x_pm, q_pm, s_hat, _, _, s_hat_l = pm
-        q_next = critic.query_unchecked(s_hat)
-        v_next = self._v_next(critic, q_next, s_hat_l, s_true, policy_action)
-        delta = self.td_error = td_error(r_l, self.gamma, v_next, q_cr.value[0])
-        # 8. the plant model's sample; 9. the critic's sample, traces and TD update (eq. 13)
-        insert_model_sample(self.model, self._vars, pm, s, s_true, self.eps_pm)
-        update_critic(critic, s, q_cr, delta, self.alpha_critic)
-        # 10. the actor (eq. 4, 12), from the terms of config.update_order
+        # 8. the plant model's sample (it reads and changes the model only, so before the critic)
+        insert_model_sample(self.model, self._vars, pm, step.active_state, s_true, self.eps_pm)
+        # 4, 6, 7, 9 and the critic's 12: one compiled call; V' where config.td_target says
+        delta, dv_next = learn_values(
+            self.critic,
+            step.active_state,
+            s_hat,
+            self._v_next(s_hat_l, s_true, policy_action),
+            r_l,
+            self.gamma,
+            self.alpha_critic,
+            self.gamma * self.lambda_,
+            self.task.dt,
+        )
+        self.td_error = delta
+        # 10. the actor (eq. 4, 12), from the terms of config.update_order, and its ageing
         if self._learn_actor:
-            self._update_actor(step, x_pm, q_pm, q_next)
-            self.actor.age(dt)
-        critic.age(dt)
-        critic.decay_traces(self.gamma * self.lambda_)
+            self._update_actor(step, x_pm, q_pm, dv_next, self.task.dt)
 
     def _update_actor(
-        self, step: StepContext, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
+        self, step: StepContext, x_pm: Array, q_pm: LLRQuery, dv_next: Array, dt: float = 0.0
     ) -> None:
         """Step 10: the policy gradient through the learned model and reward (eq. 4), the
-        neighbours' update (eq. 12) and the new sample [s_t | clip(a_t + alpha_ac g)]."""
+        neighbours' update (eq. 12) and the new sample [s_t | clip(a_t + alpha_ac g)], then the
+        actor's ageing by ``dt`` (0: none, an imagined step); ``dv_next`` is dV/ds' at s_hat'."""
         v, s = self._vars, step.active_state
-        g_model, g_value = self._gradient_terms(self.model, self.critic, v, s, x_pm, q_pm, q_next)
+        g_model, g_value = self._gradient_terms(self.model, self.critic, v, s, x_pm, q_pm, dv_next)
         g_reward = self._drho_da(step.state, step.action)[v.a_idx]
-        g = policy_gradient(g_reward, self.gamma, g_value, g_model)
-        increment = actor_increment(self.alpha_actor, g, v.step_bound)
-        self.actor.update(step.actor_query.indices, increment)
-        # the LLR clips stored outputs to the action limits
-        self.actor.add(
-            s,
-            step.active_action + increment,
-            step.actor_query,
-            rule=Rule.TOLERANCE,
-            validate=False,
+        update_actor(
+            self.actor,
+            step,
+            g_reward,
+            self.gamma,
+            g_value,
+            g_model,
+            self.alpha_actor,
+            v.step_bound,
+            dt,
         )
 
     # ----------------------------------------------------------------------------------------

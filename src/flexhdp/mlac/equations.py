@@ -2,9 +2,11 @@
 
 [P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134: the
 TD error (eq. 5), the policy gradient (eq. 4), the actor's and the critic's increments (eq. 12
-and 13), the plant-model insertion rule (spec mlac_llr.md
-3.2) and the critic samples whose traces a step sets (spec 4.9). ``MLACAgent.learn`` calls them in
-the order of its numbered steps; each can be checked alone.
+and 13), the plant-model insertion rule (spec mlac_llr.md 3.2) and the critic samples whose traces
+a step sets (spec 4.9). ``MLACAgent.learn`` and the compiled critic and actor steps
+(:mod:`flexhdp.mlac.step_kernels`) call them in the order of the numbered steps; each can be
+checked alone, and those the kernels call are compiled, so that they are the same function there
+and in Python.
 
 Why these are not numpy expressions. ``dV @ G`` and ``e @ e`` on small arrays go to the BLAS
 (``dgemv``, ``ddot``), which picks its kernel by CPU at run time: an AVX-512 machine, an AVX2 one
@@ -34,6 +36,7 @@ __all__ = [
 ]
 
 
+@numba.njit(cache=True)
 def td_error(r_tp1: float, gamma: float, v_next: float, v_t: float) -> float:
     """delta = r_{t+1} + gamma V(s') - V(s_t) ([P] eq. 5), in that order of operations."""
     return r_tp1 + gamma * v_next - v_t
@@ -74,22 +77,26 @@ def policy_gradient(
     return g
 
 
+@numba.njit(cache=True)
 def actor_increment(
-    alpha_actor: float, gradient: NDArray[np.float64], bound: NDArray[np.float64] | None
+    alpha_actor: float, gradient: NDArray[np.float64], bound: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """The increment ``alpha_ac g`` of every neighbour's output in K_ac ([P] eq. 12).
 
-    ``bound`` (``agent.actor_step_limit`` times each action's half range, or None: unbounded,
+    ``bound`` (``agent.actor_step_limit`` times each action's half range, or inf: unbounded,
     the paper) clips each action's entry to +-bound: a trust region on the step, applied to the
-    neighbours' update and to the new sample alike.
+    neighbours' update and to the new sample alike. The clip is numpy's minimum and maximum, so
+    that an infinite bound returns ``alpha_ac g`` itself and a NaN stays NaN (and is refused by
+    the update).
     """
-    step = alpha_actor * gradient
-    if bound is None:
-        return step
-    # np.minimum/np.maximum: np.clip costs several microseconds on tiny arrays
-    return np.maximum(np.minimum(step, bound), -bound)
+    n = gradient.shape[0]
+    out = np.empty(n)
+    for j in range(n):
+        out[j] = np.maximum(np.minimum(alpha_actor * gradient[j], bound[j]), -bound[j])
+    return out
 
 
+@numba.njit(cache=True)
 def critic_increment(alpha_critic: float, delta: float) -> float:
     """``alpha_cr delta_t`` of [P] eq. 13: every critic sample p gains it times its trace z(p)
     (the memory multiplies, over the samples with a trace)."""

@@ -45,7 +45,7 @@ from flexhdp.mlac.equations import td_error
 from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.learning import predict, update_critic_without_traces
 from flexhdp.mlac.step import StepContext
-from flexhdp.mlac.targets import TdTarget
+from flexhdp.mlac.targets import TdTarget, value_at
 from flexhdp.mlac.task import RewardFn, TaskSpec
 from flexhdp.mlac.variables import ActiveVariables, scales
 
@@ -75,7 +75,7 @@ class Learner(Protocol):
     @property
     def _v_next(self) -> TdTarget: ...
     def _update_actor(
-        self, step: StepContext, x_pm: Array, q_pm: LLRQuery, q_next: LLRQuery
+        self, step: StepContext, x_pm: Array, q_pm: LLRQuery, dv_next: Array, dt: float = 0.0
     ) -> None: ...
 
 
@@ -158,8 +158,8 @@ def imagined_step(
         r = agent._rho(s_full, a_full)
         q_cr = critic.query_unchecked(s)
         # the TD target as configured; an imagined transition's "measured" next state is s~'
-        v_next = agent._v_next(critic, q_next, s_hat, s_hat, True)
+        v_next = value_at(critic, q_next, agent._v_next(s_hat, s_hat, True))
         delta = td_error(r, agent.gamma, v_next, q_cr.value[0])
         update_critic_without_traces(critic, s, q_cr, delta, agent.alpha_critic)
     if learn_actor:
-        agent._update_actor(ctx, x_pm, q_pm, q_next)
+        agent._update_actor(ctx, x_pm, q_pm, q_next.jacobian[0])

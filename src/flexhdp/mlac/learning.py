@@ -1,9 +1,12 @@
-"""The plant model's and the critic's parts of the learning step, as functions of a memory and
-the step's arrays (steps 5, 8 and 9 of :mod:`flexhdp.mlac.agent`).
+"""The parts of the learning step, as functions of one memory and the step's arrays: the plant
+model's (steps 5 and 8 of :mod:`flexhdp.mlac.agent`), the critic's (steps 4, 6, 7, 9 and its 12)
+and the actor's (step 10 and its 12).
 
 Each reads and changes one memory and nothing else, so :meth:`MLACAgent.learn
 <flexhdp.mlac.agent.MLACAgent.learn>` may order them by what they need, not by memory; the
-parameters they use (eps_pm, alpha_cr) are passed in.
+parameters they use (eps_pm, alpha_cr, ...) are passed in. The critic's and the actor's part are
+each one compiled call (:mod:`flexhdp.mlac.step_kernels`) on the memory's kernel view; a failed
+call is turned into the error that names what was not finite.
 """
 
 from __future__ import annotations
@@ -12,19 +15,44 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexhdp._types import Array
+from flexhdp._validation import describe, fail
 from flexhdp.llr import LLR, LLRQuery, Rule
+from flexhdp.llr.records import VIEW_N_LIVE
 from flexhdp.mlac.equations import critic_increment, model_sample_needed, with_index
 from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.step import StepContext
+from flexhdp.mlac.step_kernels import (
+    BAD_INCREMENT,
+    BAD_NEXT_STATE,
+    BAD_SAMPLE,
+    BAD_STATE,
+    BAD_TARGET,
+    STALE_QUERY,
+    STEP_DONE,
+    actor_step,
+    critic_step,
+)
 from flexhdp.mlac.variables import ActiveVariables
 
 __all__ = [
     "Prediction",
     "insert_model_sample",
+    "learn_values",
     "predict",
-    "update_critic",
+    "update_actor",
     "update_critic_without_traces",
 ]
+
+_OWNER = "MLACAgent.learn"
+#: What each failure code of the step's kernels says: the parameter and what it must be.
+_FAILURES = {
+    BAD_STATE: ("s_t", "finite over the active states"),
+    BAD_NEXT_STATE: ("s_hat'", "finite (the plant model's prediction)"),
+    BAD_TARGET: ("TD target", "finite (s_hat' of the learning action, or s'_true)"),
+    BAD_INCREMENT: ("update", "finite (a finite TD error and policy gradient)"),
+    BAD_SAMPLE: ("new sample", "finite"),
+    STALE_QUERY: ("step", "the context of the actor's query at s_t, on the actor as it is"),
+}
 
 
 Prediction = tuple[Array, LLRQuery, Array, Array, LLRQuery, Array]
@@ -71,12 +99,86 @@ def insert_model_sample(
         model.add(x_l, v.wrap(s_true - s), q_l, rule=Rule.NEW_KEY, validate=False)
 
 
-def update_critic(critic: LLR, s: Array, q_cr: LLRQuery, delta: float, alpha_critic: float) -> None:
-    """Step 9: add [s_t | V_t] (q_cr.value is [V_t]: every query returns new arrays), set the
-    replacing traces of the samples visited at s_t, then the TD update (eq. 13)."""
-    critic.set_traces(_add_visited(critic, s, q_cr), 1.0)
-    if len(critic) >= critic.k:
-        critic.update_by_traces(critic_increment(alpha_critic, delta))
+def learn_values(
+    critic: LLR,
+    s: Array,
+    s_hat: Array,
+    target: Array | None,
+    r_l: float,
+    gamma: float,
+    alpha_critic: float,
+    trace_decay: float,
+    dt: float,
+) -> tuple[float, Array]:
+    """Steps 4, 6, 7, 9 and the critic's 12, one compiled call
+    (:func:`~flexhdp.mlac.step_kernels.critic_step`): V_t at s_t (its neighbours' ages reset),
+    V' at s_hat' (or at ``target``, :mod:`flexhdp.mlac.targets`), the TD error (eq. 5), the
+    sample [s_t | V_t], the replacing traces of the samples visited at s_t, the TD update
+    (eq. 13), then the ageing by ``dt`` and the trace decay by ``trace_decay``.
+
+    Returns the TD error and dV/ds' at s_hat', shape (n,).
+    """
+    dv_next = np.empty((1, s.shape[0]))
+    at = s_hat if target is None else target
+    status, delta, added, n_live = critic_step(
+        critic.kernel_view(),
+        s,
+        s_hat,
+        at,
+        target is not None,
+        r_l,
+        gamma,
+        alpha_critic,
+        trace_decay,
+        dt,
+        dv_next,
+    )
+    critic.settle(added, n_live)
+    if status != STEP_DONE:
+        _failed(status, (s, s_hat, at, delta))
+    return delta, dv_next[0]
+
+
+def update_actor(
+    actor: LLR,
+    step: StepContext,
+    g_reward: Array,
+    gamma: float,
+    g_value: Array,
+    g_model: Array,
+    alpha_actor: float,
+    bound: Array,
+    dt: float,
+) -> None:
+    """Step 10 and the actor's 12, one compiled call
+    (:func:`~flexhdp.mlac.step_kernels.actor_step`): the policy gradient (eq. 4) from its three
+    terms, the neighbours' update (eq. 12, the increment clipped to +-``bound``), the new sample
+    [s_t | clip(a_t + alpha_ac g)] (the LLR clips stored outputs to the action limits), then the
+    ageing by ``dt`` (0: none)."""
+    q_ac = step.actor_query
+    view = actor.kernel_view()
+    status, added = actor_step(
+        view,
+        step.active_state,
+        step.active_action,
+        q_ac.indices,
+        q_ac.distances,
+        g_reward,
+        gamma,
+        g_value,
+        g_model,
+        alpha_actor,
+        bound,
+        dt,
+    )
+    actor.settle(added, view[VIEW_N_LIVE])  # the actor's step sets no trace
+    if status != STEP_DONE:
+        _failed(status, (g_reward, g_value, g_model))
+
+
+def _failed(status: int, got: tuple[object, ...]) -> None:
+    param, expected = _FAILURES[status]
+    fail(param, _OWNER, expected, describe(got))
 
 
 def update_critic_without_traces(

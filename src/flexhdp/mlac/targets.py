@@ -2,10 +2,12 @@
 
 ``config.td_target`` picks where V' of the TD error is read: at the plant model's prediction for
 the learning action (``"predicted"``, the original code) or at the measured next state
-(``"real"``, paper eq. 5). ``config.update_order`` picks the memories the policy gradient's terms
-G = d s_hat' / d a and dV/ds' come from: as they stood before the plant-model and critic updates
-of steps 8-9 (``"code"``, the original) or after them (``"paper"``, Algorithm 1's order). Each
-choice is a plain function of the memories and the step's arrays, picked when the agent is built.
+(``"real"``, paper eq. 5). A target names the point, or None for s_hat' of the policy action,
+where the critic's step reads V' anyway (:func:`flexhdp.mlac.learning.learn_values`).
+``config.update_order`` picks the memories the policy gradient's terms G = d s_hat' / d a and
+dV/ds' come from: as they stood before the plant-model and critic updates of steps 8-9
+(``"code"``, the original) or after them (``"paper"``, Algorithm 1's order). Each choice is a
+plain function of the memories and the step's arrays, picked when the agent is built.
 """
 
 from __future__ import annotations
@@ -24,34 +26,37 @@ __all__ = [
     "td_target",
     "terms_after_updates",
     "terms_before_updates",
+    "value_at",
     "value_at_measured",
     "value_at_predicted",
 ]
 
-TdTarget = Callable[[LLR, LLRQuery, Array, Array, bool], float]
-"""(critic, query at s_hat', s_hat' of the learning action, s'_true, policy action?) -> V'."""
+TdTarget = Callable[[Array, Array, bool], Array | None]
+"""(s_hat' of the learning action, s'_true, policy action?) -> where V' is read (None: at s_hat'
+of the policy action)."""
 
 GradientTerms = Callable[
-    [PlantModel, LLR, ActiveVariables, Array, Array, LLRQuery, LLRQuery], tuple[Array, Array]
+    [PlantModel, LLR, ActiveVariables, Array, Array, LLRQuery, Array], tuple[Array, Array]
 ]
-"""(model, critic, variables, s, plant-model input, its query, the critic's query at s_hat')
--> (G, dV/ds')."""
+"""(model, critic, variables, s, plant-model input, its query, dV/ds' at s_hat') -> (G, dV/ds')."""
 
 
-def value_at_predicted(
-    critic: LLR, q_next: LLRQuery, s_hat_l: Array, s_true: Array, policy_action: bool
-) -> float:
+def value_at_predicted(s_hat_l: Array, s_true: Array, policy_action: bool) -> Array | None:
     """V at the model's prediction for the learning action (the original code)."""
-    if policy_action:
-        return q_next.value[0]  # step 6 queried s_hat' already
-    return critic.query_unchecked(s_hat_l).value[0]
+    return None if policy_action else s_hat_l  # None: step 6 queries s_hat' already
 
 
-def value_at_measured(
-    critic: LLR, q_next: LLRQuery, s_hat_l: Array, s_true: Array, policy_action: bool
-) -> float:
+def value_at_measured(s_hat_l: Array, s_true: Array, policy_action: bool) -> Array | None:
     """V at the measured next state s'_true (paper eq. 5)."""
-    return critic.query_unchecked(s_true).value[0]
+    return s_true
+
+
+def value_at(critic: LLR, q_next: LLRQuery, target: Array | None) -> float:
+    """V' of a target outside the critic's compiled step (an imagined transition): the value of
+    the query at s_hat' ``q_next``, or a query at ``target``."""
+    if target is None:
+        return float(q_next.value[0])
+    return float(critic.query_unchecked(target).value[0])
 
 
 def td_target(mode: str) -> TdTarget:
@@ -66,10 +71,10 @@ def terms_before_updates(
     s: Array,
     x_pm: Array,
     q_pm: LLRQuery,
-    q_next: LLRQuery,
+    dv_next: Array,
 ) -> tuple[Array, Array]:
     """From the memories as they stood before steps 8-9 (the original code)."""
-    return q_pm.jacobian[:, v.n_model_states :], q_next.jacobian[0]
+    return q_pm.jacobian[:, v.n_model_states :], dv_next
 
 
 def terms_after_updates(
@@ -79,7 +84,7 @@ def terms_after_updates(
     s: Array,
     x_pm: Array,
     q_pm: LLRQuery,
-    q_next: LLRQuery,
+    dv_next: Array,
 ) -> tuple[Array, Array]:
     """From the plant model and critic updated in steps 8-9 (Algorithm 1's order)."""
     q = model.query_unchecked(x_pm)

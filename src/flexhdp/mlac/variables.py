@@ -153,9 +153,9 @@ class ActiveVariables:
     bounded: bool
     increment_low: NDArray[np.float64]
     increment_high: NDArray[np.float64]
-    #: The bound of the actor step per action (``actor_step_limit`` times the half range), or
-    #: None where it is unbounded (eq. 12 as the paper writes it).
-    step_bound: NDArray[np.float64] | None
+    #: The bound of the actor step per action (``actor_step_limit`` times the half range), inf
+    #: where it is unbounded (eq. 12 as the paper writes it).
+    step_bound: NDArray[np.float64]
 
     @classmethod
     def of(
@@ -193,7 +193,11 @@ class ActiveVariables:
             bounded=any(n in bounds for n in states),
             increment_low=np.array([bounds.get(n, unbounded)[0] for n in states]),
             increment_high=np.array([bounds.get(n, unbounded)[1] for n in states]),
-            step_bound=config.actor_step_limit * half if config.actor_step_limit < np.inf else None,
+            step_bound=(
+                config.actor_step_limit * half
+                if config.actor_step_limit < np.inf
+                else np.full(half.shape[0], np.inf)
+            ),
         )
 
     def full_action(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
