@@ -105,6 +105,24 @@ def _value(view: MemoryView, x: Array, jac: Array, reset_age: bool) -> tuple[int
 
 
 @numba.njit(cache=True)
+def _insert(view: MemoryView, x: Array, y: Array, q_idx: NDArray[np.int64], q_dist: Array) -> int:
+    # [x | y] by the tolerance rule (the actor's and the critic's), reusing the query at x
+    return try_insert(
+        view[VIEW_SAMPLES],
+        view[VIEW_INDEX],
+        view[VIEW_COUNT],
+        view[VIEW_MAP],
+        view[VIEW_INSERT],
+        x,
+        y,
+        True,
+        True,
+        q_idx,
+        q_dist,
+    )
+
+
+@numba.njit(cache=True)
 def critic_step(
     view: MemoryView,
     s: Array,
@@ -188,19 +206,7 @@ def critic_step(
     step = np.empty(1)
     step[0] = critic_increment(alpha_critic, delta)
     # 9. the sample [s_t | V_t], the replacing traces of K_cr and of it, the update (eq. 13)
-    inserted = try_insert(
-        samples,
-        view[VIEW_INDEX],
-        count,
-        view[VIEW_MAP],
-        view[VIEW_INSERT],
-        s,
-        v_t,
-        True,
-        True,
-        idx,
-        dist,
-    )
+    inserted = _insert(view, s, v_t, idx, dist)
     if inserted < 0:  # BAD_X, BAD_Y or BAD_QUERY (the kernel's negative codes)
         return BAD_SAMPLE, delta, False, n_live
     added = inserted == ADDED
@@ -274,19 +280,7 @@ def actor_step(
     if updated != UPDATED:
         return BAD_INCREMENT if updated == BAD_DELTA else STALE_QUERY, False
     y_new = a + increment[0]
-    inserted = try_insert(
-        samples,
-        view[VIEW_INDEX],
-        count,
-        view[VIEW_MAP],
-        view[VIEW_INSERT],
-        s,
-        y_new,
-        True,
-        True,
-        q_idx,
-        q_dist,
-    )
+    inserted = _insert(view, s, y_new, q_idx, q_dist)
     if inserted == BAD_QUERY:
         return STALE_QUERY, False
     if inserted < 0:  # BAD_X or BAD_Y
