@@ -93,3 +93,19 @@ def test_the_any_start_preset_is_the_random_start_one_with_the_measured_explorat
         d.pop(key), b.pop(key)
     assert d == b
     np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+
+
+def test_the_3d_any_start_preset_is_the_random_start_one_with_the_measured_exploration() -> None:
+    # ffa-3d-any-start: the 2D lever's exploration on ffa-3d-random-start, all else the same
+    cfg, base = load_config("ffa-3d-any-start"), load_config("ffa-3d-random-start")
+    d, b = config_to_dict(cfg), config_to_dict(base)
+    assert d["agent"].pop("exploration_fraction") == 0.5
+    assert b["agent"].pop("exploration_fraction") == pytest.approx(1 / 3)
+    assert d["curriculum"].pop("exploration_interval") == 1
+    assert b["curriculum"].pop("exploration_interval") == 2
+    assert [p.pop("exploration_interval") for p in d["curriculum"]["phases"]] == [1, 1, 1]
+    assert [p.pop("exploration_interval") for p in b["curriculum"]["phases"]] == [3, 3, 3]
+    for key in ("name", "description"):
+        d.pop(key), b.pop(key)
+    assert d == b
+    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
