@@ -6,14 +6,15 @@ Steps 4, 6, 7, 9 and the critic's 12 of :mod:`flexhdp.mlac.agent` (:func:`critic
 10 with the actor's 12 (:func:`actor_step`) run inside compiled code on the memories'
 :data:`~flexhdp.llr.records.MemoryView`, with the LLR's own kernels (the query, the insertion,
 the output, trace and age updates) and the step's equations. Written in Python, these steps made
-about thirty calls into compiled code and as many Python functions a step, each paying its
+about nine calls into compiled code and fifty Python function calls a step, each paying its
 dispatch; here each part is one dispatch. The arithmetic is the Python step's, operation for
 operation: every sum is a compiled loop in index order (:mod:`flexhdp.mlac.equations`) and the
 rest is elementwise IEEE arithmetic, so the numbers are the same bit for bit.
 
-A kernel changes nothing it cannot finish: every input it reads is checked (the kernels below it
-refuse non-finite keys, targets and increments) before the first write, and a failure is a
-status code, which :mod:`flexhdp.mlac.learning` turns into the error that names the input.
+A failure is a status code, which :mod:`flexhdp.mlac.learning` turns into the error that names
+the input. A non-finite s_t, s_hat', TD target or actor increment is refused before anything
+changes; a non-finite TD update is refused after the critic's sample and traces, where the LLR's
+own ``update_by_traces`` refuses it.
 """
 
 from __future__ import annotations
@@ -81,8 +82,8 @@ STALE_QUERY = 6
 
 
 @numba.njit(cache=True)
-def _value(view: MemoryView, x: Array, jac: Array, reset_age: bool) -> tuple[int, float]:
-    # one critic query at x without keeping its neighbours: (status, V)
+def _value(view: MemoryView, x: Array, jac: Array) -> tuple[int, float]:
+    # one critic query at x (no age reset) without keeping its neighbours: (status, V)
     count = view[VIEW_COUNT]
     kk = min(view[VIEW_FIT][FIT_K], count)
     value = np.empty(1)
@@ -99,7 +100,7 @@ def _value(view: MemoryView, x: Array, jac: Array, reset_age: bool) -> tuple[int
         jac,
         idx,
         dist,
-        reset_age,
+        False,
     )
     return status, value[0]
 
@@ -175,11 +176,11 @@ def critic_step(
     kk = min(k, count)
     n = s.shape[0]
     # 6 before 4, so that a non-finite s_hat' changes nothing (no query of 6 changes anything)
-    status, v_next = _value(view, s_hat, dv_next, False)
+    status, v_next = _value(view, s_hat, dv_next)
     if status < 0:
         return BAD_NEXT_STATE, 0.0, False, n_live
     if at_target:
-        status, v_next = _value(view, target, np.empty((1, n)), False)
+        status, v_next = _value(view, target, np.empty((1, n)))
         if status < 0:
             return BAD_TARGET, 0.0, False, n_live
     # 4. V_t and the neighbours K_cr, their ages reset in the query
