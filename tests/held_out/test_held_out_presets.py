@@ -78,13 +78,24 @@ def test_the_presets_of_one_task_fly_the_same_held_out_starts() -> None:
     assert angles.min() < -3.0 * math.pi / 2 and angles.max() > -math.pi / 2
 
 
-def test_the_any_start_preset_is_the_random_start_one_with_the_measured_exploration() -> None:
-    # flexhdp-ffa-any-start keeps the lever studies' best exploration (docs/generalisation.md):
-    # sigma = limit / 2 at every step, all else flexhdp-ffa-random-start's, the same starts.
+def test_the_any_start_preset_is_the_random_start_one_with_the_tuned_levers() -> None:
+    # flexhdp-ffa-any-start is flexhdp-ffa-random-start with the held-out campaign's best point
+    # (docs/generalisation.md): exploration at every step, imagined transitions, and five tuned
+    # values; all else the same, the same held-out starts
     cfg, base = load_config("flexhdp-ffa-any-start"), load_config("flexhdp-ffa-random-start")
     d, b = config_to_dict(cfg), config_to_dict(base)
-    assert d["agent"].pop("exploration_fraction") == 0.5
-    assert b["agent"].pop("exploration_fraction") == pytest.approx(1 / 3)
+    tuned = {
+        "alpha_actor": 0.0624788150598766,
+        "alpha_critic": 0.1249681528242394,
+        "actor_step_limit": 0.02038834799494601,
+        "exploration_fraction": 0.8328104769692835,
+    }
+    for key, value in tuned.items():
+        assert d["agent"].pop(key) == value, key
+        b["agent"].pop(key)
+    imagination = d["agent"].pop("imagination")
+    assert (imagination["per_step"], imagination["spread"]) == (4, 0.05554039315941101)
+    assert "imagination" not in b["agent"]
     assert d["curriculum"].pop("exploration_interval") == 1
     assert b["curriculum"].pop("exploration_interval") == 2
     assert [p.pop("exploration_interval") for p in d["curriculum"]["phases"]] == [1]
