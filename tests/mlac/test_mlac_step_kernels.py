@@ -169,23 +169,20 @@ def test_a_non_finite_state_changes_nothing_and_is_named(where: str, param: str)
         np.testing.assert_array_equal(a, b)
 
 
+def _unbounded_update(actor: LLR, ctx: StepContext, g_reward: np.ndarray) -> None:
+    # the actor's step with only the reward's gradient term and no step limit
+    update_actor(
+        actor, ctx, g_reward, GAMMA, np.zeros(3), np.zeros((3, 2)), ALPHA_AC, np.full(2, np.inf), DT
+    )
+
+
 def test_a_non_finite_gradient_changes_nothing() -> None:
     actor = _actor(30)
     s = np.array([0.1, 0.2])
     ctx = _context(actor, s)
     before = _snapshot(actor)
     with pytest.raises(ValueError, match=r"'update' parameter of MLACAgent.learn must be finite"):
-        update_actor(
-            actor,
-            ctx,
-            np.array([np.nan, 0.0]),
-            GAMMA,
-            np.zeros(3),
-            np.zeros((3, 2)),
-            ALPHA_AC,
-            np.full(2, np.inf),
-            DT,
-        )
+        _unbounded_update(actor, ctx, np.array([np.nan, 0.0]))
     assert len(actor) == before[0]
     np.testing.assert_array_equal(actor.outputs, before[1])
     np.testing.assert_array_equal(actor.ages, before[2])
@@ -196,17 +193,7 @@ def test_a_context_from_before_the_memory_changed_is_refused() -> None:
     ctx = _context(actor, np.array([0.1, 0.2]))
     actor.purge(np.random.default_rng(0), max_age=0.0)  # every sample goes
     with pytest.raises(ValueError, match=r"'step' parameter of MLACAgent.learn"):
-        update_actor(
-            actor,
-            ctx,
-            np.zeros(2),
-            GAMMA,
-            np.zeros(3),
-            np.zeros((3, 2)),
-            ALPHA_AC,
-            np.full(2, np.inf),
-            DT,
-        )
+        _unbounded_update(actor, ctx, np.zeros(2))
     assert len(actor) == 0
 
 
