@@ -14,11 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _mlac_helpers import double_integrator, make_config, make_task
-from test_mlac_agent import FAR, MODEL_NEAR, NEAR, S_T, actor_f, critic_f, model_f
+from test_mlac_agent import S_T, filled_agent
 
 from flexhdp.agents import continue_trial, load_trial, save_trial
 from flexhdp.config import ImaginationConfig, apply_overrides, config_to_dict, load_config
-from flexhdp.llr import Rule
 from flexhdp.mlac import imagination as imagination_module
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.settings import EpisodeSettings
@@ -29,21 +28,7 @@ from flexhdp.trial_state import start_trial
 
 def _agent(table: ImaginationConfig | None, **kw: object) -> MLACAgent:
     """The filled agent of test_mlac_agent, with ``table`` as its [agent.imagination]."""
-    agent = MLACAgent(
-        make_task(),
-        make_config(imagination=table, **kw),
-        ["p", "v"],
-        ["u"],
-        np.random.default_rng(0),
-    )
-    for x in [*NEAR, FAR]:
-        assert agent.actor.add(x, actor_f(x), rule=Rule.TOLERANCE)
-        assert agent.critic.add(x, critic_f(x), rule=Rule.TOLERANCE)
-    for x in [*MODEL_NEAR, FAR]:
-        assert agent.model.add(x, model_f(x), rule=Rule.NEW_KEY)
-    for mem in agent.memories().values():
-        mem.age(5.0)
-    return agent
+    return filled_agent(imagination=table, **kw)
 
 
 def _step(agent: MLACAgent, s_t: np.ndarray = S_T) -> np.ndarray:
