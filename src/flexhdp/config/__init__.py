@@ -11,7 +11,8 @@ Episode numbers are 1-based everywhere in a configuration, as in the paper ("aft
 phase two starts" means ``start_episode = 76``).
 
 The package holds the dataclasses, each checking its own values (:mod:`.schema` for the
-environment and the agent, :mod:`.baseline` for a baseline, :mod:`.experiment` for the whole,
+environment and the agent, :mod:`.curriculum` for its scripted curriculum, :mod:`.baseline` for
+a baseline, :mod:`.experiment` for the whole,
 with the ranges declared in :mod:`._ranges`), the dict form (:mod:`.serialization`, built by
 :mod:`._builder`), the presets and TOML loading (:mod:`.presets`) and dotted keys
 (:mod:`.overrides`: :func:`apply_overrides` and :func:`lookup`).
@@ -36,21 +37,14 @@ from flexhdp.config.baseline import (
     ActionNoiseConfig,
     BaselineConfig,
 )
+from flexhdp.config.curriculum import CurriculumConfig, PhaseConfig, VariableChange
 from flexhdp.config.evaluation import DISTRIBUTIONS, EvaluationConfig
 from flexhdp.config.experiment import ExperimentConfig
 from flexhdp.config.global_model import GLOBAL_BASES, GlobalModelConfig
 from flexhdp.config.imagination import IMAGINATION_LEARNERS, ImaginationConfig
 from flexhdp.config.overrides import apply_overrides, learner_table, lookup
 from flexhdp.config.presets import list_presets, load_config
-from flexhdp.config.schema import (
-    MEMORY_NAMES,
-    AgentConfig,
-    CurriculumConfig,
-    EnvConfig,
-    MemoryConfig,
-    PhaseConfig,
-    VariableChange,
-)
+from flexhdp.config.schema import MEMORY_NAMES, AgentConfig, EnvConfig, MemoryConfig
 from flexhdp.config.serialization import config_from_dict, config_to_dict
 
 __all__ = [

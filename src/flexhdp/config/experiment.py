@@ -14,8 +14,9 @@ from dataclasses import KW_ONLY, InitVar, dataclass, field
 from flexhdp._validation import fail, type_name
 from flexhdp.config._ranges import Instance, Int, Items, Name, Text, check_fields, ranged
 from flexhdp.config.baseline import BaselineConfig
+from flexhdp.config.curriculum import CurriculumConfig
 from flexhdp.config.evaluation import EvaluationConfig
-from flexhdp.config.schema import MEMORY_NAMES, AgentConfig, CurriculumConfig, EnvConfig
+from flexhdp.config.schema import MEMORY_NAMES, AgentConfig, EnvConfig
 
 __all__ = ["ExperimentConfig"]
 

@@ -47,6 +47,7 @@ from flexhdp.mlac.learning import (
     predict,
     update_actor,
 )
+from flexhdp.mlac.lookahead import lookahead_of
 from flexhdp.mlac.memories import actor_memory, critic_memory
 from flexhdp.mlac.model_expansion import (
     expansion_way,
@@ -128,6 +129,7 @@ class MLACAgent:
         self._learning_transition = learning_transition(self._counterfactual, task, self._rho)
         self._v_next = td_target(config.td_target)
         self._gradient_terms = gradient_terms(config.update_order)
+        self._lookahead = lookahead_of(config, task)
         self._hold_freezes_critic = config.hold_freezes == "actor_critic"
         self._settings = EpisodeSettings.of(config)
         self._learn_actor = True
@@ -455,6 +457,11 @@ class MLACAgent:
         v, s = self._vars, step.active_state
         g_model, g_value = self._gradient_terms(self.model, self.critic, v, s, x_pm, q_pm, dv_next)
         g_reward = self._drho_da(step.state, step.action)[v.a_idx]
+        if self._lookahead is not None:
+            first = (g_reward, g_model, v.next_state(s, q_pm.value))
+            g_reward, g_value, g_model = self._lookahead.terms(
+                self.model, self.critic, v, step.state, step.active_action, self._drho_da, first
+            )
         update_actor(
             self.actor,
             step,
@@ -491,13 +498,22 @@ class MLACAgent:
     ) -> NDArray[np.float64]:
         """g = d rho / d a + gamma (d V / d s')^T (d s_hat' / d a) at the active action ``a``.
 
-        The gradient of eq. 4 at the full state ``s_t`` and the active actions ``a``.
+        The gradient of eq. 4 at the full state ``s_t`` and the active actions ``a``; with
+        ``agent.lookahead`` = H > 1, the H-step gradient the actor learns by
+        (:mod:`flexhdp.mlac.lookahead`).
         """
         v = self._vars
         q_pm = self.model.query(v.model_input(s_t, a))
-        g_value = self.critic.query(v.next_state(s_t[v.s_idx], q_pm.value)).jacobian[0]
+        s_hat = v.next_state(s_t[v.s_idx], q_pm.value)
+        g_value = self.critic.query(s_hat).jacobian[0]
         g_reward = self._drho_da(s_t, v.full_action(a))[v.a_idx]
-        return policy_gradient(g_reward, self.gamma, g_value, q_pm.jacobian[:, v.n_model_states :])
+        g_model = q_pm.jacobian[:, v.n_model_states :]
+        if self._lookahead is not None:
+            first = (g_reward, g_model, s_hat)
+            g_reward, g_value, g_model = self._lookahead.terms(
+                self.model, self.critic, v, s_t, a, self._drho_da, first
+            )
+        return policy_gradient(g_reward, self.gamma, g_value, g_model)
 
     def predict_next(self, s_t: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
         """Plant-model prediction s_hat' over the active states (full ``s_t``, active ``a``)."""

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from flexhdp._validation import fail
 from flexhdp.config import CurriculumConfig, PhaseConfig, VariableChange
-from flexhdp.config.schema import track_change
+from flexhdp.config.curriculum import track_change
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.curriculum_protocol import EpisodePlan
 from flexhdp.mlac.decision import Decision

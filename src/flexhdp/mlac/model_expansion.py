@@ -27,7 +27,7 @@ import numpy as np
 
 from flexhdp._validation import check_choice
 from flexhdp.config import AgentConfig
-from flexhdp.config.schema import MODEL_EXPANSIONS
+from flexhdp.config.curriculum import MODEL_EXPANSIONS
 from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.task import TaskSpec
 from flexhdp.mlac.variables import model_states, scales

@@ -1,0 +1,129 @@
+"""The H-step policy gradient (``agent.lookahead``) against numbers worked out by hand.
+
+Set-up: the hand-worked step's agent (test_mlac_agent.py): the double integrator (dt = 0.1),
+gamma = 0.9, reward -1/2 (p^2 + 0.5 u^2), memories that fit exactly
+
+    critic  V(s)        = 1 + 2 p - 3 v
+    model   delta(v, u) = (0.1 v, 0.1 u)
+
+With u = 0.04 held from s_0 = (0.3, -0.2): s_1 = (0.28, -0.196), s_2 = (0.2604, -0.192) and the
+sensitivities D_i = d s_i / d u are D_1 = (0, 0.1), D_2 = (0.01, 0.2), D_3 = (0.03, 0.3)
+(D_{i+1} = D_i + (0.1 D_i[v], 0.1)). d rho / d u = -0.5 u = -0.02 at every step, d rho / d s =
+(-p, 0), dV/ds = (2, -3):
+
+    H = 1:  g = -0.02 + 0.9 (2, -3) . (0, 0.1)                                  = -0.29
+    H = 2:  g = -0.02 + 0.9 (-0.02 + (-0.28) 0) + 0.81 (2, -3) . (0.01, 0.2)      = -0.5078
+    H = 3:  g = H = 2's first two terms + 0.81 (-0.02 + (-0.2604) 0.01)
+              + 0.729 (2, -3) . (0.03, 0.3)                                        = -0.66866924
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _mlac_helpers import double_integrator, make_config, make_task
+from test_mlac_agent import S_T, filled_agent, random_agent
+
+from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.task import TaskSpec
+
+A_T = np.array([0.04])
+
+
+@pytest.mark.parametrize(
+    ("horizon", "expected"), [(None, -0.29), (1, -0.29), (2, -0.5078), (3, -0.66866924)]
+)
+def test_the_gradient_of_the_worked_example(horizon: int | None, expected: float) -> None:
+    agent = filled_agent(lookahead=horizon)
+    assert agent.policy_gradient(S_T, A_T)[0] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("horizon", [2, 5])
+def test_the_gradient_equals_finite_differences_of_the_h_step_return(horizon: int) -> None:
+    """On nonlinear memories: the chain rule agrees with differences of the return of the held
+    action through the model, with the critic's value at its end."""
+    agent = random_agent(lookahead=horizon)
+    s_t = np.array([0.2, -0.1, 0.0])
+
+    def h_step_return(u: float) -> float:
+        s, total, discount = s_t, 0.0, 1.0
+        for _ in range(horizon):
+            total += discount * agent.reward(s, np.array([u, 0.0]))
+            s = np.array([*agent.predict_next(s, np.array([u])), s_t[2]])
+            discount *= 0.9
+        return total + discount * agent.value(s)
+
+    h = 1e-6
+    fd = (h_step_return(0.3 + h) - h_step_return(0.3 - h)) / (2 * h)
+    g = agent.policy_gradient(s_t, np.array([0.3]))
+    one_step = random_agent().policy_gradient(s_t, np.array([0.3]))
+    assert abs(g[0] - one_step[0]) > 0.05  # the look-ahead changes the gradient
+    assert g[0] == pytest.approx(fd, rel=1e-6, abs=1e-9)
+
+
+def test_the_actor_learns_by_the_h_step_gradient() -> None:
+    """Eq. 12 with the H-step g: the three neighbours of s_t move by alpha_ac g (code order,
+    the memories before this step's updates)."""
+    agent = filled_agent(lookahead=3)
+    before = agent.actor.outputs[:3, 0].copy()
+    ctx = agent.act(S_T)
+    np.testing.assert_allclose(ctx.action[0], 0.04, atol=1e-15)
+    agent.learn(ctx, ctx.action, double_integrator(S_T, ctx.action))
+    np.testing.assert_allclose(
+        agent.actor.outputs[:3, 0] - before, 0.1 * -0.66866924, rtol=1e-10, atol=1e-15
+    )
+
+
+def test_a_lookahead_of_one_is_the_paper_step() -> None:
+    """lookahead = 1 and no lookahead learn the same numbers, to the last bit (and a longer
+    one does not)."""
+    agents = [random_agent(), random_agent(lookahead=1), random_agent(lookahead=3)]
+    for agent in agents:
+        rng = np.random.default_rng(7)
+        s = np.array([0.2, -0.1, 0.0])
+        for t in range(20):
+            ctx = agent.act(s)
+            a = agent.explore(ctx.action, t, rng)
+            s_next = double_integrator(s, a)
+            agent.learn(ctx, a, s_next)
+            s = s_next
+    for name in ("actor", "critic", "model"):
+        np.testing.assert_array_equal(
+            getattr(agents[0], name).outputs, getattr(agents[1], name).outputs
+        )
+    assert not np.array_equal(agents[0].actor.outputs, agents[2].actor.outputs)
+
+
+@pytest.mark.parametrize("bad", [0, -3])
+def test_a_lookahead_below_one_is_refused(bad: int) -> None:
+    with pytest.raises(ValueError, match="lookahead") as info:
+        make_config(lookahead=bad)
+    assert str(bad) in str(info.value)
+
+
+class _NoStateGradient:
+    """A reward with only the protocol's two methods."""
+
+    def __call__(self, s: np.ndarray, a: np.ndarray) -> float:
+        return -float(np.dot(s, s))
+
+    def action_gradient(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
+        return np.zeros(2)
+
+
+def test_a_longer_lookahead_needs_the_rewards_state_gradient() -> None:
+    base = make_task()
+    task = TaskSpec(
+        state_names=base.state_names,
+        action_names=base.action_names,
+        rate_of=base.rate_of,
+        dt=base.dt,
+        action_low=base.action_low,
+        action_high=base.action_high,
+        reward_function=_NoStateGradient(),
+        transition=base.transition,
+    )
+    rng = np.random.default_rng(0)
+    MLACAgent(task, make_config(lookahead=1), ["p", "v"], ["u"], rng)  # one step: no need
+    with pytest.raises(ValueError, match=r"'lookahead'.*state_gradient.*_NoStateGradient.*2"):
+        MLACAgent(task, make_config(lookahead=2), ["p", "v"], ["u"], rng)
