@@ -155,6 +155,64 @@ def test_the_imagined_states_spread_as_configured(monkeypatch: pytest.MonkeyPatc
     np.testing.assert_allclose(draws.mean(axis=0), [0.0, 0.0], atol=0.05)
 
 
+def test_at_target_draws_around_the_rewards_target_after_the_visited_ones(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """per_step draws around s_t, then at_target around s_desired, from the same stream and
+    with the same spreads."""
+    table = ImaginationConfig(per_step=2, spread=0.5, spread_by_state={"v": 0.1}, at_target=3000)
+    scales = {"p": 2.0, "v": 3.0, "w": 1.0, "u": 1.0, "b": 1.0}
+    agent = _agent(table, scales=scales)
+    assert agent._imagination is not None
+    draw = copy.deepcopy(agent._imagination.rng)
+    seen: list[np.ndarray] = []
+    monkeypatch.setattr(
+        imagination_module, "imagined_step", lambda agent, v, s_t, s, c, a: seen.append(s)
+    )
+    _step(agent)
+    assert len(seen) == 3002
+    sigma = np.array([0.5, 0.1]) * np.array([2.0, 3.0])  # spread * w, as the agent forms it
+    np.testing.assert_array_equal(seen[0], S_T[:2] + sigma * draw.standard_normal(2))
+    np.testing.assert_array_equal(seen[1], S_T[:2] + sigma * draw.standard_normal(2))
+    np.testing.assert_array_equal(seen[2], sigma * draw.standard_normal(2))  # s_desired = 0
+    at_target = np.array(seen[2:])
+    np.testing.assert_allclose(at_target.std(axis=0), sigma, rtol=0.05)
+    np.testing.assert_allclose(at_target.mean(axis=0), [0.0, 0.0], atol=0.05)
+
+
+@pytest.mark.parametrize("at_target", [None, 0])
+def test_at_target_left_out_or_zero_is_per_step_alone_bit_for_bit(at_target: int | None) -> None:
+    plain = _agent(ImaginationConfig(per_step=2, spread=0.2))
+    other = _agent(ImaginationConfig(per_step=2, spread=0.2, at_target=at_target))
+    for s in (S_T, S_T + 0.05):
+        _step(plain, s)
+        _step(other, s)
+    for key, value in _arrays(plain).items():
+        np.testing.assert_array_equal(_arrays(other)[key], value, err_msg=key)
+
+
+def test_at_target_alone_imagines() -> None:
+    plain, dyna = _agent(None), _agent(ImaginationConfig(per_step=0, at_target=2))
+    assert dyna._imagination is not None
+    _step(plain)
+    _step(dyna)
+    assert len(dyna.critic) == len(plain.critic) + 2
+
+
+def test_at_target_needs_the_rewards_target() -> None:
+    class NoTarget:
+        def __call__(self, s: np.ndarray, a: np.ndarray) -> float:
+            return 0.0
+
+        def action_gradient(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
+            return np.zeros(2)
+
+    task = dataclasses.replace(make_task(), reward_function=NoTarget())
+    table = ImaginationConfig(at_target=1)
+    with pytest.raises(ValueError, match=r"'at_target'.*s_desired.*NoTarget.*1"):
+        MLACAgent(task, make_config(imagination=table), ["p", "v"], ["u"], np.random.default_rng(0))
+
+
 def test_nothing_is_imagined_before_the_model_holds_k_samples() -> None:
     agent = MLACAgent(
         make_task(), make_config(imagination=TABLE), ["p", "v"], ["u"], np.random.default_rng(1)
@@ -222,6 +280,7 @@ def test_a_saved_agent_with_imagination_round_trips() -> None:
         ("agent.imagination.per_step=1.5", r"per_step"),
         ("agent.imagination.learn='both'", r"'learn' parameter of \[agent.imagination\]"),
         ("agent.imagination.start_episode=0", r"'start_episode'.*>= 1"),
+        ("agent.imagination.at_target=-2", r"'at_target' parameter of \[agent.imagination\].*>= 0"),
     ],
 )
 def test_bad_tables_are_refused(override: str, match: str) -> None:

@@ -10,6 +10,7 @@ learning step the agent can learn from transitions it imagines around the visite
     spread_by_state = {}     # per-state spreads in key units, e.g. {theta = 0.05}
     start_episode = 1        # the first (1-based) episode that imagines
     learn = "actor_critic"   # which memories learn from them: "actor_critic", "critic", "actor"
+    at_target = 0            # further imagined transitions around the reward's target state
 
 Left out (every preset before it), the agent learns from its real transitions only.
 """
@@ -48,6 +49,11 @@ class ImaginationConfig:
         from real transitions only.
     learn : {"actor_critic", "critic", "actor"}
         Which memories an imagined transition updates.
+    at_target : int or None
+        Further imagined transitions after each real step, drawn with the same spreads around
+        the reward's target state (its ``s_desired``) instead of the visited one (>= 0; None
+        or 0: none). A greedy policy comes to rest near the target, where the exploring
+        trajectories seldom are.
     owner : str, keyword-only
         What error messages name as the owner of a bad value.
     """
@@ -57,6 +63,9 @@ class ImaginationConfig:
     spread_by_state: dict[str, float] = field(default_factory=dict, metadata=ranged(Table(_SPREAD)))
     start_episode: int = field(default=1, metadata=ranged(Int(low=1)))
     learn: str = field(default="actor_critic", metadata=ranged(Choice(IMAGINATION_LEARNERS)))
+    # Last, and omitted from the dict form when None, so that the tables before it keep their
+    # dict and study fingerprints.
+    at_target: int | None = field(default=None, metadata=ranged(Int(low=0, optional=True)))
     _: KW_ONLY
     owner: InitVar[str] = "ImaginationConfig"
 
@@ -65,5 +74,5 @@ class ImaginationConfig:
 
     @property
     def active(self) -> bool:
-        """Whether any transition is imagined (``per_step`` > 0)."""
-        return self.per_step > 0
+        """Whether any transition is imagined (``per_step`` or ``at_target`` > 0)."""
+        return self.per_step > 0 or bool(self.at_target)

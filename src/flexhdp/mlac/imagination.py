@@ -4,7 +4,8 @@ After each real learning step the agent learns from ``per_step`` transitions it 
 the visited state (Sutton's Dyna; the model-based agent's natural advantage). Each one:
 
 1. s~ = s_t + N(0, diag(spread w)^2) over the active states, w the keys' scales (the task has
-   no state bounds to clip to; the inactive states keep s_t's values);
+   no state bounds to clip to; the inactive states keep s_t's values); then ``at_target`` more
+   with the reward's target state s_desired in place of s_t;
 2. a~ = the actor's policy action at s~, with no exploration;
 3. s~' = s~ + model(s~, a~), the plant model's prediction (the same memory the real step uses);
 4. r~ = rho(s~, a~);
@@ -91,7 +92,21 @@ def imagination_of(
         if name not in task.state_names:
             expected = f"a table keyed by the environment's states ({', '.join(task.state_names)})"
             fail("spread_by_state", "[agent.imagination]", expected, name)
-    return Imagination(table, config, rng.spawn(1)[0])
+    return Imagination(table, config, rng.spawn(1)[0], _target(table, task))
+
+
+def _target(table: ImaginationConfig, task: TaskSpec) -> Array | None:
+    """The full target state of ``at_target``'s draws (the reward's ``s_desired``), or None."""
+    if not table.at_target:
+        return None
+    target = getattr(task.reward_function, "s_desired", None)
+    if target is None or np.shape(target) != (len(task.state_names),):
+        expected = (
+            "0 or left out for a task whose reward has no s_desired over its states "
+            f"({type(task.reward_function).__name__})"
+        )
+        fail("at_target", "[agent.imagination]", expected, table.at_target)
+    return np.array(target, dtype=np.float64)
 
 
 class Imagination:
@@ -104,10 +119,15 @@ class Imagination:
     """
 
     def __init__(
-        self, table: ImaginationConfig, config: AgentConfig, rng: np.random.Generator
+        self,
+        table: ImaginationConfig,
+        config: AgentConfig,
+        rng: np.random.Generator,
+        target: Array | None = None,
     ) -> None:
         self.table = table
         self.rng = rng
+        self._target = target
         self._config = config
         self._learn_critic = table.learn != "actor"
         self._learn_actor = table.learn != "critic"
@@ -124,7 +144,8 @@ class Imagination:
         return self._sigma
 
     def run(self, agent: Learner, step: StepContext) -> None:
-        """``per_step`` imagined transitions around the visited state of ``step``."""
+        """``per_step`` imagined transitions around the visited state of ``step``, then
+        ``at_target`` around the target state."""
         if len(agent.actor) < agent.actor.k or len(agent.model) < agent.model.k:
             return
         v = step.variables
@@ -132,6 +153,12 @@ class Imagination:
         learn_actor = self._learn_actor and agent._learn_actor
         for _ in range(self.table.per_step):
             s = step.active_state + sigma * self.rng.standard_normal(sigma.shape[0])
+            imagined_step(agent, v, step.state, s, self._learn_critic, learn_actor)
+        if self._target is None:
+            return
+        centre = self._target[v.s_idx]
+        for _ in range(self.table.at_target or 0):
+            s = centre + sigma * self.rng.standard_normal(sigma.shape[0])
             imagined_step(agent, v, step.state, s, self._learn_critic, learn_actor)
 
 
