@@ -81,7 +81,8 @@ def test_the_presets_of_one_task_fly_the_same_held_out_starts() -> None:
 def test_the_any_start_preset_is_the_random_start_one_with_the_tuned_levers() -> None:
     # flexhdp-ffa-any-start is flexhdp-ffa-random-start with the held-out campaign's best point
     # (docs/generalisation.md): exploration at every step, imagined transitions, and five tuned
-    # values; all else the same, the same held-out starts
+    # values; and the 3-step look-ahead measured on that point; all else the same, the same
+    # held-out starts
     cfg, base = load_config("flexhdp-ffa-any-start"), load_config("flexhdp-ffa-random-start")
     d, b = config_to_dict(cfg), config_to_dict(base)
     tuned = {
@@ -93,6 +94,8 @@ def test_the_any_start_preset_is_the_random_start_one_with_the_tuned_levers() ->
     for key, value in tuned.items():
         assert d["agent"].pop(key) == value, key
         b["agent"].pop(key)
+    assert d["agent"].pop("lookahead") == 3
+    assert "lookahead" not in b["agent"]
     imagination = d["agent"].pop("imagination")
     assert (imagination["per_step"], imagination["spread"]) == (4, 0.05554039315941101)
     assert "imagination" not in b["agent"]

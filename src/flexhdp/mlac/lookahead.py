@@ -3,8 +3,7 @@
 Eq. 4 looks one step ahead: g = d rho / d a + gamma (dV/ds')^T (d s_hat' / d a). At a fast control
 rate one step moves the state by O(dt), so the action reaches a position (an altitude) only through
 the critic's slope in the rates, a small difference between neighbouring values that a local
-linear critic may not resolve. A greedy policy can then hold a steady offset from the target
-where that slope is lost in the fit's error (docs/generalisation.md, "where the gap is").
+linear critic may not resolve (docs/generalisation.md measures where it does not).
 
 With a look-ahead of H steps the action ``a`` is held for H steps of the plant model from s_t,
 
@@ -22,9 +21,8 @@ measures what this one action does; the same update (eq. 12, clipped to the step
 
 The first step's terms are eq. 4's, from the memories ``config.update_order`` names, and its
 s_hat' the step's prediction; the later steps query the memories as they are, resetting no age
-(a look-ahead is not a visit). The
-result is handed to the step's compiled actor update as eq. 4's three terms: the summed reward
-term, gamma^(H-1) dV/ds at s_H, and D_H.
+(a look-ahead is not a visit). The result is handed to the step's compiled actor update as
+eq. 4's three terms: the summed reward term, gamma^(H-1) dV/ds at s_H, and D_H.
 """
 
 from __future__ import annotations
