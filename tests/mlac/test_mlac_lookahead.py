@@ -19,13 +19,14 @@ sensitivities D_i = d s_i / d u are D_1 = (0, 0.1), D_2 = (0.01, 0.2), D_3 = (0.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from _mlac_helpers import double_integrator, make_config, make_task
 from test_mlac_agent import S_T, filled_agent, random_agent
 
 from flexhdp.mlac.agent import MLACAgent
-from flexhdp.mlac.task import TaskSpec
 
 A_T = np.array([0.04])
 
@@ -112,17 +113,7 @@ class _NoStateGradient:
 
 
 def test_a_longer_lookahead_needs_the_rewards_state_gradient() -> None:
-    base = make_task()
-    task = TaskSpec(
-        state_names=base.state_names,
-        action_names=base.action_names,
-        rate_of=base.rate_of,
-        dt=base.dt,
-        action_low=base.action_low,
-        action_high=base.action_high,
-        reward_function=_NoStateGradient(),
-        transition=base.transition,
-    )
+    task = dataclasses.replace(make_task(), reward_function=_NoStateGradient())
     rng = np.random.default_rng(0)
     MLACAgent(task, make_config(lookahead=1), ["p", "v"], ["u"], rng)  # one step: no need
     with pytest.raises(ValueError, match=r"'lookahead'.*state_gradient.*_NoStateGradient.*2"):
