@@ -28,6 +28,7 @@ eq. 4's three terms: the summed reward term, gamma^(H-1) dV/ds at s_H, and D_H.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from flexhdp._types import Array
 from flexhdp._validation import fail
@@ -38,6 +39,8 @@ from flexhdp.mlac.task import GradientFn, TaskSpec
 from flexhdp.mlac.variables import ActiveVariables
 
 __all__ = ["Lookahead", "lookahead_of"]
+
+Index = NDArray[np.int64]
 
 
 def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
@@ -79,6 +82,18 @@ class Lookahead:
         self.horizon = horizon
         self.gamma = gamma
         self._drho_ds = state_gradient
+        self._pairs: tuple[Index, Index] = (np.empty(0, np.int64), np.empty(0, np.int64))
+        self._pairs_of: ActiveVariables | None = None
+
+    def _model_state_pairs(self, v: ActiveVariables) -> tuple[Index, Index]:
+        """(model input state m, its position among the active states) for each model input
+        state that is active: d model / d s has a column for those only (one that is not active
+        stays at s_t's value). Rebuilt only when the variables change."""
+        if self._pairs_of is not v:
+            rows, cols = np.nonzero(v.m_idx[:, None] == v.s_idx[None, :])
+            self._pairs = (rows.astype(np.int64), cols.astype(np.int64))
+            self._pairs_of = v
+        return self._pairs
 
     def terms(
         self,
@@ -97,10 +112,7 @@ class Lookahead:
         gradient.
         """
         g_reward, g_model, s = first
-        # pairs (model input state m, its position among the active states): d model / d s
-        # has a column for each model input state only (a model input state that is not active
-        # stays at s_t's value, so it has none)
-        rows, cols = np.nonzero(v.m_idx[:, None] == v.s_idx[None, :])
+        rows, cols = self._model_state_pairs(v)
         n_m = v.n_model_states
         s_full = state.copy()
         a_full = v.full_action(a)
