@@ -10,6 +10,10 @@ Targets: >= 5,000 steps/s on one core (200 us per step) and a 99th-percentile st
 against the 20 ms control budget of 50 Hz.
 
     .venv/bin/python benchmarks/bench_training.py [--episodes 20] [--seed 0] [--repeats 3]
+
+With ``--lookahead H`` it times the step with the policy gradient over H plant-model steps
+(``agent.lookahead``) beside the one-step gradient of eq. 4, the two alternating on the same
+memories and seeds, and prints their ratio.
 """
 
 from __future__ import annotations
@@ -46,8 +50,9 @@ def _hover_state(rng: np.random.Generator) -> np.ndarray:
     )
 
 
-def filled_agent(seed: int) -> tuple[MLACAgent, gym.Env, TaskSpec]:
-    """A phase-2 agent (FFA k values, capacities) with memories full at 9500 / 9500 / 6500."""
+def filled_agent(seed: int, overrides: tuple[str, ...] = ()) -> tuple[MLACAgent, gym.Env, TaskSpec]:
+    """A phase-2 agent (FFA k values, capacities) with memories full at 9500 / 9500 / 6500,
+    with ``overrides`` (dotted ``KEY=VALUE``) on top."""
     cfg = apply_overrides(
         load_config("paper-ffa"),
         [
@@ -61,6 +66,7 @@ def filled_agent(seed: int) -> tuple[MLACAgent, gym.Env, TaskSpec]:
             "curriculum.phases=[]",
             'curriculum.states=["z", "zdot", "theta", "thetadot"]',
             'curriculum.actions=["a1", "a2"]',
+            *overrides,
         ],
     )
     env = gym.make(cfg.env.id, disable_env_checker=True)
@@ -130,8 +136,8 @@ def time_episodes(
     return times, purges
 
 
-def run(episodes: int, seed: int) -> dict[str, float]:
-    agent, env, _ = filled_agent(seed)
+def run(episodes: int, seed: int, overrides: tuple[str, ...] = ()) -> dict[str, float]:
+    agent, env, _ = filled_agent(seed, overrides)
     times, purges = time_episodes(agent, env, episodes, seed)
     clock = time.perf_counter
     arr = np.array(times)
@@ -162,6 +168,27 @@ def run(episodes: int, seed: int) -> dict[str, float]:
     }
 
 
+def compare_lookahead(horizon: int, episodes: int, seed: int, repeats: int) -> None:
+    """The step with eq. 4 and with the H-step policy gradient, alternating run by run on the
+    same memories and seeds; the fastest run of each."""
+    settings = {1: (), horizon: (f"agent.lookahead={horizon}",)}
+    runs: dict[int, list[dict[str, float]]] = {h: [] for h in settings}
+    for i in range(repeats):
+        for h, overrides in settings.items():
+            runs[h].append(run(episodes, seed + 10 * i, overrides))
+    best = {h: min(r, key=lambda x: x["mean_s"]) for h, r in runs.items()}
+    us = 1e6
+    print(f"MLAC training step, phase-2 memories, fastest of {repeats} alternating runs")
+    print(f"{'policy gradient':<28}{'mean [us]':>12}{'p50 [us]':>12}{'p99 [us]':>12}{'ratio':>10}")
+    for h, r in best.items():
+        name = "eq. 4 (one step)" if h == 1 else f"lookahead = {h}"
+        ratio = r["mean_s"] / best[1]["mean_s"]
+        print(
+            f"{name:<28}{r['mean_s'] * us:>12.1f}{r['p50_s'] * us:>12.1f}"
+            f"{r['p99_s'] * us:>12.1f}{ratio:>9.2f}x"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=20)
@@ -169,7 +196,21 @@ def main() -> None:
     parser.add_argument(
         "--repeats", type=int, default=3, help="independent runs; the fastest is reported"
     )
+    parser.add_argument(
+        "--lookahead",
+        type=int,
+        default=None,
+        metavar="H",
+        help="time the H-step policy gradient (agent.lookahead) beside eq. 4",
+    )
     args = parser.parse_args()
+    if args.lookahead is not None:
+        if args.lookahead < 2:
+            parser.error(
+                f"--lookahead: expected an int >= 2 (1 is eq. 4 itself), got {args.lookahead}"
+            )
+        compare_lookahead(args.lookahead, args.episodes, args.seed, args.repeats)
+        return
     # Like timeit, report the fastest of a few runs: on a shared machine the slower ones measure
     # other processes' load (preemptions of ~4 ms), not the step.
     runs = [run(args.episodes, args.seed + 10 * i) for i in range(args.repeats)]

@@ -206,14 +206,25 @@ class Table(Range):
 
 
 class Items(Range):
-    """A tuple whose items are each in ``item``; optionally non-empty and without repeats."""
+    """A tuple whose items are each in ``item``; optionally non-empty and without repeats;
+    ``optional`` also accepts None."""
 
-    __slots__ = ("distinct", "item", "non_empty")
+    __slots__ = ("distinct", "item", "non_empty", "optional")
 
-    def __init__(self, item: Range, *, non_empty: bool = False, distinct: bool = False) -> None:
+    def __init__(
+        self,
+        item: Range,
+        *,
+        non_empty: bool = False,
+        distinct: bool = False,
+        optional: bool = False,
+    ) -> None:
         self.item, self.non_empty, self.distinct = item, non_empty, distinct
+        self.optional = optional
 
     def check(self, value: Any, param: str, owner: str) -> None:
+        if self.optional and value is None:
+            return
         check_instance(value, param, owner, tuple)
         if self.non_empty and not value:
             fail(param, owner, "a non-empty list", list(value))

@@ -28,6 +28,7 @@ from flexhdp.config._ranges import (
     Instance,
     Int,
     Interval,
+    Items,
     Name,
     Real,
     Table,
@@ -204,6 +205,12 @@ class AgentConfig:
         Steps H >= 1 of the plant model the policy gradient looks ahead with the action held
         (:mod:`flexhdp.mlac.lookahead`); None or 1: one step, eq. 4 (the paper). H > 1 needs a
         reward with ``state_gradient(s, a)``, as :class:`flexhdp.envs.QuadraticReward` has.
+    model_positions : tuple of str or None
+        Positions or attitudes the plant model takes as inputs beside the rates while they are
+        active, with ``model_inputs`` "rates" or "rates_and_unpaired", e.g. ``("theta",)``: a
+        quadrotor's forces depend on its attitude, which the incremental model of Section III.C
+        leaves out, so that without it the model averages the thrust's tilt over every pitch it
+        met at the same rates (docs/generalisation.md). None or empty: the rates alone.
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
@@ -252,6 +259,9 @@ class AgentConfig:
     exploration_decay: float | None = field(default=None, metadata=ranged(_DECAY))
     exploration_final_fraction: float | None = field(default=None, metadata=ranged(_FINAL))
     lookahead: int | None = field(default=None, metadata=ranged(Int(low=1, optional=True)))
+    model_positions: tuple[str, ...] | None = field(
+        default=None, metadata=ranged(Items(Name(), distinct=True, optional=True))
+    )
     _: KW_ONLY
     owner: InitVar[str] = "AgentConfig"
 
@@ -260,6 +270,9 @@ class AgentConfig:
         if self.exploration_decay is not None and self.exploration_final_fraction is not None:
             expected = "left out when 'exploration_decay' is set (one exploration schedule)"
             fail("exploration_final_fraction", owner, expected, self.exploration_final_fraction)
+        if self.model_positions and self.model_inputs == "states":
+            expected = "left out with model_inputs = 'states' (every active state is an input)"
+            fail("model_positions", owner, expected, list(self.model_positions))
 
     def memory(self, name: str) -> MemoryConfig:
         """The :class:`MemoryConfig` of memory ``name`` ("actor", "critic" or "model")."""

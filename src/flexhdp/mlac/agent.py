@@ -67,7 +67,7 @@ from flexhdp.mlac.variables import (
     check_active,
     check_inactive,
     check_variables,
-    model_states,
+    model_states_of,
     scales,
 )
 
@@ -140,7 +140,7 @@ class MLACAgent:
         self._actions = actions
         self.actor = actor_memory(task, config, states, actions)
         self.critic = critic_memory(config, states)
-        model_in = [*model_states(states, task, config.model_inputs), *actions]
+        model_in = [*model_states_of(states, task, config), *actions]
         # the LLR memory of the paper, or the global model of [agent.global_model]
         self.model = plant_model(config, model_in, states)
         # [agent.imagination]: its own stream, spawned from rng only when the table is given

@@ -30,7 +30,7 @@ from flexhdp.config import AgentConfig
 from flexhdp.config.curriculum import MODEL_EXPANSIONS
 from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.task import TaskSpec
-from flexhdp.mlac.variables import model_states, scales
+from flexhdp.mlac.variables import model_states_of, scales
 
 __all__ = [
     "expansion_way",
@@ -140,10 +140,10 @@ def gain_state(
     spread: tuple[float, float, int, np.random.Generator],
 ) -> None:
     """The plant model's side of adding state ``name`` to the active ``states``: its increment
-    as an output, and the state as an input where it is one (:func:`model_states`); a position
+    as an output, and the state as an input where it is one (:func:`model_states_of`); a position
     whose rate this is stops being an input (:func:`shift_inputs`)."""
-    now = model_states(states, task, config.model_inputs)
-    then = model_states([*states, name], task, config.model_inputs)
+    now = model_states_of(states, task, config)
+    then = model_states_of([*states, name], task, config)
     others = [n for n in then if n != name]
     shift_inputs(model, now, others, scales(config, others))
     gain_variable(model, name, how, scale, len(others) if name in then else None, True, spread)
@@ -159,7 +159,7 @@ def lose_state(
 ) -> None:
     """The plant model's side of removing state ``name`` from the active ``states``; a position
     whose rate this is becomes an input (:func:`shift_inputs`)."""
-    now = [n for n in model_states(states, task, config.model_inputs) if n != name]
+    now = [n for n in model_states_of(states, task, config) if n != name]
     lose_variable(model, name, empty_model, output=True)
-    then = model_states([n for n in states if n != name], task, config.model_inputs)
+    then = model_states_of([n for n in states if n != name], task, config)
     shift_inputs(model, now, then, scales(config, then))

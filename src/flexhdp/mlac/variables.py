@@ -10,7 +10,7 @@ variable set; the agent builds a new one whenever the curriculum changes the set
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +30,7 @@ __all__ = [
     "check_variables",
     "fit_options",
     "model_states",
+    "model_states_of",
     "scales",
 ]
 
@@ -75,6 +76,8 @@ def check_variables(
         check_known(name, task.state_names, "agent.periodic", "state")
     for name in config.model_bounds:
         check_known(name, task.state_names, "agent.model_bounds", "state")
+    for name in config.model_positions or ():
+        check_known(name, sorted(task.positions), "agent.model_positions", "position")
 
 
 def scales(config: AgentConfig, names: Sequence[str]) -> NDArray[np.float64]:
@@ -106,16 +109,33 @@ def action_bounds(task: TaskSpec, actions: Sequence[str]) -> NDArray[np.float64]
     return np.stack([task.action_low[idx], task.action_high[idx]], axis=1)
 
 
-def model_states(states: Sequence[str], task: TaskSpec, model_inputs: str) -> list[str]:
+def model_states(
+    states: Sequence[str],
+    task: TaskSpec,
+    model_inputs: str,
+    positions: Collection[str] | None = None,
+) -> list[str]:
     """The active states that are plant-model inputs, in their order: all of them
     (``model_inputs == "states"``), the rates (``"rates"``, the incremental model of Section
     III.C), or the rates and every position whose rate is inactive (``"rates_and_unpaired"``,
-    one-by-one addition: the model is not blind to a position whose rate it does not see)."""
+    one-by-one addition: the model is not blind to a position whose rate it does not see).
+    With "rates" or "rates_and_unpaired" the model also takes each active state named in
+    ``positions`` (``agent.model_positions``: the attitudes a plant's forces depend on)."""
     if model_inputs == "states":
         return list(states)
+    extra = positions or ()
     if model_inputs == "rates_and_unpaired":
-        return [n for n in states if n not in task.positions or task.rate_of[n] not in states]
-    return [n for n in states if n not in task.positions]
+        return [
+            n
+            for n in states
+            if n not in task.positions or task.rate_of[n] not in states or n in extra
+        ]
+    return [n for n in states if n not in task.positions or n in extra]
+
+
+def model_states_of(states: Sequence[str], task: TaskSpec, config: AgentConfig) -> list[str]:
+    """:func:`model_states` by ``config``'s ``model_inputs`` and ``model_positions``."""
+    return model_states(states, task, config.model_inputs, config.model_positions)
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -164,7 +184,7 @@ class ActiveVariables:
         """The masks of ``states`` and ``actions`` (names of ``task``'s variables)."""
         s_idx = np.array([task.state_names.index(n) for n in states], dtype=np.int64)
         a_idx = np.array([task.action_names.index(n) for n in actions], dtype=np.int64)
-        m_names = model_states(states, task, config.model_inputs)
+        m_names = model_states_of(states, task, config)
         m_idx = np.array([task.state_names.index(n) for n in m_names], dtype=np.int64)
         low = task.action_low[a_idx]
         high = task.action_high[a_idx]
