@@ -20,6 +20,7 @@ sensitivities D_i = d s_i / d u are D_1 = (0, 0.1), D_2 = (0.01, 0.2), D_3 = (0.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -27,6 +28,8 @@ from _mlac_helpers import double_integrator, make_config, make_task
 from test_mlac_agent import S_T, filled_agent, random_agent
 
 from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.lookahead import lookahead_of
+from flexhdp.mlac.task import state_gradient_function
 
 A_T = np.array([0.04])
 
@@ -118,3 +121,45 @@ def test_a_longer_lookahead_needs_the_rewards_state_gradient() -> None:
     MLACAgent(task, make_config(lookahead=1), ["p", "v"], ["u"], rng)  # one step: no need
     with pytest.raises(ValueError, match=r"'lookahead'.*state_gradient.*_NoStateGradient.*2"):
         MLACAgent(task, make_config(lookahead=2), ["p", "v"], ["u"], rng)
+
+
+class _CheckedOnly:
+    """The toy task's reward -1/2 (p^2 + 0.5 u^2) through its checked methods alone, lists in and
+    out (the look-ahead converts them)."""
+
+    def __init__(self) -> None:
+        self.state_calls = 0
+
+    def __call__(self, s: Any, a: Any) -> float:
+        return -0.5 * (float(s[0]) ** 2 + 0.5 * float(a[0]) ** 2)
+
+    def action_gradient(self, s: Any, a: Any) -> Any:
+        return [-0.5 * float(a[0]), 0.0]
+
+    def state_gradient(self, s: Any, a: Any) -> Any:
+        self.state_calls += 1
+        return [-float(s[0]), 0.0, 0.0]
+
+
+def test_the_state_gradient_is_taken_unchecked_where_offered() -> None:
+    quadratic = make_task().reward_function
+    assert state_gradient_function(quadratic) == quadratic.state_gradient_unchecked
+    s, a = np.array([0.3, -0.2, 0.7]), np.array([0.04, 0.1])
+    np.testing.assert_array_equal(
+        quadratic.state_gradient_unchecked(s, a), quadratic.state_gradient(s, a)
+    )
+    assert state_gradient_function(_NoStateGradient()) is None
+    checked = _CheckedOnly()
+    gradient = state_gradient_function(checked)
+    assert gradient is not None
+    np.testing.assert_array_equal(gradient(s, a), [-0.3, 0.0, 0.0])
+
+
+def test_a_reward_with_only_the_checked_state_gradient_gives_the_worked_example() -> None:
+    # the same reward as the toy task's QuadraticReward: the same H = 3 gradient by hand
+    reward = _CheckedOnly()
+    agent = filled_agent(lookahead=3)
+    agent.task = dataclasses.replace(agent.task, reward_function=reward)
+    agent._lookahead = lookahead_of(agent.config, agent.task)
+    assert agent.policy_gradient(S_T, A_T)[0] == pytest.approx(-0.66866924, rel=1e-12)
+    assert reward.state_calls == 2  # steps 1 and 2 of the three

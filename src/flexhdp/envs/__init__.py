@@ -25,7 +25,13 @@ from flexhdp._validation import fail, type_name
 
 if TYPE_CHECKING:
     from flexhdp.envs.pendulum import MotorPendulumEnv, PendulumParams
-    from flexhdp.envs.protocol import ModelBasedTask, RewardFunction, UncheckedReward
+    from flexhdp.envs.protocol import (
+        ModelBasedTask,
+        RewardFunction,
+        StateGradientReward,
+        UncheckedReward,
+        UncheckedStateGradientReward,
+    )
     from flexhdp.envs.quadrotor2d import Quadrotor2DEnv
     from flexhdp.envs.quadrotor2d_params import Quadrotor2DParams
     from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
@@ -39,7 +45,9 @@ _LAZY = {
     "PendulumParams": "pendulum",
     "ModelBasedTask": "protocol",
     "RewardFunction": "protocol",
+    "StateGradientReward": "protocol",
     "UncheckedReward": "protocol",
+    "UncheckedStateGradientReward": "protocol",
     "Quadrotor2DEnv": "quadrotor2d",
     "Quadrotor3DEnv": "quadrotor3d",
     "Quadrotor3DParams": "quadrotor3d_params",
@@ -64,7 +72,9 @@ __all__ = [
     "Quadrotor3DEnv",
     "Quadrotor3DParams",
     "RewardFunction",
+    "StateGradientReward",
     "UncheckedReward",
+    "UncheckedStateGradientReward",
     "find_spec",
     "make",
     "make_from_config",

@@ -14,7 +14,13 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ModelBasedTask", "RewardFunction", "UncheckedReward"]
+__all__ = [
+    "ModelBasedTask",
+    "RewardFunction",
+    "StateGradientReward",
+    "UncheckedReward",
+    "UncheckedStateGradientReward",
+]
 
 
 @runtime_checkable
@@ -47,6 +53,28 @@ class UncheckedReward(RewardFunction, Protocol):
         self, s: NDArray[np.float64], a: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """d rho / d a for float64 arrays of shapes (n_s,) and (n_a,)."""
+        ...
+
+
+@runtime_checkable
+class StateGradientReward(RewardFunction, Protocol):
+    """A reward that also gives its gradient with respect to the state, which the policy
+    gradient over several plant-model steps needs (``agent.lookahead``)."""
+
+    def state_gradient(self, s: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
+        """d rho / d s, shape (n_s,)."""
+        ...
+
+
+@runtime_checkable
+class UncheckedStateGradientReward(StateGradientReward, Protocol):
+    """A state-gradient reward that also offers the gradient without argument checks (the same
+    numbers), as :class:`UncheckedReward` does for the reward and its action gradient."""
+
+    def state_gradient_unchecked(
+        self, s: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """d rho / d s for float64 arrays of shapes (n_s,) and (n_a,)."""
         ...
 
 

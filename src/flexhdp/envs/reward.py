@@ -147,6 +147,12 @@ class QuadraticReward:
         """d rho / d a = -Wa a without the checks of :meth:`action_gradient` (same arrays)."""
         return -self._wa * a
 
+    def state_gradient_unchecked(
+        self, s: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """d rho / d s = Ws (s_desired - s) without the checks of :meth:`state_gradient`."""
+        return self._ws * (self._s_desired - s)
+
     def subset(
         self, state_indices: Sequence[int] | NDArray[np.integer], action_indices: Sequence[int]
     ) -> QuadraticReward:

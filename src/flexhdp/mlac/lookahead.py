@@ -35,7 +35,7 @@ from flexhdp._validation import fail
 from flexhdp.config import AgentConfig
 from flexhdp.llr import LLR
 from flexhdp.mlac.global_model import PlantModel
-from flexhdp.mlac.task import GradientFn, TaskSpec
+from flexhdp.mlac.task import GradientFn, TaskSpec, state_gradient_function
 from flexhdp.mlac.variables import ActiveVariables
 
 __all__ = ["Lookahead", "lookahead_of"]
@@ -55,8 +55,8 @@ def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
     horizon = config.lookahead
     if horizon is None or horizon == 1:
         return None
-    state_gradient = getattr(task.reward_function, "state_gradient", None)
-    if not callable(state_gradient):
+    state_gradient = state_gradient_function(task.reward_function)
+    if state_gradient is None:
         expected = (
             "1 or left out for a task whose reward has no state_gradient(s, a) method "
             f"({type(task.reward_function).__name__} has none)"

@@ -22,9 +22,21 @@ from numpy.typing import NDArray
 
 from flexhdp._types import Transition
 from flexhdp._validation import check_array, check_real, fail
-from flexhdp.envs.protocol import RewardFunction, UncheckedReward
+from flexhdp.envs.protocol import (
+    RewardFunction,
+    StateGradientReward,
+    UncheckedReward,
+    UncheckedStateGradientReward,
+)
 
-__all__ = ["GradientFn", "RewardFn", "TaskSpec", "Transition", "reward_functions"]
+__all__ = [
+    "GradientFn",
+    "RewardFn",
+    "TaskSpec",
+    "Transition",
+    "reward_functions",
+    "state_gradient_function",
+]
 
 #: rho(s, a) and d rho / d a over the full state and action, as the step calls them.
 RewardFn = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
@@ -179,3 +191,23 @@ def reward_functions(reward: RewardFunction) -> tuple[RewardFn, GradientFn]:
         return np.asarray(reward.action_gradient(s, a), dtype=np.float64)
 
     return checked_rho, checked_gradient
+
+
+def state_gradient_function(reward: RewardFunction) -> GradientFn | None:
+    """d rho / d s of a task's reward as the look-ahead calls it, or None where the reward has
+    no ``state_gradient`` (:class:`~flexhdp.envs.protocol.StateGradientReward`).
+
+    As in :func:`reward_functions`, a reward with the unchecked method
+    (:class:`~flexhdp.envs.protocol.UncheckedStateGradientReward`, as
+    :class:`flexhdp.envs.QuadraticReward` is) is called through it: the same numbers without
+    the conversions and shape checks.
+    """
+    if isinstance(reward, UncheckedStateGradientReward):
+        return reward.state_gradient_unchecked
+    if not isinstance(reward, StateGradientReward):
+        return None
+
+    def checked_gradient(s: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(reward.state_gradient(s, a), dtype=np.float64)
+
+    return checked_gradient
