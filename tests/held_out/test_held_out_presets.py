@@ -109,10 +109,13 @@ def test_the_any_start_preset_is_the_random_start_one_with_the_tuned_levers() ->
     np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
 
 
-def test_the_3d_any_start_preset_is_the_random_start_one_with_the_measured_exploration() -> None:
-    # ffa-3d-any-start: the 2D lever's exploration on ffa-3d-random-start, all else the same
+def test_the_3d_any_start_preset_is_the_random_start_one_with_the_measured_levers() -> None:
+    # ffa-3d-any-start: the 2D lever's exploration and the 3-step look-ahead on
+    # ffa-3d-random-start, all else the same
     cfg, base = load_config("ffa-3d-any-start"), load_config("ffa-3d-random-start")
     d, b = config_to_dict(cfg), config_to_dict(base)
+    assert d["agent"].pop("lookahead") == 3
+    assert "lookahead" not in b["agent"]
     assert d["agent"].pop("exploration_fraction") == 0.5
     assert b["agent"].pop("exploration_fraction") == pytest.approx(1 / 3)
     assert d["curriculum"].pop("exploration_interval") == 1
