@@ -29,6 +29,7 @@ if TYPE_CHECKING:
         ModelBasedTask,
         RewardFunction,
         StateGradientReward,
+        TargetReward,
         UncheckedReward,
         UncheckedStateGradientReward,
     )
@@ -46,6 +47,7 @@ _LAZY = {
     "ModelBasedTask": "protocol",
     "RewardFunction": "protocol",
     "StateGradientReward": "protocol",
+    "TargetReward": "protocol",
     "UncheckedReward": "protocol",
     "UncheckedStateGradientReward": "protocol",
     "Quadrotor2DEnv": "quadrotor2d",
@@ -73,6 +75,7 @@ __all__ = [
     "Quadrotor3DParams",
     "RewardFunction",
     "StateGradientReward",
+    "TargetReward",
     "UncheckedReward",
     "UncheckedStateGradientReward",
     "find_spec",

@@ -18,6 +18,7 @@ __all__ = [
     "ModelBasedTask",
     "RewardFunction",
     "StateGradientReward",
+    "TargetReward",
     "UncheckedReward",
     "UncheckedStateGradientReward",
 ]
@@ -75,6 +76,17 @@ class UncheckedStateGradientReward(StateGradientReward, Protocol):
         self, s: NDArray[np.float64], a: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """d rho / d s for float64 arrays of shapes (n_s,) and (n_a,)."""
+        ...
+
+
+@runtime_checkable
+class TargetReward(RewardFunction, Protocol):
+    """A reward with a target state, around which the agent may imagine transitions
+    (``[agent.imagination] at_target``)."""
+
+    @property
+    def s_desired(self) -> NDArray[np.float64]:
+        """The target state, shape (n_s,)."""
         ...
 
 

@@ -133,8 +133,8 @@ class QuadraticReward:
 
     def state_gradient(self, s: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
         """Gradient d rho / d s = Ws (s_desired - s), shape (n_s,); ``a`` is checked, not used."""
-        s_arr, _ = self._arrays(s, a)
-        return self._ws * (self._s_desired - s_arr)
+        s_arr, a_arr = self._arrays(s, a)
+        return self.state_gradient_unchecked(s_arr, a_arr)
 
     # -- unchecked evaluation, for per-step callers whose arrays are right by construction -----
     def reward_unchecked(self, s: NDArray[np.float64], a: NDArray[np.float64]) -> float:

@@ -41,6 +41,7 @@ import numpy as np
 from flexhdp._types import Array
 from flexhdp._validation import fail
 from flexhdp.config import AgentConfig, ImaginationConfig
+from flexhdp.envs.protocol import TargetReward
 from flexhdp.llr import LLR, LLRQuery
 from flexhdp.mlac.equations import td_error
 from flexhdp.mlac.global_model import PlantModel
@@ -99,11 +100,12 @@ def _target(table: ImaginationConfig, task: TaskSpec) -> Array | None:
     """The full target state of ``at_target``'s draws (the reward's ``s_desired``), or None."""
     if not table.at_target:
         return None
-    target = getattr(task.reward_function, "s_desired", None)
+    reward = task.reward_function
+    target = reward.s_desired if isinstance(reward, TargetReward) else None
     if target is None or np.shape(target) != (len(task.state_names),):
         expected = (
             "0 or left out for a task whose reward has no s_desired over its states "
-            f"({type(task.reward_function).__name__})"
+            f"({type(reward).__name__})"
         )
         fail("at_target", "[agent.imagination]", expected, table.at_target)
     return np.array(target, dtype=np.float64)
