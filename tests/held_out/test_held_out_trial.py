@@ -93,9 +93,14 @@ def test_trial_files_and_curves_keep_the_held_out_numbers(pair, tmp_path: Path) 
     write_curves(tmp_path / "curves.csv", [rec, _record(plain, agent="b")])
     curves = read_curves(tmp_path / "curves.csv")
     np.testing.assert_array_equal(curves.matrix("a", "held_out_mean")[0], rec.result.held_out_mean)
-    np.testing.assert_array_equal(
-        curves.matrix("a", "evaluation_time_s")[0], rec.result.evaluation_time
-    )
+    # the timing columns to the microsecond: within half a microsecond, and not to the last bit
+    for column, measured in (
+        ("evaluation_time_s", rec.result.evaluation_time),
+        ("wall_time_s", rec.result.wall_time),
+    ):
+        seconds = curves.matrix("a", column)[0]
+        np.testing.assert_allclose(seconds, measured, rtol=0, atol=5e-7, err_msg=column)
+        assert np.array_equal(seconds, np.round(seconds, 6)), column
     assert np.all(np.isnan(curves.matrix("b", "held_out_worst")))
 
 

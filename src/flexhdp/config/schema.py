@@ -211,6 +211,11 @@ class AgentConfig:
         quadrotor's forces depend on its attitude, which the incremental model of Section III.C
         leaves out, so that without it the model averages the thrust's tilt over every pitch it
         met at the same rates (docs/generalisation.md). None or empty: the rates alone.
+    learning_final_scale : float or None
+        An annealing of the learning over the episodes, in (0, 1]: the actor's and the critic's
+        rates and the actor's step limit scale linearly from 1 at the first episode to this at
+        the last (:func:`flexhdp.mlac.settings.scheduled_learning_scale`), so that the policy
+        settles instead of moving as much in the last episode as in the first. None: constant.
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
@@ -262,6 +267,7 @@ class AgentConfig:
     model_positions: tuple[str, ...] | None = field(
         default=None, metadata=ranged(Items(Name(), distinct=True, optional=True))
     )
+    learning_final_scale: float | None = field(default=None, metadata=ranged(_DECAY))
     _: KW_ONLY
     owner: InitVar[str] = "AgentConfig"
 

@@ -273,10 +273,15 @@ class MLACAgent:
         what a hold freezes is ``config.hold_freezes``: "actor_critic" (the original code: no
         actor or critic queries that change anything, no inserts, increments, ageing or trace
         changes; only the plant model learns) or "actor" (the critic keeps learning). The
-        exploration interval and fraction hold for :meth:`explore` until the next call.
+        exploration interval and fraction hold for :meth:`explore` until the next call, and
+        ``settings.learning_scale`` scales the configuration's learning rates and the actor's
+        step limit (``agent.learning_final_scale``'s annealing).
         """
         check_instance(settings, "settings", "MLACAgent.begin_episode", EpisodeSettings)
         self._settings = settings
+        # x 1.0 is exact: without an annealing the rates are the configuration's to the bit
+        self.alpha_actor = self.config.alpha_actor * settings.learning_scale
+        self.alpha_critic = self.config.alpha_critic * settings.learning_scale
         self._learn_actor = not settings.hold
         self._learn_critic = not (settings.hold and self._hold_freezes_critic)
         imagine = settings.imagine and self._learn_critic
@@ -470,7 +475,9 @@ class MLACAgent:
             g_value,
             g_model,
             self.alpha_actor,
-            v.step_bound,
+            v.step_bound
+            if self._settings.learning_scale == 1.0
+            else v.step_bound * self._settings.learning_scale,
             dt,
         )
 

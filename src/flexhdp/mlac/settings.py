@@ -6,10 +6,11 @@ action limits). A curriculum's episode plan carries it, and
 :meth:`MLACAgent.begin_episode <flexhdp.mlac.agent.MLACAgent.begin_episode>` takes it in one
 call; :func:`scheduled_fraction` is the one place where an exploration schedule
 (``agent.exploration_decay`` or ``agent.exploration_final_fraction``) turns the episode's
-fraction into the one it runs with. :class:`MemorySettings` is what a phase changes in the
-memories (k, capacities and insertion tolerances, the plant model's being eps_pm), given to
-:meth:`MLACAgent.set_memories <flexhdp.mlac.agent.MLACAgent.set_memories>`. Nothing outside
-the agent sets its attributes.
+fraction into the one it runs with, and :func:`scheduled_learning_scale` the one place where
+``agent.learning_final_scale`` anneals the learning rates. :class:`MemorySettings` is what a
+phase changes in the memories (k, capacities and insertion tolerances, the plant model's being
+eps_pm), given to :meth:`MLACAgent.set_memories <flexhdp.mlac.agent.MLACAgent.set_memories>`.
+Nothing outside the agent sets its attributes.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from types import MappingProxyType
 from flexhdp._validation import check_bool, check_int, check_real, fail
 from flexhdp.config import MEMORY_NAMES, AgentConfig, CurriculumConfig
 
-__all__ = ["EpisodeSettings", "MemorySettings", "scheduled_fraction"]
+__all__ = ["EpisodeSettings", "MemorySettings", "scheduled_fraction", "scheduled_learning_scale"]
 
 _OWNER = "EpisodeSettings"
 
@@ -51,18 +52,26 @@ class EpisodeSettings:
     imagine : bool, default True
         Whether the steps imagine transitions (with ``[agent.imagination]``: False before its
         ``start_episode``); without the table nothing is imagined either way.
+    learning_scale : float, default 1.0
+        What the actor's and critic's rates and the actor's step limit are multiplied by in
+        this episode, in (0, 1] (``agent.learning_final_scale``'s annealing; 1: the
+        configuration's own).
     """
 
     exploration_interval: int
     exploration_fraction: float
     hold: bool = False
     imagine: bool = True
+    learning_scale: float = 1.0
 
     def __post_init__(self) -> None:
         check_int(self.exploration_interval, "exploration_interval", _OWNER, low=1)
         check_real(self.exploration_fraction, "exploration_fraction", _OWNER, low=0.0)
         check_bool(self.hold, "hold", _OWNER)
         check_bool(self.imagine, "imagine", _OWNER)
+        check_real(
+            self.learning_scale, "learning_scale", _OWNER, low=0.0, high=1.0, low_inclusive=False
+        )
 
     @classmethod
     def of(
@@ -86,9 +95,11 @@ class EpisodeSettings:
         if fraction is None:
             fraction = config.exploration_fraction
         imagine = True
+        learning_scale = 1.0
         if episode is not None:
             fraction = scheduled_fraction(config, fraction, episode, episodes or episode)
             imagine = config.imagination is None or episode >= config.imagination.start_episode
+            learning_scale = scheduled_learning_scale(config, episode, episodes or episode)
         return cls(
             exploration_interval=_schema_interval()
             if exploration_interval is None
@@ -96,6 +107,7 @@ class EpisodeSettings:
             exploration_fraction=fraction,
             hold=hold,
             imagine=imagine,
+            learning_scale=learning_scale,
         )
 
 
@@ -117,6 +129,20 @@ def scheduled_fraction(config: AgentConfig, fraction: float, episode: int, episo
     progress = 1.0 if episodes == 1 else (episode - 1) / (episodes - 1)
     # exact at both ends: the fraction itself at episode 1, the final one at the last
     return (1.0 - progress) * fraction + progress * final
+
+
+def scheduled_learning_scale(config: AgentConfig, episode: int, episodes: int) -> float:
+    """The learning rates' scale in 1-based ``episode`` of ``episodes``: linear from 1 at the
+    first episode to ``config.learning_final_scale`` at the last (a one-episode run learns at the
+    final scale); 1 throughout without it.
+    """
+    check_int(episode, "episode", "scheduled_learning_scale", low=1)
+    check_int(episodes, "episodes", "scheduled_learning_scale", low=episode)
+    final = config.learning_final_scale
+    if final is None:
+        return 1.0
+    progress = 1.0 if episodes == 1 else (episode - 1) / (episodes - 1)
+    return (1.0 - progress) + progress * final
 
 
 def _frozen(values: Mapping[str, object], param: str) -> Mapping[str, object]:

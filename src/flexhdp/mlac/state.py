@@ -120,6 +120,9 @@ def agent_state(agent: MLACAgent) -> tuple[dict[str, Any], Arrays]:
     if imagination is not None:
         meta["imagination_rng"] = generator_state(imagination.rng)
         meta["imagine"] = agent._settings.imagine
+    # agent.learning_final_scale only, likewise
+    if agent._settings.learning_scale != 1.0:
+        meta["learning_scale"] = agent._settings.learning_scale
     arrays: Arrays = {}
     for name, memory in agent.memories().items():
         if name == "model":
@@ -148,7 +151,11 @@ def restore_agent(
     hold = not bool(meta["learn_actor"])
     imagine = bool(meta.get("imagine", True))
     settings = EpisodeSettings(
-        int(meta["exploration_interval"]), float(meta["exploration_fraction"]), hold, imagine
+        int(meta["exploration_interval"]),
+        float(meta["exploration_fraction"]),
+        hold,
+        imagine,
+        float(meta.get("learning_scale", 1.0)),
     )
     agent.begin_episode(settings)
     _restore_imagination(agent, meta)

@@ -71,11 +71,18 @@ def _float_cell(value: float) -> str:
     return "" if np.isnan(value) else repr(value)
 
 
+def _seconds_cell(value: float) -> str:
+    """A duration in seconds to the microsecond: a clock's last digits are noise, not data, and
+    at full precision they were about an eighth of a compressed file."""
+    return f"{value:.6f}"
+
+
 def write_curves(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -> None:
     """Write the tidy ``curves.csv`` (columns :data:`CURVE_COLUMNS`), atomically.
 
-    Rows appear in the order of ``records`` and then by episode. Floats are written with
-    :func:`repr`, which round-trips exactly.
+    Rows appear in the order of ``records`` and then by episode. The returns and held-out
+    figures are written with :func:`repr`, which round-trips exactly; the two timing columns to
+    the microsecond (:func:`_seconds_cell`).
     """
     with atomic_write(path, "w") as fh:
         writer = csv.writer(fh, lineterminator="\n")
@@ -94,11 +101,11 @@ def write_curves(path: str | os.PathLike[str], records: Iterable[TrialRecord]) -
                         int(result.steps[e]),
                         "" if result.phase is None else int(result.phase[e]),
                         *("" if s is None else int(s[e]) for s in sizes),
-                        repr(float(result.wall_time[e])),
+                        _seconds_cell(float(result.wall_time[e])),
                         _float_cell(float(result.held_out_mean[e])),
                         _float_cell(float(result.held_out_worst[e])),
                         _float_cell(float(result.held_out_out_of_bounds[e])),
-                        repr(float(result.evaluation_time[e])),
+                        _seconds_cell(float(result.evaluation_time[e])),
                     ]
                 )
 
