@@ -110,12 +110,13 @@ def test_the_any_start_preset_is_the_random_start_one_with_the_tuned_levers() ->
 
 
 def test_the_3d_any_start_preset_is_the_random_start_one_with_the_measured_levers() -> None:
-    # ffa-3d-any-start: the 2D lever's exploration and the 5-step look-ahead on
-    # ffa-3d-random-start, all else the same
+    # ffa-3d-any-start: the 2D lever's exploration, the 5-step look-ahead and the annealing to
+    # 0.3 on ffa-3d-random-start, all else the same
     cfg, base = load_config("ffa-3d-any-start"), load_config("ffa-3d-random-start")
     d, b = config_to_dict(cfg), config_to_dict(base)
     assert d["agent"].pop("lookahead") == 5
-    assert "lookahead" not in b["agent"]
+    assert d["agent"].pop("learning_final_scale") == 0.3
+    assert "lookahead" not in b["agent"] and "learning_final_scale" not in b["agent"]
     assert d["agent"].pop("exploration_fraction") == 0.5
     assert b["agent"].pop("exploration_fraction") == pytest.approx(1 / 3)
     assert d["curriculum"].pop("exploration_interval") == 1
