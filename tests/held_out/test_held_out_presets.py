@@ -127,3 +127,18 @@ def test_the_3d_any_start_preset_is_the_random_start_one_with_the_measured_lever
         d.pop(key), b.pop(key)
     assert d == b
     np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+
+
+def test_the_annealed_preset_is_the_any_start_one_over_twice_the_episodes() -> None:
+    # flexhdp-ffa-any-start-annealed: flexhdp-ffa-any-start over 300 episodes with the learning
+    # annealed to 0.3, all else the same, the same held-out starts
+    cfg, base = load_config("flexhdp-ffa-any-start-annealed"), load_config("flexhdp-ffa-any-start")
+    d, b = config_to_dict(cfg), config_to_dict(base)
+    assert (d.pop("episodes"), b.pop("episodes")) == (300, 150)
+    assert (d.pop("record_episodes"), b.pop("record_episodes")) == ([1, 150, 300], [1, 75, 150])
+    assert d["agent"].pop("learning_final_scale") == 0.3
+    assert "learning_final_scale" not in b["agent"]
+    for key in ("name", "description"):
+        d.pop(key), b.pop(key)
+    assert d == b
+    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
