@@ -126,9 +126,7 @@ def scheduled_fraction(config: AgentConfig, fraction: float, episode: int, episo
     final = config.exploration_final_fraction
     if final is None:
         return fraction
-    progress = 1.0 if episodes == 1 else (episode - 1) / (episodes - 1)
-    # exact at both ends: the fraction itself at episode 1, the final one at the last
-    return (1.0 - progress) * fraction + progress * final
+    return _linear(fraction, final, episode, episodes)
 
 
 def scheduled_learning_scale(config: AgentConfig, episode: int, episodes: int) -> float:
@@ -141,8 +139,14 @@ def scheduled_learning_scale(config: AgentConfig, episode: int, episodes: int) -
     final = config.learning_final_scale
     if final is None:
         return 1.0
+    return _linear(1.0, final, episode, episodes)
+
+
+def _linear(first: float, final: float, episode: int, episodes: int) -> float:
+    """From ``first`` at episode 1 to ``final`` at the last, linearly (``final`` in a one-episode
+    run); exact at both ends."""
     progress = 1.0 if episodes == 1 else (episode - 1) / (episodes - 1)
-    return (1.0 - progress) + progress * final
+    return (1.0 - progress) * first + progress * final
 
 
 def _frozen(values: Mapping[str, object], param: str) -> Mapping[str, object]:
