@@ -142,3 +142,21 @@ def test_the_annealed_preset_is_the_any_start_one_over_twice_the_episodes() -> N
         d.pop(key), b.pop(key)
     assert d == b
     np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+
+
+def test_the_pendulum_any_start_preset_is_the_any_angle_one_with_the_measured_levers() -> None:
+    # flexhdp-pendulum-any-start: sigma = the voltage limit at every step and the angular rate's
+    # key scale 3 on flexhdp-pendulum-any-angle, over 64 trials; all else the same
+    cfg, base = load_config("flexhdp-pendulum-any-start"), load_config("flexhdp-pendulum-any-angle")
+    d, b = config_to_dict(cfg), config_to_dict(base)
+    assert (d.pop("trials"), b.pop("trials")) == (64, 16)
+    assert d["agent"].pop("exploration_fraction") == 1.0
+    assert b["agent"].pop("exploration_fraction") == pytest.approx(1 / 3)
+    assert d["agent"]["scales"].pop("thetadot") == 3.0
+    assert b["agent"]["scales"].pop("thetadot") == 10.0
+    assert d["curriculum"].pop("exploration_interval") == 1
+    assert b["curriculum"].pop("exploration_interval") == 3
+    for key in ("name", "description"):
+        d.pop(key), b.pop(key)
+    assert d == b
+    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
