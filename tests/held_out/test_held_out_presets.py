@@ -38,6 +38,15 @@ PRESETS = {
 CHANGED = {"name", "description", "env", "evaluation"}
 
 
+def assert_the_rest_is_the_base(cfg, base, d: dict, b: dict) -> None:
+    """What the test has not popped from the two configurations' dicts is the same, bar the
+    name and description, and both fly the same held-out starts."""
+    for key in ("name", "description"):
+        d.pop(key), b.pop(key)
+    assert d == b
+    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+
+
 def test_every_task_preset_is_listed() -> None:
     assert set(PRESETS) <= set(list_presets())
 
@@ -103,10 +112,7 @@ def test_the_any_start_preset_is_the_random_start_one_with_the_tuned_levers() ->
     assert b["curriculum"].pop("exploration_interval") == 2
     assert [p.pop("exploration_interval") for p in d["curriculum"]["phases"]] == [1]
     assert [p.pop("exploration_interval") for p in b["curriculum"]["phases"]] == [3]
-    for key in ("name", "description"):
-        d.pop(key), b.pop(key)
-    assert d == b
-    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+    assert_the_rest_is_the_base(cfg, base, d, b)
 
 
 def test_the_3d_any_start_preset_is_the_random_start_one_with_the_measured_levers() -> None:
@@ -123,10 +129,7 @@ def test_the_3d_any_start_preset_is_the_random_start_one_with_the_measured_lever
     assert b["curriculum"].pop("exploration_interval") == 2
     assert [p.pop("exploration_interval") for p in d["curriculum"]["phases"]] == [1, 1, 1]
     assert [p.pop("exploration_interval") for p in b["curriculum"]["phases"]] == [3, 3, 3]
-    for key in ("name", "description"):
-        d.pop(key), b.pop(key)
-    assert d == b
-    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+    assert_the_rest_is_the_base(cfg, base, d, b)
 
 
 def test_the_annealed_preset_is_the_any_start_one_over_twice_the_episodes() -> None:
@@ -138,10 +141,7 @@ def test_the_annealed_preset_is_the_any_start_one_over_twice_the_episodes() -> N
     assert (d.pop("record_episodes"), b.pop("record_episodes")) == ([1, 150, 300], [1, 75, 150])
     assert d["agent"].pop("learning_final_scale") == 0.3
     assert "learning_final_scale" not in b["agent"]
-    for key in ("name", "description"):
-        d.pop(key), b.pop(key)
-    assert d == b
-    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+    assert_the_rest_is_the_base(cfg, base, d, b)
 
 
 def test_the_pendulum_any_start_preset_is_the_any_angle_one_with_the_measured_levers() -> None:
@@ -156,7 +156,4 @@ def test_the_pendulum_any_start_preset_is_the_any_angle_one_with_the_measured_le
     assert b["agent"]["scales"].pop("thetadot") == 10.0
     assert d["curriculum"].pop("exploration_interval") == 1
     assert b["curriculum"].pop("exploration_interval") == 3
-    for key in ("name", "description"):
-        d.pop(key), b.pop(key)
-    assert d == b
-    np.testing.assert_array_equal(held_out_starts(cfg), held_out_starts(base))
+    assert_the_rest_is_the_base(cfg, base, d, b)
