@@ -157,3 +157,13 @@ def test_the_pendulum_any_start_preset_is_the_any_angle_one_with_the_measured_le
     assert d["curriculum"].pop("exploration_interval") == 1
     assert b["curriculum"].pop("exploration_interval") == 3
     assert_the_rest_is_the_base(cfg, base, d, b)
+
+
+def test_the_mirrored_pendulum_preset_is_the_any_start_one_with_the_mirror() -> None:
+    # flexhdp-pendulum-mirrored: flexhdp-pendulum-any-start learning also at the mirrored
+    # state (theta, thetadot) -> (-theta, -thetadot); all else the same
+    cfg, base = load_config("flexhdp-pendulum-mirrored"), load_config("flexhdp-pendulum-any-start")
+    d, b = config_to_dict(cfg), config_to_dict(base)
+    assert d["agent"].pop("mirror_states") == ["theta", "thetadot"]
+    assert "mirror_states" not in b["agent"]
+    assert_the_rest_is_the_base(cfg, base, d, b)

@@ -216,6 +216,11 @@ class AgentConfig:
         rates and the actor's step limit scale linearly from 1 at the first episode to this at
         the last (:func:`flexhdp.mlac.settings.scheduled_learning_scale`), so that the policy
         settles instead of moving as much in the last episode as in the first. None: constant.
+    mirror_states : tuple of str or None
+        The states the plant's reflection symmetry negates, e.g. ``("theta", "thetadot")`` for
+        the motor pendulum (whose dynamics are the same under (theta, thetadot, u) -> (-theta,
+        -thetadot, -u)): after each real step the agent also learns from the mirrored state,
+        as an imagined transition (:mod:`flexhdp.mlac.mirror`). None or empty: no mirroring.
     owner : str, keyword-only
         What error messages name as the owner of a bad value (the class name when built
         directly; a table and file, e.g. "[agent] of paper-ffa.toml", when loaded).
@@ -268,6 +273,9 @@ class AgentConfig:
         default=None, metadata=ranged(Items(Name(), distinct=True, optional=True))
     )
     learning_final_scale: float | None = field(default=None, metadata=ranged(_DECAY))
+    mirror_states: tuple[str, ...] | None = field(
+        default=None, metadata=ranged(Items(Name(), distinct=True, optional=True))
+    )
     _: KW_ONLY
     owner: InitVar[str] = "AgentConfig"
 

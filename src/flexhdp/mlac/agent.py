@@ -49,6 +49,7 @@ from flexhdp.mlac.learning import (
 )
 from flexhdp.mlac.lookahead import lookahead_of
 from flexhdp.mlac.memories import actor_memory, critic_memory
+from flexhdp.mlac.mirror import mirror_of
 from flexhdp.mlac.model_expansion import (
     expansion_way,
     gain_state,
@@ -145,6 +146,8 @@ class MLACAgent:
         self.model = plant_model(config, model_in, states)
         # [agent.imagination]: its own stream, spawned from rng only when the table is given
         self._imagination = self._imagining = imagination_of(config, task, self.rng)
+        # agent.mirror_states: the mirrored state learned from after each real step
+        self._mirror = mirror_of(config, task)
         self._reindex()
 
     # ----------------------------------------------------------------------------------------
@@ -411,6 +414,8 @@ class MLACAgent:
         self.model.age(self.task.dt)
         if self._imagining is not None:  # Dyna: transitions imagined around s_t
             self._imagining.run(self, step)
+        if self._mirror is not None:  # the plant's reflection of s_t
+            self._mirror.run(self, step, self._learn_critic)
         return r_tp1
 
     def terminal_step(self, s_t: NDArray[np.float64]) -> TerminalStep:

@@ -64,8 +64,8 @@ def check_active(name: str, active: Sequence[str], method: str) -> None:
 def check_variables(
     task: TaskSpec, config: AgentConfig, states: Sequence[str], actions: Sequence[str]
 ) -> None:
-    """Raise ``ValueError`` if the active variables, or the scaled, periodic or bounded
-    variables of ``config``, name a variable the task lacks."""
+    """Raise ``ValueError`` if the active variables, or the scaled, periodic, bounded or
+    mirrored variables of ``config``, name a variable the task lacks."""
     for name in states:
         check_known(name, task.state_names, "states", "state")
     for name in actions:
@@ -78,6 +78,8 @@ def check_variables(
         check_known(name, task.state_names, "agent.model_bounds", "state")
     for name in config.model_positions or ():
         check_known(name, sorted(task.positions), "agent.model_positions", "position")
+    for name in config.mirror_states or ():
+        check_known(name, task.state_names, "agent.mirror_states", "state")
 
 
 def scales(config: AgentConfig, names: Sequence[str]) -> NDArray[np.float64]:
