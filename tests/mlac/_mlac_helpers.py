@@ -7,6 +7,7 @@ import numpy as np
 
 from flexhdp.config import AgentConfig, MemoryConfig
 from flexhdp.envs.reward import QuadraticReward
+from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.task import TaskSpec
 
 DT = 0.1
@@ -45,3 +46,14 @@ def make_config(**kw: object) -> AgentConfig:
     )
     base.update(kw)
     return AgentConfig(**base)  # type: ignore[arg-type]
+
+
+def memory_arrays(agent: MLACAgent) -> dict[str, np.ndarray]:
+    """Copies of every memory's inputs, outputs and ages and of the critic's traces: what a test
+    compares sample by sample between two agents."""
+    out = {}
+    for name, mem in agent.memories().items():
+        for field in ("inputs", "outputs", "ages"):
+            out[f"{name}.{field}"] = np.array(getattr(mem, field))
+    out["critic.traces"] = np.array(agent.critic.traces)
+    return out

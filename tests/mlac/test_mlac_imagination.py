@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _mlac_helpers import double_integrator, make_config, make_task
+from _mlac_helpers import double_integrator, make_config, make_task, memory_arrays
 from test_mlac_agent import S_T, filled_agent
 
 from flexhdp.agents import continue_trial, load_trial, save_trial
@@ -37,15 +37,6 @@ def _step(agent: MLACAgent, s_t: np.ndarray = S_T) -> np.ndarray:
     return ctx.action
 
 
-def _arrays(agent: MLACAgent) -> dict[str, np.ndarray]:
-    out = {}
-    for name, mem in agent.memories().items():
-        for field in ("inputs", "outputs", "ages"):
-            out[f"{name}.{field}"] = np.array(getattr(mem, field))
-    out["critic.traces"] = np.array(agent.critic.traces)
-    return out
-
-
 TABLE = ImaginationConfig(per_step=3, spread=0.2)
 
 
@@ -55,8 +46,8 @@ def test_per_step_zero_is_no_table_bit_for_bit() -> None:
     for s in (S_T, S_T + 0.05, S_T - 0.1):
         _step(plain, s)
         _step(zero, s)
-    for key, value in _arrays(plain).items():
-        np.testing.assert_array_equal(_arrays(zero)[key], value, err_msg=key)
+    for key, value in memory_arrays(plain).items():
+        np.testing.assert_array_equal(memory_arrays(zero)[key], value, err_msg=key)
     assert plain.rng.bit_generator.state == zero.rng.bit_generator.state
 
 
@@ -78,7 +69,7 @@ def test_a_trial_with_per_step_zero_is_the_trial_without_the_table() -> None:
 def test_imagined_updates_leave_traces_model_and_old_ages_alone() -> None:
     plain, dyna = _agent(None), _agent(TABLE)
     assert np.array_equal(_step(plain), _step(dyna))  # the real step is the same
-    p, d = _arrays(plain), _arrays(dyna)
+    p, d = memory_arrays(plain), memory_arrays(dyna)
     n_cr, n_ac = len(plain.critic), len(plain.actor)
     # the plant model: not one bit changed by the imagined transitions
     for field in ("inputs", "outputs", "ages"):
@@ -187,8 +178,8 @@ def test_at_target_left_out_or_zero_is_per_step_alone_bit_for_bit(at_target: int
     for s in (S_T, S_T + 0.05):
         _step(plain, s)
         _step(other, s)
-    for key, value in _arrays(plain).items():
-        np.testing.assert_array_equal(_arrays(other)[key], value, err_msg=key)
+    for key, value in memory_arrays(plain).items():
+        np.testing.assert_array_equal(memory_arrays(other)[key], value, err_msg=key)
 
 
 def test_at_target_alone_imagines() -> None:
@@ -239,8 +230,8 @@ def test_holds_and_start_episode() -> None:
         for agent in (plain, dyna):
             agent.begin_episode(settings)
             _step(agent)
-        for key, value in _arrays(plain).items():
-            np.testing.assert_array_equal(_arrays(dyna)[key], value, err_msg=key)
+        for key, value in memory_arrays(plain).items():
+            np.testing.assert_array_equal(memory_arrays(dyna)[key], value, err_msg=key)
     plain, dyna = _agent(None, hold_freezes="actor"), _agent(TABLE, hold_freezes="actor")
     for agent in (plain, dyna):
         agent.begin_episode(EpisodeSettings(2, 0.3, hold=True))
@@ -260,8 +251,8 @@ def test_a_saved_agent_with_imagination_round_trips() -> None:
     for a in (agent, back):
         for s in (S_T + 0.1, S_T - 0.2):
             _step(a, s)
-    for key, value in _arrays(agent).items():
-        np.testing.assert_array_equal(_arrays(back)[key], value, err_msg=key)
+    for key, value in memory_arrays(agent).items():
+        np.testing.assert_array_equal(memory_arrays(back)[key], value, err_msg=key)
     # an agent without the table writes no such key (files as they were before it)
     assert "imagination_rng" not in agent_state(_agent(None))[0]
     with pytest.raises(ValueError, match="imagination generator"):

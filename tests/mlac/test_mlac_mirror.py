@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from _mlac_helpers import double_integrator, make_task
+from _mlac_helpers import double_integrator, make_task, memory_arrays
 from test_mlac_agent import S_T, filled_agent
 
 from flexhdp.config import apply_overrides, config_from_dict, config_to_dict, load_config
@@ -29,17 +29,8 @@ def _step(agent: MLACAgent, s_t: np.ndarray = S_T) -> None:
     agent.learn(ctx, ctx.action, double_integrator(s_t, ctx.action))
 
 
-def _arrays(agent: MLACAgent) -> dict[str, np.ndarray]:
-    out = {}
-    for name, mem in agent.memories().items():
-        for field in ("inputs", "outputs", "ages"):
-            out[f"{name}.{field}"] = np.array(getattr(mem, field))
-    out["critic.traces"] = np.array(agent.critic.traces)
-    return out
-
-
 def _assert_same(a: MLACAgent, b: MLACAgent) -> None:
-    left, right = _arrays(a), _arrays(b)
+    left, right = memory_arrays(a), memory_arrays(b)
     assert left.keys() == right.keys()
     for key, value in left.items():
         np.testing.assert_array_equal(right[key], value, err_msg=key)
