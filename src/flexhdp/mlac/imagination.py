@@ -51,7 +51,7 @@ from flexhdp.mlac.targets import TdTarget, value_at
 from flexhdp.mlac.task import RewardFn, TaskSpec
 from flexhdp.mlac.variables import ActiveVariables, scales
 
-__all__ = ["Imagination", "Learner", "imagination_of"]
+__all__ = ["Imagination", "Learner", "can_imagine", "imagination_of"]
 
 
 class Learner(Protocol):
@@ -79,6 +79,12 @@ class Learner(Protocol):
     def _update_actor(
         self, step: StepContext, x_pm: Array, q_pm: LLRQuery, dv_next: Array, dt: float = 0.0
     ) -> None: ...
+
+
+def can_imagine(agent: Learner) -> bool:
+    """Whether an imagined transition can be made: the actor (a policy to follow) and the plant
+    model (a prediction) each hold k samples."""
+    return len(agent.actor) >= agent.actor.k and len(agent.model) >= agent.model.k
 
 
 def imagination_of(
@@ -148,7 +154,7 @@ class Imagination:
     def run(self, agent: Learner, step: StepContext) -> None:
         """``per_step`` imagined transitions around the visited state of ``step``, then
         ``at_target`` around the target state."""
-        if len(agent.actor) < agent.actor.k or len(agent.model) < agent.model.k:
+        if not can_imagine(agent):
             return
         v = step.variables
         sigma = self.sigma(v, agent.states)

@@ -24,7 +24,7 @@ import numpy as np
 
 from flexhdp._types import Array
 from flexhdp.config import AgentConfig
-from flexhdp.mlac.imagination import Learner, imagined_step
+from flexhdp.mlac.imagination import Learner, can_imagine, imagined_step
 from flexhdp.mlac.step import StepContext
 from flexhdp.mlac.task import TaskSpec
 
@@ -66,9 +66,7 @@ class Mirror:
         """Learn from the mirrored state of ``step`` as an imagined transition (module
         docstring); ``learn_critic`` is False while a hold freezes the critic."""
         learn_actor = agent._learn_actor
-        if not (learn_critic or learn_actor):
-            return
-        if len(agent.actor) < agent.actor.k or len(agent.model) < agent.model.k:
+        if not ((learn_critic or learn_actor) and can_imagine(agent)):
             return
         s_full, s = self.state(step)
         imagined_step(agent, step.variables, s_full, s, learn_critic, learn_actor)
