@@ -27,8 +27,9 @@ import pytest
 from _mlac_helpers import double_integrator, make_config, make_task
 from test_mlac_agent import S_T, filled_agent, random_agent
 
+from flexhdp.config import GlobalModelConfig
 from flexhdp.mlac.agent import MLACAgent
-from flexhdp.mlac.lookahead import lookahead_of
+from flexhdp.mlac.lookahead import Lookahead, lookahead_of
 from flexhdp.mlac.task import state_gradient_function
 
 A_T = np.array([0.04])
@@ -163,3 +164,74 @@ def test_a_reward_with_only_the_checked_state_gradient_gives_the_worked_example(
     agent._lookahead = lookahead_of(agent.config, agent.task)
     assert agent.policy_gradient(S_T, A_T)[0] == pytest.approx(-0.66866924, rel=1e-12)
     assert reward.state_calls == 2  # steps 1 and 2 of the three
+
+
+def _wrapped_agent(horizon: int) -> MLACAgent:
+    """random_agent's memories, with a periodic p and a saturated model increment of v, so that
+    the look-ahead's next states are wrapped and clipped."""
+    return random_agent(lookahead=horizon, periodic={"p": 1.5}, model_bounds={"v": (-0.04, 0.04)})
+
+
+@pytest.mark.parametrize("horizon", [2, 5])
+def test_the_compiled_lookahead_is_the_loop_through_the_memories_methods(horizon: int) -> None:
+    """With an LLR plant model and a quadratic reward the look-ahead is one compiled call; the
+    loop through the model's and reward's methods (any other model or reward) gives the same
+    terms. Both take their products from BLAS, so they agree to rounding (here to the bit; the
+    tolerance leaves room for two different BLAS builds)."""
+    agent = _wrapped_agent(horizon)
+    reward = agent.task.reward_function
+    compiled = Lookahead(horizon, 0.9, reward.state_gradient_unchecked, reward)
+    loop = Lookahead(horizon, 0.9, reward.state_gradient_unchecked)
+    v = agent._vars
+    rng = np.random.default_rng(11)
+    wrapped = clipped = 0
+    for _ in range(50):
+        s_t = np.array([rng.uniform(-0.7, 0.7), rng.uniform(-1, 1), 0.0])
+        a = rng.uniform(-1, 1, 1)
+        q = agent.model.query(v.model_input(s_t, a))
+        g_model = q.jacobian[:, v.n_model_states :]
+        first = (np.array([-0.5 * a[0]]), g_model, v.next_state(s_t[v.s_idx], q.value))
+        terms = [
+            la.terms(agent.model, agent.critic, v, s_t, a, agent._drho_da, first)
+            for la in (compiled, loop)
+        ]
+        for got, want in zip(*terms, strict=True):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+        wrapped += abs(first[2][0] + 0.5 * horizon * s_t[1]) > 0.75
+        clipped += abs(q.value[1]) > 0.04
+    assert wrapped > 0 and clipped > 0  # the wrap and the clip were both exercised
+
+
+def test_the_global_model_looks_ahead_through_its_methods() -> None:
+    """A plant model that is not an LLR memory (the global model) takes the loop: the H-step
+    gradient still equals finite differences of the H-step return."""
+    agent = random_agent(lookahead=3, global_model=GlobalModelConfig(basis="quadratic"))
+    rng = np.random.default_rng(5)
+    for _ in range(60):
+        x = rng.uniform(-1, 1, 2)
+        agent.model.add(x, [0.1 * x[0] + 0.05 * x[1] ** 2, 0.1 * np.tanh(x[1])])
+    s_t, u = np.array([0.2, -0.1, 0.0]), 0.3
+
+    def h_step_return(u: float) -> float:
+        s, total, discount = s_t, 0.0, 1.0
+        for _ in range(3):
+            total += discount * agent.reward(s, np.array([u, 0.0]))
+            s = np.array([*agent.predict_next(s, np.array([u])), s_t[2]])
+            discount *= 0.9
+        return total + discount * agent.value(s)
+
+    h = 1e-6
+    fd = (h_step_return(u + h) - h_step_return(u - h)) / (2 * h)
+    assert agent.policy_gradient(s_t, np.array([u]))[0] == pytest.approx(fd, rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_non_finite_lookahead_state_is_refused(compiled: bool) -> None:
+    agent = random_agent(lookahead=3)
+    reward = agent.task.reward_function
+    look = Lookahead(3, 0.9, reward.state_gradient_unchecked, reward if compiled else None)
+    v = agent._vars
+    first = (np.array([0.1]), np.array([[0.0], [0.1]]), np.array([0.1, np.nan]))
+    s_t, a = np.array([0.2, -0.1, 0.0]), np.array([0.3])
+    with pytest.raises(ValueError, match=r"'x' parameter of LLR\.query.*finite"):
+        look.terms(agent.model, agent.critic, v, s_t, a, agent._drho_da, first)

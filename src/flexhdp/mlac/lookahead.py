@@ -23,24 +23,48 @@ The first step's terms are eq. 4's, from the memories ``config.update_order`` na
 s_hat' the step's prediction; the later steps query the memories as they are, resetting no age
 (a look-ahead is not a visit). The result is handed to the step's compiled actor update as
 eq. 4's three terms: the summed reward term, gamma^(H-1) dV/ds at s_H, and D_H.
+
+With the paper's plant model (an LLR memory) and a quadratic reward (eq. 18, every flexhdp
+task's) the H - 1 later steps run as one compiled call, :func:`lookahead_kernel`, on the
+memories' kernel views: in Python each further step cost 30-60 us on the real step (a model
+query, the reward's two gradients and the Jacobian products, each a dispatch), compiled about
+20 us (docs/agent.md). Any other plant model (the global model, ``[agent.global_model]``) or
+reward (a user's, with its own ``state_gradient``) runs the same loop in Python, through their
+methods. Both take the products from BLAS (numpy's ``@``, numba's ``np.dot``), which give the
+same bits where numpy and scipy link the same BLAS kernels, so the compiled loop changes no
+number of a study run with the Python one.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from flexhdp._types import Array
-from flexhdp._validation import fail
+from flexhdp._validation import describe, fail
 from flexhdp.config import AgentConfig
+from flexhdp.envs.reward import QuadraticReward
 from flexhdp.llr import LLR
+from flexhdp.llr.kernels import knn_fit
+from flexhdp.llr.records import (
+    FIT_K,
+    VIEW_COUNT,
+    VIEW_FIT,
+    VIEW_INDEX,
+    VIEW_MAP,
+    VIEW_SAMPLES,
+    MemoryView,
+)
 from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.task import GradientFn, TaskSpec, state_gradient_function
 from flexhdp.mlac.variables import ActiveVariables
 
-__all__ = ["Lookahead", "lookahead_of"]
+__all__ = ["Lookahead", "lookahead_kernel", "lookahead_of"]
 
 Index = NDArray[np.int64]
+#: ActiveVariables' increment_low, increment_high, p_idx, p_len and p_low: s_hat's clip and wrap.
+NextStateArrays = tuple[Array, Array, Index, Array, Array]
 
 
 def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
@@ -62,7 +86,124 @@ def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
             f"({type(task.reward_function).__name__} has none)"
         )
         fail("lookahead", "[agent]", expected, horizon)
-    return Lookahead(horizon, config.gamma, state_gradient)
+    reward = task.reward_function
+    quadratic = reward if type(reward) is QuadraticReward else None
+    return Lookahead(horizon, config.gamma, state_gradient, quadratic)
+
+
+@numba.njit(cache=True)
+def _fit(view: MemoryView, x: Array, value: Array, jac: Array) -> bool:
+    # one query at x resetting no age (a look-ahead is not a visit); False: x is not finite
+    count = view[VIEW_COUNT]
+    kk = min(view[VIEW_FIT][FIT_K], count)
+    return (
+        knn_fit(
+            view[VIEW_SAMPLES],
+            view[VIEW_INDEX],
+            count,
+            view[VIEW_MAP],
+            view[VIEW_FIT],
+            x,
+            value,
+            jac,
+            np.empty(kk, np.int64),
+            np.empty(kk),
+            False,
+        )
+        >= 0
+    )
+
+
+@numba.njit(cache=True)
+def _next_state(v: NextStateArrays, s: Array, increment: Array) -> Array:
+    # ActiveVariables.next_state, operation for operation: the saturated increment, then the wrap
+    increment_low, increment_high, p_idx, p_len, p_low = v
+    out = s + np.maximum(np.minimum(increment, increment_high), increment_low)
+    for r in range(p_idx.shape[0]):
+        i = p_idx[r]
+        out[i] = np.mod(out[i] - p_low[r], p_len[r]) + p_low[r]
+    return out
+
+
+@numba.njit(cache=True)
+def lookahead_kernel(
+    model: MemoryView,
+    critic: MemoryView,
+    horizon: int,
+    gamma: float,
+    indices: tuple[NDArray[np.int64], ...],
+    next_state: NextStateArrays,
+    reward_weights: tuple[Array, Array, Array],
+    s_full: Array,
+    a_full: Array,
+    first: tuple[Array, Array, Array],
+) -> tuple[int, Array, Array, Array]:
+    """:meth:`Lookahead.terms`' steps 2..H and the critic's slope at s_H, one compiled call.
+
+    Parameters
+    ----------
+    model, critic : MemoryView
+        The LLR plant model and critic (:meth:`LLR.kernel_view <flexhdp.llr.LLR.kernel_view>`);
+        their queries reset no age.
+    horizon : int
+        H >= 2.
+    gamma : float
+    indices : tuple of int arrays
+        ``(s_idx, a_idx, m_idx, rows, cols)``: the active states and actions in the full
+        vectors, the model input states, and the (model input, active state) pairs of
+        :meth:`Lookahead._model_state_pairs`.
+    next_state : tuple of arrays
+        ``ActiveVariables``' ``increment_low``, ``increment_high`` (+-inf where unbounded),
+        ``p_idx``, ``p_len`` and ``p_low``.
+    reward_weights : tuple of arrays
+        The quadratic reward's ``s_desired``, ``Ws`` and ``Wa`` over the full state and action.
+    s_full, a_full : ndarray
+        The full state (changed in place) and the full action with the held ``a``.
+    first : tuple of arrays
+        The first step's (d rho / d a, G = d s_hat' / d a, s_hat'), as :meth:`Lookahead.terms`.
+
+    Returns
+    -------
+    step : int
+        0 when every query was finite, else the look-ahead step (1..H-1, H: the critic's) whose
+        state was not.
+    reward, g_value, d : ndarray
+        As :meth:`Lookahead.terms`.
+    """
+    s_idx, a_idx, m_idx, rows, cols = indices
+    s_desired, ws, wa = reward_weights
+    g_reward, g_model, s = first
+    n_m = m_idx.shape[0]
+    n_out = g_model.shape[0]
+    reward = g_reward.copy()
+    d = g_model.copy()
+    # d rho / d a = -Wa a (QuadraticReward.action_gradient_unchecked): the action is held
+    drho_da = (-wa * a_full)[a_idx]
+    x = np.empty(n_m + a_idx.shape[0])
+    x[n_m:] = a_full[a_idx]
+    value = np.empty(n_out)
+    jac = np.empty((n_out, x.shape[0]))
+    jac_rows = np.empty((n_out, rows.shape[0]))
+    d_cols = np.empty((cols.shape[0], d.shape[1]))
+    discount = 1.0
+    for i in range(1, horizon):
+        s_full[s_idx] = s
+        discount *= gamma
+        # d rho / d s = Ws (s_desired - s) (QuadraticReward.state_gradient_unchecked)
+        drho_ds = (ws * (s_desired - s_full))[s_idx]
+        reward += discount * (drho_da + np.dot(drho_ds, d))
+        x[:n_m] = s_full[m_idx]
+        if not _fit(model, x, value, jac):
+            return i, reward, d[0], d
+        for r in range(rows.shape[0]):
+            jac_rows[:, r] = jac[:, rows[r]]
+            d_cols[r] = d[cols[r]]
+        d = d + jac[:, n_m:] + np.dot(jac_rows, d_cols)
+        s = _next_state(next_state, s, value)
+    dv = np.empty((1, s.shape[0]))
+    if not _fit(critic, s, np.empty(1), dv):
+        return horizon, reward, d[0], d
+    return 0, reward, discount * dv[0], d
 
 
 class Lookahead:
@@ -76,12 +217,24 @@ class Lookahead:
         The agent's discount.
     state_gradient : callable
         d rho / d s of the task's reward, ``(full state, full action) -> (n_s,)``.
+    quadratic : QuadraticReward or None
+        The task's reward where it is a :class:`~flexhdp.envs.reward.QuadraticReward`: with an
+        LLR plant model the look-ahead is then :func:`lookahead_kernel`.
     """
 
-    def __init__(self, horizon: int, gamma: float, state_gradient: GradientFn) -> None:
+    def __init__(
+        self,
+        horizon: int,
+        gamma: float,
+        state_gradient: GradientFn,
+        quadratic: QuadraticReward | None = None,
+    ) -> None:
         self.horizon = horizon
         self.gamma = gamma
         self._drho_ds = state_gradient
+        self._weights = (
+            None if quadratic is None else (quadratic.s_desired, quadratic.Ws, quadratic.Wa)
+        )
         self._pairs: tuple[Index, Index] = (np.empty(0, np.int64), np.empty(0, np.int64))
         self._pairs_of: ActiveVariables | None = None
 
@@ -111,6 +264,8 @@ class Lookahead:
         (the summed reward term, gamma^(H-1) dV/ds at s_H, D_H), whose eq. 4 is the H-step
         gradient.
         """
+        if self._weights is not None and isinstance(model, LLR):
+            return self._compiled_terms(model, critic, v, state, a, first)
         g_reward, g_model, s = first
         rows, cols = self._model_state_pairs(v)
         n_m = v.n_model_states
@@ -130,3 +285,33 @@ class Lookahead:
             d = d + jac[:, n_m:] + jac[:, rows] @ d[cols]
             s = v.next_state(s, q.value)
         return reward, discount * critic.query_unchecked(s).jacobian[0], d
+
+    def _compiled_terms(
+        self,
+        model: LLR,
+        critic: LLR,
+        v: ActiveVariables,
+        state: Array,
+        a: Array,
+        first: tuple[Array, Array, Array],
+    ) -> tuple[Array, Array, Array]:
+        """:meth:`terms` as one :func:`lookahead_kernel` call (an LLR model, a quadratic reward)."""
+        assert self._weights is not None
+        rows, cols = self._model_state_pairs(v)
+        s_full = state.copy()
+        failed, reward, g_value, d = lookahead_kernel(
+            model.kernel_view(),
+            critic.kernel_view(),
+            self.horizon,
+            self.gamma,
+            (v.s_idx, v.a_idx, v.m_idx, rows, cols),
+            (v.increment_low, v.increment_high, v.p_idx, v.p_len, v.p_low),
+            self._weights,
+            s_full,
+            v.full_action(a),
+            first,
+        )
+        if failed:
+            expected = f"finite at look-ahead step {failed} of {self.horizon} (the plant model's)"
+            fail("x", "LLR.query", expected, describe(s_full))
+        return reward, g_value, d
