@@ -121,3 +121,15 @@ def test_mirror_states_round_trip_through_the_dict_form() -> None:
     d = config_to_dict(cfg)
     assert d["agent"]["mirror_states"] == ["theta", "thetadot"]
     assert config_from_dict(d) == cfg
+
+
+def test_nothing_is_mirrored_while_no_active_state_is_reflected() -> None:
+    """A reflection of inactive states only leaves the active state as it is: no second update
+    from s_t. Once a reflected state is active, the mirror learns."""
+    only_w, plain = filled_agent(mirror_states=("w",)), filled_agent()
+    for agent in (only_w, plain):
+        _step(agent)
+    _assert_same(plain, only_w)
+    one_of_two = filled_agent(mirror_states=("v", "w"))
+    _step(one_of_two)
+    assert len(one_of_two.critic) == len(plain.critic) + 1

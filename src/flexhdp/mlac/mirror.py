@@ -16,6 +16,11 @@ critic's trace-free TD update and the actor's update through the model. As for i
 transitions, and for the same reasons, nothing ages, the plant model learns nothing, no
 generator is drawn from, and nothing is mirrored before the actor and the plant model each hold
 k samples, nor while a hold freezes both the actor and the critic.
+
+Nothing is mirrored either while no active state is one the reflection negates: the mirrored
+state would then be s_t itself as the memories see it, and the "mirrored" transition a second
+update from the same state. A flexible agent that gains the mirrored states later (the 2D
+hover's pitch, in its second phase) mirrors from then on.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from flexhdp.config import AgentConfig
 from flexhdp.mlac.imagination import Learner, can_imagine, imagined_step
 from flexhdp.mlac.step import StepContext
 from flexhdp.mlac.task import TaskSpec
+from flexhdp.mlac.variables import ActiveVariables
 
 __all__ = ["Mirror", "mirror_of"]
 
@@ -52,6 +58,16 @@ class Mirror:
 
     def __init__(self, signs: Array) -> None:
         self.signs = signs
+        self._moves = False
+        self._moves_of: ActiveVariables | None = None
+
+    def moves(self, v: ActiveVariables) -> bool:
+        """Whether the reflection negates an active state of ``v`` (else it is the identity on
+        what the memories see). Recomputed only when the variables change."""
+        if self._moves_of is not v:
+            self._moves = bool(np.any(self.signs[v.s_idx] < 0.0))
+            self._moves_of = v
+        return self._moves
 
     def state(self, step: StepContext) -> tuple[Array, Array]:
         """The mirrored full state of ``step`` and its active part, the periodic states wrapped
@@ -66,7 +82,8 @@ class Mirror:
         """Learn from the mirrored state of ``step`` as an imagined transition (module
         docstring); ``learn_critic`` is False while a hold freezes the critic."""
         learn_actor = agent._learn_actor
-        if not ((learn_critic or learn_actor) and can_imagine(agent)):
+        learns = learn_critic or learn_actor
+        if not (learns and self.moves(step.variables) and can_imagine(agent)):
             return
         s_full, s = self.state(step)
         imagined_step(agent, step.variables, s_full, s, learn_critic, learn_actor)
