@@ -321,3 +321,24 @@ def test_no_body_lift_beyond_the_edge_angle(alpha_deg: float, has_lift: bool) ->
         assert lift > 0.01
     else:
         np.testing.assert_allclose(residual, 0.0, atol=1e-12)
+
+
+# -- the reflection (x, xdot, theta, thetadot, a2) -> minus themselves ---------------------------
+M_STATE = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, -1.0])
+M_ACTION = np.array([1.0, -1.0])
+
+
+@pytest.mark.parametrize("params", [P, P_NO_FLAP, P_RK4], ids=["euler", "no-flapping", "rk4"])
+def test_the_reflection_in_the_vertical_plane_is_a_symmetry(params: Quadrotor2DParams) -> None:
+    """What agent.mirror_states = ["x", "xdot", "theta", "thetadot"] relies on: the mirrored
+    flight is the flight's mirror image (up to the rounding of reordered sums)."""
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        s = S0 + rng.normal(0.0, [0.5, 0.5, 1.0, 1.0, 0.3, 1.0])
+        a = (float(rng.uniform(-1, 1)), float(rng.uniform(-0.3, 0.3)))
+        mirrored = M_STATE * s
+        for _ in range(25):
+            s = step(s, a, params)
+            mirrored = step(mirrored, tuple(M_ACTION * a), params)
+        assert np.max(np.abs(M_STATE * s - s)) > 0.05  # not its own mirror image
+        np.testing.assert_allclose(mirrored, M_STATE * s, rtol=1e-12, atol=1e-12)
