@@ -46,17 +46,9 @@ from flexhdp._validation import describe, fail
 from flexhdp.config import AgentConfig
 from flexhdp.envs.reward import QuadraticReward
 from flexhdp.llr import LLR
-from flexhdp.llr.kernels import knn_fit
-from flexhdp.llr.records import (
-    FIT_K,
-    VIEW_COUNT,
-    VIEW_FIT,
-    VIEW_INDEX,
-    VIEW_MAP,
-    VIEW_SAMPLES,
-    MemoryView,
-)
+from flexhdp.llr.records import MemoryView
 from flexhdp.mlac.global_model import PlantModel
+from flexhdp.mlac.step_kernels import fit_at
 from flexhdp.mlac.task import GradientFn, TaskSpec, state_gradient_function
 from flexhdp.mlac.variables import ActiveVariables
 
@@ -89,29 +81,6 @@ def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
     reward = task.reward_function
     quadratic = reward if type(reward) is QuadraticReward else None
     return Lookahead(horizon, config.gamma, state_gradient, quadratic)
-
-
-@numba.njit(cache=True)
-def _fit(view: MemoryView, x: Array, value: Array, jac: Array) -> bool:
-    # one query at x resetting no age (a look-ahead is not a visit); False: x is not finite
-    count = view[VIEW_COUNT]
-    kk = min(view[VIEW_FIT][FIT_K], count)
-    return (
-        knn_fit(
-            view[VIEW_SAMPLES],
-            view[VIEW_INDEX],
-            count,
-            view[VIEW_MAP],
-            view[VIEW_FIT],
-            x,
-            value,
-            jac,
-            np.empty(kk, np.int64),
-            np.empty(kk),
-            False,
-        )
-        >= 0
-    )
 
 
 @numba.njit(cache=True)
@@ -193,7 +162,7 @@ def lookahead_kernel(
         drho_ds = (ws * (s_desired - s_full))[s_idx]
         reward += discount * (drho_da + np.dot(drho_ds, d))
         x[:n_m] = s_full[m_idx]
-        if not _fit(model, x, value, jac):
+        if fit_at(model, x, value, jac) < 0:
             return i, reward, d[0], d
         for r in range(rows.shape[0]):
             jac_rows[:, r] = jac[:, rows[r]]
@@ -201,7 +170,7 @@ def lookahead_kernel(
         d = d + jac[:, n_m:] + np.dot(jac_rows, d_cols)
         s = _next_state(next_state, s, value)
     dv = np.empty((1, s.shape[0]))
-    if not _fit(critic, s, np.empty(1), dv):
+    if fit_at(critic, s, np.empty(1), dv) < 0:
         return horizon, reward, d[0], d
     return 0, reward, discount * dv[0], d
 

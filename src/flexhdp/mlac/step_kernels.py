@@ -63,6 +63,7 @@ __all__ = [
     "STEP_DONE",
     "actor_step",
     "critic_step",
+    "fit_at",
 ]
 
 #: The part ran to its end.
@@ -82,14 +83,13 @@ STALE_QUERY = 6
 
 
 @numba.njit(cache=True)
-def _value(view: MemoryView, x: Array, jac: Array) -> tuple[int, float]:
-    # one critic query at x (no age reset) without keeping its neighbours: (status, V)
+def fit_at(view: MemoryView, x: Array, value: Array, jac: Array) -> int:
+    """One query of the memory ``view`` at ``x`` that resets no age and keeps no neighbours:
+    the prediction into ``value`` and its Jacobian into ``jac``; the kernel's status (< 0: ``x``
+    is not finite)."""
     count = view[VIEW_COUNT]
     kk = min(view[VIEW_FIT][FIT_K], count)
-    value = np.empty(1)
-    idx = np.empty(kk, np.int64)
-    dist = np.empty(kk)
-    status = knn_fit(
+    return knn_fit(
         view[VIEW_SAMPLES],
         view[VIEW_INDEX],
         count,
@@ -98,10 +98,17 @@ def _value(view: MemoryView, x: Array, jac: Array) -> tuple[int, float]:
         x,
         value,
         jac,
-        idx,
-        dist,
+        np.empty(kk, np.int64),
+        np.empty(kk),
         False,
     )
+
+
+@numba.njit(cache=True)
+def _value(view: MemoryView, x: Array, jac: Array) -> tuple[int, float]:
+    # one critic query at x (no age reset): (status, V)
+    value = np.empty(1)
+    status = fit_at(view, x, value, jac)
     return status, value[0]
 
 
