@@ -281,6 +281,7 @@ class Lookahead:
             first,
         )
         if failed:
-            expected = f"finite at look-ahead step {failed} of {self.horizon} (the plant model's)"
+            memory = "the critic's" if failed == self.horizon else "the plant model's"
+            expected = f"finite at look-ahead step {failed} of {self.horizon} ({memory} query)"
             fail("x", "LLR.query", expected, describe(s_full))
         return reward, g_value, d
