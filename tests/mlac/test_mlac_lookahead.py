@@ -172,6 +172,23 @@ def _wrapped_agent(horizon: int) -> MLACAgent:
     return random_agent(lookahead=horizon, periodic={"p": 1.5}, model_bounds={"v": (-0.04, 0.04)})
 
 
+def _wraps_and_clips(
+    agent: MLACAgent, s_t: np.ndarray, a: np.ndarray, s: np.ndarray, horizon: int
+) -> tuple[int, int]:
+    """How often the look-ahead's later steps from s_hat' = ``s`` wrap p and clip v's
+    increment (the states the kernel computes, walked through the model's methods)."""
+    v = agent._vars
+    s_full = s_t.copy()
+    wraps = clips = 0
+    for _ in range(1, horizon):
+        s_full[v.s_idx] = s
+        increment = agent.model.query_unchecked(v.model_input(s_full, a)).value
+        clips += abs(increment[1]) > 0.04
+        wraps += not -0.75 <= s[0] + increment[0] < 0.75
+        s = v.next_state(s, increment)
+    return wraps, clips
+
+
 @pytest.mark.parametrize("horizon", [2, 5])
 def test_the_compiled_lookahead_is_the_loop_through_the_memories_methods(horizon: int) -> None:
     """With an LLR plant model and a quadratic reward the look-ahead is one compiled call; the
@@ -197,8 +214,9 @@ def test_the_compiled_lookahead_is_the_loop_through_the_memories_methods(horizon
         ]
         for got, want in zip(*terms, strict=True):
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
-        wrapped += abs(first[2][0] + 0.5 * horizon * s_t[1]) > 0.75
-        clipped += abs(q.value[1]) > 0.04
+        wraps, clips = _wraps_and_clips(agent, s_t, a, first[2], horizon)
+        wrapped += wraps
+        clipped += clips
     assert wrapped > 0 and clipped > 0  # the wrap and the clip were both exercised
 
 

@@ -231,7 +231,9 @@ class Lookahead:
 
         ``first`` is the first step's (d rho / d a, G = d s_hat' / d a, s_hat'); the return is
         (the summed reward term, gamma^(H-1) dV/ds at s_H, D_H), whose eq. 4 is the H-step
-        gradient.
+        gradient. With an LLR model and the quadratic reward given at construction the call is
+        :func:`lookahead_kernel`, which takes d rho / d a from that reward's weights, not from
+        ``drho_da`` (the agent passes that reward's own gradient).
         """
         if self._weights is not None and isinstance(model, LLR):
             return self._compiled_terms(model, critic, v, state, a, first)
