@@ -12,8 +12,9 @@ against the 20 ms control budget of 50 Hz.
     .venv/bin/python benchmarks/bench_training.py [--episodes 20] [--seed 0] [--repeats 3]
 
 With ``--lookahead H`` it times the step with the policy gradient over H plant-model steps
-(``agent.lookahead``) beside the one-step gradient of eq. 4, the two alternating on the same
-memories and seeds, and prints their ratio.
+(``agent.lookahead``) beside the one-step gradient of eq. 4, and with ``--imagination K`` the step
+with K imagined transitions after it (``agent.imagination.per_step``, Dyna); the variants
+alternate on the same memories and seeds, and their ratios to eq. 4 are printed.
 """
 
 from __future__ import annotations
@@ -168,25 +169,41 @@ def run(episodes: int, seed: int, overrides: tuple[str, ...] = ()) -> dict[str, 
     }
 
 
-def compare_lookahead(horizon: int, episodes: int, seed: int, repeats: int) -> None:
-    """The step with eq. 4 and with the H-step policy gradient, alternating run by run on the
-    same memories and seeds; the fastest run of each."""
-    settings = {1: (), horizon: (f"agent.lookahead={horizon}",)}
-    runs: dict[int, list[dict[str, float]]] = {h: [] for h in settings}
+def compare_variants(
+    variants: dict[str, tuple[str, ...]], episodes: int, seed: int, repeats: int
+) -> None:
+    """The step of each variant (name: its overrides; the first is the reference), alternating
+    run by run on the same memories and seeds; the fastest run of each."""
+    runs: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
     for i in range(repeats):
-        for h, overrides in settings.items():
-            runs[h].append(run(episodes, seed + 10 * i, overrides))
-    best = {h: min(r, key=lambda x: x["mean_s"]) for h, r in runs.items()}
+        for name, overrides in variants.items():
+            runs[name].append(run(episodes, seed + 10 * i, overrides))
+    best = {name: min(r, key=lambda x: x["mean_s"]) for name, r in runs.items()}
+    reference = best[next(iter(variants))]
     us = 1e6
     print(f"MLAC training step, phase-2 memories, fastest of {repeats} alternating runs")
-    print(f"{'policy gradient':<28}{'mean [us]':>12}{'p50 [us]':>12}{'p99 [us]':>12}{'ratio':>10}")
-    for h, r in best.items():
-        name = "eq. 4 (one step)" if h == 1 else f"lookahead = {h}"
-        ratio = r["mean_s"] / best[1]["mean_s"]
+    print(f"{'step':<32}{'mean [us]':>12}{'p50 [us]':>12}{'p99 [us]':>12}{'ratio':>10}")
+    for name, r in best.items():
+        ratio = r["mean_s"] / reference["mean_s"]
         print(
-            f"{name:<28}{r['mean_s'] * us:>12.1f}{r['p50_s'] * us:>12.1f}"
+            f"{name:<32}{r['mean_s'] * us:>12.1f}{r['p50_s'] * us:>12.1f}"
             f"{r['p99_s'] * us:>12.1f}{ratio:>9.2f}x"
         )
+
+
+def _variants(horizon: int | None, per_step: int | None) -> dict[str, tuple[str, ...]]:
+    """The steps ``--lookahead`` and ``--imagination`` compare: eq. 4 first, then each option
+    alone, then both."""
+    look = () if horizon is None else (f"agent.lookahead={horizon}",)
+    imagine = () if per_step is None else (f"agent.imagination.per_step={per_step}",)
+    variants: dict[str, tuple[str, ...]] = {"eq. 4 (one step)": ()}
+    if look:
+        variants[f"lookahead = {horizon}"] = look
+    if imagine:
+        variants[f"imagination per_step = {per_step}"] = imagine
+    if look and imagine:
+        variants["both"] = look + imagine
+    return variants
 
 
 def main() -> None:
@@ -203,13 +220,22 @@ def main() -> None:
         metavar="H",
         help="time the H-step policy gradient (agent.lookahead) beside eq. 4",
     )
+    parser.add_argument(
+        "--imagination",
+        type=int,
+        default=None,
+        metavar="K",
+        help="time the step with K imagined transitions (agent.imagination.per_step) beside it",
+    )
     args = parser.parse_args()
-    if args.lookahead is not None:
-        if args.lookahead < 2:
-            parser.error(
-                f"--lookahead: expected an int >= 2 (1 is eq. 4 itself), got {args.lookahead}"
-            )
-        compare_lookahead(args.lookahead, args.episodes, args.seed, args.repeats)
+    if args.lookahead is not None and args.lookahead < 2:
+        parser.error(f"--lookahead: expected an int >= 2 (1 is eq. 4 itself), got {args.lookahead}")
+    if args.imagination is not None and args.imagination < 1:
+        parser.error(f"--imagination: expected an int >= 1, got {args.imagination}")
+    if args.lookahead is not None or args.imagination is not None:
+        compare_variants(
+            _variants(args.lookahead, args.imagination), args.episodes, args.seed, args.repeats
+        )
         return
     # Like timeit, report the fastest of a few runs: on a shared machine the slower ones measure
     # other processes' load (preemptions of ~4 ms), not the step.

@@ -14,10 +14,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _mlac_helpers import double_integrator, make_config, make_task, memory_arrays
-from test_mlac_agent import S_T, filled_agent
+from test_mlac_agent import (
+    FAR,
+    MODEL_NEAR,
+    NEAR,
+    S_T,
+    actor_f,
+    critic_f,
+    filled_agent,
+    model_f,
+)
 
 from flexhdp.agents import continue_trial, load_trial, save_trial
-from flexhdp.config import ImaginationConfig, apply_overrides, config_to_dict, load_config
+from flexhdp.config import (
+    GlobalModelConfig,
+    ImaginationConfig,
+    MemoryConfig,
+    apply_overrides,
+    config_to_dict,
+    load_config,
+)
+from flexhdp.envs import QuadraticReward
+from flexhdp.llr import Rule
 from flexhdp.mlac import imagination as imagination_module
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.settings import EpisodeSettings
@@ -38,6 +56,34 @@ def _step(agent: MLACAgent, s_t: np.ndarray = S_T) -> np.ndarray:
 
 
 TABLE = ImaginationConfig(per_step=3, spread=0.2)
+#: The two ways an agent makes its imagined transitions: one compiled call for all of a step's
+#: (the double integrator's reward is quadratic and its model an LLR), or the Python loop of
+#: imagined_step, which every other agent runs.
+PATHS = ["compiled", "python"]
+
+
+def _on_path(agent: MLACAgent, path: str) -> MLACAgent:
+    """``agent``, made to imagine through the Python loop when ``path`` says so."""
+    assert agent._imagination is not None
+    assert agent._imagination._weights is not None  # the compiled path is the default here
+    if path == "python":
+        agent._imagination._weights = None
+    return agent
+
+
+def _recording(monkeypatch: pytest.MonkeyPatch, agent: MLACAgent, path: str) -> list[np.ndarray]:
+    """The imagined states of the agent's next steps on ``path``, recorded instead of learned."""
+    _on_path(agent, path)
+    seen: list[np.ndarray] = []
+    monkeypatch.setattr(
+        imagination_module, "imagined_step", lambda agent, v, s_t, s, c, a: seen.append(s)
+    )
+    monkeypatch.setattr(
+        imagination_module,
+        "imagine_compiled",
+        lambda agent, v, s_t, states, learn, weights: seen.extend(states),
+    )
+    return seen
 
 
 def test_per_step_zero_is_no_table_bit_for_bit() -> None:
@@ -118,6 +164,122 @@ def test_one_imagined_transition_is_the_trace_free_step_at_the_imagined_state() 
     assert dyna.actor.outputs[n, 0] == pytest.approx(a[0] + 0.1 * g[0], abs=1e-12)
 
 
+@pytest.mark.parametrize("lookahead", [None, 3])
+@pytest.mark.parametrize(
+    "table",
+    [
+        TABLE,
+        ImaginationConfig(per_step=2, spread=0.5, at_target=2),
+        ImaginationConfig(per_step=4, spread=0.3, learn="critic"),
+        ImaginationConfig(per_step=4, spread=0.3, learn="actor"),
+        ImaginationConfig(per_step=80, spread=0.5),
+    ],
+    ids=["per_step", "at_target", "critic", "actor", "many"],
+)
+def test_the_compiled_transitions_are_the_python_loops(
+    monkeypatch: pytest.MonkeyPatch, table: ImaginationConfig, lookahead: int | None
+) -> None:
+    """Sample by sample over eight real steps: bit for bit for eq. 4; with the look-ahead, whose
+    products are BLAS's on both paths, to 1e-12. With 80 transitions a step and a capacity of 4
+    the memories outgrow their arrays (capacity + 512 slots) in the middle of a step's, so the
+    compiled path settles and calls again from where it stopped."""
+    calls: list[int] = []
+    kernel = imagination_module.imagined_transitions
+
+    def counted(*args: object) -> tuple[int, int, int, int]:
+        calls.append(1)
+        return kernel(*args)
+
+    monkeypatch.setattr(imagination_module, "imagined_transitions", counted)
+    small = MemoryConfig(k=3, capacity=4, tolerance=0.0)
+    sizes = {"actor": small, "critic": small} if table.per_step == 80 else {}
+    agents = {p: _on_path(_agent(table, lookahead=lookahead, **sizes), p) for p in PATHS}
+    states = [S_T + d for d in (0.0, 0.05, -0.1, 0.2, -0.15, 0.1, 0.3, -0.05)]
+    for s in states:
+        for agent in agents.values():
+            _step(agent, s)
+    if sizes:
+        assert len(calls) > len(states)  # some step's transitions needed a second call
+    compiled, loop = (memory_arrays(agents[p]) for p in PATHS)
+    assert compiled.keys() == loop.keys()
+    for key, value in loop.items():
+        assert compiled[key].shape == value.shape, key
+        if lookahead is None:
+            np.testing.assert_array_equal(compiled[key], value, err_msg=key)
+        else:
+            np.testing.assert_allclose(compiled[key], value, rtol=1e-12, atol=1e-14, err_msg=key)
+    grown = len(agents["python"].critic) + len(agents["python"].actor)
+    assert grown > 2 * (4 + len(states))  # the imagined transitions added samples
+
+
+def test_a_critic_short_of_k_samples_gains_them_before_it_updates() -> None:
+    """The critic starts with one sample (k = 3): the imagined transitions add samples, and the
+    update of eq. 13 begins once it holds k, on both paths alike."""
+    agents = {}
+    for path in PATHS:
+        agent = MLACAgent(
+            make_task(),
+            make_config(imagination=ImaginationConfig(per_step=2, spread=0.2)),
+            ["p", "v"],
+            ["u"],
+            np.random.default_rng(0),
+        )
+        for x in [*NEAR, FAR]:
+            agent.actor.add(x, actor_f(x), rule=Rule.TOLERANCE)
+        for x in [*MODEL_NEAR, FAR]:
+            agent.model.add(x, model_f(x), rule=Rule.NEW_KEY)
+        agent.critic.add(FAR, critic_f(FAR), rule=Rule.TOLERANCE)
+        agents[path] = _on_path(agent, path)
+        _step(agent)
+    assert len(agents["python"].critic) == 4  # 1, the real step's, then the two imagined
+    compiled, loop = (memory_arrays(agents[p]) for p in PATHS)
+    for key, value in loop.items():
+        np.testing.assert_array_equal(compiled[key], value, err_msg=key)
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_a_non_finite_imagined_state_is_refused(path: str) -> None:
+    """A non-finite s~ reaches no memory: the first query refuses it, on either path, after the
+    real step has learned."""
+    plain, agent = _agent(None), _on_path(_agent(TABLE), path)
+    assert agent._imagination is not None
+    agent._imagination.sigma(agent._vars, agent.states)[0] = np.nan  # s~ = s_t + nan
+    _step(plain)
+    with pytest.raises(ValueError, match=r"'x' parameter of LLR.query must be finite"):
+        _step(agent)
+    for key, value in memory_arrays(plain).items():
+        np.testing.assert_array_equal(memory_arrays(agent)[key], value, err_msg=key)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "compiled"),
+    [
+        ({}, True),
+        ({"update_order": "paper"}, False),  # the terms would query between the two updates
+        ({"global_model": GlobalModelConfig()}, False),  # no LLR plant model to compile
+    ],
+)
+def test_which_agents_imagine_compiled(overrides: dict[str, object], compiled: bool) -> None:
+    imagination = _agent(TABLE, **overrides)._imagination
+    assert imagination is not None
+    assert (imagination._weights is not None) is compiled
+
+
+def test_a_reward_that_is_not_quadratic_imagines_through_the_loop() -> None:
+    class Scaled(QuadraticReward):  # a subclass may change the reward: its methods are called
+        pass
+
+    base = make_task().reward_function
+    assert isinstance(base, QuadraticReward)
+    task = dataclasses.replace(
+        make_task(), reward_function=Scaled(base.s_desired, base.Ws, base.Wa)
+    )
+    agent = MLACAgent(
+        task, make_config(imagination=TABLE), ["p", "v"], ["u"], np.random.default_rng(0)
+    )
+    assert agent._imagination is not None and agent._imagination._weights is None
+
+
 @pytest.mark.parametrize("learn", ["critic", "actor"])
 def test_learn_picks_the_memories(learn: str) -> None:
     plain, dyna = _agent(None), _agent(ImaginationConfig(per_step=2, learn=learn))
@@ -130,14 +292,14 @@ def test_learn_picks_the_memories(learn: str) -> None:
     assert grown == ({"actor": 0, "critic": 2} if learn == "critic" else {"actor": 2, "critic": 0})
 
 
-def test_the_imagined_states_spread_as_configured(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("path", PATHS)
+def test_the_imagined_states_spread_as_configured(
+    monkeypatch: pytest.MonkeyPatch, path: str
+) -> None:
     table = ImaginationConfig(per_step=4000, spread=0.5, spread_by_state={"v": 0.1})
     scales = {"p": 2.0, "v": 3.0, "w": 1.0, "u": 1.0, "b": 1.0}
     agent = _agent(table, scales=scales)
-    seen: list[np.ndarray] = []
-    monkeypatch.setattr(
-        imagination_module, "imagined_step", lambda agent, v, s_t, s, c, a: seen.append(s)
-    )
+    seen = _recording(monkeypatch, agent, path)
     _step(agent)
     draws = np.array(seen) - S_T[:2]
     assert draws.shape == (4000, 2)
@@ -146,8 +308,9 @@ def test_the_imagined_states_spread_as_configured(monkeypatch: pytest.MonkeyPatc
     np.testing.assert_allclose(draws.mean(axis=0), [0.0, 0.0], atol=0.05)
 
 
+@pytest.mark.parametrize("path", PATHS)
 def test_at_target_draws_around_the_rewards_target_after_the_visited_ones(
-    monkeypatch: pytest.MonkeyPatch,
+    monkeypatch: pytest.MonkeyPatch, path: str
 ) -> None:
     """per_step draws around s_t, then at_target around s_desired, from the same stream and
     with the same spreads."""
@@ -156,10 +319,7 @@ def test_at_target_draws_around_the_rewards_target_after_the_visited_ones(
     agent = _agent(table, scales=scales)
     assert agent._imagination is not None
     draw = copy.deepcopy(agent._imagination.rng)
-    seen: list[np.ndarray] = []
-    monkeypatch.setattr(
-        imagination_module, "imagined_step", lambda agent, v, s_t, s, c, a: seen.append(s)
-    )
+    seen = _recording(monkeypatch, agent, path)
     _step(agent)
     assert len(seen) == 3002
     sigma = np.array([0.5, 0.1]) * np.array([2.0, 3.0])  # spread * w, as the agent forms it

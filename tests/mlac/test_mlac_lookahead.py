@@ -30,7 +30,7 @@ from test_mlac_agent import S_T, filled_agent, random_agent
 from flexhdp.config import GlobalModelConfig
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.lookahead import Lookahead, lookahead_of
-from flexhdp.mlac.task import state_gradient_function
+from flexhdp.mlac.task import quadratic_weights, state_gradient_function
 
 A_T = np.array([0.04])
 
@@ -197,7 +197,7 @@ def test_the_compiled_lookahead_is_the_loop_through_the_memories_methods(horizon
     tolerance leaves room for two different BLAS builds)."""
     agent = _wrapped_agent(horizon)
     reward = agent.task.reward_function
-    compiled = Lookahead(horizon, 0.9, reward.state_gradient_unchecked, reward)
+    compiled = Lookahead(horizon, 0.9, reward.state_gradient_unchecked, quadratic_weights(reward))
     loop = Lookahead(horizon, 0.9, reward.state_gradient_unchecked)
     v = agent._vars
     rng = np.random.default_rng(11)
@@ -247,7 +247,9 @@ def test_the_global_model_looks_ahead_through_its_methods() -> None:
 def test_a_non_finite_lookahead_state_is_refused(compiled: bool) -> None:
     agent = random_agent(lookahead=3)
     reward = agent.task.reward_function
-    look = Lookahead(3, 0.9, reward.state_gradient_unchecked, reward if compiled else None)
+    look = Lookahead(
+        3, 0.9, reward.state_gradient_unchecked, quadratic_weights(reward) if compiled else None
+    )
     v = agent._vars
     first = (np.array([0.1]), np.array([[0.0], [0.1]]), np.array([0.1, np.nan]))
     s_t, a = np.array([0.2, -0.1, 0.0]), np.array([0.3])

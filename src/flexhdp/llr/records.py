@@ -53,6 +53,7 @@ __all__ = [
     "kd_tree",
     "memory_view",
     "sample_arrays",
+    "view_at_count",
 ]
 
 # The fit's switches, codes distinct across switches.
@@ -282,6 +283,26 @@ def memory_view(
         Length of the live list.
     """
     return (samples, index, count, fmap, fit, insert, bounds, traces, is_live, live, n_live)
+
+
+@numba.njit(cache=True)
+def view_at_count(view: MemoryView, count: int) -> MemoryView:
+    """``view`` with ``count`` samples: the memory as it stands after a kernel has written
+    samples at its free slots, for a later query in the same call (the index's buffer reaches to
+    the count, so the answer is the one of the memory with those samples settled)."""
+    return (
+        view[VIEW_SAMPLES],
+        view[VIEW_INDEX],
+        count,
+        view[VIEW_MAP],
+        view[VIEW_FIT],
+        view[VIEW_INSERT],
+        view[VIEW_BOUNDS],
+        view[VIEW_TRACES],
+        view[VIEW_IS_LIVE],
+        view[VIEW_LIVE],
+        view[VIEW_N_LIVE],
+    )
 
 
 @numba.njit(cache=True)

@@ -30,6 +30,11 @@ What differs from a real step, and why:
 - the imagined states are drawn from a generator of their own, spawned once from the agent's
   when the table is given, so that the real steps' draws, and every number of an agent without
   imagination, are what they were without it.
+
+With the paper's plant model (an LLR memory), a quadratic reward and ``update_order = "code"``
+(every flexhdp preset's) the transitions of a step run as one compiled call
+(:mod:`flexhdp.mlac.imagination_kernel`), with the same numbers; any other agent runs
+:func:`imagined_step` for each, through the memories' and the reward's methods.
 """
 
 from __future__ import annotations
@@ -39,16 +44,27 @@ from typing import Protocol
 import numpy as np
 
 from flexhdp._types import Array
-from flexhdp._validation import fail
+from flexhdp._validation import describe, fail
 from flexhdp.config import AgentConfig, ImaginationConfig
 from flexhdp.envs.protocol import TargetReward
 from flexhdp.llr import LLR, LLRQuery
+from flexhdp.llr.records import VIEW_N_LIVE, MemoryView
 from flexhdp.mlac.equations import td_error
 from flexhdp.mlac.global_model import PlantModel
+from flexhdp.mlac.imagination_kernel import (
+    BAD_ACTOR_QUERY,
+    BAD_CRITIC_QUERY,
+    BAD_LOOKAHEAD,
+    BAD_MODEL_QUERY,
+    BAD_NEXT_VALUE,
+    imagined_transitions,
+)
 from flexhdp.mlac.learning import predict, update_critic_without_traces
+from flexhdp.mlac.lookahead import Lookahead
 from flexhdp.mlac.step import StepContext
+from flexhdp.mlac.step_kernels import BAD_INCREMENT, BAD_SAMPLE, STEP_DONE
 from flexhdp.mlac.targets import TdTarget, value_at
-from flexhdp.mlac.task import RewardFn, TaskSpec
+from flexhdp.mlac.task import RewardFn, RewardWeights, TaskSpec, quadratic_weights
 from flexhdp.mlac.variables import ActiveVariables, scales
 
 __all__ = ["Imagination", "Learner", "can_imagine", "imagination_of"]
@@ -69,7 +85,13 @@ class Learner(Protocol):
     @property
     def alpha_critic(self) -> float: ...
     @property
+    def alpha_actor(self) -> float: ...
+    @property
+    def actor_step_bound(self) -> Array: ...
+    @property
     def states(self) -> tuple[str, ...]: ...
+    @property
+    def _lookahead(self) -> Lookahead | None: ...
     @property
     def _learn_actor(self) -> bool: ...
     @property
@@ -99,7 +121,12 @@ def imagination_of(
         if name not in task.state_names:
             expected = f"a table keyed by the environment's states ({', '.join(task.state_names)})"
             fail("spread_by_state", "[agent.imagination]", expected, name)
-    return Imagination(table, config, rng.spawn(1)[0], _target(table, task))
+    # the compiled transitions need the LLR model, the quadratic reward's weights and the
+    # gradient's terms from before the updates (after them, the terms would query the critic
+    # between its update and the actor's, which the Python loop does through its methods)
+    compiled = config.global_model is None and config.update_order == "code"
+    weights = quadratic_weights(task.reward_function) if compiled else None
+    return Imagination(table, config, rng.spawn(1)[0], _target(table, task), weights)
 
 
 def _target(table: ImaginationConfig, task: TaskSpec) -> Array | None:
@@ -120,6 +147,18 @@ def _target(table: ImaginationConfig, task: TaskSpec) -> Array | None:
 class Imagination:
     """The imagined transitions of one agent: its settings, its generator and the spreads.
 
+    Parameters
+    ----------
+    table, config : ImaginationConfig, AgentConfig
+        ``[agent.imagination]`` and the agent's configuration (its scales w).
+    rng : numpy.random.Generator
+        The imagined states' own stream.
+    target : ndarray or None
+        The full target state of ``at_target``'s draws.
+    weights : tuple of arrays or None
+        The quadratic reward's weights where the transitions run compiled
+        (:mod:`flexhdp.mlac.imagination_kernel`); None: :func:`imagined_step` for each.
+
     Attributes
     ----------
     rng : numpy.random.Generator
@@ -132,10 +171,12 @@ class Imagination:
         config: AgentConfig,
         rng: np.random.Generator,
         target: Array | None = None,
+        weights: RewardWeights | None = None,
     ) -> None:
         self.table = table
         self.rng = rng
         self._target = target
+        self._weights = weights
         self._config = config
         self._learn_critic = table.learn != "actor"
         self._learn_actor = table.learn != "critic"
@@ -159,6 +200,10 @@ class Imagination:
         v = step.variables
         sigma = self.sigma(v, agent.states)
         learn_actor = self._learn_actor and agent._learn_actor
+        if self._weights is not None:
+            learn = (self._learn_critic, learn_actor)
+            imagine_compiled(agent, v, step.state, self._draws(step, sigma), learn, self._weights)
+            return
         for _ in range(self.table.per_step):
             s = step.active_state + sigma * self.rng.standard_normal(sigma.shape[0])
             imagined_step(agent, v, step.state, s, self._learn_critic, learn_actor)
@@ -168,6 +213,93 @@ class Imagination:
         for _ in range(self.table.at_target or 0):
             s = centre + sigma * self.rng.standard_normal(sigma.shape[0])
             imagined_step(agent, v, step.state, s, self._learn_critic, learn_actor)
+
+    def _draws(self, step: StepContext, sigma: Array) -> Array:
+        """Every imagined state of :meth:`run`, one row each, from the same draws in the same
+        order as its loops make them (a Generator's normal draws do not depend on how many it
+        is asked for at once): ``per_step`` around s_t, then ``at_target`` around the target."""
+        per_step, target = self.table.per_step, self._target
+        n_target = 0 if target is None else self.table.at_target or 0
+        z = self.rng.standard_normal((per_step + n_target, sigma.shape[0]))
+        states = step.active_state + sigma * z
+        if target is not None and n_target:
+            states[per_step:] = target[step.variables.s_idx] + sigma * z[per_step:]
+        return states
+
+
+def imagine_compiled(
+    agent: Learner,
+    v: ActiveVariables,
+    s_t: Array,
+    states: Array,
+    learn: tuple[bool, bool],
+    weights: RewardWeights,
+) -> None:
+    """The imagined transitions from the rows of ``states`` (active states; the others as in
+    the full ``s_t``), in one compiled call (:func:`~flexhdp.mlac.imagination_kernel.
+    imagined_transitions`) or, when a memory's arrays fill up, a few; ``learn``: whether the
+    critic and whether the actor learn. The same numbers as :func:`imagined_step` for each row.
+    """
+    lookahead = agent._lookahead
+    horizon = 1 if lookahead is None else lookahead.horizon
+    indices = (
+        (v.s_idx, v.a_idx, v.m_idx, _NO_PAIRS, _NO_PAIRS)
+        if lookahead is None
+        else lookahead.kernel_indices(v)
+    )
+    rates = (agent.gamma, agent.alpha_critic, agent.alpha_actor)
+    model = agent.model
+    assert isinstance(model, LLR)
+    start = 0
+    while start < states.shape[0]:
+        # a fresh view each call: it has a free slot, and settling may have rebuilt the index
+        views = (agent.actor.kernel_view(), agent.critic.kernel_view(), model.kernel_view())
+        start, status, actor_added, critic_added = imagined_transitions(
+            views,
+            states,
+            start,
+            s_t,
+            indices,
+            v.next_state_arrays(),
+            weights,
+            rates,
+            learn,
+            horizon,
+            agent.actor_step_bound,
+        )
+        _settle(agent.actor, views[0], actor_added)
+        _settle(agent.critic, views[1], critic_added)
+        if status != STEP_DONE:
+            _failed(status, states[start], horizon)
+
+
+_NO_PAIRS = np.empty(0, np.int64)
+#: What each failure of the compiled transitions says: the parameter, its owner and what it must
+#: be.
+_FAILURES = {
+    BAD_ACTOR_QUERY: ("x", "LLR.query", "finite (the actor's query at an imagined state)"),
+    BAD_MODEL_QUERY: ("x", "LLR.query", "finite (the plant model's query at an imagined state)"),
+    BAD_NEXT_VALUE: ("x", "LLR.query", "finite (the critic's query at an imagined next state)"),
+    BAD_CRITIC_QUERY: ("x", "LLR.query", "finite (the critic's query at an imagined state)"),
+    BAD_SAMPLE: ("y", "LLR.add", "finite (an imagined transition's new sample)"),
+    BAD_INCREMENT: ("delta", "LLR.update", "finite (an imagined transition's update)"),
+}
+
+
+def _settle(memory: LLR, view: MemoryView, added: int) -> None:
+    # the samples a compiled call wrote at the memory's free slots, one by one as LLR.add does
+    for _ in range(added):
+        memory.settle(True, view[VIEW_N_LIVE])
+
+
+def _failed(status: int, s: Array, horizon: int) -> None:
+    if status == BAD_LOOKAHEAD:
+        expected = f"finite at every step of the look-ahead of {horizon} (an imagined state's)"
+        fail("x", "LLR.query", expected, describe(s))
+    param, owner, expected = _FAILURES.get(
+        status, ("step", "MLACAgent.learn", "the actor's query at the imagined state")
+    )
+    fail(param, owner, expected, describe(s))
 
 
 def imagined_step(

@@ -44,19 +44,22 @@ from numpy.typing import NDArray
 from flexhdp._types import Array
 from flexhdp._validation import describe, fail
 from flexhdp.config import AgentConfig
-from flexhdp.envs.reward import QuadraticReward
 from flexhdp.llr import LLR
 from flexhdp.llr.records import MemoryView
 from flexhdp.mlac.global_model import PlantModel
-from flexhdp.mlac.step_kernels import fit_at
-from flexhdp.mlac.task import GradientFn, TaskSpec, state_gradient_function
-from flexhdp.mlac.variables import ActiveVariables
+from flexhdp.mlac.step_kernels import fit_at, next_state_kernel
+from flexhdp.mlac.task import (
+    GradientFn,
+    RewardWeights,
+    TaskSpec,
+    quadratic_weights,
+    state_gradient_function,
+)
+from flexhdp.mlac.variables import ActiveVariables, NextStateArrays
 
 __all__ = ["Lookahead", "lookahead_kernel", "lookahead_of"]
 
 Index = NDArray[np.int64]
-#: ActiveVariables' increment_low, increment_high, p_idx, p_len and p_low: s_hat's clip and wrap.
-NextStateArrays = tuple[Array, Array, Index, Array, Array]
 
 
 def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
@@ -78,20 +81,7 @@ def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
             f"({type(task.reward_function).__name__} has none)"
         )
         fail("lookahead", "[agent]", expected, horizon)
-    reward = task.reward_function
-    quadratic = reward if type(reward) is QuadraticReward else None
-    return Lookahead(horizon, config.gamma, state_gradient, quadratic)
-
-
-@numba.njit(cache=True)
-def _next_state(v: NextStateArrays, s: Array, increment: Array) -> Array:
-    # ActiveVariables.next_state, operation for operation: the saturated increment, then the wrap
-    increment_low, increment_high, p_idx, p_len, p_low = v
-    out = s + np.maximum(np.minimum(increment, increment_high), increment_low)
-    for r in range(p_idx.shape[0]):
-        i = p_idx[r]
-        out[i] = np.mod(out[i] - p_low[r], p_len[r]) + p_low[r]
-    return out
+    return Lookahead(horizon, config.gamma, state_gradient, quadratic_weights(task.reward_function))
 
 
 @numba.njit(cache=True)
@@ -102,7 +92,7 @@ def lookahead_kernel(
     gamma: float,
     indices: tuple[NDArray[np.int64], ...],
     next_state: NextStateArrays,
-    reward_weights: tuple[Array, Array, Array],
+    reward_weights: RewardWeights,
     s_full: Array,
     a_full: Array,
     first: tuple[Array, Array, Array],
@@ -120,7 +110,7 @@ def lookahead_kernel(
     indices : tuple of int arrays
         ``(s_idx, a_idx, m_idx, rows, cols)``: the active states and actions in the full
         vectors, the model input states, and the (model input, active state) pairs of
-        :meth:`Lookahead._model_state_pairs`.
+        :meth:`Lookahead.kernel_indices`.
     next_state : tuple of arrays
         ``ActiveVariables``' ``increment_low``, ``increment_high`` (+-inf where unbounded),
         ``p_idx``, ``p_len`` and ``p_low``.
@@ -168,7 +158,7 @@ def lookahead_kernel(
             jac_rows[:, r] = jac[:, rows[r]]
             d_cols[r] = d[cols[r]]
         d = d + jac[:, n_m:] + np.dot(jac_rows, d_cols)
-        s = _next_state(next_state, s, value)
+        s = next_state_kernel(next_state, s, value)
     dv = np.empty((1, s.shape[0]))
     if fit_at(critic, s, np.empty(1), dv) < 0:
         return horizon, reward, d[0], d
@@ -186,9 +176,10 @@ class Lookahead:
         The agent's discount.
     state_gradient : callable
         d rho / d s of the task's reward, ``(full state, full action) -> (n_s,)``.
-    quadratic : QuadraticReward or None
-        The task's reward where it is a :class:`~flexhdp.envs.reward.QuadraticReward`: with an
-        LLR plant model the look-ahead is then :func:`lookahead_kernel`.
+    weights : tuple of arrays or None
+        The quadratic reward's weights (:func:`~flexhdp.mlac.task.quadratic_weights`) where the
+        task's reward is a :class:`~flexhdp.envs.reward.QuadraticReward`: with an LLR plant model
+        the look-ahead is then :func:`lookahead_kernel`.
     """
 
     def __init__(
@@ -196,14 +187,12 @@ class Lookahead:
         horizon: int,
         gamma: float,
         state_gradient: GradientFn,
-        quadratic: QuadraticReward | None = None,
+        weights: RewardWeights | None = None,
     ) -> None:
         self.horizon = horizon
         self.gamma = gamma
         self._drho_ds = state_gradient
-        self._weights = (
-            None if quadratic is None else (quadratic.s_desired, quadratic.Ws, quadratic.Wa)
-        )
+        self._weights = weights
         self._pairs: tuple[Index, Index] = (np.empty(0, np.int64), np.empty(0, np.int64))
         self._pairs_of: ActiveVariables | None = None
 
@@ -216,6 +205,12 @@ class Lookahead:
             self._pairs = (rows.astype(np.int64), cols.astype(np.int64))
             self._pairs_of = v
         return self._pairs
+
+    def kernel_indices(self, v: ActiveVariables) -> tuple[Index, ...]:
+        """The ``indices`` argument of :func:`lookahead_kernel` for the variables ``v``:
+        ``(s_idx, a_idx, m_idx, rows, cols)``."""
+        rows, cols = self._model_state_pairs(v)
+        return (v.s_idx, v.a_idx, v.m_idx, rows, cols)
 
     def terms(
         self,
@@ -268,15 +263,14 @@ class Lookahead:
     ) -> tuple[Array, Array, Array]:
         """:meth:`terms` as one :func:`lookahead_kernel` call (an LLR model, a quadratic reward)."""
         assert self._weights is not None
-        rows, cols = self._model_state_pairs(v)
         s_full = state.copy()
         failed, reward, g_value, d = lookahead_kernel(
             model.kernel_view(),
             critic.kernel_view(),
             self.horizon,
             self.gamma,
-            (v.s_idx, v.a_idx, v.m_idx, rows, cols),
-            (v.increment_low, v.increment_high, v.p_idx, v.p_len, v.p_low),
+            self.kernel_indices(v),
+            v.next_state_arrays(),
             self._weights,
             s_full,
             v.full_action(a),

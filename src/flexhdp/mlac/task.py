@@ -28,12 +28,15 @@ from flexhdp.envs.protocol import (
     UncheckedReward,
     UncheckedStateGradientReward,
 )
+from flexhdp.envs.reward import QuadraticReward
 
 __all__ = [
     "GradientFn",
     "RewardFn",
+    "RewardWeights",
     "TaskSpec",
     "Transition",
+    "quadratic_weights",
     "reward_functions",
     "state_gradient_function",
 ]
@@ -41,6 +44,10 @@ __all__ = [
 #: rho(s, a) and d rho / d a over the full state and action, as the step calls them.
 RewardFn = Callable[[NDArray[np.float64], NDArray[np.float64]], float]
 GradientFn = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+#: A :class:`~flexhdp.envs.reward.QuadraticReward`'s ``(s_desired, Ws, Wa)`` over the full state
+#: and action: what the compiled parts of the step (the look-ahead, the imagined transitions)
+#: evaluate the reward and its gradients from.
+RewardWeights = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,3 +218,12 @@ def state_gradient_function(reward: RewardFunction) -> GradientFn | None:
         return np.asarray(reward.state_gradient(s, a), dtype=np.float64)
 
     return checked_gradient
+
+
+def quadratic_weights(reward: RewardFunction) -> RewardWeights | None:
+    """The weights of a :class:`~flexhdp.envs.reward.QuadraticReward` (eq. 18, every flexhdp
+    task's reward), or None for any other reward (a subclass too, which may override it): the
+    step's compiled parts then keep the reward's own methods."""
+    if type(reward) is not QuadraticReward:
+        return None
+    return (reward.s_desired, reward.Ws, reward.Wa)

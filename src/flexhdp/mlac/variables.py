@@ -23,6 +23,7 @@ from flexhdp.mlac.task import TaskSpec
 
 __all__ = [
     "ActiveVariables",
+    "NextStateArrays",
     "action_bounds",
     "check_active",
     "check_inactive",
@@ -35,6 +36,16 @@ __all__ = [
 ]
 
 _OWNER = "MLACAgent"
+
+#: :meth:`ActiveVariables.next_state_arrays`: increment_low, increment_high, p_idx, p_len and
+#: p_low, what s_hat's clip and wrap need.
+NextStateArrays = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
 
 
 def check_known(name: str, known: Sequence[str], param: str, kind: str) -> None:
@@ -243,6 +254,12 @@ class ActiveVariables:
             i = self.p_idx
             d[i] = np.mod(d[i] - self.p_low, self.p_len) + self.p_low
         return d
+
+    def next_state_arrays(self) -> NextStateArrays:
+        """What a compiled :meth:`next_state` takes
+        (:func:`~flexhdp.mlac.lookahead.next_state_kernel`): the increment's bounds (+-inf where
+        unbounded), then the periodic states' positions, periods and lower ends."""
+        return (self.increment_low, self.increment_high, self.p_idx, self.p_len, self.p_low)
 
     def next_state(
         self, s: NDArray[np.float64], increment: NDArray[np.float64]
