@@ -64,11 +64,11 @@ _FAILURES = {
 }
 
 
-Prediction = tuple[Array, LLRQuery, Array, Array, LLRQuery, Array]
+Prediction = tuple[Array, LLRQuery, Array, Array, LLRQuery | None, Array]
 """The plant model's part of step 5: ``(x_pm, q_pm, s_hat, x_l, q_l, s_hat_l)``, its input,
 query and s_hat' for the policy action, then the same for the learning action (the same objects
-unless that is a_exec). A plain tuple: it is built on every step, and a named one costs a
-microsecond more."""
+unless that is a_exec; ``q_l`` None where :func:`learn_model` made step 8 with it already). A
+plain tuple: it is built on every step, and a named one costs a microsecond more."""
 
 
 def predict(
@@ -131,8 +131,8 @@ def learn_model(
     if status != STEP_DONE:
         _failed(status, (x_pm, x_l, s_true))
     q_pm = llr_query(value=value, jacobian=jac, indices=idx, distances=dist, fitted=fitted)
-    # the learning action's query is needed no further: its prediction is s_hat_l
-    return x_pm, q_pm, s_hat, x_l, q_pm, s_hat_l
+    # the learning action's query served step 8 inside the call; only its prediction is kept
+    return x_pm, q_pm, s_hat, x_l, q_pm if policy_action else None, s_hat_l
 
 
 def insert_model_sample(
