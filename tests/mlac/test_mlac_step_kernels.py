@@ -1,8 +1,7 @@
-"""The plant model's, the critic's and the actor's compiled step against the LLR's own methods.
+"""The critic's and the actor's compiled step against the LLR's own methods.
 
-:func:`flexhdp.mlac.learning.learn_model`, :func:`~flexhdp.mlac.learning.learn_values` and
-:func:`~flexhdp.mlac.learning.update_actor` run steps 5 and 8, steps 4, 6, 7 and 9, and step 10,
-each with its memory's part of 12, in one compiled call each (:mod:`flexhdp.mlac.step_kernels`). The
+:func:`flexhdp.mlac.learning.learn_values` and :func:`~flexhdp.mlac.learning.update_actor` run
+steps 4, 6, 7, 9, 10 and 12 in one compiled call each (:mod:`flexhdp.mlac.step_kernels`). The
 reference here is the same step written with the LLR's public methods (query, reset_age, add,
 set_traces, update_by_traces, update, age, decay_traces) on a copy of the same memory. Both run
 the same compiled kernels on the same arrays, and the step's remaining arithmetic is one IEEE
@@ -12,26 +11,15 @@ include rejected insertions, the first k samples and the tolerance rule.
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import numpy as np
 import pytest
-from _mlac_helpers import DT as PLANT_DT
-from _mlac_helpers import double_integrator, make_config, make_task
 
-from flexhdp.config import MemoryConfig
 from flexhdp.llr import LLR, Rule, records
 from flexhdp.llr.records import memory_view
-from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.equations import actor_increment, policy_gradient
-from flexhdp.mlac.learning import (
-    insert_model_sample,
-    learn_model,
-    learn_values,
-    predict,
-    update_actor,
-)
+from flexhdp.mlac.learning import learn_values, update_actor
 from flexhdp.mlac.step import StepContext
 
 GAMMA, ALPHA_CR, ALPHA_AC, TRACE_DECAY, DT = 0.97, 0.3, 0.2, 0.6, 0.02
@@ -240,67 +228,3 @@ def test_the_kernel_view_is_the_memory_itself() -> None:
     assert view[records.VIEW_FIT] is critic._fit_settings
     # a free slot at the count, so that the kernel may write the new sample there
     assert mem.ages.shape[0] > len(critic)
-
-
-@pytest.mark.parametrize("model_inputs", ["rates", "states"])
-def test_the_model_step_is_predict_insert_and_age(model_inputs: str) -> None:
-    """:func:`~flexhdp.mlac.learning.learn_model` against :func:`~flexhdp.mlac.learning.predict`,
-    :func:`~flexhdp.mlac.learning.insert_model_sample` and ``LLR.age`` on a copy of the same
-    model, over steps with and without a perturbed learning action, with a periodic state (the
-    wrap of the prediction, of the error and of the sample) and a saturated increment (the
-    clip), from an empty model through the first k samples to the error rule's rejections."""
-    eps_pm = 1e-4
-    config = make_config(
-        model_inputs=model_inputs,
-        periodic={"p": 2.0},
-        model_bounds={"v": (-0.05, 0.05)},
-        model=MemoryConfig(k=4, capacity=500, tolerance=eps_pm),
-    )
-    agent = MLACAgent(make_task(), config, ["p", "v"], ["u"], np.random.default_rng(0))
-    kernel, methods, v = agent.model, copy.deepcopy(agent.model), agent._vars
-    assert isinstance(kernel, LLR) and isinstance(methods, LLR)
-    rng = np.random.default_rng(3)
-    added, clipped, error_wrap_decides = 0, 0, 0
-    for t in range(400):
-        # p near the ends of its period half the time, so that predictions cross it
-        p = rng.uniform(-1.0, 1.0) if t % 2 else rng.choice([-1.0, 1.0]) * rng.uniform(0.9, 1.0)
-        s_t = np.array([p, rng.normal(0.0, 0.5), 0.0])
-        a = rng.uniform(-1.0, 1.0, size=1)
-        ctx = StepContext(s_t, np.array([a[0], 0.0]), s_t[:2], a, None, v)  # type: ignore[arg-type]
-        policy_action = t % 3 != 0
-        a_exec = ctx.action if policy_action else ctx.action + np.array([rng.normal(0.0, 0.2), 0.0])
-        s_true = double_integrator(s_t, a_exec)[:2]
-        # a measurement a little off the model, wrapped: an error may cross the period's end
-        s_true[0] = (s_true[0] + rng.normal(0.0, 0.005) + 1.0) % 2.0 - 1.0
-        before = len(kernel)
-        got = learn_model(kernel, v, ctx, a_exec, policy_action, s_true, eps_pm, PLANT_DT)
-        added += len(kernel) - before
-        expected = predict(methods, v, ctx, a_exec, policy_action)
-        raw = expected[5] - s_true
-        wrapped = v.wrap(raw.copy())
-        if before >= 4 and ((raw @ raw > eps_pm) != (wrapped @ wrapped > eps_pm)):
-            error_wrap_decides += 1
-        insert_model_sample(methods, v, expected, ctx.active_state, s_true, eps_pm)
-        methods.age(PLANT_DT)
-        for i in (0, 2, 3, 5):  # the inputs and the predictions
-            np.testing.assert_array_equal(got[i], expected[i], err_msg=str(i))
-        np.testing.assert_array_equal(got[1].value, expected[1].value)
-        np.testing.assert_array_equal(got[1].jacobian, expected[1].jacobian)
-        np.testing.assert_array_equal(got[1].indices, expected[1].indices)
-        assert got[1].fitted == expected[1].fitted
-        for field in ("inputs", "outputs", "ages"):
-            np.testing.assert_array_equal(getattr(kernel, field), getattr(methods, field))
-        clipped += abs(expected[1].value[1]) > 0.05
-    # the steps exercised the rule's both outcomes, the clip, and errors that cross the period
-    assert 4 < added < 400 and clipped > 0 and error_wrap_decides > 0
-
-
-def test_a_non_finite_model_input_is_refused_before_anything_changes() -> None:
-    agent = MLACAgent(make_task(), make_config(), ["p", "v"], ["u"], np.random.default_rng(0))
-    model, v = agent.model, agent._vars
-    assert isinstance(model, LLR)
-    s_t = np.array([0.1, np.nan, 0.0])
-    ctx = StepContext(s_t, np.array([0.2, 0.0]), s_t[:2], np.array([0.2]), None, v)  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"'x' parameter of MLACAgent.learn.*plant model's input"):
-        learn_model(model, v, ctx, ctx.action, True, np.zeros(2), 0.0, PLANT_DT)
-    assert len(model) == 0

@@ -43,7 +43,6 @@ from flexhdp.mlac.imagination import imagination_of
 from flexhdp.mlac.learning import (
     Prediction,
     insert_model_sample,
-    learn_model,
     learn_values,
     predict,
     update_actor,
@@ -402,15 +401,17 @@ class MLACAgent:
         # 3. the learning transition (s_t, a_l, s'_true) and the reward r_l of a_l
         policy_action, s_next, r_l = self._learning_transition(s_t, a_t, a_exec, s_tp1, r_tp1)
         s_true = s_next[v.s_idx]
-        # 5, 8 and 12 of the plant model: its prediction, its sample and its ageing (step 4 is
-        #    the critic's, in _learn_values: each part reads and changes one memory, and no query
-        #    reads an age, so the order across memories changes no number)
-        pm = self._learn_model(step, a_exec, policy_action, s_true)
+        # 5. the plant model's prediction (step 4 is the critic's, in _learn_values: each step
+        #    reads and changes one memory, so the order across memories changes no number)
+        pm = predict(self.model, v, step, a_exec, policy_action)
         if self._learn_critic:
             self._learn_values(step, pm, s_true, r_l, policy_action)
         else:
             # a hold that freezes the actor and the critic: only the plant model learns
             self.td_error = float("nan")
+            insert_model_sample(self.model, v, pm, step.active_state, s_true, self.eps_pm)
+        # 12. the plant model's ageing (the actor's and critic's in _learn_values)
+        self.model.age(self.task.dt)
         if self._imagining is not None:  # Dyna: transitions imagined around s_t
             self._imagining.run(self, step)
         if self._mirror is not None:  # the plant's reflection of s_t
@@ -433,26 +434,13 @@ class MLACAgent:
         s_end = transition(s_t, step.action)
         return TerminalStep(self.learn(step, step.action, s_end), step.action, s_end)
 
-    def _learn_model(
-        self, step: StepContext, a_exec: Array, policy_action: bool, s_true: Array
-    ) -> Prediction:
-        """Steps 5, 8 and the plant model's 12: one compiled call for the paper's LLR model, the
-        global model's methods otherwise."""
-        v, model = self._vars, self.model
-        if isinstance(model, LLR):
-            return learn_model(
-                model, v, step, a_exec, policy_action, s_true, self.eps_pm, self.task.dt
-            )
-        pm = predict(model, v, step, a_exec, policy_action)
-        insert_model_sample(model, v, pm, step.active_state, s_true, self.eps_pm)
-        model.age(self.task.dt)
-        return pm
-
     def _learn_values(
         self, step: StepContext, pm: Prediction, s_true: Array, r_l: float, policy_action: bool
     ) -> None:
         """Steps 4 and 6-10, and the actor's and critic's part of 12, when the critic learns."""
         x_pm, q_pm, s_hat, _, _, s_hat_l = pm
+        # 8. the plant model's sample (it reads and changes the model only, so before the critic)
+        insert_model_sample(self.model, self._vars, pm, step.active_state, s_true, self.eps_pm)
         # 4, 6, 7, 9 and the critic's 12: one compiled call; V' where config.td_target says
         delta, dv_next = learn_values(
             self.critic,

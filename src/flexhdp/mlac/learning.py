@@ -5,10 +5,8 @@ and the actor's (step 10 and its 12).
 Each reads and changes one memory and nothing else, so :meth:`MLACAgent.learn
 <flexhdp.mlac.agent.MLACAgent.learn>` may order them by what they need, not by memory; the
 parameters they use (eps_pm, alpha_cr, ...) are passed in. The critic's and the actor's part are
-each one compiled call (:mod:`flexhdp.mlac.step_kernels`) on the memory's kernel view, and so is
-the plant model's where it is the paper's LLR memory (:func:`learn_model`; the global model of
-``[agent.global_model]`` takes :func:`predict` and :func:`insert_model_sample` through its
-methods); a failed call is turned into the error that names what was not finite.
+each one compiled call (:mod:`flexhdp.mlac.step_kernels`) on the memory's kernel view; a failed
+call is turned into the error that names what was not finite.
 """
 
 from __future__ import annotations
@@ -19,15 +17,12 @@ from numpy.typing import NDArray
 from flexhdp._types import Array
 from flexhdp._validation import describe, fail
 from flexhdp.llr import LLR, LLRQuery, Rule
-from flexhdp.llr.query import llr_query
 from flexhdp.llr.records import VIEW_N_LIVE
 from flexhdp.mlac.equations import critic_increment, model_sample_needed, with_index
 from flexhdp.mlac.global_model import PlantModel
 from flexhdp.mlac.step import StepContext
 from flexhdp.mlac.step_kernels import (
     BAD_INCREMENT,
-    BAD_LEARNING_INPUT,
-    BAD_MODEL_INPUT,
     BAD_NEXT_STATE,
     BAD_SAMPLE,
     BAD_STATE,
@@ -36,14 +31,12 @@ from flexhdp.mlac.step_kernels import (
     STEP_DONE,
     actor_step,
     critic_step,
-    model_step,
 )
 from flexhdp.mlac.variables import ActiveVariables
 
 __all__ = [
     "Prediction",
     "insert_model_sample",
-    "learn_model",
     "learn_values",
     "predict",
     "update_actor",
@@ -59,16 +52,14 @@ _FAILURES = {
     BAD_INCREMENT: ("update", "finite (a finite TD error and policy gradient)"),
     BAD_SAMPLE: ("new sample", "finite"),
     STALE_QUERY: ("step", "the context of the actor's query at s_t, on the actor as it is"),
-    BAD_MODEL_INPUT: ("x", "finite (the plant model's input of s_t and a_t)"),
-    BAD_LEARNING_INPUT: ("x", "finite (the plant model's input of s_t and the learning action)"),
 }
 
 
-Prediction = tuple[Array, LLRQuery, Array, Array, LLRQuery | None, Array]
+Prediction = tuple[Array, LLRQuery, Array, Array, LLRQuery, Array]
 """The plant model's part of step 5: ``(x_pm, q_pm, s_hat, x_l, q_l, s_hat_l)``, its input,
 query and s_hat' for the policy action, then the same for the learning action (the same objects
-unless that is a_exec; ``q_l`` None where :func:`learn_model` made step 8 with it already). A
-plain tuple: it is built on every step, and a named one costs a microsecond more."""
+unless that is a_exec). A plain tuple: it is built on every step, and a named one costs a
+microsecond more."""
 
 
 def predict(
@@ -91,48 +82,6 @@ def predict(
     x_l = v.model_input(step.state, a_exec[v.a_idx])
     q_l = model.query_unchecked(x_l)
     return x_pm, q_pm, s_hat, x_l, q_l, v.next_state(s, q_l.value)
-
-
-def learn_model(
-    model: LLR,
-    v: ActiveVariables,
-    step: StepContext,
-    a_exec: Array,
-    policy_action: bool,
-    s_true: Array,
-    eps_pm: float,
-    dt: float,
-) -> Prediction:
-    """Steps 5, 8 and the plant model's 12 for the paper's LLR plant model, one compiled call
-    (:func:`~flexhdp.mlac.step_kernels.model_step`): :func:`predict`, then
-    :func:`insert_model_sample` and the model's ageing by ``dt``, with the same numbers."""
-    s = step.active_state
-    x_pm = v.model_input(step.state, step.active_action)
-    x_l = x_pm if policy_action else v.model_input(step.state, a_exec[v.a_idx])
-    n, n_in = s.shape[0], x_pm.shape[0]
-    kk = min(model.k, len(model))
-    s_hat, s_hat_l, value = np.empty(n), np.empty(n), np.empty(n)
-    jac = np.empty((n, n_in))
-    idx, dist = np.empty(kk, np.int64), np.empty(kk)
-    view = model.kernel_view()
-    status, fitted, added = model_step(
-        view,
-        x_pm,
-        x_l,
-        policy_action,
-        s,
-        s_true,
-        v.next_state_arrays(),
-        eps_pm,
-        dt,
-        (s_hat, jac, s_hat_l, value, idx, dist),
-    )
-    model.settle(added, view[VIEW_N_LIVE])
-    if status != STEP_DONE:
-        _failed(status, (x_pm, x_l, s_true))
-    q_pm = llr_query(value=value, jacobian=jac, indices=idx, distances=dist, fitted=fitted)
-    # the learning action's query served step 8 inside the call; only its prediction is kept
-    return x_pm, q_pm, s_hat, x_l, q_pm if policy_action else None, s_hat_l
 
 
 def insert_model_sample(

@@ -1,14 +1,12 @@
-"""The plant model's, the critic's and the actor's part of the learning step, each one compiled
-call.
+"""The critic's and the actor's part of the learning step, each one compiled call.
 
 [P] is Helmer, de Visser & van Kampen, "Flexible HDP for RL in Quadrotors", AIAA 2018-2134.
 
-Steps 5, 8 and the plant model's 12 of :mod:`flexhdp.mlac.agent` (:func:`model_step`, for the
-paper's LLR plant model), steps 4, 6, 7, 9 and the critic's 12 (:func:`critic_step`) and step
+Steps 4, 6, 7, 9 and the critic's 12 of :mod:`flexhdp.mlac.agent` (:func:`critic_step`) and step
 10 with the actor's 12 (:func:`actor_step`) run inside compiled code on the memories'
 :data:`~flexhdp.llr.records.MemoryView`, with the LLR's own kernels (the query, the insertion,
 the output, trace and age updates) and the step's equations. Written in Python, these steps made
-about a dozen calls into compiled code and sixty Python function calls a step, each paying its
+about nine calls into compiled code and fifty Python function calls a step, each paying its
 dispatch; here each part is one dispatch. The arithmetic is the Python step's, operation for
 operation: every sum is a compiled loop in index order (:mod:`flexhdp.mlac.equations`) and the
 rest is elementwise IEEE arithmetic, so the numbers are the same bit for bit.
@@ -35,7 +33,7 @@ from flexhdp.llr._updates import (
     set_live,
     update_live,
 )
-from flexhdp.llr.kernels import ADDED, BAD_QUERY, FITTED, knn_fit, try_insert
+from flexhdp.llr.kernels import ADDED, BAD_QUERY, knn_fit, try_insert
 from flexhdp.llr.records import (
     ARR_AGES,
     ARR_Y,
@@ -53,19 +51,11 @@ from flexhdp.llr.records import (
     VIEW_TRACES,
     MemoryView,
 )
-from flexhdp.mlac.equations import (
-    actor_increment,
-    critic_increment,
-    policy_gradient,
-    squared_norm,
-    td_error,
-)
+from flexhdp.mlac.equations import actor_increment, critic_increment, policy_gradient, td_error
 from flexhdp.mlac.variables import NextStateArrays
 
 __all__ = [
     "BAD_INCREMENT",
-    "BAD_LEARNING_INPUT",
-    "BAD_MODEL_INPUT",
     "BAD_NEXT_STATE",
     "BAD_SAMPLE",
     "BAD_STATE",
@@ -76,7 +66,6 @@ __all__ = [
     "critic_step",
     "fit_at",
     "insert_by_tolerance",
-    "model_step",
     "next_state_kernel",
 ]
 
@@ -94,21 +83,6 @@ BAD_INCREMENT = 4
 BAD_SAMPLE = 5
 #: The actor's neighbours are not those of this memory at s_t (nothing changed).
 STALE_QUERY = 6
-#: The plant model's input (rates(s_t), a_t) is not finite (nothing changed).
-BAD_MODEL_INPUT = 7
-#: The learning action's model input (rates(s_t), a_exec) is not finite.
-BAD_LEARNING_INPUT = 8
-
-
-@numba.njit(cache=True)
-def wrap_periodic(v: NextStateArrays, d: Array) -> Array:
-    """``d`` with its periodic entries wrapped in place (:meth:`ActiveVariables.wrap
-    <flexhdp.mlac.variables.ActiveVariables.wrap>`, operation for operation)."""
-    _, _, p_idx, p_len, p_low = v
-    for r in range(p_idx.shape[0]):
-        i = p_idx[r]
-        d[i] = np.mod(d[i] - p_low[r], p_len[r]) + p_low[r]
-    return d
 
 
 @numba.njit(cache=True)
@@ -116,8 +90,12 @@ def next_state_kernel(v: NextStateArrays, s: Array, increment: Array) -> Array:
     """s_hat' = s + the increment saturated to its bounds, wrapped: :meth:`ActiveVariables.
     next_state <flexhdp.mlac.variables.ActiveVariables.next_state>`, operation for operation
     (an unbounded increment's bounds are +-inf, which change no bit)."""
-    increment_low, increment_high = v[0], v[1]
-    return wrap_periodic(v, s + np.maximum(np.minimum(increment, increment_high), increment_low))
+    increment_low, increment_high, p_idx, p_len, p_low = v
+    out = s + np.maximum(np.minimum(increment, increment_high), increment_low)
+    for r in range(p_idx.shape[0]):
+        i = p_idx[r]
+        out[i] = np.mod(out[i] - p_low[r], p_len[r]) + p_low[r]
+    return out
 
 
 @numba.njit(cache=True)
@@ -340,121 +318,3 @@ def actor_step(
     if dt > 0.0:
         add_scalar(samples[ARR_AGES], count, dt)
     return STEP_DONE, added
-
-
-@numba.njit(cache=True)
-def model_step(
-    view: MemoryView,
-    x_pm: Array,
-    x_l: Array,
-    policy_action: bool,
-    s: Array,
-    s_true: Array,
-    next_state: NextStateArrays,
-    eps_pm: float,
-    dt: float,
-    out: tuple[Array, Array, Array, Array, NDArray[np.int64], Array],
-) -> tuple[int, bool, bool]:
-    """Steps 5, 8 and the plant model's 12: the prediction, the insertion by its error, ageing.
-
-    Parameters
-    ----------
-    view : MemoryView
-        The LLR plant model (:meth:`LLR.kernel_view <flexhdp.llr.LLR.kernel_view>`).
-    x_pm, x_l : ndarray, shape (n_m + m,)
-        The model's input (rates(s_t), a_t) and the learning action's (rates(s_t), a_exec);
-        ``x_l`` is ignored with ``policy_action``.
-    policy_action : bool
-        Whether the learning action is a_t.
-    s, s_true : ndarray, shape (n,)
-        s_t and s'_true over the active states.
-    next_state : tuple of arrays
-        :meth:`ActiveVariables.next_state_arrays
-        <flexhdp.mlac.variables.ActiveVariables.next_state_arrays>`.
-    eps_pm, dt : float
-        The insertion's threshold on the squared prediction error (spec 3.2) and the step's dt.
-    out : tuple of ndarray
-        Receive the query at ``x_pm`` (the ages of its neighbours reset): s_hat' = s_t +
-        model(x_pm), shape (n,); model(x_pm)'s Jacobian, (n, n_m + m); s_hat' of the learning
-        action, (n,) (s_hat' again with ``policy_action``, which queries once); model(x_pm),
-        (n,); and the neighbours and their distances, (min(k, N),).
-
-    Returns
-    -------
-    status : int
-        ``STEP_DONE``; ``BAD_MODEL_INPUT`` (nothing changed) or ``BAD_LEARNING_INPUT`` (only the
-        ages the first query reset); or ``BAD_SAMPLE``.
-    fitted : bool
-        Whether the query at ``x_pm`` fitted the affine model (``LLRQuery.fitted``).
-    added : bool
-        Whether [x_l | s'_true - s_t] was written at the view's free slot.
-    """
-    samples = view[VIEW_SAMPLES]
-    count = view[VIEW_COUNT]
-    s_hat, jac, s_hat_l, value, idx, dist = out
-    # 5. s_hat' and G = d delta / d a (eq. 14), the ages of K_pm reset
-    status = _fit_keeping(view, x_pm, value, jac, idx, dist, True)
-    if status < 0:
-        return BAD_MODEL_INPUT, False, False
-    fitted = status == FITTED
-    s_hat[:] = next_state_kernel(next_state, s, value)
-    s_hat_l[:] = s_hat
-    if not policy_action:
-        value_l = np.empty(value.shape[0])
-        idx = np.empty(idx.shape[0], np.int64)
-        dist = np.empty(dist.shape[0])
-        if _fit_keeping(view, x_l, value_l, np.empty(jac.shape), idx, dist, False) < 0:
-            return BAD_LEARNING_INPUT, fitted, False
-        s_hat_l[:] = next_state_kernel(next_state, s, value_l)
-    else:
-        x_l = x_pm
-    # 8. the insertion by prediction error (spec 3.2), reusing the learning action's query
-    added = False
-    error = wrap_periodic(next_state, s_hat_l - s_true)
-    if count < view[VIEW_FIT][FIT_K] or squared_norm(error) > eps_pm:
-        y = wrap_periodic(next_state, s_true - s)
-        inserted = try_insert(
-            samples,
-            view[VIEW_INDEX],
-            count,
-            view[VIEW_MAP],
-            view[VIEW_INSERT],
-            x_l,
-            y,
-            False,
-            True,
-            idx,
-            dist,
-        )
-        if inserted < 0:  # BAD_X, BAD_Y or BAD_QUERY
-            return BAD_SAMPLE, fitted, False
-        added = inserted == ADDED
-    # 12. the plant model's ageing
-    add_scalar(samples[ARR_AGES], count + 1 if added else count, dt)
-    return STEP_DONE, fitted, added
-
-
-@numba.njit(cache=True)
-def _fit_keeping(
-    view: MemoryView,
-    x: Array,
-    value: Array,
-    jac: Array,
-    idx: NDArray[np.int64],
-    dist: Array,
-    reset_age: bool,
-) -> int:
-    # one query at x into value, jac, idx and dist: the kernel's status
-    return knn_fit(
-        view[VIEW_SAMPLES],
-        view[VIEW_INDEX],
-        view[VIEW_COUNT],
-        view[VIEW_MAP],
-        view[VIEW_FIT],
-        x,
-        value,
-        jac,
-        idx,
-        dist,
-        reset_age,
-    )
