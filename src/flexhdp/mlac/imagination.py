@@ -250,22 +250,22 @@ def imagine_compiled(
     rates = (agent.gamma, agent.alpha_critic, agent.alpha_actor)
     model = agent.model
     assert isinstance(model, LLR)
+    shared = (
+        s_t,
+        indices,
+        v.next_state_arrays(),
+        weights,
+        rates,
+        learn,
+        horizon,
+        agent.actor_step_bound,
+    )
     start = 0
     while start < states.shape[0]:
         # a fresh view each call: it has a free slot, and settling may have rebuilt the index
         views = (agent.actor.kernel_view(), agent.critic.kernel_view(), model.kernel_view())
         start, status, actor_added, critic_added = imagined_transitions(
-            views,
-            states,
-            start,
-            s_t,
-            indices,
-            v.next_state_arrays(),
-            weights,
-            rates,
-            learn,
-            horizon,
-            agent.actor_step_bound,
+            views, states, start, shared
         )
         _settle(agent.actor, views[0], actor_added)
         _settle(agent.critic, views[1], critic_added)

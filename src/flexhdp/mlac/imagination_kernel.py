@@ -85,6 +85,16 @@ BAD_LOOKAHEAD = 15
 #: (gamma, alpha_cr, alpha_ac): the discount and the episode's learning rates.
 Rates = tuple[float, float, float]
 Index = NDArray[np.int64]
+#: What every transition of a step shares, in this order: the real step's full state s_t (the
+#: inactive states of every s~); :meth:`Lookahead.kernel_indices
+#: <flexhdp.mlac.lookahead.Lookahead.kernel_indices>` (without a look-ahead its pairs may be
+#: empty); :meth:`ActiveVariables.next_state_arrays
+#: <flexhdp.mlac.variables.ActiveVariables.next_state_arrays>`; the quadratic reward's weights
+#: (:func:`~flexhdp.mlac.task.quadratic_weights`); :data:`Rates`; whether the critic and whether
+#: the actor learn; the look-ahead's H (1: eq. 4); the actor's step bound this episode.
+Shared = tuple[
+    Array, tuple[Index, ...], NextStateArrays, RewardWeights, Rates, tuple[bool, bool], int, Array
+]
 
 
 @numba.njit(cache=True)
@@ -176,19 +186,11 @@ def _learn_value(
 
 @numba.njit(cache=True)
 def _transition(
-    views: tuple[MemoryView, MemoryView, MemoryView],
-    s: Array,
-    s_t: Array,
-    indices: tuple[Index, ...],
-    next_state: NextStateArrays,
-    weights: RewardWeights,
-    rates: Rates,
-    learn: tuple[bool, bool],
-    horizon: int,
-    bound: Array,
+    views: tuple[MemoryView, MemoryView, MemoryView], s: Array, shared: Shared
 ) -> tuple[int, bool, bool]:
     # one imagined transition from the active state s: (status, actor added, critic added)
     actor, critic, model = views
+    s_t, indices, next_state, weights, rates, learn, horizon, bound = shared
     s_idx, a_idx = indices[0], indices[1]
     gamma, alpha_critic, alpha_actor = rates
     s_full = s_t.copy()
@@ -238,14 +240,7 @@ def imagined_transitions(
     views: tuple[MemoryView, MemoryView, MemoryView],
     states: Array,
     start: int,
-    s_t: Array,
-    indices: tuple[Index, ...],
-    next_state: NextStateArrays,
-    weights: RewardWeights,
-    rates: Rates,
-    learn: tuple[bool, bool],
-    horizon: int,
-    bound: Array,
+    shared: Shared,
 ) -> tuple[int, int, int, int]:
     """The imagined transitions from ``states[start:]``, in order, until one fails or a memory
     has no free slot left.
@@ -259,24 +254,8 @@ def imagined_transitions(
         The imagined states s~ over the active states, drawn by the caller.
     start : int
         The first row to imagine from.
-    s_t : ndarray, shape (n_s,)
-        The real step's full state: the inactive states of every s~.
-    indices : tuple of int arrays
-        :meth:`Lookahead.kernel_indices <flexhdp.mlac.lookahead.Lookahead.kernel_indices>`
-        (without a look-ahead its pairs may be empty).
-    next_state : tuple of arrays
-        :meth:`ActiveVariables.next_state_arrays
-        <flexhdp.mlac.variables.ActiveVariables.next_state_arrays>`.
-    weights : tuple of arrays
-        The quadratic reward's weights (:func:`~flexhdp.mlac.task.quadratic_weights`).
-    rates : tuple of float
-        (gamma, alpha_cr, alpha_ac).
-    learn : tuple of bool
-        Whether the critic and whether the actor learn.
-    horizon : int
-        The look-ahead's H (1: eq. 4).
-    bound : ndarray, shape (m,)
-        The actor's step bound this episode.
+    shared : tuple
+        What the transitions share (:data:`Shared`).
 
     Returns
     -------
@@ -295,9 +274,7 @@ def imagined_transitions(
         if not (_has_slot(actor, n_actor) and _has_slot(critic, n_critic)):
             return i, STEP_DONE, n_actor - actor[VIEW_COUNT], n_critic - critic[VIEW_COUNT]
         now = (view_at_count(actor, n_actor), view_at_count(critic, n_critic), model)
-        status, added_actor, added_critic = _transition(
-            now, states[i], s_t, indices, next_state, weights, rates, learn, horizon, bound
-        )
+        status, added_actor, added_critic = _transition(now, states[i], shared)
         n_actor += int(added_actor)
         n_critic += int(added_critic)
         if status != STEP_DONE:

@@ -257,7 +257,7 @@ class ActiveVariables:
 
     def next_state_arrays(self) -> NextStateArrays:
         """What a compiled :meth:`next_state` takes
-        (:func:`~flexhdp.mlac.lookahead.next_state_kernel`): the increment's bounds (+-inf where
+        (:func:`~flexhdp.mlac.step_kernels.next_state_kernel`): the increment's bounds (+-inf where
         unbounded), then the periodic states' positions, periods and lower ends."""
         return (self.increment_low, self.increment_high, self.p_idx, self.p_len, self.p_low)
 
