@@ -198,6 +198,41 @@ def test_purge_keeps_order_and_rows_consistent() -> None:
     assert q.indices.max() < len(llr)
 
 
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(0, 300), n_in=st.integers(1, 4))
+def test_keep_equals_the_gather_it_replaces(seed: int, n: int, n_in: int) -> None:
+    """The compiled in-place compaction of the purge gives numpy's gather ``a[keep]`` of every
+    array, bit for bit, for any strictly ascending subset (empty, all, a kept prefix)."""
+    rng = np.random.default_rng(seed)
+    llr = filled(rng, n_in, 2, n)
+    for value in (0.5, 0.25):  # distinct ages and traces, so that each must move with its row
+        llr.age(value)
+        llr.reset_age(rng.choice(n, size=n // 3, replace=False))
+        llr.set_traces(rng.choice(n, size=min(n, 7), replace=False) if n else [], value)
+    mem = llr._mem
+    keep = np.flatnonzero(rng.random(n) < rng.choice([0.0, 0.5, 0.99, 1.0]))
+    if n and rng.random() < 0.3:
+        keep = np.arange(rng.integers(0, n + 1))  # a kept prefix: nothing of it moves
+    before = snapshot(llr)
+    mem.keep(keep)
+    assert len(llr) == keep.shape[0]
+    for name in ("inputs", "features", "keys", "outputs", "ages", "traces"):
+        np.testing.assert_array_equal(getattr(llr, name), before[name][keep])  # type: ignore[index]
+    assert not mem.traces[len(llr) :].any()
+    np.testing.assert_array_equal(llr.keys, llr.features / llr.feature_scales)
+
+
+@pytest.mark.parametrize("keep", [[2, 1], [0, 0], [-1, 2], [3, 40], [5, 4, 6]])
+def test_keep_refuses_indices_out_of_order_or_range(keep: list[int]) -> None:
+    """An in-place compaction is only safe for strictly ascending indices in range: others are
+    refused, naming the parameter, and nothing moves."""
+    llr = filled(np.random.default_rng(9), 2, 1, 10)
+    before = snapshot(llr)
+    with pytest.raises(ValueError, match=r"keep_idx must be strictly ascending.*count 10"):
+        llr._mem.keep(np.array(keep))
+    assert_same(snapshot(llr), before)
+
+
 def test_update_adds_and_clips() -> None:
     llr = LLR(1, 2, k=1, capacity=5, scales=[1.0], output_bounds=[[-1, 1], [-10, 10]])
     for i in range(3):

@@ -20,6 +20,7 @@ compact, rebuild or drop its tree.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from flexhdp.llr._search import KNN_BLOCK
@@ -181,17 +182,19 @@ class SampleMemory:
         self.refresh_index()
 
     def keep(self, keep_idx: np.ndarray) -> None:
-        """Keep only the samples ``keep_idx`` (ascending), in that order; compacts in place."""
-        n = int(keep_idx.shape[0])
-        self.x[:n] = self.x[keep_idx]
-        self.keys_t[:, :n] = self.keys_t[:, keep_idx]
-        self.y[:n] = self.y[keep_idx]
-        self.ages[:n] = self.ages[keep_idx]
-        self.traces[:n] = self.traces[keep_idx]
+        """Keep only the samples ``keep_idx`` (strictly ascending, below ``count``), in that
+        order; compacts in place."""
+        idx = np.ascontiguousarray(keep_idx, dtype=np.int64)
+        if not _compact(self.x, self.keys_t, self.y, self.ages, self.traces, self.count, idx):
+            raise ValueError(
+                f"SampleMemory.keep: keep_idx must be strictly ascending indices below the "
+                f"count {self.count}; got {keep_idx!r}"
+            )
+        n = int(idx.shape[0])
         self.traces[n:] = 0.0
         self.count = n
         self._rebuild_live()
-        self.search.after_keep(self.keys_t, self.count, keep_idx)
+        self.search.after_keep(self.keys_t, self.count, idx)
 
     def purge(self, capacity: int, max_age: float, rng: np.random.Generator) -> int:
         """The end-of-episode purge of [P] Sec. III.D, eq. 15 (rules in :meth:`LLR.purge
@@ -257,3 +260,42 @@ class SampleMemory:
             return False
         self.n_live = n
         return True
+
+
+@numba.njit(cache=True)
+def _compact(
+    x: np.ndarray,
+    keys_t: np.ndarray,
+    y: np.ndarray,
+    ages: np.ndarray,
+    traces: np.ndarray,
+    count: int,
+    keep_idx: np.ndarray,
+) -> bool:
+    """Move the samples ``keep_idx`` to slots ``0 : len(keep_idx)``, in place; False (nothing
+    moved) unless the indices are strictly ascending and below ``count``.
+
+    Strictly ascending indices make the copy safe in place: a sample only moves down, onto a
+    slot that no later index reads. It is a plain copy, so the arrays are those numpy's
+    ``a[:n] = a[keep_idx]`` gives, without the gathered temporaries (about half of a memory's
+    compaction at the end-of-episode purge before).
+    """
+    n = keep_idx.shape[0]
+    for j in range(n):
+        if keep_idx[j] >= count or keep_idx[j] < (keep_idx[j - 1] + 1 if j > 0 else 0):
+            return False
+    for j in range(n):
+        src = keep_idx[j]
+        if src == j:
+            continue
+        for c in range(x.shape[1]):
+            x[j, c] = x[src, c]
+        for c in range(y.shape[1]):
+            y[j, c] = y[src, c]
+        ages[j] = ages[src]
+        traces[j] = traces[src]
+    for f in range(keys_t.shape[0]):
+        row = keys_t[f]
+        for j in range(n):
+            row[j] = row[keep_idx[j]]
+    return True
