@@ -11,6 +11,11 @@ against the 20 ms control budget of 50 Hz.
 
     .venv/bin/python benchmarks/bench_training.py [--episodes 20] [--seed 0] [--repeats 3]
 
+Whole episodes through :func:`flexhdp.mlac.episode.run_episode` are timed too, on two copies
+of the same agent alternating episode by episode: the compiled episode
+(:mod:`flexhdp.mlac.compiled_episode`) and the Python loop, which give the same numbers; their
+mean step is the episode's time over its steps.
+
 With ``--lookahead H`` it times the step with the policy gradient over H plant-model steps
 (``agent.lookahead``) beside the one-step gradient of eq. 4, and with ``--imagination K`` the step
 with K imagined transitions after it (``agent.imagination.per_step``, Dyna); the variants
@@ -20,6 +25,7 @@ alternate on the same memories and seeds, and their ratios to eq. 4 are printed.
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
 import gymnasium as gym
@@ -28,6 +34,7 @@ import numpy as np
 import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.llr import Rule
+from flexhdp.mlac import episode as episode_module
 from flexhdp.mlac.agent import MLACAgent
 from flexhdp.mlac.settings import EpisodeSettings
 from flexhdp.mlac.task import TaskSpec
@@ -137,8 +144,41 @@ def time_episodes(
     return times, purges
 
 
+def time_whole_episodes(
+    agent: MLACAgent, env: gym.Env, episodes: int, seed: int
+) -> dict[str, float]:
+    """The mean step [s] of whole episodes through ``run_episode``, the compiled episode and the
+    Python loop, alternating episode by episode on two copies of ``agent`` (a first round of
+    each, which compiles, is not timed; the purges are not timed)."""
+    agents = {"python": copy.deepcopy(agent), "compiled": copy.deepcopy(agent)}
+    rngs = {path: np.random.default_rng(seed + 1) for path in agents}
+    settings = EpisodeSettings.of(agent.config, exploration_interval=3)
+    totals = {path: [0.0, 0] for path in agents}
+    original = episode_module.compiled_episode
+    clock = time.perf_counter
+    try:
+        for i in range(episodes + 1):
+            for path, copied in agents.items():
+                episode_module.compiled_episode = (
+                    original if path == "compiled" else lambda *args: None
+                )
+                copied.begin_episode(settings)
+                s_0, _ = env.reset(seed=seed + i)
+                t0 = clock()
+                ran = episode_module.run_episode(copied, env, s_0, False, False)
+                elapsed = clock() - t0
+                copied.purge(rngs[path])
+                if i > 0:
+                    totals[path][0] += elapsed
+                    totals[path][1] += ran.steps
+    finally:
+        episode_module.compiled_episode = original
+    return {path: total / steps for path, (total, steps) in totals.items()}
+
+
 def run(episodes: int, seed: int, overrides: tuple[str, ...] = ()) -> dict[str, float]:
     agent, env, _ = filled_agent(seed, overrides)
+    whole = time_whole_episodes(agent, env, episodes, seed)
     times, purges = time_episodes(agent, env, episodes, seed)
     clock = time.perf_counter
     arr = np.array(times)
@@ -163,6 +203,8 @@ def run(episodes: int, seed: int, overrides: tuple[str, ...] = ()) -> dict[str, 
         "max_s": float(arr.max()),
         "purge_mean_s": float(np.mean(purges)),
         "queries_s": float(queries_s),
+        "episode_python_s": whole["python"],
+        "episode_compiled_s": whole["compiled"],
         "actor_n": float(len(agent.actor)),
         "critic_n": float(len(agent.critic)),
         "model_n": float(len(agent.model)),
@@ -267,6 +309,25 @@ def main() -> None:
             f"{r['queries_s'] / BUDGET_S:.2%}",
         ),
         ("step / 4 queries", f"{r['mean_s'] / r['queries_s']:.2f}x", "", ""),
+        (
+            "episode loop [us/step]",
+            f"{r['episode_python_s'] * us:.1f}",
+            "",
+            f"{r['episode_python_s'] / BUDGET_S:.2%}",
+        ),
+        (
+            "compiled episode",
+            f"{r['episode_compiled_s'] * us:.1f}",
+            "",
+            f"{r['episode_compiled_s'] / BUDGET_S:.2%}",
+        ),
+        (
+            "compiled / loop",
+            f"{r['episode_compiled_s'] / r['episode_python_s']:.2f}x",
+            "",
+            "",
+        ),
+        ("compiled / 4 queries", f"{r['episode_compiled_s'] / r['queries_s']:.2f}x", "", ""),
     ]
     for name, value, target, ratio in rows:
         print(f"{name:<22}{value:>14}{target:>14}{ratio:>18}")

@@ -34,35 +34,18 @@ from typing import Any
 import gymnasium as gym
 import numba
 import numpy as np
-from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
 from numpy.typing import NDArray
 
 from flexhdp._types import Policy, Reward, Transition
-from flexhdp.envs.pendulum import MotorPendulumEnv, pendulum_transition_kernel
-from flexhdp.envs.quadrotor2d import SPEED_MAX, Z_MAX, Z_MIN, Quadrotor2DEnv
-from flexhdp.envs.quadrotor2d_dynamics import transition_kernel
-from flexhdp.envs.quadrotor3d import Quadrotor3DEnv
-from flexhdp.envs.quadrotor3d_dynamics import transition_kernel as transition_kernel_3d
+from flexhdp.envs.compiled import compiled_plant, out_of_bounds, plant_step
 from flexhdp.envs.reward import QuadraticReward, quadratic_reward_kernel
 from flexhdp.llr.kernels import knn_fit
 
 __all__ = ["compiled_flights"]
 
-#: The wrappers a flight may pass through unchanged (``gymnasium.make``'s; TimeLimit's length
-#: is taken into account).
-_PASSIVE_WRAPPERS = (OrderEnforcing, PassiveEnvChecker)
-
 #: Status of a compiled flight: every flight flown, or a query or step the kernels rejected (the
 #: Python loop then flies the starts and raises the error the user should see).
 _DONE, _REJECTED = 0, 1
-
-#: The plants flown compiled, by the code of their kernels in :func:`_plant_step`.
-_QUADROTOR_2D, _QUADROTOR_3D, _PENDULUM = 0, 1, 2
-_PLANTS: dict[type, int] = {
-    Quadrotor2DEnv: _QUADROTOR_2D,
-    Quadrotor3DEnv: _QUADROTOR_3D,
-    MotorPendulumEnv: _PENDULUM,
-}
 
 Flights = tuple[
     NDArray[np.float64],
@@ -70,34 +53,6 @@ Flights = tuple[
     NDArray[np.bool_],
     tuple[NDArray[np.float64], ...] | None,
 ]
-
-
-@numba.njit(cache=True)
-def _out_of_bounds(kind: int, s: NDArray[np.float64]) -> bool:
-    """The env's termination test, as its ``is_out_of_bounds`` (the 2D and the 3D quadrotor's
-    hover bounds; the pendulum never terminates)."""
-    if kind == _QUADROTOR_2D:
-        z = s[1]
-        return z < Z_MIN or z > Z_MAX or abs(s[2]) > SPEED_MAX or abs(s[3]) > SPEED_MAX
-    if kind == _QUADROTOR_3D:
-        z, fast = s[2], abs(s[3]) > SPEED_MAX or abs(s[4]) > SPEED_MAX or abs(s[5]) > SPEED_MAX
-        return z < Z_MIN or z > Z_MAX or fast
-    return False
-
-
-@numba.njit(cache=True)
-def _plant_step(
-    kind: int, s: NDArray[np.float64], a: NDArray[np.float64], tp: NDArray[np.float64], euler: bool
-) -> NDArray[np.float64]:
-    """The env's own transition kernel (checks, clipping, one control step); an empty array
-    where it rejects the state or the action."""
-    if kind == _QUADROTOR_2D:
-        return transition_kernel(s, a, tp)
-    if kind == _QUADROTOR_3D:
-        s_next, status = transition_kernel_3d(s, a, tp, euler)
-        return s_next if status == 0 else np.empty(0)
-    s_next, _, status = pendulum_transition_kernel(s, a, tp)
-    return s_next if status == 0 else np.empty(0)
 
 
 @numba.njit(cache=True)
@@ -142,13 +97,13 @@ def _fly_one(
     total, t = 0.0, 0
     while True:
         a = _greedy_action(actor, s, s_idx, a_idx, template)
-        s_next = _plant_step(kind, s, a, tp, euler) if a.shape[0] > 0 else a
+        s_next = plant_step(kind, s, a, tp, euler) if a.shape[0] > 0 else a
         if s_next.shape[0] == 0:
             return total, t, False, _REJECTED
         total += quadratic_reward_kernel(s, a, s_desired, ws, wa)
         t += 1
         states[t] = s_next
-        if _out_of_bounds(kind, s_next):
+        if out_of_bounds(kind, s_next):
             if extra_step:
                 a_end = _greedy_action(actor, s_next, s_idx, a_idx, template)
                 if a_end.shape[0] == 0:
@@ -179,25 +134,6 @@ def _fly_all(
         if status != _DONE:
             return status
     return _DONE
-
-
-def _plant(env: gym.Env[Any, Any]) -> tuple[int, NDArray[np.float64], bool, int] | None:
-    """``(kind, packed parameters, Euler attitude, truncation step)`` of a flight on ``env``;
-    None for an env or a wrapper the compiled flight does not reproduce."""
-    horizon = None
-    while isinstance(env, gym.Wrapper):
-        if isinstance(env, TimeLimit):
-            horizon = env._max_episode_steps
-        elif not isinstance(env, _PASSIVE_WRAPPERS):
-            return None
-        env = env.env
-    kind = _PLANTS.get(type(env))
-    if kind is None or env.render_mode is not None:
-        return None
-    own = int(env.max_episode_steps)  # type: ignore[attr-defined]
-    euler = getattr(env, "attitude", None) == "euler"
-    tp = env.transition_parameters  # type: ignore[attr-defined]
-    return kind, tp, euler, own if horizon is None else min(own, int(horizon))
 
 
 def _reset_starts(env: gym.Env[Any, Any], starts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -236,7 +172,7 @@ def compiled_flights(
     can be: ``(returns, steps, out_of_bounds, states or None)``; None where the Python loop
     must fly them (the arguments are those of ``fly_from_starts``, ``starts`` an (M, n_s)
     float64 array)."""
-    plant = _plant(env)
+    plant = compiled_plant(env)
     owner = _greedy_owner(policy, reward)
     if plant is None or owner is None or starts.shape[0] == 0:
         return None

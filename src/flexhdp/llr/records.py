@@ -53,6 +53,7 @@ __all__ = [
     "kd_tree",
     "memory_view",
     "sample_arrays",
+    "view_at",
     "view_at_count",
 ]
 
@@ -290,6 +291,13 @@ def view_at_count(view: MemoryView, count: int) -> MemoryView:
     """``view`` with ``count`` samples: the memory as it stands after a kernel has written
     samples at its free slots, for a later query in the same call (the index's buffer reaches to
     the count, so the answer is the one of the memory with those samples settled)."""
+    return view_at(view, count, view[VIEW_N_LIVE])
+
+
+@numba.njit(cache=True)
+def view_at(view: MemoryView, count: int, n_live: int) -> MemoryView:
+    """``view`` with ``count`` samples and ``n_live`` live traces: :func:`view_at_count` after a
+    kernel has also set traces (the critic's step)."""
     return (
         view[VIEW_SAMPLES],
         view[VIEW_INDEX],
@@ -301,7 +309,7 @@ def view_at_count(view: MemoryView, count: int) -> MemoryView:
         view[VIEW_TRACES],
         view[VIEW_IS_LIVE],
         view[VIEW_LIVE],
-        view[VIEW_N_LIVE],
+        n_live,
     )
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexhdp.mlac.agent import MLACAgent
+from flexhdp.mlac.compiled_episode import compiled_episode
 
 __all__ = ["Episode", "run_episode"]
 
@@ -60,8 +61,14 @@ class _Trajectory:
 def run_episode(
     agent: MLACAgent, env: gym.Env[Any, Any], s_0: Any, keep: bool, observe: bool
 ) -> Episode:
-    """Algorithm 1 l.11-29 from ``s_0``: the steps until the env terminates or truncates."""
+    """Algorithm 1 l.11-29 from ``s_0``: the steps until the env terminates or truncates (one
+    compiled call where :func:`~flexhdp.mlac.compiled_episode.compiled_episode` can run them,
+    with the same numbers)."""
     s_t = np.asarray(s_0, dtype=np.float64)
+    if not keep:
+        run = compiled_episode(agent, env, s_t, observe)
+        if run is not None:
+            return Episode(*run, None)
     trace = _Trajectory(s_t) if keep else None
     seen, deltas = [], []
     episode_return = 0.0

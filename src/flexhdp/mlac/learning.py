@@ -36,6 +36,7 @@ from flexhdp.mlac.variables import ActiveVariables
 
 __all__ = [
     "Prediction",
+    "fail_step",
     "insert_model_sample",
     "learn_values",
     "predict",
@@ -135,7 +136,7 @@ def learn_values(
     )
     critic.settle(added, n_live)
     if status != STEP_DONE:
-        _failed(status, (s, s_hat, at, delta))
+        fail_step(status, (s, s_hat, at, delta))
     return delta, dv_next[0]
 
 
@@ -173,10 +174,12 @@ def update_actor(
     )
     actor.settle(added, view[VIEW_N_LIVE])  # the actor's step sets no trace
     if status != STEP_DONE:
-        _failed(status, (g_reward, g_value, g_model))
+        fail_step(status, (g_reward, g_value, g_model))
 
 
-def _failed(status: int, got: tuple[object, ...]) -> None:
+def fail_step(status: int, got: tuple[object, ...]) -> None:
+    """Raise the error that names what a failure code of the step's kernels says was not
+    finite (``got``: the arrays the step had)."""
     param, expected = _FAILURES[status]
     fail(param, _OWNER, expected, describe(got))
 
