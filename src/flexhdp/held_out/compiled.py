@@ -11,10 +11,10 @@ env's ``reset`` starts from):
   :meth:`flexhdp.mlac.MLACAgent.greedy_action` (no age reset);
 - the action assembly: the actor's outputs at the active actions, the others at their value in
   :attr:`flexhdp.mlac.MLACAgent.greedy_action_template`;
-- the plant step, by the env's own transition kernel (finiteness check, clipping to the Box,
-  the control step: :func:`~flexhdp.envs.quadrotor2d_dynamics.transition_kernel`, its 3D
-  counterpart, :func:`~flexhdp.envs.pendulum.pendulum_transition_kernel`) on the env's packed
-  parameters;
+- the plant step, by the env's own transition kernel (:mod:`flexhdp.envs.compiled`: the
+  finiteness check, clipping to the Box, the control step:
+  :func:`~flexhdp.envs.quadrotor2d_dynamics.transition_kernel`, its 3D counterpart,
+  :func:`~flexhdp.envs.pendulum.pendulum_transition_kernel`) on the env's packed parameters;
 - the reward, the task's rho by :func:`~flexhdp.envs.reward.quadratic_reward_kernel` on the
   policy action, and the sum, in the order :func:`flexhdp.greedy.greedy_return` adds;
 - the termination test (the hover bounds; the pendulum has none) and the truncation at the
