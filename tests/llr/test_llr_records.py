@@ -17,7 +17,7 @@ import pytest
 
 from flexhdp.llr import LLR, LLRQuery, Rule, records
 from flexhdp.llr._index import NO_INDEX, build_tree, index_knn, neighbour_index, search
-from flexhdp.llr.kernels import ADDED, FEWER_THAN_K, REJECTED, knn_fit, try_insert
+from flexhdp.llr.kernels import ADDED, FEWER_THAN_K, REJECTED, knn_query, try_insert
 from flexhdp.llr.query import llr_query
 from flexhdp.llr.records import (
     LINEAR,
@@ -88,7 +88,7 @@ def _query(
     kk = min(fit["k"], count)
     value, jac = np.empty(2), np.empty((2, 2))
     idx, dist = np.empty(kk, np.int64), np.empty(kk)
-    status = knn_fit(
+    status = knn_query(
         sample_arrays(**samples),
         NO_INDEX,
         count,

@@ -73,7 +73,7 @@ def _greedy_action(
     jac = np.empty((a_idx.shape[0], xq.shape[0]))
     idx = np.empty(kk, np.int64)
     dist = np.empty(kk)
-    if knn_fit(samples, index, count, fmap, settings, xq, value, jac, idx, dist, False) < 0:
+    if knn_fit(samples, index, count, fmap, settings, xq, value, jac, idx, dist) < 0:
         return np.empty(0)
     a = template.copy()
     for j in range(a_idx.shape[0]):

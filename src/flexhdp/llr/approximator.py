@@ -53,7 +53,7 @@ from flexhdp.llr.kernels import (
     BAD_X,
     FITTED,
     features,
-    knn_fit,
+    knn_query,
 )
 from flexhdp.llr.memory import SampleMemory
 from flexhdp.llr.parts import Change
@@ -367,7 +367,7 @@ class LLR:
         jac = _empty((m, xq.shape[0]))
         idx = _empty(kk, _I64)
         dist = _empty(kk)
-        status = knn_fit(
+        status = knn_query(
             mem.arrays,
             self._index.record,
             count,

@@ -8,6 +8,8 @@ when it has one, else the brute-force scan of :mod:`flexhdp.llr._search`, with t
 the local affine model on the physical inputs of the neighbours (eq. 9-11, fitted by
 :mod:`flexhdp.llr._linalg`): the saturated prediction and the Jacobian d y_hat / d x_q. The search
 and the fit meet only in the neighbour indices, so another exact search gives the same model.
+:func:`knn_fit` only reads the memory; :func:`knn_query` is the call from Python, the query and
+the reset of its neighbours' ages in one kernel call.
 
 The fit's robustness switches (weights, Grondman's nearest-neighbour mode outside the
 neighbours' box, the conditioning guard; :func:`flexhdp.llr.records.fit_settings`) are applied
@@ -31,6 +33,7 @@ import numpy as np
 from flexhdp.llr._index import search
 from flexhdp.llr._local_model import local_model, neighbour_weights, outside_neighbours
 from flexhdp.llr._search import find_duplicate
+from flexhdp.llr._updates import reset_ages
 from flexhdp.llr.records import (
     ARR_AGES,
     ARR_D2,
@@ -68,6 +71,7 @@ __all__ = [
     "REJECTED",
     "features",
     "knn_fit",
+    "knn_query",
     "try_insert",
 ]
 
@@ -284,13 +288,14 @@ def knn_fit(
     jac: np.ndarray,
     idx: np.ndarray,
     dist: np.ndarray,
-    reset_age: bool,
 ) -> int:
     """One LLR query: features, kNN, affine fit, saturated prediction and Jacobian.
 
-    The caller provides the result arrays (cheaper than returning new ones to Python). With
-    ``reset_age`` the ages of the neighbours are set to 0, the reset that an agent makes after
-    most queries, in the same call (a second kernel call costs about 1 us of dispatch).
+    The caller provides the result arrays (cheaper than returning new ones to Python). The
+    memory is only read: a compiled caller resets the neighbours' ages itself where the agent
+    does (:func:`flexhdp.llr._updates.reset_ages`). The query has no flag for it because numba
+    compiles a function once for each literal value a compiled caller passes, and this kernel's
+    compilation is the longest of the hot path's.
 
     Parameters
     ----------
@@ -315,8 +320,6 @@ def knn_fit(
         Receives the neighbour indices, nearest first.
     dist : ndarray, shape (min(k, N),)
         Receives their key-space Euclidean distances.
-    reset_age : bool
-        Set the ages of the neighbours to 0 (not done when the status is negative).
 
     Returns
     -------
@@ -327,7 +330,6 @@ def knn_fit(
     keys_t = samples[ARR_KEYS_T]
     x_phys = samples[ARR_X]
     y = samples[ARR_Y]
-    ages = samples[ARR_AGES]
     d2 = samples[ARR_D2]
     k = settings[FIT_K]
     fit_fewer = settings[FIT_FEWER]
@@ -349,9 +351,6 @@ def knn_fit(
         return BAD_X
     kk = min(k, count)
     search(index, keys_t, count, q_key, k, d2, idx, dist)
-    if reset_age:
-        for r in range(kk):
-            ages[idx[r]] = 0.0
     status = FITTED if count >= k else FEWER_THAN_K
     jac[:, :] = 0.0
     if kk == 0 or (status == FEWER_THAN_K and not fit_fewer):
@@ -367,4 +366,27 @@ def knn_fit(
     local_model(
         x_phys, y, idx, kk, fmap, ridge, sqrt_w, max_condition, bounds, x_base, xq, value, jac
     )
+    return status
+
+
+@numba.njit(cache=True)
+def knn_query(
+    samples: SampleArrays,
+    index: NeighbourIndex,
+    count: int,
+    fmap: FeatureMap,
+    settings: FitSettings,
+    x_base: np.ndarray,
+    value: np.ndarray,
+    jac: np.ndarray,
+    idx: np.ndarray,
+    dist: np.ndarray,
+    reset_age: bool,
+) -> int:
+    """:func:`knn_fit`, then with ``reset_age`` the neighbours' ages set to 0 (not where the
+    status is negative): ``LLR.query``'s one kernel call (a second call from Python costs about
+    1 us of dispatch). The arguments and the status are :func:`knn_fit`'s."""
+    status = knn_fit(samples, index, count, fmap, settings, x_base, value, jac, idx, dist)
+    if reset_age and status >= 0:
+        reset_ages(samples[ARR_AGES], count, idx)
     return status

@@ -31,7 +31,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from flexhdp._types import Array
+from flexhdp._types import Array, Index
 from flexhdp.envs.compiled import out_of_bounds, plant_step
 from flexhdp.llr.records import (
     ARR_AGES,
@@ -47,11 +47,9 @@ from flexhdp.mlac.learn_kernel import (
     EPISODE_DONE,
     NEED_SLOT,
     EpisodeConstants,
-    Index,
     learn_step,
-    query,
 )
-from flexhdp.mlac.step_kernels import STEP_DONE
+from flexhdp.mlac.step_kernels import STEP_DONE, query, reset_neighbours
 
 __all__ = ["Carry", "episode_steps"]
 
@@ -102,7 +100,9 @@ def _act(
 ) -> tuple[int, Array, Array, Index, Array]:
     # step 1: (status, a_t over the active actions, the full a_t, the neighbours, distances)
     (s_idx, a_idx, _), _, _, zero_action, _, _, _, switches, _, _ = k
-    status, a, _, idx, dist = query(actor, s_full[s_idx], switches[0])
+    status, a, _, idx, dist = query(actor, s_full[s_idx])
+    if switches[0] and status >= 0:  # the actor's ages reset while it learns
+        reset_neighbours(actor, idx)
     a_full = zero_action.copy()
     a_full[a_idx] = a
     return status, a, a_full, idx, dist

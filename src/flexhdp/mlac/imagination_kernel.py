@@ -26,12 +26,11 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from numpy.typing import NDArray
 
-from flexhdp._types import Array
+from flexhdp._types import Array, Index
 from flexhdp.envs.reward import quadratic_reward_kernel
 from flexhdp.llr._updates import UPDATED, add_rows_clip
-from flexhdp.llr.kernels import ADDED, knn_fit
+from flexhdp.llr.kernels import ADDED
 from flexhdp.llr.records import (
     ARR_AGES,
     ARR_Y,
@@ -39,8 +38,6 @@ from flexhdp.llr.records import (
     VIEW_BOUNDS,
     VIEW_COUNT,
     VIEW_FIT,
-    VIEW_INDEX,
-    VIEW_MAP,
     VIEW_SAMPLES,
     MemoryView,
     view_at_count,
@@ -55,6 +52,7 @@ from flexhdp.mlac.step_kernels import (
     fit_at,
     insert_by_tolerance,
     next_state_kernel,
+    query,
 )
 from flexhdp.mlac.task import RewardWeights
 from flexhdp.mlac.variables import NextStateArrays
@@ -84,7 +82,6 @@ BAD_LOOKAHEAD = 15
 
 #: (gamma, alpha_cr, alpha_ac): the discount and the episode's learning rates.
 Rates = tuple[float, float, float]
-Index = NDArray[np.int64]
 #: What every transition of a step shares, in this order: the real step's full state s_t (the
 #: inactive states of every s~); :meth:`Lookahead.kernel_indices
 #: <flexhdp.mlac.lookahead.Lookahead.kernel_indices>` (without a look-ahead its pairs may be
@@ -95,33 +92,6 @@ Index = NDArray[np.int64]
 Shared = tuple[
     Array, tuple[Index, ...], NextStateArrays, RewardWeights, Rates, tuple[bool, bool], int, Array
 ]
-
-
-@numba.njit(cache=True)
-def _query(view: MemoryView, x: Array) -> tuple[int, Array, Index, Array]:
-    # one query at x that resets no age and keeps its neighbours: (status, value, idx, dist)
-    samples = view[VIEW_SAMPLES]
-    count = view[VIEW_COUNT]
-    fit = view[VIEW_FIT]
-    kk = min(fit[FIT_K], count)
-    m = samples[ARR_Y].shape[1]
-    value = np.empty(m)
-    idx = np.empty(kk, np.int64)
-    dist = np.empty(kk)
-    status = knn_fit(
-        samples,
-        view[VIEW_INDEX],
-        count,
-        view[VIEW_MAP],
-        fit,
-        x,
-        value,
-        np.empty((m, x.shape[0])),
-        idx,
-        dist,
-        False,
-    )
-    return status, value, idx, dist
 
 
 @numba.njit(cache=True)
@@ -157,7 +127,7 @@ def _learn_value(
     critic: MemoryView, s: Array, r: float, v_next: float, gamma: float, alpha_critic: float
 ) -> tuple[int, bool]:
     # step 5's critic part, as learning.update_critic_without_traces: (status, sample added)
-    status, v_s, idx, dist = _query(critic, s)
+    status, v_s, _, idx, dist = query(critic, s)
     if status < 0:
         return BAD_CRITIC_QUERY, False
     delta = td_error(r, gamma, v_next, v_s[0])
@@ -196,7 +166,7 @@ def _transition(
     s_full = s_t.copy()
     s_full[s_idx] = s
     # 2. a~ = pi(s~), the neighbours kept for eq. 12
-    status, a, q_idx, q_dist = _query(actor, s)
+    status, a, _, q_idx, q_dist = query(actor, s)
     if status < 0:
         return BAD_ACTOR_QUERY, False, False
     a_full = np.zeros(weights[2].shape[0])

@@ -14,16 +14,14 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from numpy.typing import NDArray
 
-from flexhdp._types import Array
+from flexhdp._types import Array, Index
 from flexhdp.envs.compiled import CompiledPlant, plant_step
 from flexhdp.envs.reward import quadratic_reward_kernel
 from flexhdp.llr._updates import add_scalar
-from flexhdp.llr.kernels import ADDED, knn_fit, try_insert
+from flexhdp.llr.kernels import ADDED, try_insert
 from flexhdp.llr.records import (
     ARR_AGES,
-    ARR_Y,
     FIT_K,
     VIEW_COUNT,
     VIEW_FIT,
@@ -41,6 +39,8 @@ from flexhdp.mlac.step_kernels import (
     actor_step,
     critic_step,
     next_state_kernel,
+    query,
+    reset_neighbours,
 )
 from flexhdp.mlac.task import RewardWeights
 from flexhdp.mlac.variables import NextStateArrays
@@ -52,9 +52,7 @@ __all__ = [
     "EPISODE_DONE",
     "NEED_SLOT",
     "EpisodeConstants",
-    "Index",
     "learn_step",
-    "query",
 ]
 
 # What a call returns as its status, beside step_kernels' failure codes of the critic's and the
@@ -71,7 +69,6 @@ BAD_ACTOR_QUERY = 23
 #: The plant model's query was not finite.
 BAD_MODEL_QUERY = 24
 
-Index = NDArray[np.int64]
 #: What every step of an episode shares, in this order: the active indices ``(s_idx, a_idx,
 #: m_idx)``; :meth:`ActiveVariables.next_state_arrays
 #: <flexhdp.mlac.variables.ActiveVariables.next_state_arrays>`; the quadratic reward's weights;
@@ -92,32 +89,6 @@ EpisodeConstants = tuple[
     Array,
     CompiledPlant,
 ]
-
-
-@numba.njit(cache=True)
-def query(view: MemoryView, x: Array, reset_age: bool) -> tuple[int, Array, Array, Index, Array]:
-    # one query at x, as LLR.query_unchecked: (status, value, jacobian, neighbours, distances)
-    count = view[VIEW_COUNT]
-    kk = min(view[VIEW_FIT][FIT_K], count)
-    m = view[VIEW_SAMPLES][ARR_Y].shape[1]
-    value = np.empty(m)
-    jac = np.empty((m, x.shape[0]))
-    idx = np.empty(kk, np.int64)
-    dist = np.empty(kk)
-    status = knn_fit(
-        view[VIEW_SAMPLES],
-        view[VIEW_INDEX],
-        count,
-        view[VIEW_MAP],
-        view[VIEW_FIT],
-        x,
-        value,
-        jac,
-        idx,
-        dist,
-        reset_age,
-    )
-    return status, value, jac, idx, dist
 
 
 @numba.njit(cache=True)
@@ -221,12 +192,14 @@ def _predict(
     (s_idx, a_idx, m_idx), next_state = k[0], k[1]
     s = s_full[s_idx]
     x_pm = _model_input(s_full, m_idx, a)
-    status, value, jac_pm, idx, dist = query(model, x_pm, True)  # the model's ages reset
+    status, value, jac_pm, idx, dist = query(model, x_pm)
+    if status >= 0:
+        reset_neighbours(model, idx)
     s_hat = next_state_kernel(next_state, s, value)
     if status < 0 or policy_action:
         return status, jac_pm, s_hat, x_pm, idx, dist, s_hat
     x_l = _model_input(s_full, m_idx, a_exec[a_idx])
-    status, value_l, _, idx, dist = query(model, x_l, False)
+    status, value_l, _, idx, dist = query(model, x_l)
     return status, jac_pm, s_hat, x_l, idx, dist, next_state_kernel(next_state, s, value_l)
 
 

@@ -39,9 +39,8 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from numpy.typing import NDArray
 
-from flexhdp._types import Array
+from flexhdp._types import Array, Index
 from flexhdp._validation import describe, fail
 from flexhdp.config import AgentConfig
 from flexhdp.llr import LLR
@@ -58,8 +57,6 @@ from flexhdp.mlac.task import (
 from flexhdp.mlac.variables import ActiveVariables, NextStateArrays
 
 __all__ = ["Lookahead", "lookahead_kernel", "lookahead_of"]
-
-Index = NDArray[np.int64]
 
 
 def lookahead_of(config: AgentConfig, task: TaskSpec) -> Lookahead | None:
@@ -90,7 +87,7 @@ def lookahead_kernel(
     critic: MemoryView,
     horizon: int,
     gamma: float,
-    indices: tuple[NDArray[np.int64], ...],
+    indices: tuple[Index, ...],
     next_state: NextStateArrays,
     reward_weights: RewardWeights,
     s_full: Array,

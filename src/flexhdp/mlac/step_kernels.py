@@ -21,15 +21,15 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from numpy.typing import NDArray
 
-from flexhdp._types import Array
+from flexhdp._types import Array, Index
 from flexhdp.llr._updates import (
     BAD_DELTA,
     UPDATED,
     add_rows_clip,
     add_scalar,
     decay_live,
+    reset_ages,
     set_live,
     update_live,
 )
@@ -67,6 +67,8 @@ __all__ = [
     "fit_at",
     "insert_by_tolerance",
     "next_state_kernel",
+    "query",
+    "reset_neighbours",
 ]
 
 #: The part ran to its end.
@@ -116,8 +118,39 @@ def fit_at(view: MemoryView, x: Array, value: Array, jac: Array) -> int:
         jac,
         np.empty(kk, np.int64),
         np.empty(kk),
-        False,
     )
+
+
+@numba.njit(cache=True)
+def query(view: MemoryView, x: Array) -> tuple[int, Array, Array, Index, Array]:
+    """One query of the memory ``view`` at ``x``, as ``LLR.query_unchecked`` without the age
+    reset: ``(status, value, jacobian, neighbours, distances)`` in new arrays."""
+    count = view[VIEW_COUNT]
+    kk = min(view[VIEW_FIT][FIT_K], count)
+    m = view[VIEW_SAMPLES][ARR_Y].shape[1]
+    value = np.empty(m)
+    jac = np.empty((m, x.shape[0]))
+    idx = np.empty(kk, np.int64)
+    dist = np.empty(kk)
+    status = knn_fit(
+        view[VIEW_SAMPLES],
+        view[VIEW_INDEX],
+        count,
+        view[VIEW_MAP],
+        view[VIEW_FIT],
+        x,
+        value,
+        jac,
+        idx,
+        dist,
+    )
+    return status, value, jac, idx, dist
+
+
+@numba.njit(cache=True)
+def reset_neighbours(view: MemoryView, idx: Index) -> None:
+    """The ages of a query's neighbours ``idx`` set to 0 (``LLR.reset_age``)."""
+    reset_ages(view[VIEW_SAMPLES][ARR_AGES], view[VIEW_COUNT], idx)
 
 
 @numba.njit(cache=True)
@@ -129,9 +162,7 @@ def _value(view: MemoryView, x: Array, jac: Array) -> tuple[int, float]:
 
 
 @numba.njit(cache=True)
-def insert_by_tolerance(
-    view: MemoryView, x: Array, y: Array, q_idx: NDArray[np.int64], q_dist: Array
-) -> int:
+def insert_by_tolerance(view: MemoryView, x: Array, y: Array, q_idx: Index, q_dist: Array) -> int:
     """[x | y] into ``view`` by the tolerance rule (the actor's and the critic's), reusing the
     query at ``x`` (its neighbours ``q_idx``, ``q_dist``): the insertion kernel's status."""
     return try_insert(
@@ -224,10 +255,10 @@ def critic_step(
         np.empty((1, n)),
         idx,
         dist,
-        True,
     )
     if status < 0:
         return BAD_STATE, 0.0, False, n_live
+    reset_neighbours(view, idx)
     # 7. the TD error (eq. 5)
     delta = td_error(r_l, gamma, v_next, v_t[0])
     step = np.empty(1)
@@ -263,7 +294,7 @@ def actor_step(
     view: MemoryView,
     s: Array,
     a: Array,
-    q_idx: NDArray[np.int64],
+    q_idx: Index,
     q_dist: Array,
     g_reward: Array,
     gamma: float,
