@@ -22,6 +22,7 @@ LAYERS: dict[str, int] = {
     "flexhdp._version": 0,
     "flexhdp._lazy": 0,
     "flexhdp._types": 0,
+    "flexhdp._kernel_cache": 0,
     "flexhdp._validation": 0,
     "flexhdp.errors": 0,
     "flexhdp.formats": 0,
@@ -163,6 +164,18 @@ def test_no_circles(graph: dict[str, set[str]]) -> None:
     # A module that imports its own package's __init__ closes a circle through the re-exports.
     circles = [c for c in _components(graph) if len(c) > 1]
     assert circles == []
+
+
+def test_every_kernel_module_stamps_its_cache(graph: dict[str, set[str]]) -> None:
+    # numba's stamp of a cached kernel is its own file; flexhdp._kernel_cache adds the sources
+    # it can depend on, for the kernels defined after it was first imported
+    kernels = {
+        name
+        for name, path in _modules().items()
+        if "cache=True" in path.read_text(encoding="utf-8") and name != "flexhdp._kernel_cache"
+    }
+    assert len(kernels) > 20
+    assert sorted(k for k in kernels if "flexhdp._kernel_cache" not in graph[k]) == []
 
 
 def test_file_sizes() -> None:

@@ -130,8 +130,13 @@ def test_the_table_gives_holm_verdicts_and_episodes_to_threshold(tmp_path: Path)
     assert "| td3 | 12 | -106.0 [" in reliable
     (sac_poi,) = [ln for ln in reliable.splitlines() if ln.startswith("| ffa | sac | 1.00")]
     assert sac_poi.startswith("| ffa | sac | 1.00 [1.00, 1.00] |")
-    (td3_poi,) = [ln for ln in reliable.splitlines() if ln.startswith("| ffa | td3 |")]
+    (td3_poi, td3_sooner) = [ln for ln in reliable.splitlines() if ln.startswith("| ffa | td3 |")]
     assert td3_poi.startswith(f"| ffa | td3 | {78 / 144:.2f} [")
+    # per trial, ffa reaches both thresholds at episode 2 and td3 at 3: always sooner
+    assert td3_sooner == "| ffa | td3 | 5 | 1.00 [1.00, 1.00] | 1.00 [1.00, 1.00] |"
+    assert "| ffa | 5 | 2.0 [2.0, 2.0] (12 of 12) | 2.0 [2.0, 2.0] (12 of 12) |" in reliable
+    # sac reaches -1000 at 3 and never -300: censored at 6 in all 12 trials
+    assert "| sac | 5 | 3.0 [3.0, 3.0] (12 of 12) | 6.0 [6.0, 6.0] (0 of 12) |" in reliable
     assert (tmp_path / "figures" / "performance_profiles.png").stat().st_size > 1000
     assert "figures/performance_profiles.png" in reliable
 
@@ -171,3 +176,37 @@ def test_action_noise_reaches_the_model_and_changes_the_training(tmp_path: Path)
     np.testing.assert_array_equal(noise._sigma, [0.1, 0.1])
     assert plain.model.action_noise is None
     assert not np.array_equal(noisy.result.returns, plain.result.returns)
+
+
+def test_episodes_to_threshold_per_trial_with_iqms_on_the_common_budget(tmp_path: Path) -> None:
+    long = replace(load_config("sac-default"), name="sac-long", episodes=20)
+    configs = {"ffa": load_config("paper-ffa"), "sac-long": long}
+    results.write_study_config(tmp_path / results.CONFIG, study_dict(configs, 8, 1))
+    records = []
+    for t in range(8):
+        # every flight is above -1000; half of ffa's trials reach -300 at episode 2, the other
+        # half never within their 5 episodes; sac-long reaches it at episode 10 of its 20
+        if t < 4:
+            ffa = np.array([-900.0, -250.0, -200.0, -150.0, -100.0 - t])
+        else:
+            ffa = np.array([-900.0, -800.0, -700.0, -600.0, -500.0 - t])
+        sac = np.concatenate([np.full(9, -900.0), [-250.0], np.full(10, -200.0 - t)])
+        records += [_record("ffa", t, ffa), _record("sac-long", t, sac)]
+    results.write_curves(tmp_path / results.CURVES, records)
+    write_report(tmp_path, bounds=False)
+    report = (tmp_path / "report.md").read_text()
+    reliable = report.split("### Reliable statistics", 1)[1].split("\n## ", 1)[0]
+    lines = reliable.splitlines()
+    # ffa: 2, 2, 2, 2 and four censored at 5 + 1 = 6; the IQM keeps 2, 2, 6, 6
+    (ffa,) = [ln for ln in lines if ln.startswith("| ffa | 5 |")]
+    assert ffa.startswith("| ffa | 5 | 1.0 [1.0, 1.0] (8 of 8) | 4.0 [")
+    assert ffa.endswith("] (4 of 8) |")
+    (sac,) = [ln for ln in lines if ln.startswith("| sac-long | 20 |")]
+    assert sac == "| sac-long | 20 | 1.0 [1.0, 1.0] (8 of 8) | 10.0 [10.0, 10.0] (8 of 8) |"
+    # on the common 5 episodes sac-long never gets to -300: ffa's 4 reaching trials are sooner
+    # than each of its 8, the 4 censored ones tie (half): (32 + 16) / 64. Judged on sac-long's
+    # own 20 episodes the censored ones would count as sooner (6 < 10) and give 1.00.
+    (pair,) = [ln for ln in lines if ln.startswith("| ffa | sac-long | 5 |")]
+    cells = [c.strip() for c in pair.strip("|").split("|")]
+    assert cells[3] == "0.50 [0.50, 0.50]"  # -1000: every trial at episode 1, all ties
+    assert cells[4].startswith("0.75 [")

@@ -30,6 +30,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.envs._arguments import as_finite
 
 __all__ = ["euler_to_quaternion", "quaternion_to_euler"]

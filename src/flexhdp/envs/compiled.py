@@ -23,6 +23,7 @@ import numpy as np
 from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
 from numpy.typing import NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.envs.pendulum import MotorPendulumEnv, pendulum_transition_kernel
 from flexhdp.envs.quadrotor2d import SPEED_MAX, Z_MAX, Z_MIN, Quadrotor2DEnv
 from flexhdp.envs.quadrotor2d_dynamics import transition_kernel

@@ -24,6 +24,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp._validation import check_bool, check_int, check_real, check_vector
 from flexhdp.envs._arguments import (
     as_finite,

@@ -26,6 +26,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.envs._arguments import as_finite, as_packed
 from flexhdp.envs.integration import euler_into, rk4_into
 from flexhdp.envs.quadrotor2d_params import (

@@ -62,6 +62,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.envs._arguments import as_finite, as_packed
 from flexhdp.envs.attitude import (
     euler_to_quaternion_into,

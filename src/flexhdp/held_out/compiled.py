@@ -36,6 +36,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp._types import Policy, Reward, Transition
 from flexhdp.envs.compiled import compiled_plant, out_of_bounds, plant_step
 from flexhdp.envs.reward import QuadraticReward, quadratic_reward_kernel

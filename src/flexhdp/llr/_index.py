@@ -47,6 +47,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.llr._search import KNN_BLOCK, _block_d2, knn
 from flexhdp.llr._tree import LEAF_SIZE, build_tree, compact_tree, tree_size
 from flexhdp.llr.records import (

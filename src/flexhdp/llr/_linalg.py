@@ -38,6 +38,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
+
 __all__ = ["PINV_RCOND", "affine_fit", "centred_fit"]
 
 #: numpy's default ``rcond`` of ``np.linalg.pinv``, applied to the singular values of X X^T.

@@ -26,6 +26,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.llr._linalg import affine_fit, centred_fit
 from flexhdp.llr.records import (
     LINEAR,

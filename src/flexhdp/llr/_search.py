@@ -17,6 +17,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
+
 __all__ = ["KNN_BLOCK", "find_duplicate", "knn"]
 
 #: Samples per block of the neighbour search (the scratch array needs this many entries).

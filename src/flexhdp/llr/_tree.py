@@ -13,6 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.llr.records import (
     TREE_HI,
     TREE_KEYS,

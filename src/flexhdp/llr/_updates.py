@@ -15,6 +15,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
+
 __all__ = [
     "BAD_DELTA",
     "BAD_INDEX",

@@ -30,6 +30,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.llr._index import search
 from flexhdp.llr._local_model import local_model, neighbour_weights, outside_neighbours
 from flexhdp.llr._search import find_duplicate

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.llr._search import KNN_BLOCK
 from flexhdp.llr._updates import set_live
 from flexhdp.llr.records import SampleArrays, sample_arrays

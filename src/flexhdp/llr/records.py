@@ -32,6 +32,7 @@ from typing import Any, Final, cast
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp._validation import fail
 
 __all__ = [

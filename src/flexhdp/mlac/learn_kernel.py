@@ -15,6 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp._types import Array, Index
 from flexhdp.envs.compiled import CompiledPlant, plant_step
 from flexhdp.envs.reward import quadratic_reward_kernel

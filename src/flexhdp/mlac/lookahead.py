@@ -40,6 +40,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp._types import Array, Index
 from flexhdp._validation import describe, fail
 from flexhdp.config import AgentConfig

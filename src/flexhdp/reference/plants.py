@@ -31,6 +31,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp.envs.attitude import euler_to_quaternion_into, quaternion_to_euler_into
 from flexhdp.envs.pendulum import pendulum_step_kernel
 from flexhdp.envs.quadrotor2d_dynamics import step_kernel

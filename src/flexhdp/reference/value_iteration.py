@@ -29,6 +29,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import flexhdp._kernel_cache  # noqa: F401  (first: the stamps of this module's cached kernels)
 from flexhdp._validation import check_int, check_real, check_vector, fail
 from flexhdp.envs.pendulum import PendulumParams, pendulum_step_kernel
 from flexhdp.envs.reward import QuadraticReward

@@ -16,7 +16,8 @@ multiple of the paper's budget): its row names its number of episodes, so a comp
 budgets never reads as one on the same budget.
 
 Beside them, the field's reliable statistics (:mod:`flexhdp.report.reliable`): IQMs, the
-probability of improvement and performance profiles.
+probability of improvement and performance profiles, and the episodes to each threshold per
+trial with their IQMs.
 
 Without a flexible agent, every MLAC agent is compared; without a baseline or an MLAC agent,
 or without greedy returns, the section is left out.
@@ -143,7 +144,7 @@ def baseline_section(
             f"{_interval(t.difference)} | {t.prob_a_greater:.2f} | {p:.2g} | {verdict} | "
             f"{reached} |"
         )
-    lines += reliable_section(root, curves, mlac, baselines)
+    lines += reliable_section(root, curves, mlac, baselines, thresholds=thresholds)
     lines.append("")
     return lines
 
