@@ -111,9 +111,9 @@ def baseline_section(
         "",
         "## Against the baselines",
         "",
-        "Each flexible agent against each Stable-Baselines3 baseline on the same task and seed "
-        "scheme, and on the same budget unless the baseline's episodes are given beside its "
-        "name. Greedy return after the final episode (the deterministic policy from "
+        "Each flexible agent against each baseline (Stable-Baselines3 or SBX) on the same task "
+        "and seed scheme, and on the same budget unless the baseline's episodes are given "
+        "beside its name. Greedy return after the final episode (the deterministic policy from "
         "s0, learning off): medians with "
         f"{DEFAULT_CONFIDENCE:.0%} bootstrap intervals, the difference of the medians "
         "(flexible minus baseline), the probability that a flexible trial beats a baseline "
