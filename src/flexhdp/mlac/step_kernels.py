@@ -66,6 +66,7 @@ __all__ = [
     "actor_step",
     "critic_step",
     "fit_at",
+    "fit_into",
     "insert_by_tolerance",
     "next_state_kernel",
     "query",
@@ -102,41 +103,14 @@ def next_state_kernel(v: NextStateArrays, s: Array, increment: Array) -> Array:
 
 
 @numba.njit(cache=True)
-def fit_at(view: MemoryView, x: Array, value: Array, jac: Array) -> int:
-    """One query of the memory ``view`` at ``x`` that resets no age and keeps no neighbours:
-    the prediction into ``value`` and its Jacobian into ``jac``; the kernel's status (< 0: ``x``
-    is not finite)."""
-    count = view[VIEW_COUNT]
-    kk = min(view[VIEW_FIT][FIT_K], count)
+def fit_into(view: MemoryView, x: Array, value: Array, jac: Array, idx: Index, dist: Array) -> int:
+    """The LLR's query kernel on the memory ``view`` at ``x``, without the age reset: the
+    prediction, its Jacobian, the neighbours and their distances into the given arrays; the
+    kernel's status (< 0: ``x`` is not finite)."""
     return knn_fit(
         view[VIEW_SAMPLES],
         view[VIEW_INDEX],
-        count,
-        view[VIEW_MAP],
-        view[VIEW_FIT],
-        x,
-        value,
-        jac,
-        np.empty(kk, np.int64),
-        np.empty(kk),
-    )
-
-
-@numba.njit(cache=True)
-def query(view: MemoryView, x: Array) -> tuple[int, Array, Array, Index, Array]:
-    """One query of the memory ``view`` at ``x``, as ``LLR.query_unchecked`` without the age
-    reset: ``(status, value, jacobian, neighbours, distances)`` in new arrays."""
-    count = view[VIEW_COUNT]
-    kk = min(view[VIEW_FIT][FIT_K], count)
-    m = view[VIEW_SAMPLES][ARR_Y].shape[1]
-    value = np.empty(m)
-    jac = np.empty((m, x.shape[0]))
-    idx = np.empty(kk, np.int64)
-    dist = np.empty(kk)
-    status = knn_fit(
-        view[VIEW_SAMPLES],
-        view[VIEW_INDEX],
-        count,
+        view[VIEW_COUNT],
         view[VIEW_MAP],
         view[VIEW_FIT],
         x,
@@ -145,6 +119,28 @@ def query(view: MemoryView, x: Array) -> tuple[int, Array, Array, Index, Array]:
         idx,
         dist,
     )
+
+
+@numba.njit(cache=True)
+def fit_at(view: MemoryView, x: Array, value: Array, jac: Array) -> int:
+    """One query of the memory ``view`` at ``x`` that resets no age and keeps no neighbours:
+    the prediction into ``value`` and its Jacobian into ``jac``; the kernel's status (< 0: ``x``
+    is not finite)."""
+    kk = min(view[VIEW_FIT][FIT_K], view[VIEW_COUNT])
+    return fit_into(view, x, value, jac, np.empty(kk, np.int64), np.empty(kk))
+
+
+@numba.njit(cache=True)
+def query(view: MemoryView, x: Array) -> tuple[int, Array, Array, Index, Array]:
+    """One query of the memory ``view`` at ``x``, as ``LLR.query_unchecked`` without the age
+    reset: ``(status, value, jacobian, neighbours, distances)`` in new arrays."""
+    kk = min(view[VIEW_FIT][FIT_K], view[VIEW_COUNT])
+    m = view[VIEW_SAMPLES][ARR_Y].shape[1]
+    value = np.empty(m)
+    jac = np.empty((m, x.shape[0]))
+    idx = np.empty(kk, np.int64)
+    dist = np.empty(kk)
+    status = fit_into(view, x, value, jac, idx, dist)
     return status, value, jac, idx, dist
 
 
@@ -245,18 +241,7 @@ def critic_step(
     v_t = np.empty(1)
     idx = np.empty(kk, np.int64)
     dist = np.empty(kk)
-    status = knn_fit(
-        samples,
-        view[VIEW_INDEX],
-        count,
-        view[VIEW_MAP],
-        view[VIEW_FIT],
-        s,
-        v_t,
-        np.empty((1, n)),
-        idx,
-        dist,
-    )
+    status = fit_into(view, s, v_t, np.empty((1, n)), idx, dist)
     if status < 0:
         return BAD_STATE, 0.0, False, n_live
     reset_neighbours(view, idx)
