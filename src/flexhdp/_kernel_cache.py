@@ -37,7 +37,7 @@ _IMPORT = (
 
 _USES_NUMBA = re.compile(r"^[ \t]*(?:import|from)[ \t]+numba\b", re.M)
 
-# numba 0.61 made its cache machinery public; the pinned range starts before that
+# numba 0.68 names it CacheImpl; the older releases of the pinned range, _CacheImpl
 _CACHE_IMPL: Any = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # type: ignore[attr-defined]
 
 
