@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -10,7 +12,7 @@ import flexhdp.envs  # noqa: F401 - registers the env ids
 from flexhdp.config import apply_overrides, load_config
 from flexhdp.greedy import evaluation_episodes, greedy_return
 from flexhdp.mlac import MLACAgent, TaskSpec
-from flexhdp.training import run_trial
+from flexhdp.training import run_trial, train
 
 
 def _short_ffa(*extra: str):
@@ -124,7 +126,6 @@ def test_evaluation_interval_is_checked() -> None:
 
 def test_train_refuses_an_evaluation_env_that_is_not_one() -> None:
     from flexhdp.mlac import Curriculum
-    from flexhdp.training import train
 
     cfg = _short_ffa()
     env = gym.make(cfg.env.id, disable_env_checker=True, **cfg.env.kwargs)
@@ -135,5 +136,43 @@ def test_train_refuses_an_evaluation_env_that_is_not_one() -> None:
     )
     with pytest.raises(TypeError, match="evaluation_env"):
         train(agent, env, curriculum, 2, np.random.default_rng(1), evaluation_env="env")
+    # the training env itself, or behind another wrapper: its seeded resets would reseed training
+    for same in (env, gym.wrappers.TimeLimit(env.unwrapped, 10)):
+        with pytest.raises(ValueError, match=r"evaluation_env.*second instance of env"):
+            train(agent, env, curriculum, 2, np.random.default_rng(1), evaluation_env=same)
     with pytest.raises(ValueError, match=r"evaluation_interval.*>= 0.*-2"):
         train(agent, env, curriculum, 2, np.random.default_rng(1), evaluation_interval=-2)
+
+
+def test_the_greedy_curve_is_greedy_return_from_the_seeded_reset() -> None:
+    # On a random-start env a wrong s0 (another draw, or the env's stream instead of the seed)
+    # would fly from elsewhere: every episode's greedy return is greedy_return's from
+    # reset(seed=evaluation_seed), flown by the Python loop on a fresh env
+    from flexhdp.trial_state import next_episodes, start_trial
+
+    config = apply_overrides(
+        load_config("flexhdp-ffa-random-start"),
+        ["episodes=4", "evaluation_interval=1", "record_episodes=[]"],
+    )
+    config = dataclasses.replace(config, evaluation=None)
+    env = gym.make(config.env.id, disable_env_checker=True, **config.env.kwargs)
+    expected: list[float] = []
+    state = start_trial(config, np.random.SeedSequence(3))
+    try:
+        with next_episodes(state) as kwargs:
+            seed = kwargs["evaluation_seed"]
+
+            def python_loop(episode: int, agent: MLACAgent) -> None:
+                policy = lambda s: agent.greedy_action(s)  # noqa: E731 - not the compiled path
+                transition = agent.task.transition
+                expected.append(greedy_return(env, policy, agent.reward, transition, seed=seed))
+
+            kwargs["after_episode"] = python_loop
+            result = train(**kwargs)
+    finally:
+        state.close()
+        env.close()
+    assert len(expected) == 4
+    np.testing.assert_array_equal(result.greedy_returns, expected)
+    # the starts differ from seed to seed, so the curve says where the flights began
+    assert not np.array_equal(env.reset(seed=seed)[0], env.reset(seed=seed + 1)[0])

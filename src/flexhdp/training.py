@@ -92,7 +92,8 @@ def train(
     TrialResult
         The episodes ``first_episode .. last_episode``.
     """
-    last = _check_train(agent, curriculum, episodes, first_episode, last_episode, evaluation_env)
+    last = _check_train(agent, curriculum, episodes, first_episode, last_episode)
+    _check_evaluation_env(env, evaluation_env)
     check_int(evaluation_interval, "evaluation_interval", "train", low=0)
     record = {int(e) for e in record_episodes}
     measure = _Measurements(
@@ -125,11 +126,10 @@ def train(
     return curves.result(agent, trajectories, curriculum.decisions, held_out, first_episode, last)
 
 
-def _greedy_from_s0(env: gym.Env[Any, Any], agent: MLACAgent, seed: int) -> float:
-    """:func:`flexhdp.greedy.greedy_return` of the agent's greedy policy, flown from the s0 of
-    ``env.reset(seed=seed)`` by :func:`~flexhdp.held_out.fly_from_starts` (summed as
-    ``greedy_return`` sums it, and compiled where it can be)."""
-    s0, _ = env.reset(seed=seed)
+def _greedy_from_s0(env: gym.Env[Any, Any], agent: MLACAgent, s0: NDArray[np.float64]) -> float:
+    """:func:`flexhdp.greedy.greedy_return` of the agent's greedy policy, flown from ``s0`` by
+    :func:`~flexhdp.held_out.fly_from_starts` (summed as ``greedy_return`` sums it, and compiled
+    where it can be)."""
     flight = fly_from_starts(
         env, agent.greedy_action, [s0], reward=agent.reward, transition=agent.task.transition
     )
@@ -149,13 +149,19 @@ class _Measurements:
     ) -> None:
         self.env, self.seed, self.held_out = env, seed, held_out
         self.due = evaluation_episodes(episodes, interval) if env is not None else frozenset()
+        # the s0 of env.reset(seed=seed), drawn once: a reset with the same seed gives the
+        # same state (Gymnasium's contract), and a reseeding costs about as much as a flight's
+        # Python around it
+        self._s0: NDArray[np.float64] | None = None
 
     def __call__(self, episode: int, agent: MLACAgent) -> float:
         """Measure what is due after ``episode``; the greedy return (NaN where not due)."""
         greedy = float("nan")
         if episode in self.due:
             assert self.env is not None
-            greedy = _greedy_from_s0(self.env, agent, self.seed)
+            if self._s0 is None:
+                self._s0, _ = self.env.reset(seed=self.seed)
+            greedy = _greedy_from_s0(self.env, agent, self._s0)
         if self.held_out is not None and self.held_out.due(episode):
             self.held_out.measure(episode, agent.greedy_action, agent.reward, agent.task.transition)
         return greedy
@@ -219,7 +225,6 @@ def _check_train(
     episodes: int,
     first: int,
     last: int | None,
-    evaluation_env: gym.Env[Any, Any] | None,
 ) -> int:
     """Refuse what :func:`train` cannot run; the last episode to run."""
     check_int(episodes, "episodes", "train", low=1)
@@ -230,9 +235,17 @@ def _check_train(
     built_for = (curriculum.task.state_names, curriculum.task.action_names)
     if built_for != names:
         fail("curriculum", "train", f"built for the agent's variables {names}", built_for)
-    if evaluation_env is not None:
-        check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
     return last
+
+
+def _check_evaluation_env(env: gym.Env[Any, Any], evaluation_env: gym.Env[Any, Any] | None) -> None:
+    """Refuse an evaluation env that is not a second instance: its seeded resets would reseed
+    the training env's stream."""
+    if evaluation_env is None:
+        return
+    check_instance(evaluation_env, "evaluation_env", "train", gym.Env)
+    if evaluation_env.unwrapped is getattr(env, "unwrapped", env):
+        fail("evaluation_env", "train", "a second instance of env, not env itself", evaluation_env)
 
 
 def run_trial(

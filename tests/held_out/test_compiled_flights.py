@@ -76,7 +76,7 @@ def _short_trial(preset: str) -> tuple[Flown, MLACAgent, list[tuple[float, float
         flown[episode] = (len(agent.states), fast, slow)
         # the trial's greedy return from s0 (compiled) is greedy_return's (the Python loop)
         python = greedy_return(env, lambda s: agent.greedy_action(s), agent.reward, task, 11)
-        greedy.append((_greedy_from_s0(env, agent, 11), python))
+        greedy.append((_greedy_from_s0(env, agent, env.reset(seed=11)[0]), python))
 
     state = start_trial(config, np.random.SeedSequence(5))
     try:

@@ -167,7 +167,7 @@ def _insert(
         q_dist,
     )
     if status == ADDED:
-        mem.insert_slot()
+        mem.insert_slots(1)
         return True
     if status == REJECTED:
         return False

@@ -247,10 +247,11 @@ class SampleMemory:
             self.traces[:n].copy(),
         )
 
-    def insert_slot(self) -> None:
-        """Account for the sample just written at slot ``count`` by a kernel (it joins the
-        index's buffer, which is folded into the tree when full)."""
-        self.count += 1
+    def insert_slots(self, n: int) -> None:
+        """Account for the ``n`` samples just written at slots ``count : count + n`` by a kernel
+        (they join the index's buffer, which is folded into the tree when full: the search gives
+        the same answer wherever the tree ends, so one check after all ``n`` suffices)."""
+        self.count += n
         if self.count >= self.search.rebuild_at:
             self.search.rebuild(self.keys_t, self.count)
 

@@ -4,8 +4,8 @@ A learner that runs a whole part of its step in one compiled call (the MLAC crit
 updates, :mod:`flexhdp.mlac.step_kernels`) queries, inserts, updates outputs, sets traces and
 ages the memory inside that call, with the LLR's own kernels. Before the call it takes the
 memory's :data:`~flexhdp.llr.records.MemoryView` with :func:`kernel_view`; after it, it reports
-with :func:`settle` whether a sample was written at the free slot and how long the live-trace
-list has become, so that the memory's count and its neighbour index follow, as after
+with :func:`settle` how many samples it wrote at the free slots and how long the live-trace list
+has become, so that the memory's count and its neighbour index follow, as after
 :meth:`LLR.add <flexhdp.llr.LLR.add>`. Both are methods of :class:`~flexhdp.llr.LLR` (its class
 body names them).
 """
@@ -42,11 +42,11 @@ def kernel_view(self: LLRParts) -> MemoryView:
     )
 
 
-def settle(self: LLRParts, added: bool, n_live: int) -> None:
-    """After a kernel on :func:`kernel_view`: account for the sample it wrote at the free slot
-    (``added``; the index takes it into its buffer or rebuilds) and for the new length of the
-    live-trace list."""
+def settle(self: LLRParts, added: int, n_live: int) -> None:
+    """After a kernel on :func:`kernel_view`: account for the ``added`` samples it wrote at the
+    free slots (a bool for one at most; the index takes them into its buffer, or rebuilds) and
+    for the new length of the live-trace list."""
     mem = self._mem
     mem.n_live = n_live
     if added:
-        mem.insert_slot()
+        mem.insert_slots(int(added))

@@ -143,9 +143,7 @@ def compiled_episode(
             (views[0][VIEW_N_LIVE], n_live, views[2][VIEW_N_LIVE]),
             strict=True,
         ):
-            for _ in range(n):
-                memory.settle(True, live)
-            memory.settle(False, live)
+            memory.settle(n, live)
     # the agent's stream as the loop leaves it: the draws the episode used, and no more
     rng.bit_generator.state = stream
     rng.standard_normal((carry[3], draws.shape[1]))

@@ -287,9 +287,9 @@ _FAILURES = {
 
 
 def _settle(memory: LLR, view: MemoryView, added: int) -> None:
-    # the samples a compiled call wrote at the memory's free slots, one by one as LLR.add does
-    for _ in range(added):
-        memory.settle(True, view[VIEW_N_LIVE])
+    # the samples a compiled call wrote at the memory's free slots
+    if added:
+        memory.settle(added, view[VIEW_N_LIVE])
 
 
 def _failed(status: int, s: Array, horizon: int) -> None:
