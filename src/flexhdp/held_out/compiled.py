@@ -56,6 +56,35 @@ Flights = tuple[
 ]
 
 
+#: A flight's scratch arrays, allocated once per flight rather than per step (an allocation in
+#: compiled code costs about 40 ns, a tenth of a flight step's Python-free overhead): the
+#: query ``(xq, value, jac, idx, dist)`` and the full action ``a``.
+Scratch = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
+
+
+@numba.njit(cache=True)
+def _scratch(actor: Any, s_idx: NDArray[np.int64], a_idx: NDArray[np.int64], n_a: int) -> Scratch:
+    """The scratch arrays of :func:`_greedy_action` for this actor."""
+    _, _, count, _, _, k = actor
+    kk = k if k < count else count
+    xq = np.empty(s_idx.shape[0])
+    return (
+        xq,
+        np.empty(a_idx.shape[0]),
+        np.empty((a_idx.shape[0], xq.shape[0])),
+        np.empty(kk, np.int64),
+        np.empty(kk),
+        np.empty(n_a),
+    )
+
+
 @numba.njit(cache=True)
 def _greedy_action(
     actor: Any,
@@ -63,23 +92,20 @@ def _greedy_action(
     s_idx: NDArray[np.int64],
     a_idx: NDArray[np.int64],
     template: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """pi(s) as :meth:`MLACAgent.greedy_action`; an empty array where the query is rejected."""
-    samples, index, count, fmap, settings, k = actor
-    xq = np.empty(s_idx.shape[0])
+    scratch: Scratch,
+) -> bool:
+    """pi(s) as :meth:`MLACAgent.greedy_action`, into the scratch's action; False where the
+    query is rejected."""
+    samples, index, count, fmap, settings, _ = actor
+    xq, value, jac, idx, dist, a = scratch
     for i in range(s_idx.shape[0]):
         xq[i] = s[s_idx[i]]
-    kk = k if k < count else count
-    value = np.empty(a_idx.shape[0])
-    jac = np.empty((a_idx.shape[0], xq.shape[0]))
-    idx = np.empty(kk, np.int64)
-    dist = np.empty(kk)
     if knn_fit(samples, index, count, fmap, settings, xq, value, jac, idx, dist) < 0:
-        return np.empty(0)
-    a = template.copy()
+        return False
+    a[:] = template
     for j in range(a_idx.shape[0]):
         a[a_idx[j]] = value[j]
-    return a
+    return True
 
 
 @numba.njit(cache=True)
@@ -93,12 +119,15 @@ def _fly_one(
     """One flight from ``s0``: (return, steps, out of bounds, status); states into ``states``."""
     s_idx, a_idx, template, s_desired, ws, wa, extra_step = policy
     kind, tp, euler, horizon = plant
+    scratch = _scratch(actor, s_idx, a_idx, template.shape[0])
+    a = scratch[5]
     s = s0.copy()
     states[0] = s
     total, t = 0.0, 0
     while True:
-        a = _greedy_action(actor, s, s_idx, a_idx, template)
-        s_next = plant_step(kind, s, a, tp, euler) if a.shape[0] > 0 else a
+        if not _greedy_action(actor, s, s_idx, a_idx, template, scratch):
+            return total, t, False, _REJECTED
+        s_next = plant_step(kind, s, a, tp, euler)
         if s_next.shape[0] == 0:
             return total, t, False, _REJECTED
         total += quadratic_reward_kernel(s, a, s_desired, ws, wa)
@@ -106,10 +135,9 @@ def _fly_one(
         states[t] = s_next
         if out_of_bounds(kind, s_next):
             if extra_step:
-                a_end = _greedy_action(actor, s_next, s_idx, a_idx, template)
-                if a_end.shape[0] == 0:
+                if not _greedy_action(actor, s_next, s_idx, a_idx, template, scratch):
                     return total, t, True, _REJECTED
-                total += quadratic_reward_kernel(s_next, a_end, s_desired, ws, wa)
+                total += quadratic_reward_kernel(s_next, a, s_desired, ws, wa)
             return total, t, True, _DONE
         if t >= horizon:
             return total, t, False, _DONE
