@@ -56,9 +56,9 @@ Flights = tuple[
 ]
 
 
-#: A flight's scratch arrays, allocated once per flight rather than per step (an allocation in
-#: compiled code costs about 40 ns, a tenth of a flight step's Python-free overhead): the
-#: query ``(xq, value, jac, idx, dist)`` and the full action ``a``.
+#: A flight's scratch arrays, allocated once per flight rather than at every step (an
+#: allocation in compiled code costs about 40 ns, and a step of 3-4 us made six of them beside
+#: the query's own): the query's ``(xq, value, jac, idx, dist)`` and the full action ``a``.
 Scratch = tuple[
     NDArray[np.float64],
     NDArray[np.float64],
